@@ -1,0 +1,69 @@
+"""The ``seededgrasp`` command line.
+
+Each command lives in its own module and is imported only when used (so ``seededgrasp
+grippers list`` never imports torch). A module exposes either ``COMMANDS`` (a dict of
+sub-command name -> function, for groups such as ``assets download``) or ``main`` (a
+single command). Functions take typed config dataclasses; tyro builds the flags from them.
+User mistakes (:class:`SeededGraspError`) print one line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Sequence
+
+from seededgrasp.errors import SeededGraspError
+
+# command -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "assets": ("seededgrasp.assets.cli", "find, download and verify the gripper and object assets"),
+    "grippers": ("seededgrasp.grippers.cli", "list grippers, show joints and a picture"),
+    "objects": ("seededgrasp.objects.cli", "list object sets"),
+    "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
+}
+
+
+def _usage() -> str:
+    width = max(len(k) for k in COMMANDS)
+    lines = ["usage: seededgrasp COMMAND [ARGS...]", "", "commands:"]
+    lines += [f"  {name:<{width}}  {help_}" for name, (_, help_) in COMMANDS.items()]
+    lines += ["", "Run `seededgrasp COMMAND --help` for the flags of a command."]
+    return "\n".join(lines)
+
+
+def run(argv: Sequence[str]) -> int:
+    import tyro
+
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0 if argv else 2
+    name, rest = argv[0], list(argv[1:])
+    if name not in COMMANDS:
+        raise SeededGraspError(
+            f"unknown command {name!r}; valid commands: {', '.join(COMMANDS)}"
+        )
+    module = importlib.import_module(COMMANDS[name][0])
+    prog = f"seededgrasp {name}"
+    if hasattr(module, "COMMANDS"):
+        tyro.extras.subcommand_cli_from_dict(module.COMMANDS, args=rest, prog=prog)
+    else:
+        tyro.cli(module.main, args=rest, prog=prog)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        code = run(argv)
+    except SeededGraspError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        code = 130
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,103 @@
+"""Point-cloud geometry shared by perception, the model and the gripper cloud.
+
+PCA normals and curvature over k nearest neighbours, farthest-point sampling (compiled
+``fpsample``), and small rotation helpers. All functions are pure and deterministic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from seededgrasp.errors import SeededGraspError
+
+
+def check_points(points: np.ndarray, name: str = "points", min_points: int = 1) -> np.ndarray:
+    """Return ``points`` as float64 (N, 3); one-line error on a wrong shape or NaN/inf."""
+    arr = np.asarray(points)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise SeededGraspError(f"{name} must have shape (N, 3), got {arr.shape}")
+    if arr.shape[0] < min_points:
+        raise SeededGraspError(f"{name} has {arr.shape[0]} points; at least {min_points} needed")
+    if not np.isfinite(arr).all():
+        bad = int((~np.isfinite(arr)).any(axis=1).sum())
+        raise SeededGraspError(f"{name} has {bad} points with NaN or inf; remove them first")
+    return arr.astype(np.float64, copy=False)
+
+
+def pca_normals_curvature(
+    points: np.ndarray,
+    k: int = 16,
+    viewpoints: np.ndarray | None = None,
+    outward_from: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals (N, 3) and curvature (N,) from a PCA of each point's k neighbours.
+
+    Curvature is the surface variation ``l0 / (l0 + l1 + l2)`` (smallest eigenvalue share,
+    0 on a plane, 1/3 at most). PCA gives a normal up to sign; it is oriented towards
+    ``viewpoints`` ((N, 3) per point, e.g. the camera that saw it) if given, else away from
+    ``outward_from`` ((3,) or (N, 3), e.g. an object centre), else away from the cloud centroid.
+    """
+    pts = check_points(points, min_points=3)
+    k = min(k, len(pts))
+    _, idx = cKDTree(pts).query(pts, k=k)
+    nbrs = pts[idx]  # (N, k, 3)
+    centred = nbrs - nbrs.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", centred, centred) / k  # (N, 3, 3)
+    evals, evecs = np.linalg.eigh(cov)  # ascending eigenvalues
+    normals = evecs[:, :, 0]
+    total = evals.sum(axis=1)
+    curvature = np.where(total > 1e-18, evals[:, 0] / np.maximum(total, 1e-18), 0.0)
+    if viewpoints is not None:
+        toward = np.asarray(viewpoints, dtype=np.float64) - pts
+    else:
+        centre = pts.mean(axis=0) if outward_from is None else np.asarray(outward_from, float)
+        toward = pts - centre
+    flip = np.einsum("ni,ni->n", normals, toward) < 0
+    normals[flip] *= -1.0
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return normals, np.clip(curvature, 0.0, 1.0 / 3.0)
+
+
+def farthest_point_sample(
+    points: np.ndarray, n: int, weights: np.ndarray | None = None, seed: int = 0
+) -> np.ndarray:
+    """Indices of ``n`` points chosen by farthest-point sampling (compiled ``fpsample``).
+
+    ``weights`` (N,) >= 0 biases the choice: a point's chance to enter the candidate pool
+    is proportional to its weight (a weighted random pre-draw, then FPS over the pool), so
+    heavily weighted regions keep more points while coverage stays even. The start point
+    and the pre-draw come from ``seed``.
+    """
+    import fpsample
+
+    pts = check_points(points, min_points=1)
+    if n >= len(pts):
+        return np.arange(len(pts))
+    rng = np.random.default_rng(seed)
+    pool = np.arange(len(pts))
+    if weights is not None:
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (len(pts),) or (w < 0).any() or not np.isfinite(w).all():
+            raise SeededGraspError("FPS weights must be finite, >= 0, one per point")
+        size = min(len(pts), max(n, int(np.count_nonzero(w))), 4 * n)
+        pool = np.sort(rng.choice(len(pts), size=size, replace=False, p=w / w.sum()))
+        if len(pool) <= n:
+            return pool
+    start = int(rng.integers(len(pool)))
+    sub = np.ascontiguousarray(pts[pool], dtype=np.float32)
+    picked = fpsample.fps_sampling(sub, n, start_idx=start)
+    return pool[np.asarray(picked, dtype=np.int64)]
+
+
+def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply a 4x4 (or batched (..., 4, 4)) homogeneous transform to (..., N, 3) points."""
+    return points @ np.swapaxes(T[..., :3, :3], -1, -2) + T[..., None, :3, 3]
+
+
+def make_transform(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """4x4 transform from a 3x3 rotation and a translation."""
+    T = np.eye(4)
+    T[:3, :3] = rotation
+    T[:3, 3] = translation
+    return T

@@ -1,0 +1,103 @@
+"""Named object sets (``ycb``, ``ycb-train``, ``ycb-eval``, ``procedural``) and folders.
+
+Objects of a folder are built lazily on first access, so listing a set is cheap.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.objects.folder import load_object, read_catalog
+from seededgrasp.objects.procedural import procedural_objects
+from seededgrasp.objects.spec import ObjectSpec
+
+SET_NAMES = ("ycb", "ycb-train", "ycb-eval", "procedural")
+
+
+class ObjectSet:
+    """An ordered collection of objects, addressable by id."""
+
+    def __init__(self, name: str, ids: list[str], loader, entries: dict[str, dict]) -> None:
+        self.name = name
+        self.ids = list(ids)
+        self._loader = loader
+        self._entries = entries
+        self._cache: dict[str, ObjectSpec] = {}
+
+    def get(self, oid: str) -> ObjectSpec:
+        if oid not in self._entries:
+            raise SeededGraspError(
+                f"unknown object id {oid!r} in set {self.name!r}; valid ids: {', '.join(self.ids)}"
+            )
+        if oid not in self._cache:
+            self._cache[oid] = self._loader(oid)
+        return self._cache[oid]
+
+    def entry(self, oid: str) -> dict:
+        """Catalog entry (name, description, rgb) without building the object."""
+        if oid not in self._entries:
+            self.get(oid)  # raises the unknown-id error
+        return self._entries[oid]
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def __iter__(self) -> Iterator[ObjectSpec]:
+        return (self.get(i) for i in self.ids)
+
+    def __contains__(self, oid: object) -> bool:
+        return oid in self._entries
+
+    def __repr__(self) -> str:
+        return f"ObjectSet({self.name!r}, {len(self)} objects)"
+
+
+@cache
+def eval_ids() -> tuple[str, ...]:
+    """The fixed ycb-eval ids (never trained on)."""
+    data = json.loads(resources.files("seededgrasp.objects").joinpath("splits.json").read_text())
+    return tuple(data["ycb-eval"])
+
+
+def ycb_folder() -> Path:
+    from seededgrasp.assets import root
+
+    return root() / "objects" / "ycb"
+
+
+def _folder_set(name: str, folder: Path, keep=None) -> ObjectSet:
+    catalog = read_catalog(folder)
+    ids = [oid for oid in sorted(catalog) if (folder / oid).is_dir()]
+    if keep is not None:
+        ids = [oid for oid in ids if keep(oid)]
+    entries = {oid: catalog[oid] for oid in ids}
+    source = name if name in SET_NAMES else str(folder)
+    return ObjectSet(name, ids, lambda oid: load_object(folder, oid, entries[oid], source), entries)
+
+
+def load_set(name_or_dir: str | os.PathLike[str]) -> ObjectSet:
+    """A named set or any folder in the YCB layout (``catalog.json`` + one folder per id)."""
+    key = os.fspath(name_or_dir)
+    if key == "procedural":
+        objs = procedural_objects()
+        entries = {o.id: {"name": o.name, "description": o.description, "rgb": list(o.rgb)}
+                   for o in objs}
+        by_id = {o.id: o for o in objs}
+        return ObjectSet("procedural", [o.id for o in objs], by_id.__getitem__, entries)
+    if key in ("ycb", "ycb-train", "ycb-eval"):
+        held_out = set(eval_ids())
+        keep = {"ycb": None, "ycb-train": lambda i: i not in held_out,
+                "ycb-eval": lambda i: i in held_out}[key]
+        return _folder_set(key, ycb_folder(), keep)
+    path = Path(key).expanduser()
+    if path.exists() or os.sep in key or key.startswith("."):
+        return _folder_set(key, path)
+    raise SeededGraspError(
+        f"unknown object set {key!r}; valid sets: {', '.join(SET_NAMES)}, or a folder with catalog.json"
+    )
