@@ -1,0 +1,67 @@
+"""Geometry helpers against analytic truths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from seededgrasp import geometry
+from seededgrasp.errors import SeededGraspError
+
+
+def _sphere(n: int, r: float, seed: int = 0) -> np.ndarray:
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return r * v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def test_pca_normals_on_sphere_point_outward_and_curvature_small_on_plane():
+    pts = _sphere(4000, 0.05) + np.array([0.1, -0.2, 0.3])
+    normals, curv = geometry.pca_normals_curvature(pts, k=16)
+    radial = (pts - pts.mean(0)) / np.linalg.norm(pts - pts.mean(0), axis=1, keepdims=True)
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    assert np.einsum("ni,ni->n", normals, radial).min() > 0.95
+    xy = np.random.default_rng(1).uniform(-1, 1, size=(2000, 2))
+    plane = np.c_[xy, np.zeros(len(xy))]
+    n_plane, c_plane = geometry.pca_normals_curvature(plane, k=16, outward_from=np.array([0, 0, -1]))
+    assert np.allclose(n_plane, [0, 0, 1], atol=1e-6)
+    assert c_plane.max() < 1e-9
+    assert curv.mean() > c_plane.mean()
+
+
+def test_fps_covers_evenly_and_weights_bias_selection():
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(0, 1, size=(5000, 3))
+    idx = geometry.farthest_point_sample(pts, 256, seed=3)
+    assert len(idx) == len(set(idx.tolist())) == 256
+    assert np.array_equal(idx, geometry.farthest_point_sample(pts, 256, seed=3))
+    # FPS spreads points: the minimum pairwise distance beats a random subset's by far
+    sub = pts[idx]
+    d = np.linalg.norm(sub[:, None] - sub[None], axis=-1) + np.eye(256) * 9
+    rnd = pts[rng.choice(5000, 256, replace=False)]
+    d_rnd = np.linalg.norm(rnd[:, None] - rnd[None], axis=-1) + np.eye(256) * 9
+    assert d.min() > 3 * d_rnd.min()
+    # weight the upper half 9x: most samples land there
+    w = np.where(pts[:, 2] > 0.5, 9.0, 1.0)
+    biased = geometry.farthest_point_sample(pts, 256, weights=w, seed=3)
+    assert (pts[biased, 2] > 0.5).mean() > 0.6
+
+
+def test_check_points_rejects_bad_input():
+    with pytest.raises(SeededGraspError, match=r"shape \(N, 3\)"):
+        geometry.check_points(np.zeros((5, 2)))
+    bad = np.zeros((5, 3))
+    bad[2, 1] = np.nan
+    with pytest.raises(SeededGraspError, match="1 points with NaN"):
+        geometry.check_points(bad)
+    with pytest.raises(SeededGraspError, match="at least 100"):
+        geometry.check_points(np.zeros((5, 3)), min_points=100)
+
+
+def test_transform_points_matches_matrix_product():
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
+    T = geometry.make_transform(R, [1.0, 2.0, 3.0])
+    p = np.random.default_rng(0).normal(size=(10, 3))
+    expect = (T @ np.c_[p, np.ones(10)].T).T[:, :3]
+    assert np.allclose(geometry.transform_points(T, p), expect)
