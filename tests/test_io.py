@@ -43,3 +43,12 @@ def test_save_config_round_trips_values(tmp_path):
     data = json.loads(path.read_text())
     assert data["type"] == "_Cfg"
     assert data["config"] == {"name": "run", "out": "/tmp/o", "sizes": [1, 2], "nested": {"k": 0.5}}
+
+
+def test_atomic_write_uses_umask_mode(tmp_path):
+    import os
+
+    path = io.write_text(tmp_path / "m.txt", "x")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (path.stat().st_mode & 0o777) == (0o666 & ~mask)

@@ -1,5 +1,5 @@
 """Asset files: where they are, and fetching/verifying them against the manifest."""
 
-from seededgrasp.assets.root import cache_dir, find_root, root
+from seededgrasp.assets.location import cache_dir, find_root, root
 
 __all__ = ["cache_dir", "find_root", "root"]

@@ -1,0 +1,95 @@
+"""Pictures of a hand open and closed, rendered headless with ``mujoco.Renderer`` (EGL).
+
+Imported only by the CLI (and on demand): creating a renderer needs an OpenGL context.
+Shadows are off (they cost ~4x on software EGL). Columns: open, closed; rows: views.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.grippers.gripper import Gripper
+from seededgrasp.io import atomic_path
+
+# (azimuth, elevation) in degrees of the free camera, one row of the picture each
+VIEWS = ((135.0, -25.0), (45.0, -60.0))
+
+
+def _camera(center: np.ndarray, distance: float, azimuth: float, elevation: float):
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = center
+    cam.distance = distance
+    cam.azimuth = azimuth
+    cam.elevation = elevation
+    return cam
+
+
+def _scene_model(gripper: Gripper) -> mujoco.MjModel:
+    """The hand with a light grey gradient background and a light from the camera side."""
+    spec = gripper.spec()
+    spec.compiler.discardvisual = False  # else the URDF setting drops the skybox texture
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.95, 0.95, 0.97],
+        rgb2=[0.75, 0.78, 0.82],
+        width=64,
+        height=64,
+    )
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.7, 0.7, 0.7]
+    spec.worldbody.add_light(pos=[0, 0, 1.0], dir=[0, 0, -1], diffuse=[0.5, 0.5, 0.5])
+    for g in spec.geoms:
+        g.rgba = [0.45, 0.55, 0.7, 1.0]
+    return spec.compile()
+
+
+def render_open_closed(
+    gripper: Gripper, width: int = 320, height: int = 240, views=VIEWS
+) -> np.ndarray:
+    """An RGB image (rows = views, columns = open | closed) of ``gripper``, uint8."""
+    model = _scene_model(gripper)
+    data = mujoco.MjData(model)
+    # frame both configurations with the same camera so that they compare
+    both = gripper.surface_points(np.stack([gripper.open_joints, gripper.closed_joints]), 2048)
+    lo, hi = both.reshape(-1, 3).min(0), both.reshape(-1, 3).max(0)
+    center, distance = (lo + hi) / 2, 1.2 * float(np.linalg.norm(hi - lo)) + 0.02
+    option = mujoco.MjvOption()
+    try:
+        renderer = mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # no OpenGL: say what to install
+        raise SeededGraspError(
+            f"cannot create a MuJoCo renderer (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}; "
+            "install libegl1 and libgl1-mesa-dri (Debian) for headless rendering"
+        ) from exc
+    rows = []
+    try:
+        for az, el in views:
+            row = []
+            for q in (gripper.open_joints, gripper.closed_joints):
+                data.qpos[:] = q
+                mujoco.mj_kinematics(model, data)
+                renderer.update_scene(data, _camera(center, distance, az, el), option)
+                renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+                row.append(renderer.render().copy())
+            rows.append(np.concatenate(row, axis=1))
+    finally:
+        renderer.close()
+    return np.concatenate(rows, axis=0)
+
+
+def save_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:
+    """Write ``image`` as PNG atomically."""
+    from PIL import Image
+
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        Image.fromarray(image).save(tmp, format="PNG")
+    return out

@@ -1,0 +1,40 @@
+"""``seededgrasp grippers list|show``."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+from PIL import Image
+
+from seededgrasp.cli import run
+
+
+def test_list(capsys):
+    run(["grippers", "list"])
+    out = capsys.readouterr().out
+    for name, joints in (("allegro", 16), ("franka_panda", 2), ("robotiq_3finger", 11)):
+        assert any(line.split()[:2] == [name, str(joints)] for line in out.splitlines())
+
+
+def test_show_prints_joints_and_writes_png(tmp_path, capsys):
+    out = tmp_path / "panda.png"
+    run(
+        ["grippers", "show", "franka_panda", "--out", str(out), "--width", "160", "--height", "120"]
+    )
+    text = capsys.readouterr().out
+    assert "panda_finger_joint1" in text and "0.0400" in text
+    image = np.asarray(Image.open(out).convert("RGB"), dtype=np.float64)
+    assert image.shape == (240, 320, 3)
+    assert image.var() > 0
+    left, right = image[:, :160], image[:, 160:]
+    assert np.abs(left - right).mean() > 0.1  # open and closed differ
+
+
+def test_cli_import_does_not_render():
+    code = (
+        "import sys, seededgrasp.grippers.cli; "
+        "assert 'seededgrasp.grippers.render' not in sys.modules, 'render imported'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
