@@ -9,9 +9,13 @@ User mistakes (:class:`SeededGraspError`) print one line and exit with code 2.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import inspect
 import sys
-from collections.abc import Sequence
+import typing
+from collections.abc import Callable, Sequence
+from typing import Annotated, Any
 
 from seededgrasp.errors import SeededGraspError
 
@@ -22,6 +26,25 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "objects": ("seededgrasp.objects.cli", "list object sets"),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }
+
+
+def _unprefixed(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Let ``fn(cfg: SomeConfig)`` take ``--field`` flags rather than ``--cfg.field``."""
+    import tyro
+
+    params = list(inspect.signature(fn).parameters.values())
+    hints = typing.get_type_hints(fn)
+    if len(params) != 1 or not dataclasses.is_dataclass(hints.get(params[0].name)):
+        return fn
+    config_type = hints[params[0].name]
+
+    def call(cfg):  # noqa: ANN001 - annotated below for tyro
+        return fn(cfg)
+
+    call.__annotations__ = {"cfg": Annotated[config_type, tyro.conf.arg(name="")]}
+    call.__doc__ = fn.__doc__ or config_type.__doc__
+    call.__name__ = fn.__name__
+    return call
 
 
 def _usage() -> str:
@@ -46,9 +69,10 @@ def run(argv: Sequence[str]) -> int:
     module = importlib.import_module(COMMANDS[name][0])
     prog = f"seededgrasp {name}"
     if hasattr(module, "COMMANDS"):
-        tyro.extras.subcommand_cli_from_dict(module.COMMANDS, args=rest, prog=prog)
+        commands = {k: _unprefixed(v) for k, v in module.COMMANDS.items()}
+        tyro.extras.subcommand_cli_from_dict(commands, args=rest, prog=prog)
     else:
-        tyro.cli(module.main, args=rest, prog=prog)
+        tyro.cli(_unprefixed(module.main), args=rest, prog=prog)
     return 0
 
 
@@ -62,6 +86,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         code = 130
+    except BrokenPipeError:  # e.g. `seededgrasp ... | head`
+        code = 0
     sys.exit(code)
 
 

@@ -19,12 +19,11 @@ import mujoco
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grippers.config import GripperInfo
+from seededgrasp.sim import SimSettings, apply_options
 
 FLOAT_JOINT = "seededgrasp_float"
 # Settings that held grasps in MuJoCo (asset README): 2 ms, Newton, implicitfast, elliptic
 # friction cone, impratio 10, condim 4.
-TIMESTEP = 0.002
-IMPRATIO = 10.0
 CONDIM = 4
 HAND_CONTYPE = 2
 HAND_CONAFFINITY = 1
@@ -116,12 +115,8 @@ def _add_actuators(spec: mujoco.MjSpec, info: GripperInfo) -> None:
 
 
 def set_sim_options(spec: mujoco.MjSpec) -> None:
-    """Apply the solver settings that hold grasps (2 ms, Newton, implicitfast, elliptic)."""
-    spec.option.timestep = TIMESTEP
-    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.impratio = IMPRATIO
+    """Apply the project's grasp solver settings (:mod:`seededgrasp.sim`) to ``spec``."""
+    apply_options(spec, SimSettings())
 
 
 def build_spec(info: GripperInfo) -> tuple[mujoco.MjSpec, UrdfTree]:
