@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import json
 import shutil
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
 from seededgrasp import objects, sim
+from seededgrasp.assets import root
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.objects.folder import read_obj_blocks
 
-YCB = Path(__file__).resolve().parents[3] / "shared" / "assets" / "objects" / "ycb"
+YCB = root() / "objects" / "ycb"
 
 
 def test_procedural_set_has_identity_and_mass():
