@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "assets": ("seededgrasp.assets.cli", "find, download and verify the gripper and object assets"),
     "grippers": ("seededgrasp.grippers.cli", "list grippers, show joints and a picture"),
     "objects": ("seededgrasp.objects.cli", "list object sets"),
+    "scenes": ("seededgrasp.scenes.cli", "make cluttered table scenes (drop, 4 RGB-D views + BEV, 2048-point cloud) and show one"),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }
 
