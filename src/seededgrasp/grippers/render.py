@@ -82,7 +82,19 @@ def render_open_closed(
             rows.append(np.concatenate(row, axis=1))
     finally:
         renderer.close()
-    return np.concatenate(rows, axis=0)
+    return _label(np.concatenate(rows, axis=0), gripper.name, width, height)
+
+
+def _label(image: np.ndarray, name: str, width: int, height: int) -> np.ndarray:
+    """Write 'open' / 'closed' (and the gripper name) in the corner of each cell."""
+    from PIL import Image, ImageDraw
+
+    pil = Image.fromarray(image)
+    draw = ImageDraw.Draw(pil)
+    for r in range(image.shape[0] // height):
+        for c, word in enumerate(("open", "closed")):
+            draw.text((c * width + 6, r * height + 4), f"{name}: {word}", fill=(20, 20, 30))
+    return np.asarray(pil)
 
 
 def save_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:
