@@ -25,6 +25,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "grippers": ("seededgrasp.grippers.cli", "list grippers, show joints and a picture"),
     "objects": ("seededgrasp.objects.cli", "list object sets"),
     "scenes": ("seededgrasp.scenes.cli", "make cluttered table scenes (drop, 4 RGB-D views + BEV, 2048-point cloud) and show one"),
+    "grasps": ("seededgrasp.grasps.cli", "mid-air grasps: synthesize, import/export MGG files"),
+    "dataset": ("seededgrasp.dataset.cli", "build a grasp dataset, print its stats (Table 1), verify it"),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }
 

@@ -1,0 +1,92 @@
+"""``seededgrasp dataset build|stats|verify``: make a dataset, print its Table 1, check it."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Annotated, Literal
+
+import tyro
+
+
+def build(
+    out: Path,
+    recipe: Literal["tiny", "default", "paper"] = "default",
+    workers: int = 1,
+    backend: Literal["local", "ray"] = "local",
+    ray_address: str | None = None,
+    seed: int | None = None,
+    train_scenes: int | None = None,
+    eval_scenes: int | None = None,
+    per_object: int | None = None,
+    grippers: tuple[str, ...] | None = None,
+    quiet: bool = False,
+) -> None:
+    """Build (or finish building) a dataset: scenes, mid-air grasps, in-scene grasps.
+
+    Args:
+        out: Dataset folder (rerunning the same command finishes an interrupted build).
+        recipe: Named recipe (sizes and settings; see docs/dataset.md).
+        workers: Worker processes (local) or CPUs of the local Ray instance.
+        backend: Where tasks run: a local process pool or Ray (optional extra).
+        ray_address: Address of a running Ray cluster (default: start a local instance).
+        seed: Override the recipe's root seed.
+        train_scenes: Override the number of train scenes.
+        eval_scenes: Override the number of eval scenes.
+        per_object: Override the mid-air candidates per (object, gripper).
+        grippers: Override the grippers.
+        quiet: No progress bars.
+    """
+    from seededgrasp.dataset.recipes import get_recipe
+    from seededgrasp.dataset.runner import build as run_build
+
+    chosen = get_recipe(recipe, seed=seed, train_scenes=train_scenes, eval_scenes=eval_scenes,
+                        per_object=per_object, grippers=grippers)
+    start = time.perf_counter()
+    report = run_build(chosen, out, workers=workers, backend=backend, address=ray_address,
+                       progress=not quiet)
+    print(report.summary())
+    print(f"wall time {time.perf_counter() - start:.1f} s; dataset in {out}")
+    if not report.complete:
+        sys.exit(1)
+
+
+def stats(dir: Annotated[Path, tyro.conf.Positional], json_: Annotated[
+        bool, tyro.conf.arg(name="json")] = False, quick: bool = False) -> None:
+    """Print the method's Table 1 for a dataset, and any corrupt or unfinished shards.
+
+    Args:
+        dir: Dataset folder.
+        json_: Print JSON instead of a table.
+        quick: Check metadata only (skip reading every array back against its checksum).
+    """
+    from seededgrasp.dataset.stats import dataset_stats, format_table
+
+    s = dataset_stats(dir, verify=not quick)
+    print(json.dumps(s, indent=2) if json_ else format_table(s))
+
+
+def verify(dir: Annotated[Path, tyro.conf.Positional]) -> None:
+    """Read every shard back and check it; exit 1 if any is corrupt, failed or unfinished.
+
+    Args:
+        dir: Dataset folder.
+    """
+    from seededgrasp.dataset.stats import dataset_stats
+
+    s = dataset_stats(dir, verify=True)
+    for c in s["corrupt"]:
+        print(f"CORRUPT {c['path']}: {c['reason']}")
+    for f in s["failed"]:
+        print(f"FAILED {f['kind']} {f['key']}: {f['error']}")
+    for u in s["unfinished"]:
+        print(f"UNFINISHED {u}")
+    bad = len(s["corrupt"]) + len(s["unfinished"]) + len(s["failed"])
+    print("ok: every shard checks out" if not bad else f"{bad} problems found")
+    if bad:
+        sys.exit(1)
+
+
+COMMANDS = {"build": build, "stats": stats, "verify": verify}

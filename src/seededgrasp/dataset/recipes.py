@@ -1,0 +1,134 @@
+"""Dataset recipes: typed, named, overridable settings of a whole build (``tiny``,
+``default``, ``paper``).
+
+A recipe says which grippers, objects and scene counts to use, the synthesis and transfer
+settings, and which task functions do the work (``"module:function"`` strings, so spawned
+and Ray workers import them by name).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
+
+GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
+
+
+@dataclass(frozen=True)
+class TaskFunctions:
+    """The function that runs each task kind, as ``"package.module:function"``."""
+
+    scene: str = "seededgrasp.dataset.tasks:scene_task"
+    """Makes one scene file (calls the scenes package's generator)."""
+    midair: str = "seededgrasp.grasps.synthesize:midair_task"
+    """Synthesizes and physics-filters the mid-air grasps of one (gripper, object)."""
+    inscene: str = "seededgrasp.grasps.transfer:inscene_task"
+    """Transfers the passing mid-air grasps into one (scene, gripper) and checks them."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            check(isinstance(value, str) and value.count(":") == 1 and all(value.split(":")),
+                  f"task function for {f.name!r} must look like 'package.module:function', "
+                  f"got {value!r}")
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """Everything a dataset build needs; saved as config.json in the dataset folder."""
+
+    name: str = "default"
+    seed: int = 0
+    """Root seed: every task's RNG is ``rng_for(seed, kind, key)``."""
+    grippers: tuple[str, ...] = GRIPPERS
+    train_objects: str = "ycb-train"
+    """Object set of the train scenes (and their mid-air grasps)."""
+    eval_objects: str = "ycb-eval"
+    """Object set of the eval scenes: unseen objects only (disjoint from train_objects)."""
+    train_scenes: int = 200
+    eval_scenes: int = 50
+    min_objects: int = 1
+    max_objects: int = 10
+    synthesis: SynthesisConfig = field(default_factory=SynthesisConfig)
+    transfer: TransferConfig = field(default_factory=TransferConfig)
+    tasks: TaskFunctions = field(default_factory=TaskFunctions)
+    chunk_rows: int = 4096
+    """Rows per compressed chunk inside a shard."""
+
+    def __post_init__(self) -> None:
+        check(bool(self.name), "recipe name must not be empty")
+        check(len(self.grippers) > 0, "a recipe needs at least one gripper")
+        check(len(set(self.grippers)) == len(self.grippers),
+              f"grippers are listed twice: {list(self.grippers)}")
+        check(self.train_scenes >= 0 and self.eval_scenes >= 0,
+              f"scene counts must be >= 0, got train={self.train_scenes} eval={self.eval_scenes}")
+        check(self.train_scenes + self.eval_scenes > 0, "a recipe needs at least one scene")
+        check(1 <= self.min_objects <= self.max_objects <= 10,
+              f"objects per scene must satisfy 1 <= min <= max <= 10, got "
+              f"{self.min_objects}..{self.max_objects}")
+        check(self.chunk_rows >= 1, f"chunk_rows must be >= 1, got {self.chunk_rows}")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["grippers"] = list(self.grippers)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Recipe:
+        d = dict(d)
+        try:
+            d["synthesis"] = SynthesisConfig(**d.get("synthesis", {}))
+            d["transfer"] = TransferConfig(**d.get("transfer", {}))
+            d["tasks"] = TaskFunctions(**d.get("tasks", {}))
+            d["grippers"] = tuple(d.get("grippers", GRIPPERS))
+            return cls(**d)
+        except TypeError as exc:
+            raise SeededGraspError(f"recipe has unknown or missing fields ({exc})") from None
+
+
+def tiny() -> Recipe:
+    """Minutes on 2 cores, no mesh files: procedural objects, a handful of scenes (tests, demo)."""
+    return Recipe(
+        name="tiny", train_objects="procedural-train", eval_objects="procedural-eval",
+        train_scenes=4, eval_scenes=2, min_objects=1, max_objects=4,
+        synthesis=SynthesisConfig(per_object=16),
+    )
+
+
+def default() -> Recipe:
+    """Fits one 2-core machine in a few hours: YCB objects, 200 train + 50 eval scenes.
+
+    Sized for >= 10,000 in-scene training grasps per gripper (see docs/dataset.md).
+    """
+    return Recipe(name="default", train_scenes=200, eval_scenes=50,
+                  synthesis=SynthesisConfig(per_object=150))
+
+
+def paper() -> Recipe:
+    """The method's scale: 610 scenes (504 train + 106 eval), about 2.5 M in-scene grasps."""
+    return Recipe(name="paper", train_scenes=504, eval_scenes=106,
+                  synthesis=SynthesisConfig(per_object=8000))
+
+
+RECIPES = {"tiny": tiny, "default": default, "paper": paper}
+
+
+def get_recipe(name: str, **overrides: Any) -> Recipe:
+    """A named recipe with some fields replaced (``None`` values are ignored)."""
+    if name not in RECIPES:
+        raise SeededGraspError(f"unknown recipe {name!r}; valid recipes: {', '.join(RECIPES)}")
+    recipe = RECIPES[name]()
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    per_object = overrides.pop("per_object", None)
+    if per_object is not None:
+        overrides["synthesis"] = dataclasses.replace(recipe.synthesis, per_object=per_object)
+    unknown = set(overrides) - {f.name for f in dataclasses.fields(Recipe)}
+    if unknown:
+        raise SeededGraspError(f"unknown recipe fields {sorted(unknown)}")
+    if "grippers" in overrides:
+        overrides["grippers"] = tuple(overrides["grippers"])
+    return dataclasses.replace(recipe, **overrides)

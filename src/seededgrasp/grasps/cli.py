@@ -1,0 +1,46 @@
+"""``seededgrasp grasps import-mgg|export-mgg``: MGG grasp files in and out of a dataset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+
+def import_mgg(files: Annotated[tuple[Path, ...], tyro.conf.Positional], out: Path) -> None:
+    """Store MGG grasp files (one per gripper and object) as a dataset's mid-air grasps.
+
+    Args:
+        files: MGG JSON files.
+        out: Dataset folder to write midair/<gripper>/<object>.zarr into.
+    """
+    from seededgrasp.grasps.mgg import import_mgg as run
+
+    shards = run(list(files), out)
+    for s in shards:
+        print(s)
+    print(f"imported {len(shards)} MGG files into {out}")
+
+
+def export_mgg(dir: Annotated[Path, tyro.conf.Positional], out: Path) -> None:
+    """Write a dataset's mid-air grasps as MGG JSON files (<gripper>-<object>.json).
+
+    Args:
+        dir: Dataset folder.
+        out: Folder for the JSON files.
+    """
+    from seededgrasp.dataset.store import find_shards, read_shard, shard_info
+    from seededgrasp.grasps.mgg import from_midair, mgg_name, write_mgg
+
+    n = 0
+    for path in find_shards(dir, "midair"):
+        info = shard_info(path)
+        gripper, object_id = info.key.split("/", 1)
+        write_mgg(out / f"{mgg_name(gripper)}-{object_id}.json",
+                  from_midair(read_shard(path), gripper, object_id))
+        n += 1
+    print(f"wrote {n} MGG files into {out}")
+
+
+COMMANDS = {"import-mgg": import_mgg, "export-mgg": export_mgg}

@@ -1,0 +1,66 @@
+"""Named settings of grasp synthesis, the 6-axis physics filter and the in-scene transfer.
+
+The defaults are the method's numbers (transfer thresholds) and MGG's test settings (six
+axis tests, 2 cm tolerance); every one can be overridden (recipes, CLI flags).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from seededgrasp.errors import check
+
+# The six axis tests in MGG's order (its AxesForces test pushes the object along -x, +x, -y,
+# +y, -z, +z of the object frame, one sixth of the test time each). Stored flags use it.
+AXES: tuple[str, ...] = ("-x", "+x", "-y", "+y", "-z", "+z")
+
+
+@dataclass(frozen=True)
+class SynthesisConfig:
+    """Mid-air grasp synthesis and the MGG-style physics filter, per (object, gripper)."""
+
+    per_object: int = 200
+    """Candidate grasps synthesized per object (all are stored, with their filter flags)."""
+    axis_test_duration: float = 1.0
+    """Seconds the object is pulled along each of the six axes."""
+    axis_acceleration: float = 9.81
+    """Acceleration (m/s^2) applied to the object along each test axis (gravity)."""
+    axis_tolerance: float = 0.02
+    """A test fails once the object moved more than this (m) relative to the hand (MGG: 2 cm)."""
+    contact_settle_time: float = 0.5
+    """Seconds allowed for the fingers to close before the tests start."""
+
+    def __post_init__(self) -> None:
+        check(self.per_object >= 1, f"per_object must be >= 1, got {self.per_object}")
+        check(self.axis_test_duration > 0,
+              f"axis_test_duration must be > 0 s, got {self.axis_test_duration}")
+        check(self.axis_acceleration > 0,
+              f"axis_acceleration must be > 0 m/s^2, got {self.axis_acceleration}")
+        check(self.axis_tolerance > 0, f"axis_tolerance must be > 0 m, got {self.axis_tolerance}")
+        check(self.contact_settle_time > 0,
+              f"contact_settle_time must be > 0 s, got {self.contact_settle_time}")
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """Which mid-air grasps survive the move into a cluttered scene (the method's filter)."""
+
+    approach_min_angle: float = 0.5
+    """The approach direction must point down at least this much (rad) below horizontal."""
+    table_clearance: float = 0.005
+    """Every gripper link stays at least this high (m) above the table (0.5 cm)."""
+    max_penetration: float = 0.010
+    """The gripper may penetrate an object by at most this much (m) (10 mm)."""
+    seeds_per_grasp: int = 8
+    """Ground-truth seeds: scene-cloud points on the target object nearest the palm centre."""
+
+    def __post_init__(self) -> None:
+        check(0.0 <= self.approach_min_angle <= math.pi / 2,
+              f"approach_min_angle must be in [0, pi/2] rad, got {self.approach_min_angle}")
+        check(self.table_clearance >= 0,
+              f"table_clearance must be >= 0 m, got {self.table_clearance}")
+        check(self.max_penetration >= 0,
+              f"max_penetration must be >= 0 m, got {self.max_penetration}")
+        check(self.seeds_per_grasp >= 1,
+              f"seeds_per_grasp must be >= 1, got {self.seeds_per_grasp}")
