@@ -1,0 +1,1 @@
+"""Training: config, data interface, synthetic data, augmentation, loss, loop, checkpoints."""

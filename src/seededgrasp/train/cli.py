@@ -1,0 +1,66 @@
+"""``seededgrasp train``: train the grasp generator (also under ``torchrun`` for DDP)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Literal
+
+from seededgrasp.train import distributed
+from seededgrasp.train.config import train_preset
+
+
+def main(
+    data: str,
+    out: Path,
+    config: Literal["cpu-small", "paper"] = "cpu-small",
+    steps: int | None = None,
+    resume: bool = False,
+    batch_size: int | None = None,
+    checkpoint_every: int | None = None,
+    val_every: int | None = None,
+    seed: int = 0,
+    progress: bool = True,
+) -> None:
+    """Train the flow-matching grasp generator.
+
+    Args:
+        data: `synthetic` (procedural boxes and cylinders) or a dataset folder.
+        out: run folder: checkpoint.pt, config.json, tb/ (TensorBoard), metrics.jsonl.
+        config: preset: `cpu-small` (2 CPU cores) or `paper` (the method's network).
+        steps: total optimiser steps to reach (default: the preset's).
+        resume: continue from OUT/checkpoint.pt exactly where it stopped.
+        batch_size: grasps per process and step (default: the preset's).
+        checkpoint_every: steps between checkpoints (also written on Ctrl-C and at the end).
+        val_every: steps between validations on the eval split, also run at the end (0: none).
+        seed: seed of every random draw (data, augmentation, noise, initial weights).
+        progress: show a progress bar.
+    """
+    from seededgrasp.train.loop import train
+
+    overrides = {k: v for k, v in dict(steps=steps, batch_size=batch_size,
+                                       checkpoint_every=checkpoint_every,
+                                       val_every=val_every).items() if v is not None}
+    cfg = train_preset(config, seed=seed, **overrides)
+    info = distributed.setup()
+    try:
+        result = train(cfg, data, out, resume=resume, progress=progress)
+    finally:
+        distributed.teardown(info)
+    if info.is_main:
+        last = f"{result.losses[-1]:.4f}" if result.losses else "n/a"
+        print(f"trained steps {result.start_step}..{result.end_step}, last loss {last}; "
+              f"checkpoint {Path(out) / 'checkpoint.pt'}")
+        if result.validation:
+            print(json.dumps(result.validation, indent=2))
+
+
+if __name__ == "__main__":
+    import tyro
+
+    from seededgrasp.errors import SeededGraspError
+
+    try:
+        tyro.cli(main)
+    except SeededGraspError as exc:
+        raise SystemExit(f"error: {exc}") from None

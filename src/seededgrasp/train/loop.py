@@ -1,0 +1,227 @@
+"""The training loop: uniform sampling, flow-matching steps, logs, checkpoints, resume, DDP.
+
+Every batch is a pure function of (seed, rank, step) (:func:`seededgrasp.rng.rng_for`), so a
+run resumed from a checkpoint draws exactly the batches an uninterrupted run would have,
+and with the restored optimiser state it follows the same loss curve.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.flow.path import interpolate, target_velocity
+from seededgrasp.geometry import pca_normals_curvature
+from seededgrasp.grasp.representation import GraspNormalizer
+from seededgrasp.grasp.spec import GripperSpec, gripper_spec
+from seededgrasp.io import save_config, write_text
+from seededgrasp.model.seededgrasp_net import SeededGraspNet, count_parameters
+from seededgrasp.rng import rng_for
+from seededgrasp.train import distributed
+from seededgrasp.train.batch import make_batch
+from seededgrasp.train.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from seededgrasp.train.config import TrainConfig, config_to_dict
+from seededgrasp.train.data import GraspSource, draw_sample, open_source
+from seededgrasp.train.loss import flow_loss
+from seededgrasp.train.validate import validate
+
+
+@dataclass
+class TrainResult:
+    """What one invocation did: the steps it ran and their total losses."""
+
+    out: Path
+    start_step: int
+    end_step: int
+    losses: list[float] = field(default_factory=list)
+    validation: dict = field(default_factory=dict)
+    net: SeededGraspNet | None = None  # the trained network (unwrapped from DDP)
+
+
+def gripper_inputs(specs: list[GripperSpec], n: int) -> tuple[torch.Tensor, ...]:
+    """(G, n, 3) clouds in the palm frame, their PCA normals and (G, n) curvature."""
+    xyz, nrm, cur = [], [], []
+    for spec in specs:
+        cloud = spec.cloud
+        if len(cloud) != n:
+            raise SeededGraspError(f"{spec.name} cloud has {len(cloud)} points, the model wants {n}")
+        normals, curvature = pca_normals_curvature(cloud, k=16)
+        xyz.append(cloud)
+        nrm.append(normals)
+        cur.append(curvature)
+    f = torch.float32
+    return (torch.as_tensor(np.stack(xyz), dtype=f), torch.as_tensor(np.stack(nrm), dtype=f),
+            torch.as_tensor(np.stack(cur), dtype=f))
+
+
+def build(cfg: TrainConfig) -> tuple[SeededGraspNet, dict[str, GripperSpec], GraspNormalizer]:
+    """A fresh network with its gripper clouds, the gripper specs and the normaliser."""
+    torch.manual_seed(cfg.seed)
+    specs = {g: gripper_spec(g, cfg.model.gripper_points) for g in cfg.model.grippers}
+    net = SeededGraspNet(cfg.model)
+    net.set_gripper_clouds(*gripper_inputs(list(specs.values()), cfg.model.gripper_points))
+    normalizer = GraspNormalizer.for_grippers(list(specs.values()), cfg.flow.trans_bound)
+    return net, specs, normalizer
+
+
+def lr_at(cfg: TrainConfig, step: int) -> float:
+    """Linear warm-up over ``warmup_steps``, then constant."""
+    if cfg.warmup_steps == 0:
+        return cfg.lr
+    return cfg.lr * min(1.0, (step + 1) / cfg.warmup_steps)
+
+
+def train_step(net, batch: dict[str, torch.Tensor], cfg: TrainConfig, num_grippers: int):
+    """Loss terms of one batch on the straight path x0 -> x1 (gradients not yet applied)."""
+    xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B, 22)
+    v = net(xt, batch["t"], batch["mask"], batch["gripper_id"], batch["scene_xyz"],
+            batch["scene_normals"], batch["scene_curvature"], batch["seed_index"], batch["drop"],
+            batch.get("scene_knn"))
+    return flow_loss(v, target_velocity(batch["x0"], batch["x1"]), batch["mask"],
+                     batch["gripper_id"], cfg.flow, num_grippers)
+
+
+class _Logger:
+    """TensorBoard scalars + a JSON-lines copy (rank 0 only)."""
+
+    def __init__(self, out: Path, enabled: bool) -> None:
+        self.writer = None
+        self.lines = out / "metrics.jsonl"
+        if enabled:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer = SummaryWriter(str(out / "tb"))
+
+    def log(self, step: int, scalars: dict[str, float]) -> None:
+        if self.writer is None:
+            return
+        for k, v in scalars.items():
+            self.writer.add_scalar(k, v, step)
+        with open(self.lines, "a") as f:
+            f.write(json.dumps({"step": step, **scalars}) + "\n")
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
+def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bool = False,
+          progress: bool = True, eval_data: str | GraspSource | None = None) -> TrainResult:
+    """Train to ``cfg.steps`` steps in ``out`` (checkpoint ``out/checkpoint.pt``)."""
+    out = Path(out)
+    info = distributed.setup()
+    ckpt_path = out / CHECKPOINT_NAME
+    if ckpt_path.exists() and not resume:
+        raise SeededGraspError(f"{ckpt_path} exists; pass --resume to continue or pick a new --out")
+    net, specs, normalizer = build(cfg)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    start = 0
+    if resume and ckpt_path.exists():
+        ckpt = load_checkpoint(ckpt_path)
+        saved = ckpt["config"]
+        if saved["model"] != config_to_dict(cfg)["model"]:
+            raise SeededGraspError(f"{ckpt_path} was trained with another model config; use a new --out")
+        net.load_state_dict(ckpt["model"])
+        opt.load_state_dict(ckpt["optimizer"])
+        normalizer = GraspNormalizer.from_state_dict(ckpt["normalizer"])
+        torch.set_rng_state(ckpt["rng"]["torch"])
+        start = int(ckpt["step"])
+    net.to(info.device)
+    model = net
+    if info.enabled:
+        model = torch.nn.parallel.DistributedDataParallel(
+            net, device_ids=[info.local_rank] if info.device.type == "cuda" else None)
+    source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
+    data_name = data if isinstance(data, str) else type(data).__name__
+    if info.is_main:
+        out.mkdir(parents=True, exist_ok=True)
+        save_config(cfg, out)
+        write_text(out / "model.txt", f"parameters: {count_parameters(net)}\n{net}\n")
+    logger = _Logger(out, info.is_main)
+    result = TrainResult(out, start, start, net=net)
+    G = len(cfg.model.grippers)
+
+    def checkpoint(step: int) -> None:
+        if info.is_main:
+            save_checkpoint(ckpt_path, net, opt, cfg, normalizer, specs, step, data_name)
+
+    def run_validation(step: int) -> None:
+        if not info.is_main:
+            return
+        src = eval_data if eval_data is not None else (
+            open_source(data, "eval", cfg.seed) if isinstance(data, str) else None)
+        if isinstance(src, str):
+            src = open_source(src, "eval", cfg.seed)
+        if src is None:
+            return
+        res = validate(net, src, specs, normalizer, cfg)
+        result.validation = res
+        logger.log(step, {f"val/{k}/{g}": v for g, r in res.items() for k, v in r.items()})
+
+    bar = None
+    if info.is_main and progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.steps, initial=start, desc="train", unit="step", dynamic_ncols=True)
+    step = start
+    tick = time.perf_counter()
+    try:
+        model.train()
+        while step < cfg.steps:
+            rng = rng_for("train-batch", cfg.seed, info.rank, step)
+            samples = [draw_sample(source, rng) for _ in range(cfg.batch_size)]
+            batch = make_batch(samples, specs, cfg.model.grippers, normalizer, cfg.flow,
+                               cfg.augment, rng, knn=cfg.model.knn)
+            batch = {k: v.to(info.device) for k, v in batch.items()}
+            lr = lr_at(cfg, step)
+            for group in opt.param_groups:
+                group["lr"] = lr
+            terms = train_step(model, batch, cfg, G)
+            opt.zero_grad(set_to_none=True)
+            terms["total"].backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.grad_clip)
+            opt.step()
+            step += 1
+            loss = terms["total"].item()
+            if not np.isfinite(loss):
+                raise SeededGraspError(f"the loss became {loss} at step {step}; lower --lr")
+            result.losses.append(loss)
+            result.end_step = step
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(loss=f"{loss:.4f}")
+            if step % cfg.log_every == 0 or step == cfg.steps:
+                now = time.perf_counter()
+                n = min(cfg.log_every, step - start)
+                scalars = {f"loss/{k}": terms[k].item() for k in ("total", "trans", "rot", "joints")}
+                for g, name in enumerate(cfg.model.grippers):
+                    value = terms["per_gripper"][g].item()
+                    if np.isfinite(value):
+                        scalars[f"loss_gripper/{name}"] = value
+                scalars["lr"] = lr
+                scalars["samples_per_s"] = n * cfg.batch_size * info.world_size / max(now - tick, 1e-9)
+                logger.log(step, scalars)
+                tick = now
+            if step % cfg.checkpoint_every == 0:
+                checkpoint(step)
+            if cfg.val_every and step % cfg.val_every == 0:
+                run_validation(step)
+    except KeyboardInterrupt:
+        checkpoint(step)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        logger.close()
+    if step % cfg.checkpoint_every != 0 or step == start:
+        checkpoint(step)
+    if cfg.val_every and step % cfg.val_every != 0:
+        run_validation(step)  # always validate the final weights (unless validation is off)
+    distributed.barrier(info)
+    return result

@@ -1,0 +1,183 @@
+"""Token shapes, the EdgeConv rewrite, ablations, presets and the guided sampler."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.grasp import GRIPPER_NAMES, GraspNormalizer, gripper_spec
+from seededgrasp.model import (
+    FlowConfig,
+    GraspSampler,
+    ModelConfig,
+    SeededGraspNet,
+    count_parameters,
+    model_preset,
+)
+from seededgrasp.model.encoder import EdgeConv, knn_indices
+
+TINY = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
+                   hidden=16, depth=2, heads=2, time_freq_dim=16)
+
+
+def make_net(cfg=TINY, seed=0):
+    torch.manual_seed(seed)
+    net = SeededGraspNet(cfg)
+    g = torch.Generator().manual_seed(seed)
+    xyz = torch.rand(len(cfg.grippers), cfg.gripper_points, 3, generator=g) * 0.1
+    nrm = torch.nn.functional.normalize(torch.randn(len(cfg.grippers), cfg.gripper_points, 3, generator=g), dim=-1)
+    net.set_gripper_clouds(xyz, nrm, torch.rand(len(cfg.grippers), cfg.gripper_points, generator=g) / 3)
+    for head in net.heads:  # heads start at zero; give them weights so outputs depend on inputs
+        torch.nn.init.normal_(head.weight, std=0.5)
+    for block in net.blocks:
+        torch.nn.init.normal_(block.adaLN_modulation[-1].weight, std=0.1)
+    return net
+
+
+def scene(B, N=256, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    xyz = torch.rand(B, N, 3, generator=g) * 0.3
+    nrm = torch.nn.functional.normalize(torch.randn(B, N, 3, generator=g), dim=-1)
+    return xyz, nrm, torch.rand(B, N, generator=g) / 3, torch.randint(0, N, (B,), generator=g)
+
+
+def test_token_shapes():
+    net = make_net()
+    B, D, H = 4, TINY.point_dim, TINY.hidden
+    f_r = net.robot_tokens()
+    assert f_r.shape == (3, 3, D)  # [max, mean, query] per gripper
+    xyz, nrm, cur, seed = scene(B)
+    f_c = net.scene_tokens(xyz, nrm, cur, seed)
+    assert f_c.shape == (B, 18, D)  # [max, mean, 16 nearest the seed]
+    mem = net.memory(f_r[[0, 1, 2, 0]], f_c)
+    assert mem.shape == (B, 21, H)
+    v = net.velocity(torch.randn(B, 22), torch.rand(B), torch.ones(B, 16), mem)
+    assert v.shape == (B, 22)
+    gid = torch.tensor([0, 1, 2, 0])
+    v2 = net(torch.randn(B, 22), torch.rand(B), torch.ones(B, 16), gid, xyz, nrm, cur, seed,
+             drop=torch.tensor([True, False, True, False]))
+    assert v2.shape == (B, 22) and torch.isfinite(v2).all()
+
+
+def test_scene_tokens_are_max_mean_and_the_points_nearest_the_seed():
+    net = make_net()
+    xyz, nrm, cur, seed = scene(2)
+    seen = {}
+    net.scene_encoder.register_forward_hook(lambda m, i, o: seen.setdefault("h", o))
+    f_c = net.scene_tokens(xyz, nrm, cur, seed)
+    h = seen["h"]  # (B, N, D) per-point features
+    torch.testing.assert_close(f_c[:, 0], h.amax(dim=1))
+    torch.testing.assert_close(f_c[:, 1], h.mean(dim=1))
+    for b in range(2):
+        d = (xyz[b] - xyz[b, seed[b]]).norm(dim=-1)
+        near = d.argsort()[:16]
+        assert near[0] == seed[b]  # the seed itself comes first
+        torch.testing.assert_close(f_c[b, 2:], h[b, near])
+
+
+def test_ablation_token_counts_and_invalid_combination():
+    no_query = make_net(dataclasses.replace(TINY, use_gripper_query=False))
+    assert no_query.robot_tokens().shape == (3, 2, TINY.point_dim)
+    no_cloud = make_net(dataclasses.replace(TINY, use_gripper_cloud=False))
+    assert no_cloud.robot_tokens().shape == (3, 1, TINY.point_dim)
+    assert not hasattr(no_cloud, "robot_encoder")
+    xyz, nrm, cur, seed = scene(2)
+    mem = no_cloud.memory(no_cloud.robot_tokens()[[0, 1]], no_cloud.scene_tokens(xyz, nrm, cur, seed))
+    assert mem.shape == (2, 19, TINY.hidden)
+    with pytest.raises(SeededGraspError, match="both are off"):
+        dataclasses.replace(TINY, use_gripper_query=False, use_gripper_cloud=False)
+
+
+def test_config_validation():
+    with pytest.raises(SeededGraspError, match="divisible"):
+        dataclasses.replace(TINY, hidden=15)
+    with pytest.raises(SeededGraspError, match="whole steps"):
+        FlowConfig(step=0.3)
+    with pytest.raises(SeededGraspError, match="valid"):
+        model_preset("huge")
+
+
+def test_edgeconv_equals_the_dgcnn_formula():
+    """sigma(A x_i + max_j B x_j) == max_j sigma(W [x_i, x_j - x_i]) before the LayerNorm."""
+    torch.manual_seed(0)
+    conv = EdgeConv(5, 7)
+    x = torch.randn(2, 40, 5, dtype=torch.float64)
+    conv = conv.double()
+    idx = knn_indices(torch.randn(2, 40, 3, dtype=torch.float64), 6)
+    W1 = conv.center.weight + conv.neighbour.weight  # acts on x_i
+    W2 = conv.neighbour.weight  # acts on x_j - x_i
+    nbr = torch.stack([x[b][idx[b]] for b in range(2)])  # (B, N, k, C)
+    edge = x[:, :, None] @ W1.T + (nbr - x[:, :, None]) @ W2.T + conv.center.bias
+    naive = torch.nn.functional.leaky_relu(edge, 0.2).amax(dim=2)
+    from seededgrasp.model.encoder import gather_max
+
+    fast = torch.nn.functional.leaky_relu(conv.center(x) + gather_max(conv.neighbour(x), idx), 0.2)
+    torch.testing.assert_close(fast, naive)
+
+
+def test_gather_max_gradient_matches_amax():
+    x = torch.randn(2, 30, 4, dtype=torch.float64, requires_grad=True)
+    idx = knn_indices(torch.randn(2, 30, 3, dtype=torch.float64), 5)
+    from seededgrasp.model.encoder import gather_max
+
+    w = torch.randn(2, 30, 4, dtype=torch.float64)
+    (gather_max(x, idx) * w).sum().backward()
+    g_fast = x.grad.clone()
+    x.grad = None
+    nbr = torch.stack([x[b][idx[b]] for b in range(2)])
+    (nbr.amax(dim=2) * w).sum().backward()
+    torch.testing.assert_close(g_fast, x.grad)
+
+
+def test_presets_and_parameter_counts():
+    paper, small = model_preset("paper"), model_preset("cpu-small")
+    assert (paper.point_dim, paper.knn, paper.scene_points, paper.gripper_points) == (512, 16, 2048, 1024)
+    assert (small.knn, small.scene_points, small.gripper_points, small.seed_tokens) == (16, 2048, 1024, 16)
+    assert count_parameters(SeededGraspNet(small)) < count_parameters(SeededGraspNet(paper))
+
+
+def _sampler(net, guidance=1.1, noise=0.1):
+    specs = {g: gripper_spec(g, TINY.gripper_points) for g in GRIPPER_NAMES}
+    norm = GraspNormalizer.for_grippers(list(specs.values()))
+    return GraspSampler(net, norm, FlowConfig(guidance=guidance, x0_noise=noise), specs)
+
+
+def test_sampler_shapes_steps_and_limits():
+    net = make_net()
+    sampler = _sampler(net)
+    xyz, nrm, cur, seed = scene(1)
+    calls = []
+    orig = net.velocity
+    net.velocity = lambda *a, **k: (calls.append(a[0].shape[0]), orig(*a, **k))[1]
+    out = sampler.sample(xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), int(seed[0]), "allegro", k=6)
+    assert sampler.steps_taken == 5 and calls == [12] * 5  # 5 steps, cond + uncond in one batch
+    assert out.palm_position.shape == (6, 3) and out.hand_rotation.shape == (6, 3, 3)
+    assert out.joints.shape == (6, 16)
+    lim = sampler.specs["allegro"].joint_limits
+    assert (out.joints >= lim[:, 0]).all() and (out.joints <= lim[:, 1]).all()
+    np.testing.assert_allclose(np.einsum("kji,kjl->kil", out.hand_rotation, out.hand_rotation),
+                               np.tile(np.eye(3), (6, 1, 1)), atol=1e-9)
+    assert np.ptp(out.palm_position, axis=0).max() > 0  # K samples differ (noisy start)
+    with pytest.raises(SeededGraspError, match="knows grippers"):
+        sampler.sample(xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), 0, "shadow_hand", k=1)
+
+
+def test_guidance_one_sampler_follows_the_conditional_field():
+    net = make_net()
+    xyz, nrm, cur, seed = scene(1)
+    args = (xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), int(seed[0]), "franka_panda")
+    s1 = _sampler(net, guidance=1.0).sample(*args, k=3, seed=5)
+    # the same with the unconditional branch replaced by garbage: w = 1 must ignore it
+    orig = net.velocity
+
+    def velocity(x, t, mask, memory, drop=None):
+        v = orig(x, t, mask, memory, drop)
+        return v if drop is None else torch.where(drop[:, None], v + 100.0, v)
+
+    net.velocity = velocity
+    s2 = _sampler(net, guidance=1.0).sample(*args, k=3, seed=5)
+    np.testing.assert_allclose(s1.palm_position, s2.palm_position)
+    s3 = _sampler(net, guidance=1.1).sample(*args, k=3, seed=5)
+    assert np.abs(s3.palm_position - s1.palm_position).max() > 1e-3  # w = 1.1 does use it

@@ -1,0 +1,130 @@
+"""Overfitting one batch, checkpoints, exact resume, Ctrl-C, validation and the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from train_tiny_setup import TINY_DATA, tiny_config
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.model.config import FlowConfig
+from seededgrasp.rng import rng_for
+from seededgrasp.train.batch import make_batch
+from seededgrasp.train.checkpoint import build_net, load_checkpoint, load_sampler, save_checkpoint
+from seededgrasp.train.data import draw_sample
+from seededgrasp.train.loop import build, train, train_step
+from seededgrasp.train.synthetic import SyntheticSource
+from seededgrasp.train.validate import validate
+
+
+def test_model_overfits_one_batch(tiny_source):
+    cfg = tiny_config()
+    net, specs, norm = build(cfg)
+    rng = np.random.default_rng(0)
+    samples = [draw_sample(tiny_source, rng) for _ in range(8)]
+    batch = make_batch(samples, specs, cfg.model.grippers, norm, cfg.flow, None, rng, cond_drop=False, knn=16)
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    losses = []
+    for _ in range(150):
+        loss = train_step(net, batch, cfg, 3)["total"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] < losses[0] / 10, (losses[0], losses[-1])
+
+
+def _weights(net):
+    return {k: v.clone() for k, v in net.state_dict().items()}
+
+
+def test_checkpoint_round_trip_gives_the_same_outputs(tmp_path, tiny_source):
+    cfg = tiny_config()
+    net, specs, norm = build(cfg)
+    torch.nn.init.normal_(net.heads[0].weight)  # non-trivial outputs
+    path = save_checkpoint(tmp_path / "c.pt", net, None, cfg, norm, specs, step=7, data="x")
+    ckpt = load_checkpoint(path)
+    assert ckpt["step"] == 7 and ckpt["normalizer"]["trans_bound"] == cfg.flow.trans_bound
+    net2 = build_net(ckpt)
+    rng = np.random.default_rng(1)
+    batch = make_batch([draw_sample(tiny_source, rng) for _ in range(3)], specs, cfg.model.grippers,
+                       norm, cfg.flow, None, rng)
+    net.eval()
+    torch.testing.assert_close(train_step(net2, batch, cfg, 3)["total"], train_step(net, batch, cfg, 3)["total"])
+    s = draw_sample(tiny_source, rng)
+    a = load_sampler(path).sample(s.scene_points, s.scene_normals, s.scene_curvature, s.seed_index, s.gripper, k=4)
+    from seededgrasp.model.sampler import GraspSampler
+
+    b = GraspSampler(net, norm, cfg.flow, specs).sample(s.scene_points, s.scene_normals, s.scene_curvature,
+                                                        s.seed_index, s.gripper, k=4)
+    np.testing.assert_allclose(a.palm_position, b.palm_position, atol=1e-6)
+    np.testing.assert_allclose(a.joints, b.joints, atol=1e-6)
+
+
+def test_bad_checkpoints_are_reported(tmp_path):
+    with pytest.raises(SeededGraspError, match="no checkpoint"):
+        load_checkpoint(tmp_path)
+    (tmp_path / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(SeededGraspError, match="not a readable"):
+        load_checkpoint(tmp_path)
+
+
+def test_resume_continues_the_same_curve(tmp_path, tiny_source):
+    full = train(tiny_config(steps=6, checkpoint_every=3), tiny_source, tmp_path / "a", progress=False)
+    part = train(tiny_config(steps=3, checkpoint_every=3), tiny_source, tmp_path / "b", progress=False)
+    with pytest.raises(SeededGraspError, match="--resume"):
+        train(tiny_config(steps=6), tiny_source, tmp_path / "b", progress=False)
+    rest = train(tiny_config(steps=6, checkpoint_every=3), tiny_source, tmp_path / "b", resume=True,
+                 progress=False)
+    assert rest.start_step == 3 and rest.end_step == 6
+    assert part.losses + rest.losses == full.losses  # bit-identical curve
+    wa = load_checkpoint(tmp_path / "a")["model"]
+    wb = load_checkpoint(tmp_path / "b")["model"]
+    for k in wa:
+        torch.testing.assert_close(wa[k], wb[k], rtol=0, atol=0)
+    assert (tmp_path / "a" / "config.json").is_file()
+    assert any((tmp_path / "a" / "tb").iterdir())
+    lines = [json.loads(x) for x in (tmp_path / "a" / "metrics.jsonl").read_text().splitlines()]
+    assert {"loss/total", "loss/trans", "loss/rot", "loss/joints", "lr", "samples_per_s"} <= set(lines[0])
+
+
+class _Interrupting(SyntheticSource):
+    """Raises KeyboardInterrupt on the n-th draw (as Ctrl-C would mid-run)."""
+
+    def __init__(self, after: int) -> None:
+        super().__init__("train", 0, TINY_DATA)
+        self.left = after
+
+    def grippers(self):
+        self.left -= 1
+        if self.left < 0:
+            raise KeyboardInterrupt
+        return super().grippers()
+
+
+def test_ctrl_c_writes_a_checkpoint(tmp_path):
+    cfg = tiny_config(steps=100, checkpoint_every=50, batch_size=2)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, _Interrupting(after=2 * 3 + 1), tmp_path, progress=False)  # dies in step 4
+    assert load_checkpoint(tmp_path)["step"] == 3
+
+
+def test_validation_reports_errors_per_gripper(tiny_eval_source):
+    cfg = tiny_config()
+    net, specs, norm = build(cfg)
+    res = validate(net, tiny_eval_source, specs, norm, cfg)
+    assert set(res) == {"franka_panda", "robotiq_3finger", "allegro"}
+    for r in res.values():
+        assert np.isfinite([r["loss"], r["trans_err"], r["joint_err"]]).all()
+        assert r["trans_err"] > 0 and r["joint_err"] >= 0
+    # an untrained net (zero velocity) leaves the samples near the canonical start: the palm
+    # error is at least the gap between the start and the nearest ground-truth palm
+    assert res["allegro"]["trans_err"] > 0.005
+
+
+def test_batches_depend_only_on_seed_rank_and_step(tiny_source):
+    a = draw_sample(tiny_source, rng_for("train-batch", 0, 0, 5))
+    b = draw_sample(tiny_source, rng_for("train-batch", 0, 0, 5))
+    np.testing.assert_array_equal(a.palm_position, b.palm_position)
+    assert FlowConfig().guidance == 1.1 and FlowConfig().step == 0.2
