@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "scenes": ("seededgrasp.scenes.cli", "make cluttered table scenes (drop, 4 RGB-D views + BEV, 2048-point cloud) and show one"),
     "grasps": ("seededgrasp.grasps.cli", "mid-air grasps: synthesize, import/export MGG files"),
     "dataset": ("seededgrasp.dataset.cli", "build a grasp dataset, print its stats (Table 1), verify it"),
+    "seed": ("seededgrasp.seeders.cli", "seed points from an instruction: list the seeders, run one on a scene (pixel, point, label, oracle, VLMs)"),
     "train": ("seededgrasp.train.cli", "train the flow-matching grasp generator (DDP under torchrun)"),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }

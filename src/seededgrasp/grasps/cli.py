@@ -1,4 +1,4 @@
-"""``seededgrasp grasps import-mgg|export-mgg``: MGG grasp files in and out of a dataset."""
+"""``seededgrasp grasps synthesize|import-mgg|export-mgg``: mid-air grasps and MGG files."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ from pathlib import Path
 from typing import Annotated
 
 import tyro
+
+from seededgrasp.grasps.synthesize import synthesize_command
 
 
 def import_mgg(files: Annotated[tuple[Path, ...], tyro.conf.Positional], out: Path) -> None:
@@ -43,4 +45,8 @@ def export_mgg(dir: Annotated[Path, tyro.conf.Positional], out: Path) -> None:
     print(f"wrote {n} MGG files into {out}")
 
 
-COMMANDS = {"import-mgg": import_mgg, "export-mgg": export_mgg}
+COMMANDS = {
+    "synthesize": synthesize_command,
+    "import-mgg": import_mgg,
+    "export-mgg": export_mgg,
+}

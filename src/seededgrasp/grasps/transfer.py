@@ -1,0 +1,241 @@
+"""Mid-air grasps into a cluttered scene: transform, the method's three checks, seeds.
+
+For each scene object, its passing mid-air grasps (hand pose in the object frame, closed
+joints) are moved into the world (scene pose of the object @ grasp pose) and kept only if
+(a) the approach points down into the table at least ``approach_min_angle`` below
+horizontal, (b) every gripper surface point is at least ``table_clearance`` above the
+table, (c) no gripper surface point is deeper than ``max_penetration`` inside any scene
+object (convex pieces, :mod:`seededgrasp.grasps.convex`). The checks run batched, cheapest
+first. Ground-truth seeds: the ``seeds_per_grasp`` cloud points on the target object
+nearest the palm centre.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from seededgrasp.errors import check
+from seededgrasp.grasps.candidates import mat_to_quat, quat_to_mat
+from seededgrasp.grasps.config import TransferConfig
+from seededgrasp.grasps.convex import convex_set, hull_planes
+
+CHECK_POINTS = 1024
+"""Gripper surface points per grasp for the table and penetration checks."""
+POINT_SEED = 0
+"""Seed of those points (fixed, so a re-check uses the same points)."""
+
+
+def _quats_to_mats(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def _pose_mats(pose7: np.ndarray) -> np.ndarray:
+    """(B, 7) x y z qw qx qy qz -> (B, 4, 4)."""
+    T = np.zeros((len(pose7), 4, 4))
+    T[:, :3, :3] = _quats_to_mats(pose7[:, 3:7])
+    T[:, :3, 3] = pose7[:, :3]
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def approach_angles(R_world: np.ndarray, approach_axis: np.ndarray,
+                    table_normal: np.ndarray) -> np.ndarray:
+    """Angle (rad) of each hand's approach below the table plane (> 0: pointing down)."""
+    a = R_world @ approach_axis  # (B, 3)
+    down = -(a @ table_normal)
+    level = np.linalg.norm(a + down[..., None] * table_normal, axis=-1)
+    return np.arctan2(down, level)
+
+
+class SceneGeometry:
+    """Scene objects as convex sets with their world poses, and the table plane."""
+
+    def __init__(self, specs, poses: np.ndarray, table_plane=(0.0, 0.0, 1.0, 0.0)) -> None:
+        self.convex = [convex_set(s) for s in specs]
+        self.poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+        check(len(self.convex) == len(self.poses), "one pose per scene object is needed")
+        plane = np.asarray(table_plane, dtype=np.float64)
+        norm = np.linalg.norm(plane[:3])
+        self.normal, self.offset = plane[:3] / norm, plane[3] / norm
+
+    def heights(self, pts: np.ndarray) -> np.ndarray:
+        return pts @ self.normal + self.offset
+
+    def penetration(self, pts: np.ndarray) -> np.ndarray:
+        """Deepest penetration into any object of world points (B, n, 3) -> (B,)."""
+        B, n, _ = pts.shape
+        flat = pts.reshape(-1, 3)
+        out = np.zeros(len(flat))
+        for cs, T in zip(self.convex, self.poses, strict=True):
+            local = (flat - T[:3, 3]) @ T[:3, :3]
+            out = np.maximum(out, cs.depth(local))
+        return out.reshape(B, n).max(axis=1)
+
+
+def transfer_grasps(gripper, geometry: SceneGeometry, points: np.ndarray, labels: np.ndarray,
+                    midair_by_index: dict[int, dict[str, np.ndarray]],
+                    cfg: TransferConfig | None = None, n_points: int = CHECK_POINTS,
+                    point_seed: int = POINT_SEED) -> dict[str, np.ndarray]:
+    """The in-scene arrays from plain inputs: ``midair_by_index[k]`` are the mid-air arrays
+    of scene object ``k`` (only rows with ``passed`` are used)."""
+    cfg = cfg or TransferConfig()
+    g = gripper
+    S = cfg.seeds_per_grasp
+    out: dict[str, list[np.ndarray]] = {k: [] for k in (
+        "object_index", "palm_pos", "quat", "joints", "approach_angle", "min_link_height",
+        "max_penetration", "seeds", "midair_index")}
+    for k in sorted(midair_by_index):
+        arrays = midair_by_index[k]
+        on_obj = np.flatnonzero(np.asarray(labels) == k)
+        rows = np.flatnonzero(np.asarray(arrays["passed"], bool))
+        if len(rows) == 0 or len(on_obj) == 0:
+            continue
+        T = geometry.poses[k] @ _pose_mats(np.asarray(arrays["pose"], np.float64)[rows])
+        joints = np.asarray(arrays["joints"], np.float64)[rows]
+        R = T[:, :3, :3]
+        angle = approach_angles(R, g.approach_axis, geometry.normal)
+        keep = angle >= cfg.approach_min_angle
+        rows, T, R, joints, angle = rows[keep], T[keep], R[keep], joints[keep], angle[keep]
+        if len(rows) == 0:
+            continue
+        local = g.surface_points(joints, n_points, point_seed)  # (B, n, 3)
+        pts = np.einsum("bij,bnj->bni", R, local) + T[:, None, :3, 3]
+        height = geometry.heights(pts).min(axis=1)
+        keep = height >= cfg.table_clearance
+        rows, T, R, joints, angle, height, pts = (a[keep] for a in (rows, T, R, joints, angle,
+                                                                    height, pts))
+        if len(rows) == 0:
+            continue
+        pen = geometry.penetration(pts)
+        keep = pen <= cfg.max_penetration
+        rows, T, R, joints, angle, height, pen = (a[keep] for a in (rows, T, R, joints, angle,
+                                                                    height, pen))
+        if len(rows) == 0:
+            continue
+        palm = np.einsum("bij,j->bi", R, g.palm_point) + T[:, :3, 3]
+        obj_pts = np.asarray(points, np.float64)[on_obj]
+        d2 = ((palm[:, None, :] - obj_pts[None]) ** 2).sum(-1)  # (B, M)
+        order = np.argsort(d2, axis=1, kind="stable")[:, :S]
+        if order.shape[1] < S:  # fewer object points than seeds: repeat the nearest ones
+            order = order[:, np.arange(S) % order.shape[1]]
+        out["object_index"].append(np.full(len(rows), k, np.int16))
+        out["palm_pos"].append(palm)
+        out["quat"].append(np.stack([mat_to_quat(r) for r in R]))
+        out["joints"].append(joints)
+        out["approach_angle"].append(angle.astype(np.float32))
+        out["min_link_height"].append(height.astype(np.float32))
+        out["max_penetration"].append(pen.astype(np.float32))
+        out["seeds"].append(on_obj[order].astype(np.int32))
+        out["midair_index"].append(rows.astype(np.int32))
+    J = g.num_joints
+    empty = {"object_index": (0,), "palm_pos": (0, 3), "quat": (0, 4), "joints": (0, J),
+             "approach_angle": (0,), "min_link_height": (0,), "max_penetration": (0,),
+             "seeds": (0, S), "midair_index": (0,)}
+    dtypes = {"object_index": np.int16, "seeds": np.int32, "midair_index": np.int32,
+              "approach_angle": np.float32, "min_link_height": np.float32,
+              "max_penetration": np.float32}
+    return {k: (np.concatenate(v) if v else np.zeros(empty[k])).astype(dtypes.get(k, np.float64))
+            for k, v in out.items()}
+
+
+def transfer_scene(scene, gripper_name: str, midair_by_object: dict[str, dict[str, np.ndarray]],
+                   cfg: TransferConfig | None = None, objects=None,
+                   n_points: int = CHECK_POINTS) -> dict[str, np.ndarray]:
+    """In-scene grasps of one scene (``seededgrasp.scenes.Scene``) and gripper.
+
+    ``midair_by_object`` maps object ids to their mid-air arrays; objects without an entry
+    get no grasps. ``objects`` is the scene's object set (default: the one it records).
+    """
+    from seededgrasp.grippers import load
+
+    g = load(gripper_name)
+    objects = objects if objects is not None else scene.object_set()
+    specs = [objects.get(o.id) for o in scene.objects]
+    geom = SceneGeometry(specs, np.stack([o.pose for o in scene.objects]), scene.table_plane)
+    by_index = {o.label: midair_by_object[o.id] for o in scene.objects
+                if o.id in midair_by_object}
+    return transfer_grasps(g, geom, scene.points, scene.labels, by_index, cfg, n_points)
+
+
+@dataclass(frozen=True)
+class GraspCheck:
+    """The three values of one in-scene grasp and whether each passes."""
+
+    approach_angle: float
+    min_link_height: float
+    max_penetration: float
+    cfg: TransferConfig
+
+    @property
+    def approach_ok(self) -> bool:
+        return self.approach_angle >= self.cfg.approach_min_angle
+
+    @property
+    def clearance_ok(self) -> bool:
+        return self.min_link_height >= self.cfg.table_clearance
+
+    @property
+    def penetration_ok(self) -> bool:
+        return self.max_penetration <= self.cfg.max_penetration
+
+    @property
+    def ok(self) -> bool:
+        return self.approach_ok and self.clearance_ok and self.penetration_ok
+
+
+def check_grasp(gripper, palm_pos, quat, joints, specs, poses,
+                table_plane=(0.0, 0.0, 1.0, 0.0), cfg: TransferConfig | None = None,
+                n_points: int = CHECK_POINTS, point_seed: int = POINT_SEED) -> GraspCheck:
+    """Re-check one stored in-scene grasp from scratch (no shared fast path).
+
+    The hand frame is rebuilt from the palm position and quaternion; penetration is tested
+    point by point against every plane of every collision piece's hull (curved primitives
+    by their tessellation, which lies inside the true surface), without pruning.
+    """
+    from seededgrasp.grippers import load
+
+    cfg = cfg or TransferConfig()
+    g = load(gripper) if isinstance(gripper, str) else gripper
+    R = quat_to_mat(np.asarray(quat, np.float64))
+    origin = np.asarray(palm_pos, np.float64) - R @ g.palm_point
+    pts = g.surface_points(np.asarray(joints, np.float64), n_points, point_seed) @ R.T + origin
+    plane = np.asarray(table_plane, np.float64)
+    n, d = plane[:3] / np.linalg.norm(plane[:3]), plane[3] / np.linalg.norm(plane[:3])
+    approach = R @ g.approach_axis
+    down = -float(approach @ n)
+    angle = float(np.arctan2(down, np.linalg.norm(approach + down * n)))
+    height = float((pts @ n + d).min())
+    deepest = 0.0
+    for spec, T in zip(specs, np.asarray(poses, np.float64).reshape(-1, 4, 4), strict=True):
+        local = (pts - T[:3, 3]) @ T[:3, :3]
+        for part in spec.collision:
+            planes = hull_planes(part.to_trimesh().vertices)
+            signed = local @ planes[:, :3].T + planes[:, 3]  # (n, P), <= 0 inside
+            deepest = max(deepest, float((-signed.max(axis=1)).max()))
+    return GraspCheck(angle, height, max(deepest, 0.0), cfg)
+
+
+def inscene_task(task, ctx) -> tuple[dict[str, np.ndarray], dict]:
+    """The dataset runner's ``inscene`` task: one (scene, gripper) shard."""
+    from seededgrasp.objects import load_set
+    from seededgrasp.scenes import load
+
+    p = task.params
+    scene = load(ctx.scene_file())
+    cfg = TransferConfig(**p.get("transfer", {}))
+    objects = load_set(p.get("object_set", scene.meta["object_set"]))
+    midair = {oid: ctx.midair(p["gripper"], oid) for oid in sorted({o.id for o in scene.objects})}
+    arrays = transfer_scene(scene, p["gripper"], midair, cfg, objects)
+    candidates = sum(int(np.asarray(midair[o.id]["passed"]).sum()) for o in scene.objects)
+    return arrays, {"candidates": candidates, "kept": len(arrays["object_index"]),
+                    "transfer": dataclasses.asdict(cfg)}
