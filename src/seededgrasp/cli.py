@@ -1,9 +1,9 @@
 """The ``seededgrasp`` command line.
 
 Each command lives in its own module and is imported only when used (so ``seededgrasp
-grippers list`` never imports torch). A module exposes either ``COMMANDS`` (a dict of
-sub-command name -> function, for groups such as ``assets download``) or ``main`` (a
-single command). Functions take typed config dataclasses; tyro builds the flags from them.
+grippers list`` never imports torch). An entry names a module that exposes either
+``COMMANDS`` (a dict of sub-command name -> function, for groups such as ``assets
+download``) or ``main`` (a single command), or ``module:function`` for a single command. Functions take typed config dataclasses; tyro builds the flags from them.
 User mistakes (:class:`SeededGraspError`) print one line and exit with code 2.
 """
 
@@ -29,6 +29,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "dataset": ("seededgrasp.dataset.cli", "build a grasp dataset, print its stats (Table 1), verify it"),
     "seed": ("seededgrasp.seeders.cli", "seed points from an instruction: list the seeders, run one on a scene (pixel, point, label, oracle, VLMs)"),
     "train": ("seededgrasp.train.cli", "train the flow-matching grasp generator (DDP under torchrun)"),
+    "eval": ("seededgrasp.evaluation.cli:main_eval", "grasp success in simulation (lift/disturbance test) per gripper with 95% CIs; reference rows: ground-truth, canonical, retrieval, model"),
+    "eval-language": ("seededgrasp.evaluation.cli:main_language", "language test: seed recognition and grasp success per prompt kind (easy/difficult)"),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }
 
@@ -71,9 +73,13 @@ def run(argv: Sequence[str]) -> int:
         raise SeededGraspError(
             f"unknown command {name!r}; valid commands: {', '.join(COMMANDS)}"
         )
-    module = importlib.import_module(COMMANDS[name][0])
+    target = COMMANDS[name][0]
+    module_name, _, attr = target.partition(":")
+    module = importlib.import_module(module_name)
     prog = f"seededgrasp {name}"
-    if hasattr(module, "COMMANDS"):
+    if attr:
+        tyro.cli(_unprefixed(getattr(module, attr)), args=rest, prog=prog)
+    elif hasattr(module, "COMMANDS"):
         commands = {k: _unprefixed(v) for k, v in module.COMMANDS.items()}
         tyro.extras.subcommand_cli_from_dict(commands, args=rest, prog=prog)
     else:

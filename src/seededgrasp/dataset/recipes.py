@@ -16,6 +16,9 @@ from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
 
 GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
+SCENE_PRIOR = 0.8
+"""Share of mid-air candidates drawn from the scenes' resting poses in the dataset recipes
+(``SynthesisConfig.scene_prior``; docs/grasps.md)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,9 @@ class Recipe:
     min_objects: int = 1
     max_objects: int = 10
     synthesis: SynthesisConfig = field(default_factory=SynthesisConfig)
+    per_object_by_gripper: dict[str, int] = field(default_factory=dict)
+    """Per-gripper override of ``synthesis.per_object`` (grippers whose grasps survive the
+    transfer less often need more candidates)."""
     transfer: TransferConfig = field(default_factory=TransferConfig)
     tasks: TaskFunctions = field(default_factory=TaskFunctions)
     chunk_rows: int = 4096
@@ -71,6 +77,16 @@ class Recipe:
               f"objects per scene must satisfy 1 <= min <= max <= 10, got "
               f"{self.min_objects}..{self.max_objects}")
         check(self.chunk_rows >= 1, f"chunk_rows must be >= 1, got {self.chunk_rows}")
+        for g, n in self.per_object_by_gripper.items():
+            check(g in self.grippers, f"per_object_by_gripper names {g!r}, which is not one of "
+                  f"the recipe's grippers {list(self.grippers)}")
+            check(int(n) >= 1, f"per_object_by_gripper[{g!r}] must be >= 1, got {n}")
+
+    def synthesis_for(self, gripper: str) -> SynthesisConfig:
+        """The synthesis settings of one gripper (``per_object_by_gripper`` applied)."""
+        n = self.per_object_by_gripper.get(gripper)
+        return self.synthesis if n is None else dataclasses.replace(self.synthesis,
+                                                                     per_object=int(n))
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -85,6 +101,7 @@ class Recipe:
             d["transfer"] = TransferConfig(**d.get("transfer", {}))
             d["tasks"] = TaskFunctions(**d.get("tasks", {}))
             d["grippers"] = tuple(d.get("grippers", GRIPPERS))
+            d["per_object_by_gripper"] = dict(d.get("per_object_by_gripper", {}))
             return cls(**d)
         except TypeError as exc:
             raise SeededGraspError(f"recipe has unknown or missing fields ({exc})") from None
@@ -95,7 +112,7 @@ def tiny() -> Recipe:
     return Recipe(
         name="tiny", train_objects="procedural-train", eval_objects="procedural-eval",
         train_scenes=4, eval_scenes=2, min_objects=1, max_objects=4,
-        synthesis=SynthesisConfig(per_object=16),
+        synthesis=SynthesisConfig(per_object=16, scene_prior=SCENE_PRIOR),
     )
 
 
@@ -104,14 +121,18 @@ def default() -> Recipe:
 
     Sized for >= 10,000 in-scene training grasps per gripper (see docs/dataset.md).
     """
-    return Recipe(name="default", train_scenes=200, eval_scenes=50,
-                  synthesis=SynthesisConfig(per_object=150))
+    # Measured (2 cores, scene prior on): kept in-scene grasps per (scene object, candidate)
+    # ~0.09 Panda, ~0.046 Allegro, ~0.019 Robotiq; transfer is cheap and synthesis is not,
+    # so the dataset gets its size from many scenes and few candidates (docs/dataset.md).
+    return Recipe(name="default", train_scenes=1000, eval_scenes=50,
+                  synthesis=SynthesisConfig(per_object=100, scene_prior=SCENE_PRIOR),
+                  per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 200})
 
 
 def paper() -> Recipe:
     """The method's scale: 610 scenes (504 train + 106 eval), about 2.5 M in-scene grasps."""
     return Recipe(name="paper", train_scenes=504, eval_scenes=106,
-                  synthesis=SynthesisConfig(per_object=8000))
+                  synthesis=SynthesisConfig(per_object=8000, scene_prior=SCENE_PRIOR))
 
 
 RECIPES = {"tiny": tiny, "default": default, "paper": paper}
@@ -124,11 +145,15 @@ def get_recipe(name: str, **overrides: Any) -> Recipe:
     recipe = RECIPES[name]()
     overrides = {k: v for k, v in overrides.items() if v is not None}
     per_object = overrides.pop("per_object", None)
-    if per_object is not None:
+    if per_object is not None:  # one count for every gripper
         overrides["synthesis"] = dataclasses.replace(recipe.synthesis, per_object=per_object)
+        overrides.setdefault("per_object_by_gripper", {})
     unknown = set(overrides) - {f.name for f in dataclasses.fields(Recipe)}
     if unknown:
         raise SeededGraspError(f"unknown recipe fields {sorted(unknown)}")
     if "grippers" in overrides:
         overrides["grippers"] = tuple(overrides["grippers"])
+        by = overrides.get("per_object_by_gripper", recipe.per_object_by_gripper)
+        overrides["per_object_by_gripper"] = {g: n for g, n in by.items()
+                                              if g in overrides["grippers"]}
     return dataclasses.replace(recipe, **overrides)

@@ -154,7 +154,6 @@ def plan(recipe: Recipe, split: Split | None = None) -> list[list[Task]]:
                  "object_ids": list(split.objects(split_name)),
                  "min_objects": recipe.min_objects, "max_objects": recipe.max_objects},
             ))
-    synthesis = dataclasses.asdict(recipe.synthesis)
     transfer = dataclasses.asdict(recipe.transfer)
     midair: list[Task] = []
     for gripper in recipe.grippers:
@@ -162,11 +161,17 @@ def plan(recipe: Recipe, split: Split | None = None) -> list[list[Task]]:
             if not split.scenes(split_name):
                 continue
             set_name = base_set(split.set_name(split_name))
+            synthesis = dataclasses.asdict(recipe.synthesis_for(gripper))
+            # the scene-aware approach prior reads the resting poses in the split's scenes
+            files = (tuple(schema.scene_path(split_name, schema.scene_name(i))
+                           for i in range(split.scenes(split_name)))
+                     if recipe.synthesis.scene_prior > 0 else ())
             for oid in split.objects(split_name):
                 midair.append(Task(
                     "midair", f"{gripper}/{oid}", schema.midair_path(gripper, oid),
                     {"gripper": gripper, "object_set": set_name, "object_id": oid,
-                     "synthesis": synthesis},
+                     "synthesis": synthesis, "prior_scenes": list(files)},
+                    deps=files,
                 ))
     inscene: list[Task] = []
     for gripper in recipe.grippers:

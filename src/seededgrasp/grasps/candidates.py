@@ -214,11 +214,24 @@ class CandidateSampler:
         p = tri[0] + a * (tri[1] - tri[0]) + b * (tri[2] - tri[0])
         return p, np.asarray(m.face_normals[face])
 
-    def sample(self, rng: np.random.Generator) -> Candidate:
-        """One hand pose in the object frame."""
+    def sample(self, rng: np.random.Generator, cone: tuple[np.ndarray, float] | None = None,
+               tries: int = 64) -> Candidate:
+        """One hand pose in the object frame. With ``cone = (axis, cos_max)`` the approach is
+        drawn (by rejection, up to ``tries`` draws) within that cone: ``approach @ axis >=
+        cos_max``; the last draw is returned when none fits."""
+        if cone is None:
+            return self._sample(rng, None)
+        cand = None
+        for _ in range(tries):
+            cand = self._sample(rng, cone)
+            if cand.approach @ cone[0] >= cone[1]:
+                return cand
+        return cand
+
+    def _sample(self, rng: np.random.Generator, cone) -> Candidate:
         if self.hand.antipodal:
             for _ in range(self.cfg.max_tries):
-                pose = self._antipodal(rng)
+                pose = self._antipodal(rng, cone)
                 if pose is not None:
                     return pose
         return self._normal(rng)
@@ -243,7 +256,7 @@ class CandidateSampler:
     def _rotation(self, approach: np.ndarray, roll: float) -> np.ndarray:
         return approach_rotation(self.hand.approach, approach, roll)
 
-    def _antipodal(self, rng: np.random.Generator) -> Candidate | None:
+    def _antipodal(self, rng: np.random.Generator, cone=None) -> Candidate | None:
         cfg, hand = self.cfg, self.hand
         p, n = self._surface_point(rng)
         d = -n
@@ -259,6 +272,14 @@ class CandidateSampler:
         # approach perpendicular to the pair axis, random roll about it
         side = _perpendicular(pair)
         approach = quat_to_mat(_axis_quat(pair, rng.uniform(0, 2 * np.pi))) @ side
+        if cone is not None:  # the roll about the pair axis that points into the cone
+            axis, cos_max = cone
+            flat = axis - pair * (pair @ axis)
+            if np.linalg.norm(flat) < 1e-6 or np.linalg.norm(flat) < cos_max:
+                return None  # no approach perpendicular to this pair fits the cone
+            centre = _unit(flat)
+            spread = np.arccos(np.clip(cos_max / np.linalg.norm(flat), -1.0, 1.0))
+            approach = quat_to_mat(_axis_quat(pair, rng.uniform(-spread, spread))) @ centre
         if rng.uniform() < 0.5:
             pair = -pair  # which finger takes which side
         hand_frame = _frame(hand.approach, hand.finger_axis)

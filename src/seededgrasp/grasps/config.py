@@ -30,6 +30,19 @@ class SynthesisConfig:
     """A test fails once the object moved more than this (m) relative to the hand (MGG: 2 cm)."""
     contact_settle_time: float = 0.5
     """Seconds allowed for the fingers to close before the tests start."""
+    scene_prior: float = 0.0
+    """Scene-aware approach prior: this fraction of candidates approaches from inside the
+    feasible cone of one of the object's resting poses in the dataset's scenes (the rest is
+    uniform). 0 = off (plain MGG-style synthesis); the dataset recipes use 0.8."""
+    prior_min_angle: float = 0.5
+    """Prior cone: approaches at least this far (rad) below horizontal (the transfer check)..."""
+    prior_margin: float = 0.1
+    """...plus this margin (rad), so jitter at transfer time stays feasible."""
+    prior_clearance: float = 0.005
+    """Prior candidates: a closed hand whose lowest point lies below this height (m) over the
+    resting pose's table plane is redrawn before the axis tests (the transfer's clearance)."""
+    prior_redraws: int = 4
+    """Prior candidates: at most this many closings per grasp to meet ``prior_clearance``."""
 
     def __post_init__(self) -> None:
         check(self.per_object >= 1, f"per_object must be >= 1, got {self.per_object}")
@@ -40,6 +53,12 @@ class SynthesisConfig:
         check(self.axis_tolerance > 0, f"axis_tolerance must be > 0 m, got {self.axis_tolerance}")
         check(self.contact_settle_time > 0,
               f"contact_settle_time must be > 0 s, got {self.contact_settle_time}")
+        check(0.0 <= self.scene_prior <= 1.0,
+              f"scene_prior must be in [0, 1], got {self.scene_prior}")
+        check(0.0 <= self.prior_min_angle + self.prior_margin < math.pi / 2,
+              f"prior_min_angle + prior_margin must be in [0, pi/2) rad, got "
+              f"{self.prior_min_angle} + {self.prior_margin}")
+        check(self.prior_redraws >= 1, f"prior_redraws must be >= 1, got {self.prior_redraws}")
 
 
 @dataclass(frozen=True)

@@ -24,9 +24,49 @@ from seededgrasp.grasps.filter import FilterConfig, GraspSim
 from seededgrasp.rng import rng_for
 
 
-def _object(objects, object_id: str):
-    from seededgrasp.objects import ObjectSet, load_set
+@dataclass(frozen=True)
+class ScenePrior:
+    """Resting poses of one object in a set of scenes, in the object frame: the table's up
+    direction ``up[k]`` and the table height ``floor[k]`` along it (the object's lowest
+    point), one row per occurrence of the object in a scene."""
 
+    up: np.ndarray  # (K, 3) unit
+    floor: np.ndarray  # (K,)
+
+    def __len__(self) -> int:
+        return len(self.up)
+
+    @classmethod
+    def from_poses(cls, rotations: np.ndarray, table_normal, vertices: np.ndarray
+                   ) -> ScenePrior:
+        """From the object's world rotations (K, 3, 3) and its (collision) vertices."""
+        n = np.asarray(table_normal, np.float64)
+        n = n / np.linalg.norm(n)
+        up = np.einsum("kji,j->ki", np.asarray(rotations, np.float64).reshape(-1, 3, 3), n)
+        floor = (np.asarray(vertices, np.float64) @ up.T).min(axis=0) if len(up) else up[:, 0]
+        return cls(up, floor)
+
+    @classmethod
+    def from_scene_files(cls, files, object_id: str, vertices: np.ndarray) -> ScenePrior:
+        """The resting poses of ``object_id`` in scene files (metadata and poses only)."""
+        import json
+
+        rots, normal = [], (0.0, 0.0, 1.0)
+        for f in files:
+            with np.load(f, allow_pickle=False) as npz:
+                meta = json.loads(npz["meta"].tobytes().decode())
+                poses = npz["object_poses"]
+            normal = meta["table"]["plane"][:3]
+            rots += [poses[i, :3, :3] for i, o in enumerate(meta["objects"])
+                     if o["id"] == object_id]
+        return cls.from_poses(np.array(rots).reshape(-1, 3, 3), normal, vertices)
+
+
+def _object(objects, object_id: str):
+    from seededgrasp.objects import ObjectSet, ObjectSpec, load_set
+
+    if isinstance(objects, ObjectSpec):
+        return objects
     objs = objects if isinstance(objects, ObjectSet) else load_set(objects)
     return objs.get(object_id)
 
@@ -36,23 +76,26 @@ class Synthesizer:
 
     def __init__(self, gripper_name: str, obj, synthesis: SynthesisConfig | None = None,
                  candidates: CandidateConfig | None = None,
-                 physics: FilterConfig | None = None) -> None:
+                 physics: FilterConfig | None = None, prior: ScenePrior | None = None) -> None:
         from seededgrasp.grippers import load
 
         self.gripper = load(gripper_name)
         self.gripper_name = gripper_name
         self.obj = obj
+        self.synthesis = synthesis or SynthesisConfig()
         self.candidates = candidates or CandidateConfig()
         self.sim = GraspSim(self.gripper, obj, synthesis, physics)
         self.sampler = CandidateSampler(self.gripper, obj, self.candidates)
+        self.prior = prior if prior is not None and len(prior) else None
 
-    def start_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, bool]:
+    def start_pose(self, rng: np.random.Generator, cone=None
+                   ) -> tuple[np.ndarray, np.ndarray, bool]:
         """A candidate pose whose open hand does not start in penetration (or the last one
-        tried, with False)."""
+        tried, with False); approaches within ``cone`` (see ``CandidateSampler.sample``)."""
         c = self.candidates
         pos, quat = None, None
         for _ in range(c.start_attempts):
-            cand = self.sampler.sample(rng)
+            cand = self.sampler.sample(rng, cone)
             steps = int(np.floor(cand.max_backoff / c.backoff_step + 1e-9))
             for k in range(steps + 1):
                 pos, quat = cand.backed_off(k * c.backoff_step)
@@ -63,32 +106,60 @@ class Synthesizer:
     def grasp(self, seed: int, object_id: str, index: int) -> dict[str, np.ndarray]:
         """Row ``index``: pose (7,), joints (J,), axis_pass (6,), passed, started, closed."""
         rng = rng_for(seed, object_id, self.gripper_name, index)
-        pos, quat, free = self.start_pose(rng)
-        if free:
-            t = self.sim.trial(pos, quat)
+        s = self.synthesis
+        rest = None
+        if self.prior is not None and rng.uniform() < s.scene_prior:
+            rest = int(rng.integers(len(self.prior)))
+        if rest is None:
+            pos, quat, free = self.start_pose(rng)
+            t = self.sim.trial(pos, quat) if free else None
+        else:  # approach from inside this resting pose's cone, fingers above its table
+            cone = (-self.prior.up[rest], np.sin(s.prior_min_angle + s.prior_margin))
+            for _ in range(s.prior_redraws):
+                pos, quat, free = self.start_pose(rng, cone)
+                if not free:
+                    t = None
+                    continue
+                t = self.sim.close(pos, quat)
+                if t.closed and self.clearance(t.pose, t.joints, rest) >= s.prior_clearance:
+                    break
+            if t is not None and t.started and t.closed:
+                t.axis_pass, _ = self.sim.axis_tests()
+        if t is not None:
             pose, joints, axis, closed = t.pose, t.joints, t.axis_pass, t.closed
+            free = True
         else:
             pose = np.concatenate([pos, quat])
             joints, axis, closed = self.gripper.open_joints.copy(), np.zeros(len(AXES), bool), False
         return {"pose": pose, "joints": joints, "axis_pass": axis, "passed": bool(axis.all()),
                 "started": free, "closed": closed}
 
+    def clearance(self, pose: np.ndarray, joints: np.ndarray, rest: int) -> float:
+        """Lowest point (m) of the hand at ``pose``/``joints`` (object frame) above the table
+        of resting pose ``rest``."""
+        from seededgrasp.grasps.candidates import quat_to_mat
+
+        pts = self.gripper.surface_points(joints, 256, 0) @ quat_to_mat(pose[3:]).T + pose[:3]
+        return float((pts @ self.prior.up[rest]).min() - self.prior.floor[rest])
+
 
 def synthesize_object(gripper_name: str, objects, object_id: str, n: int, seed: int,
                       cfg: SynthesisConfig | None = None, *,
                       candidates: CandidateConfig | None = None,
                       physics: FilterConfig | None = None, start: int = 0,
-                      progress=None) -> dict[str, np.ndarray]:
+                      progress=None, prior: ScenePrior | None = None) -> dict[str, np.ndarray]:
     """Synthesize and physics-filter grasps ``start .. start + n - 1`` of one object.
 
     ``objects`` is a set name, a folder or an ``ObjectSet``. Returns the mid-air arrays:
     ``pose`` (n, 7) hand in the object frame (x y z qw qx qy qz, after closing), ``joints``
     (n, J) after closing (our order), ``axis_pass`` (n, 6) in ``AXES`` order, ``passed`` (n,),
     plus ``started`` and ``closed`` (n,) flags. ``progress`` is called once per grasp.
+    ``prior``: the object's resting poses, used when ``cfg.scene_prior > 0``.
     """
     check(n >= 0, f"number of grasps must be >= 0, got {n}")
     cfg = cfg or SynthesisConfig()
-    synth = Synthesizer(gripper_name, _object(objects, object_id), cfg, candidates, physics)
+    synth = Synthesizer(gripper_name, _object(objects, object_id), cfg, candidates, physics,
+                        prior if cfg.scene_prior > 0 else None)
     rows = []
     for i in range(start, start + n):
         rows.append(synth.grasp(seed, object_id, i))
@@ -114,9 +185,14 @@ def midair_task(task, ctx) -> tuple[dict[str, np.ndarray], dict]:
     p = task.params
     cfg = SynthesisConfig(**p.get("synthesis", {}))
     t0 = time.perf_counter()
-    arrays = synthesize_object(p["gripper"], p["object_set"], p["object_id"], cfg.per_object,
-                               ctx.seed, cfg)
-    return arrays, {"seconds": time.perf_counter() - t0,
+    obj = _object(p["object_set"], p["object_id"])
+    prior = None
+    if cfg.scene_prior > 0 and p.get("prior_scenes"):
+        prior = ScenePrior.from_scene_files([ctx.root / f for f in p["prior_scenes"]],
+                                            p["object_id"], obj.collision_mesh.vertices)
+    arrays = synthesize_object(p["gripper"], obj, p["object_id"], cfg.per_object, ctx.seed,
+                               cfg, prior=prior)
+    return arrays, {"seconds": time.perf_counter() - t0, "resting_poses": len(prior or ()),
                     "passed": int(arrays["passed"].sum()), "synthesized": len(arrays["passed"])}
 
 

@@ -1,0 +1,32 @@
+"""``seededgrasp eval`` and ``seededgrasp eval-language``: thin wrappers that print reports."""
+
+from __future__ import annotations
+
+import json
+
+from seededgrasp.evaluation.config import EvalConfig, LanguageConfig
+
+
+def main_eval(cfg: EvalConfig) -> None:
+    """Success rates of a grasp policy in simulation (lift test), per gripper, with 95% CIs."""
+    from seededgrasp.evaluation.report import REPORT_MD, markdown
+    from seededgrasp.evaluation.runner import evaluate
+
+    summary = evaluate(cfg, progress=not cfg.json)
+    if cfg.json:
+        print(json.dumps({k: v for k, v in summary.items() if k != "per_object"}, indent=2))
+    else:
+        print(markdown(summary).split("\n## Protocol")[0].rstrip())
+        print(f"\nreport: {cfg.out / REPORT_MD} (and report.json, report.png)")
+
+
+def main_language(cfg: LanguageConfig) -> None:
+    """Language test: object recognition and grasp success per prompt kind (easy/difficult)."""
+    from seededgrasp.evaluation.language import LANGUAGE_MD, evaluate_language, language_markdown
+
+    summary = evaluate_language(cfg, progress=not cfg.json)
+    if cfg.json:
+        print(json.dumps({k: summary[k] for k in ("easy", "difficult", "overall")}, indent=2))
+    else:
+        print(language_markdown(summary).rstrip())
+        print(f"\nreport: {cfg.out / LANGUAGE_MD} (and language.json)")

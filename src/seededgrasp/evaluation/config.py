@@ -1,0 +1,185 @@
+"""Named, overridable settings of the simulated grasp tests (the method's lift test and the
+six-direction disturbance test). Every report carries the resolved values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from seededgrasp.errors import check
+
+PREGRASP_CHOICES = ("grasp", "open")
+
+
+@dataclass(frozen=True)
+class LiftConfig:
+    """The method's lift test: place, reject penetration, close until contact, lift, hold."""
+
+    max_penetration: float = 0.010
+    """A grasp fails at once (``initial_penetration``) if the placed hand is deeper than this
+    (m) inside any object or the table (MuJoCo contact depth, hand vs. everything else). The
+    transfer filter's limit (10 mm) is the default, so the two agree on what 'significant' is."""
+    pregrasp: str = "grasp"
+    """Joint values the hand is placed with: ``grasp`` = the grasp's own joints as pre-shape
+    (MGG's protocol), ``open`` = the gripper's open joints."""
+    close_speed: float = 1.0
+    """Finger target speed in joint ranges per second times |transfer_close_dir| (the mid-air filter's value)."""
+    close_time: float = 0.5
+    """At most this many seconds of closing before the squeeze (the filter's settle time)."""
+    squeeze_time: float = 0.2
+    """Seconds of squeezing once the contact threshold is met (the filter's value)."""
+    lift_height: float = 0.30
+    """The mocap body rises this much (m) (the method: 30 cm)."""
+    lift_time: float = 1.5
+    """Seconds of the lift; a minimum-jerk profile (zero speed and acceleration at both ends)."""
+    hold_time: float = 1.0
+    """Seconds held at the top before the object is checked (a drop shows up here)."""
+    height_tolerance: float = 0.02
+    """The target must have risen at least ``lift_height - height_tolerance`` (m): the hand
+    may let it slide this much (MGG's 2 cm tolerance)."""
+
+    def __post_init__(self) -> None:
+        check(self.max_penetration >= 0,
+              f"max_penetration must be >= 0 m, got {self.max_penetration}")
+        check(self.pregrasp in PREGRASP_CHOICES,
+              f"pregrasp must be one of {', '.join(PREGRASP_CHOICES)}, got {self.pregrasp!r}")
+        check(self.close_speed > 0, f"close_speed must be > 0, got {self.close_speed}")
+        check(self.close_time > 0, f"close_time must be > 0 s, got {self.close_time}")
+        check(self.squeeze_time >= 0, f"squeeze_time must be >= 0 s, got {self.squeeze_time}")
+        check(self.lift_height > 0, f"lift_height must be > 0 m, got {self.lift_height}")
+        check(self.lift_time > 0, f"lift_time must be > 0 s, got {self.lift_time}")
+        check(self.hold_time >= 0, f"hold_time must be >= 0 s, got {self.hold_time}")
+        check(0 <= self.height_tolerance < self.lift_height,
+              f"height_tolerance must be in [0, lift_height), got {self.height_tolerance}")
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    """The six-direction test run after a successful lift (DRO-Grasp / MGG force test)."""
+
+    force_fraction: float = 0.5
+    """The force is this fraction of the object's weight (half its weight)."""
+    force_time: float = 1.0
+    """Seconds each of the six forces (+-x, +-y, +-z, world frame) is applied."""
+    tolerance: float = 0.02
+    """The object must stay within this distance (m) of where it sat in the hand (2 cm)."""
+    check_every: float = 0.05
+    """Seconds between displacement checks (a failed direction stops early)."""
+
+    def __post_init__(self) -> None:
+        check(self.force_fraction > 0, f"force_fraction must be > 0, got {self.force_fraction}")
+        check(self.force_time > 0, f"force_time must be > 0 s, got {self.force_time}")
+        check(self.tolerance > 0, f"tolerance must be > 0 m, got {self.tolerance}")
+        check(self.check_every > 0, f"check_every must be > 0 s, got {self.check_every}")
+
+
+PROTOCOL_NAMES = ("lift", "disturbance")
+POLICY_NAMES = ("model", "ground-truth", "canonical", "retrieval")
+
+
+@dataclass
+class EvalConfig:
+    """``seededgrasp eval``: success rates of a grasp policy on a dataset split (resumable)."""
+
+    data: Path
+    """Dataset folder (``seededgrasp dataset build``): its scenes and in-scene grasps."""
+    out: Path
+    """Output folder: records/, report.json, report.md, report.png, config.json."""
+    policy: str = "ground-truth"
+    """model | ground-truth | canonical | retrieval."""
+    checkpoint: Path | None = None
+    """Model checkpoint (file or folder) for ``--policy model``."""
+    gripper: str = "all"
+    """A gripper name, or ``all`` (every gripper of the dataset)."""
+    seeder: str = "oracle"
+    """oracle | label | vlm:... (see docs/seeders.md); unused by ground-truth."""
+    trials_per_scene: int = 10
+    """Trials per (scene, gripper); targets cycle over the objects with ground-truth grasps."""
+    split: str = "eval"
+    """Dataset split to evaluate on (retrieval needs seen objects: ``train``)."""
+    protocol: str = "lift"
+    """lift (the method's) | disturbance (six forces of half the weight after the lift)."""
+    seed: int = 0
+    """Root seed of every trial's random choices."""
+    workers: int = 1
+    """Processes (spawned); the results do not depend on it."""
+    max_scenes: int | None = None
+    """Evaluate only the first N scenes of the split (quick looks)."""
+    guidance: float | None = None
+    """Model only: classifier-free guidance weight (default: the checkpoint's, 1.1)."""
+    no_guidance: bool = False
+    """Model only: sample without classifier-free guidance (weight 1.0)."""
+    standoff: float | None = None
+    """Canonical only: palm distance from the seed (default: the model's FlowConfig, 0.06 m)."""
+    json: bool = False
+    """Print the report JSON instead of the markdown table."""
+    lift: LiftConfig = field(default_factory=LiftConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+
+    def __post_init__(self) -> None:
+        self.data, self.out = Path(self.data), Path(self.out)
+        check(self.policy in POLICY_NAMES,
+              f"--policy must be one of {', '.join(POLICY_NAMES)}, got {self.policy!r}")
+        check(self.protocol in PROTOCOL_NAMES,
+              f"--protocol must be one of {', '.join(PROTOCOL_NAMES)}, got {self.protocol!r}")
+        check(self.trials_per_scene >= 1,
+              f"--trials-per-scene must be >= 1, got {self.trials_per_scene}")
+        check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
+        check(self.split in ("train", "eval"), f"--split must be train or eval, got {self.split!r}")
+        check(self.max_scenes is None or self.max_scenes >= 1,
+              f"--max-scenes must be >= 1, got {self.max_scenes}")
+        check(self.policy != "model" or self.checkpoint is not None,
+              "--policy model needs --checkpoint PATH (written by `seededgrasp train`)")
+        check(not (self.no_guidance and self.guidance is not None),
+              "give either --guidance W or --no-guidance, not both")
+        check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
+
+    @property
+    def guidance_weight(self) -> float | None:
+        return 1.0 if self.no_guidance else self.guidance
+
+
+@dataclass
+class LanguageConfig:
+    """``seededgrasp eval-language``: recognition and grasp success per prompt kind."""
+
+    prompts: Path
+    """JSON file: {"prompts": [{"target": id, "kind": "easy"|"difficult", "text": ...}]}."""
+    out: Path
+    """Output folder: scenes/, records/, language.json, language.md, config.json."""
+    objects_dir: Path | None = None
+    """Object folder (catalog.json + one folder per id); default: ``--objects``."""
+    objects: str = "ycb"
+    """Object set name when no --objects-dir is given (ycb, ycb-train, ycb-eval, procedural)."""
+    scenes_per_prompt: int = 1
+    """Cluttered scenes built per prompt (seeded), each holding the target."""
+    distractors: tuple[int, int] = (3, 7)
+    """Other objects per scene, drawn uniformly in this range (capped by the set size)."""
+    seeder: str = "label"
+    """label | vlm:... | oracle (a random point on the target: the grasp upper bound)."""
+    gripper: str = "franka_panda"
+    policy: str = "canonical"
+    """Grasp policy at the seed: model (with --checkpoint) or canonical."""
+    checkpoint: Path | None = None
+    guidance: float | None = None
+    seed: int = 0
+    workers: int = 1
+    json: bool = False
+    lift: LiftConfig = field(default_factory=LiftConfig)
+
+    def __post_init__(self) -> None:
+        self.prompts, self.out = Path(self.prompts), Path(self.out)
+        check(self.scenes_per_prompt >= 1,
+              f"--scenes-per-prompt must be >= 1, got {self.scenes_per_prompt}")
+        lo, hi = self.distractors
+        check(0 <= lo <= hi <= 9, f"--distractors must satisfy 0 <= low <= high <= 9, got "
+              f"{self.distractors}")
+        check(self.policy in ("model", "canonical"),
+              f"--policy must be model or canonical for the language test, got {self.policy!r}")
+        check(self.policy != "model" or self.checkpoint is not None,
+              "--policy model needs --checkpoint PATH")
+        check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
+        if self.objects_dir is not None:
+            check(Path(self.objects_dir).expanduser().is_dir(),
+                  f"--objects-dir {self.objects_dir} is not a folder")

@@ -1,0 +1,143 @@
+"""Turning trial records into the report: JSON, a markdown table and a bar chart PNG.
+
+``summarize`` counts successes per gripper (95% Wilson interval), failure kinds and
+per-object rates; skipped trials (the policy had no grasp, e.g. retrieval on an unseen
+object) are counted apart and never enter a rate.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seededgrasp.evaluation.protocols import FAILURE_KINDS
+from seededgrasp.evaluation.stats import rate_entry
+from seededgrasp.io import write_bytes, write_json, write_text
+
+REPORT_JSON = "report.json"
+REPORT_MD = "report.md"
+REPORT_PNG = "report.png"
+
+
+def summarize(records: list[dict[str, Any]], grippers: list[str],
+              meta: dict[str, Any]) -> dict[str, Any]:
+    """The report dict: ``per_gripper``, ``mean_rate``, ``overall``, ``failures``,
+    ``per_object``, plus ``meta`` (policy, seeder, protocol and its parameters, ...)."""
+    per_gripper: dict[str, dict] = {}
+    per_object: dict[str, dict] = {}
+    failures_all: Counter = Counter()
+    on_target = [r["seed_on_target"] for r in records
+                 if not r.get("skipped") and "seed_on_target" in r]
+    for g in grippers:
+        rs = [r for r in records if r["gripper"] == g]
+        done = [r for r in rs if not r.get("skipped")]
+        wins = sum(bool(r["success"]) for r in done)
+        fails = Counter(r["failure"] for r in done if not r["success"])
+        failures_all.update(fails)
+        times = [r["timings"]["sim_s"] for r in done if "timings" in r]
+        entry = rate_entry(wins, len(done))
+        entry.update(skipped=len(rs) - len(done),
+                     failures={k: fails.get(k, 0) for k in FAILURE_KINDS if fails.get(k, 0)},
+                     sim_seconds_per_trial=float(np.mean(times)) if times else None)
+        per_gripper[g] = entry
+        objs: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+        for r in done:
+            objs[r["object"]][0] += int(bool(r["success"]))
+            objs[r["object"]][1] += 1
+        per_object[g] = {o: rate_entry(s, n) for o, (s, n) in sorted(objs.items())}
+    rated = [e["rate"] for e in per_gripper.values() if e["trials"]]
+    done = [r for r in records if not r.get("skipped")]
+    return {
+        "per_gripper": per_gripper,
+        "mean_rate": float(np.mean(rated)) if rated else 0.0,
+        "overall": rate_entry(sum(bool(r["success"]) for r in done), len(done)),
+        "failures": {k: failures_all.get(k, 0) for k in FAILURE_KINDS},
+        "skipped": len(records) - len(done),
+        "seed_on_target": float(np.mean(on_target)) if on_target else None,
+        "per_object": per_object,
+        **meta,
+    }
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}"
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """The report as markdown: the per-gripper table, failures, protocol, per-object rates."""
+    p = summary.get("protocol", {})
+    lines = [
+        f"# Grasp evaluation: policy `{summary.get('policy')}`, seeder `{summary.get('seeder')}`",
+        "",
+        f"Split `{summary.get('split')}` of `{summary.get('data')}`; protocol "
+        f"`{p.get('name')}`; {summary.get('trials_per_scene')} trials per scene; seed "
+        f"{summary.get('seed')}.",
+        "",
+        "| gripper | trials | successes | rate % | 95% CI % | skipped |",
+        "|---|---:|---:|---:|---|---:|",
+    ]
+    for g, e in summary["per_gripper"].items():
+        lo, hi = e["ci95"]
+        lines.append(f"| {g} | {e['trials']} | {e['successes']} | {_pct(e['rate'])} | "
+                     f"{_pct(lo)}-{_pct(hi)} | {e['skipped']} |")
+    o = summary["overall"]
+    lines += [f"| **all** | {o['trials']} | {o['successes']} | {_pct(o['rate'])} | "
+              f"{_pct(o['ci95'][0])}-{_pct(o['ci95'][1])} | {summary['skipped']} |", "",
+              f"Mean rate over grippers: **{_pct(summary['mean_rate'])}%**.", ""]
+    if summary.get("seed_on_target") is not None:
+        lines += [f"Seeds on the target object: {_pct(summary['seed_on_target'])}%.", ""]
+    lines += ["## Failures", "", "| kind | " + " | ".join(summary["per_gripper"]) + " | all |",
+              "|---|" + "---:|" * (len(summary["per_gripper"]) + 1)]
+    for k in FAILURE_KINDS:
+        row = [str(e["failures"].get(k, 0)) for e in summary["per_gripper"].values()]
+        lines.append(f"| {k} | " + " | ".join(row) + f" | {summary['failures'][k]} |")
+    lines += ["", "## Protocol", ""]
+    lines += [f"- `{k}`: {v}" for k, v in p.items()]
+    if summary.get("errors"):
+        lines += ["", "## Skipped scenes (errors)", ""]
+        lines += [f"- {e['gripper']} {e['scene']}: {e['error']}" for e in summary["errors"]]
+    lines += ["", "## Per object", "", "| gripper | object | trials | rate % |", "|---|---|---:|---:|"]
+    for g, objs in summary["per_object"].items():
+        for oid, e in objs.items():
+            lines.append(f"| {g} | {oid} | {e['trials']} | {_pct(e['rate'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def bar_chart(summary: dict[str, Any]) -> bytes:
+    """PNG bytes: success rate per gripper with its 95% interval (matplotlib, Agg)."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(summary["per_gripper"])
+    entries = [summary["per_gripper"][g] for g in names]
+    rates = np.array([e["rate"] for e in entries]) * 100
+    ci = np.array([e["ci95"] for e in entries]).reshape(-1, 2) * 100
+    has = np.array([e["trials"] > 0 for e in entries], bool)
+    err = np.clip(np.stack([rates - ci[:, 0], ci[:, 1] - rates]), 0, None) * has
+    labels = [f"{g}\n{e['successes']}/{e['trials']}" for g, e in zip(names, entries, strict=True)]
+    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * max(len(names), 1), 3.2), dpi=100)
+    ax.bar(labels, rates, yerr=err, capsize=6, color="#4c78a8")
+    ax.set_ylim(0, 100)
+    ax.set_ylabel("success % (95% CI)")
+    ax.set_title(f"{summary.get('policy')} / {summary.get('seeder')} "
+                 f"({summary.get('protocol', {}).get('name')})", fontsize=9)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def write_report(summary: dict[str, Any], out: str | Path) -> dict[str, Path]:
+    """Write report.json, report.md and report.png into ``out`` (each atomically)."""
+    out = Path(out)
+    return {"json": write_json(out / REPORT_JSON, summary),
+            "markdown": write_text(out / REPORT_MD, markdown(summary)),
+            "png": write_bytes(out / REPORT_PNG, bar_chart(summary))}

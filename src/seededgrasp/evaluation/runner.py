@@ -1,0 +1,223 @@
+"""``evaluate``: run every (scene, gripper) job of a split, resumably, then write the report.
+
+One job = the trials of one scene for one gripper; its record
+``records/<gripper>/<split>/<scene>.json`` is written atomically when the job ends, so a
+rerun skips finished jobs and redoes only what is missing (or failed). A scene that cannot
+be read becomes an error record (reported, retried on the next run), never a crash of the
+run. Jobs run inline or on spawned processes; the outcome does not depend on which.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.evaluation.config import EvalConfig
+from seededgrasp.evaluation.policies import Job, Policy, make_policy
+from seededgrasp.evaluation.protocols import make_protocol
+from seededgrasp.evaluation.report import summarize, write_report
+from seededgrasp.evaluation.seeding import external_seeder
+from seededgrasp.evaluation.trials import TrialPlan, run_trials
+from seededgrasp.io import save_config, write_json
+
+RECORDS_DIR = "records"
+_NOT_RESULTS = ("out", "workers", "json", "max_scenes")  # fields that never change a result
+
+
+def record_path(out: Path, gripper: str, split: str, scene: str) -> Path:
+    return Path(out) / RECORDS_DIR / gripper / split / f"{scene}.json"
+
+
+def read_record(path: Path) -> dict[str, Any] | None:
+    """A finished job's record, or None (missing, unreadable or an error record)."""
+    try:
+        rec = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return rec if rec.get("status") == "done" else None
+
+
+def fingerprint(cfg: EvalConfig) -> dict[str, Any]:
+    d = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
+    for k in _NOT_RESULTS:
+        d.pop(k, None)
+    return d
+
+
+def _check_resume(cfg: EvalConfig) -> None:
+    path = cfg.out / "config.json"
+    if not path.is_file():
+        return
+    try:
+        old = json.loads(path.read_text()).get("config", {})
+    except ValueError:
+        return
+    for k in _NOT_RESULTS:
+        old.pop(k, None)
+    if old != fingerprint(cfg):
+        changed = sorted(k for k in set(old) | set(fingerprint(cfg))
+                         if old.get(k) != fingerprint(cfg).get(k))
+        raise SeededGraspError(f"{cfg.out} holds an evaluation with other settings "
+                               f"({', '.join(changed)} differ; see its config.json); use a new "
+                               "--out folder or the same settings to resume")
+
+
+# per-process caches (a worker handles many jobs) -------------------------------------------
+_policies: dict[str, Policy] = {}
+_object_sets: dict[str, Any] = {}
+
+
+def policy_for(cfg: EvalConfig) -> Policy:
+    key = json.dumps([cfg.policy, str(cfg.checkpoint), cfg.guidance_weight, cfg.standoff])
+    if key not in _policies:
+        _policies[key] = make_policy(cfg.policy, checkpoint=cfg.checkpoint,
+                                     guidance=cfg.guidance_weight, standoff=cfg.standoff)
+    return _policies[key]
+
+
+def _objects(scene) -> Any:
+    key = str(scene.meta["object_set"])
+    if key not in _object_sets:
+        _object_sets[key] = scene.object_set()
+    return _object_sets[key]
+
+
+def _seen_objects(data: Path) -> frozenset[str]:
+    try:
+        desc = json.loads((data / "dataset.json").read_text())
+        return frozenset(desc["splits"]["train"]["object_ids"])
+    except (OSError, ValueError, KeyError):
+        return frozenset()
+
+
+def run_job(cfg: EvalConfig, gripper: str, split: str, scene_name: str,
+            policy: Policy | None = None) -> dict[str, Any]:
+    """Run and record one (scene, gripper) job; errors become an error record."""
+    from seededgrasp.dataset import schema
+    from seededgrasp.dataset.store import read_shard
+    from seededgrasp.scenes import load
+
+    t0 = time.perf_counter()
+    path = record_path(cfg.out, gripper, split, scene_name)
+    head = {"gripper": gripper, "split": split, "scene": scene_name}
+    try:
+        scene = load(cfg.data / schema.scene_path(split, scene_name))
+        shard = cfg.data / schema.inscene_path(gripper, split, scene_name)
+        gt = read_shard(shard) if shard.exists() else {}
+        job = Job(scene, split, scene_name, gripper, gt, cfg.data, _seen_objects(cfg.data))
+        policy = policy or policy_for(cfg)
+        protocol = make_protocol(cfg.protocol, cfg.lift, cfg.disturbance)
+        plan = TrialPlan(cfg.seed, cfg.trials_per_scene, cfg.seeder)
+        trials = run_trials(job, policy, protocol, plan, objects=_objects(scene))
+        rec = {**head, "status": "done", "trials": trials,
+               "note": None if trials else f"no {gripper} ground-truth grasps in this scene"}
+    except SeededGraspError as exc:
+        rec = {**head, "status": "error", "error": str(exc)}
+    except Exception as exc:  # a damaged file or an unexpected failure: report, go on
+        rec = {**head, "status": "error", "error": f"{type(exc).__name__}: {exc}",
+               "traceback": traceback.format_exc()}
+    rec["seconds"] = time.perf_counter() - t0
+    write_json(path, rec)
+    return rec
+
+
+def _job(args: tuple[EvalConfig, str, str, str]) -> dict[str, Any]:
+    return run_job(*args)
+
+
+def plan_jobs(cfg: EvalConfig, grippers: list[str]) -> list[tuple[str, str, str]]:
+    """(gripper, split, scene) for every scene file of the split (first ``max_scenes``)."""
+    folder = cfg.data / "scenes" / cfg.split
+    names = sorted(p.name[: -len(".npz")] for p in folder.glob("scene_*.npz"))
+    if cfg.max_scenes is not None:
+        names = names[: cfg.max_scenes]
+    return [(g, cfg.split, n) for g in grippers for n in names]
+
+
+def resolve_grippers(cfg: EvalConfig) -> list[str]:
+    from seededgrasp.dataset import open_dataset
+
+    ds = open_dataset(cfg.data)
+    if cfg.gripper == "all":
+        check(bool(ds.grippers), f"dataset {cfg.data} lists no grippers")
+        return list(ds.grippers)
+    check(cfg.gripper in ds.grippers, f"gripper {cfg.gripper!r} is not in dataset {cfg.data}; "
+          f"its grippers: {', '.join(ds.grippers)} (or --gripper all)")
+    return [cfg.gripper]
+
+
+def evaluate(cfg: EvalConfig, policy: Policy | None = None,
+             progress: bool = True) -> dict[str, Any]:
+    """Run the missing jobs of ``cfg`` and write the report; returns the report dict.
+
+    ``policy`` replaces the one ``cfg`` names (e.g. a :class:`ModelPolicy` around any
+    predictor); it runs inline (``workers`` is ignored) since it may not pickle.
+    """
+    from tqdm import tqdm
+
+    grippers = resolve_grippers(cfg)
+    jobs = plan_jobs(cfg, grippers)
+    check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}")
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    _check_resume(cfg)
+    save_config(cfg, cfg.out)
+    todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
+    if todo:  # fail early (a bad checkpoint, an unknown seeder) before any worker starts
+        p = policy or policy_for(cfg)
+        if p.uses_seed and cfg.seeder != "oracle":
+            external_seeder(cfg.seeder)
+    bar = tqdm(total=len(todo), desc="eval", unit="job", disable=not progress)
+    t0 = time.perf_counter()
+    if cfg.workers == 1 or policy is not None or len(todo) <= 1:
+        for j in todo:
+            run_job(cfg, *j, policy=policy)
+            bar.update(1)
+    else:
+        from seededgrasp.parallel import process_pool
+
+        with process_pool(min(cfg.workers, len(todo))) as pool:
+            for _ in pool.map(_job, [(cfg, *j) for j in todo]):
+                bar.update(1)
+    bar.close()
+    return collect(cfg, grippers, jobs, seconds=time.perf_counter() - t0,
+                   policy_name=policy.name if policy is not None else cfg.policy)
+
+
+def collect(cfg: EvalConfig, grippers: list[str], jobs: list[tuple[str, str, str]],
+            seconds: float = 0.0, policy_name: str | None = None) -> dict[str, Any]:
+    """Read every job record and write report.json / report.md / report.png."""
+    records: list[dict[str, Any]] = []
+    errors: list[dict[str, str]] = []
+    done = 0
+    for g, split, name in jobs:
+        path = record_path(cfg.out, g, split, name)
+        try:
+            rec = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            errors.append({"gripper": g, "scene": f"{split}/{name}", "error": f"no record ({exc})"})
+            continue
+        if rec.get("status") != "done":
+            errors.append({"gripper": g, "scene": f"{split}/{name}",
+                           "error": rec.get("error", "unknown")})
+            continue
+        done += 1
+        records.extend(rec["trials"])
+    protocol = make_protocol(cfg.protocol, cfg.lift, cfg.disturbance)
+    meta = {
+        "policy": policy_name or cfg.policy,
+        "seeder": "none" if (policy_name or cfg.policy) == "ground-truth" else cfg.seeder,
+        "split": cfg.split,
+        "data": str(cfg.data), "checkpoint": str(cfg.checkpoint) if cfg.checkpoint else None,
+        "guidance": cfg.guidance_weight, "trials_per_scene": cfg.trials_per_scene,
+        "seed": cfg.seed, "protocol": protocol.params(),
+        "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},
+        "errors": errors, "run_seconds": seconds,
+    }
+    summary = summarize(records, grippers, meta)
+    write_report(summary, cfg.out)
+    return summary

@@ -1,0 +1,31 @@
+"""Success rates with 95% Wilson score intervals (good at small counts and near 0 or 1)."""
+
+from __future__ import annotations
+
+import math
+
+Z95 = 1.959963984540054
+"""The two-sided 95% normal quantile."""
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion; (0, 1) when there are no trials."""
+    if trials < 0 or not 0 <= successes <= max(trials, 0):
+        raise ValueError(f"need 0 <= successes <= trials, got {successes}/{trials}")
+    if trials == 0:
+        return 0.0, 1.0
+    p = successes / trials
+    z2 = z * z
+    denom = 1.0 + z2 / trials
+    centre = (p + z2 / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials * trials)) / denom
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == trials else min(1.0, centre + half)
+    return lo, hi
+
+
+def rate_entry(successes: int, trials: int) -> dict:
+    """``{"trials", "successes", "rate", "ci95"}`` (rate 0 when there are no trials)."""
+    lo, hi = wilson_interval(successes, trials)
+    return {"trials": trials, "successes": successes,
+            "rate": successes / trials if trials else 0.0, "ci95": [lo, hi]}

@@ -1,0 +1,93 @@
+"""The trials of one (scene, gripper): which targets, which seeds, which grasps, the tests.
+
+Targets are the scene objects that have ground-truth in-scene grasps for the gripper, so
+every policy is tested on the same (scene, object) pairs as the ground-truth row. Trial
+``t`` takes the target ``order[t % n]`` of a seeded permutation, and draws its seed and its
+grasp from ``rng_for(seed, "seed"|"policy", split, scene, gripper, t)``: the same settings
+give the same trials whichever worker runs them and whatever ran before.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from seededgrasp.evaluation.policies import Job, Policy
+from seededgrasp.evaluation.protocols import GraspProtocol
+from seededgrasp.evaluation.seeding import SeedChoice, choose_seed
+from seededgrasp.evaluation.world import EvalWorld
+from seededgrasp.rng import rng_for
+
+
+@dataclass(frozen=True)
+class TrialPlan:
+    """Settings shared by every trial of a run."""
+
+    seed: int = 0
+    trials_per_scene: int = 10
+    seeder: str = "oracle"
+
+
+def targets_of(job: Job) -> list[int]:
+    """Scene labels with ground-truth grasps for the job's gripper, sorted."""
+    if not job.gt or len(job.gt.get("object_index", ())) == 0:
+        return []
+    return sorted({int(k) for k in np.asarray(job.gt["object_index"])})
+
+
+def _instruction(job: Job, target: int) -> str:
+    return str(job.scene.objects[target].name)
+
+
+def run_trials(job: Job, policy: Policy, protocol: GraspProtocol, plan: TrialPlan,
+               world: EvalWorld | None = None, objects=None) -> list[dict[str, Any]]:
+    """Every trial of ``job``: one record (a JSON-able dict) per trial."""
+    targets = targets_of(job)
+    if not targets:
+        return []
+    order = rng_for(plan.seed, "targets", job.split, job.name, job.gripper).permutation(
+        len(targets))
+    records = []
+    for t in range(plan.trials_per_scene):
+        target = targets[int(order[t % len(targets)])]
+        obj = job.scene.objects[target]
+        rec: dict[str, Any] = {
+            "trial": t, "scene": job.scene_id, "gripper": job.gripper, "target": target,
+            "object": obj.id, "policy": policy.name, "protocol": protocol.name,
+            "seeder": plan.seeder if policy.uses_seed else "none", "success": False,
+            "failure": None, "skipped": None,
+        }
+        t0 = time.perf_counter()
+        seed: SeedChoice | None = None
+        if policy.uses_seed:
+            rows = job.gt_rows(target)
+            seeds = np.asarray(job.gt["seeds"])[rows] if len(rows) else np.zeros((0, 1))
+            seed = choose_seed(plan.seeder, job.scene, _instruction(job, target), job.gripper,
+                               seeds, rng_for(plan.seed, "seed", job.split, job.name,
+                                              job.gripper, t))
+            if seed is None:
+                rec["skipped"] = "no seed"
+                records.append(rec)
+                continue
+            rec["seed"] = seed.to_json()
+            rec["seed_on_target"] = seed.label == target
+        grasp = policy.propose(job, target, seed,
+                               rng_for(plan.seed, "policy", job.split, job.name, job.gripper, t))
+        t1 = time.perf_counter()
+        if grasp is None:
+            rec["skipped"] = f"the {policy.name} policy has no grasp for {obj.id}"
+            records.append(rec)
+            continue
+        if world is None:
+            world = EvalWorld(job.scene, job.gripper, objects)
+        t2 = time.perf_counter()
+        out = protocol.run(world, grasp, target)
+        t3 = time.perf_counter()
+        rec.update(success=bool(out.success), failure=out.failure, grasp=grasp.to_json(),
+                   details=out.details,
+                   timings={"policy_s": t1 - t0, "world_s": t2 - t1, "sim_s": t3 - t2})
+        records.append(rec)
+    return records

@@ -1,0 +1,43 @@
+"""Small worlds for the evaluation tests: boxes placed on the table without a drop."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from seededgrasp.evaluation.world import Grasp
+from seededgrasp.grasp.representation import align_rotation
+from seededgrasp.objects import load_set
+from seededgrasp.scenes.drop import build_world
+from seededgrasp.sim import SimSettings
+
+BOX = "p01_red_box"  # 6 x 5 x 10 cm (half sizes 0.03, 0.025, 0.05), upright: top at z = 0.10
+
+
+@dataclass
+class _Obj:
+    id: str
+    label: int
+    name: str
+
+
+class BoxScene:
+    """What :class:`EvalWorld` needs from a scene: objects with ids and ``build_world``."""
+
+    def __init__(self, positions, ids=None) -> None:
+        self.pos = np.asarray(positions, np.float64).reshape(-1, 3)
+        self.ids = list(ids or [BOX] * len(self.pos))
+        self.quat = np.tile([1.0, 0, 0, 0], (len(self.pos), 1))
+        self.objects = [_Obj(i, k, i) for k, i in enumerate(self.ids)]
+
+    def build_world(self, objects=None):
+        return build_world(load_set("procedural"), self.ids, self.pos, self.quat,
+                           SimSettings(), 0.002)
+
+
+def top_down(gripper, xy, palm_height, joints=None) -> Grasp:
+    """A grasp whose approach axis points straight down, palm point at ``palm_height``."""
+    R = np.diag([1.0, -1.0, -1.0]) @ align_rotation(gripper.approach_axis).T
+    j = gripper.open_joints if joints is None else joints
+    return Grasp.from_rotation([xy[0], xy[1], palm_height], R, j)

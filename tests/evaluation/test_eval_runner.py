@@ -1,0 +1,235 @@
+"""``evaluate`` on a small real dataset: report shape, resuming, errors, determinism, policies."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.evaluation import runner
+from seededgrasp.evaluation.config import EvalConfig
+from seededgrasp.evaluation.policies import ModelPolicy
+from seededgrasp.evaluation.report import REPORT_JSON, REPORT_MD, REPORT_PNG
+from seededgrasp.evaluation.world import Grasp
+
+N = 3
+
+
+def cfg(data, out, **kw) -> EvalConfig:
+    return EvalConfig(data=data, out=out, trials_per_scene=N, **kw)
+
+
+def records(out) -> list[dict]:
+    return sorted((r for p in sorted((out / "records").rglob("*.json"))
+                   for r in json.loads(p.read_text()).get("trials", [])),
+                  key=lambda r: (r["scene"], r["trial"]))
+
+
+def outcome(recs):
+    return [(r["scene"], r["trial"], r["object"], r["success"], r["failure"]) for r in recs]
+
+
+@pytest.fixture(scope="module")
+def gt_run(mini_data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("gt_run")
+    return out, runner.evaluate(cfg(mini_data, out), progress=False)
+
+
+def test_ground_truth_report_has_the_documented_shape(gt_run):
+    out, summary = gt_run
+    e = summary["per_gripper"]["franka_panda"]
+    assert e["trials"] == 2 * N  # two eval scenes, N trials each
+    assert 0 <= e["successes"] <= e["trials"]
+    assert e["rate"] == pytest.approx(e["successes"] / e["trials"])
+    lo, hi = e["ci95"]
+    assert 0 <= lo <= e["rate"] <= hi <= 1
+    assert summary["mean_rate"] == pytest.approx(e["rate"])
+    assert sum(summary["failures"].values()) == e["trials"] - e["successes"]
+    assert summary["protocol"]["name"] == "lift"
+    assert summary["protocol"]["max_penetration"] == 0.01
+    on_disk = json.loads((out / REPORT_JSON).read_text())
+    assert on_disk["per_gripper"] == json.loads(json.dumps(summary["per_gripper"]))
+    assert (out / REPORT_PNG).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / REPORT_MD).read_text()
+    assert "| franka_panda | 6 |" in md and "max_penetration" in md
+    objs = summary["per_object"]["franka_panda"]
+    assert sum(o["trials"] for o in objs.values()) == e["trials"]
+    recs = records(out)
+    assert len(recs) == 2 * N and all(r["seeder"] == "none" for r in recs)
+    assert summary["seeder"] == "none" and summary["policy"] == "ground-truth"
+    assert all(r["failure"] is None if r["success"] else r["failure"] for r in recs)
+
+
+def test_a_rerun_skips_finished_jobs_and_redoes_a_missing_one(mini_data, gt_run, monkeypatch):
+    out, first = gt_run
+    calls = []
+    real = runner.run_job
+    monkeypatch.setattr(runner, "run_job", lambda *a, **k: calls.append(a[1:]) or real(*a, **k))
+    again = runner.evaluate(cfg(mini_data, out), progress=False)
+    assert calls == []
+    assert again["per_gripper"] == first["per_gripper"]
+    before = outcome(records(out))
+    (out / "records" / "franka_panda" / "eval" / "scene_00001.json").unlink()
+    runner.evaluate(cfg(mini_data, out), progress=False)
+    assert calls == [("franka_panda", "eval", "scene_00001")]
+    assert outcome(records(out)) == before  # same seed, same trials
+
+
+def test_other_settings_in_the_same_folder_are_refused(mini_data, gt_run):
+    out, _ = gt_run
+    with pytest.raises(SeededGraspError, match="trials_per_scene"):
+        runner.evaluate(EvalConfig(data=mini_data, out=out, trials_per_scene=N + 1),
+                        progress=False)
+
+
+def test_an_unreadable_scene_is_reported_and_skipped(mini_copy, tmp_path):
+    (mini_copy / "scenes" / "eval" / "scene_00000.npz").write_bytes(b"not a scene")
+    summary = runner.evaluate(cfg(mini_copy, tmp_path / "out"), progress=False)
+    assert summary["jobs"] == {"planned": 2, "done": 1, "errors": 1}
+    assert summary["errors"][0]["scene"] == "eval/scene_00000"
+    assert summary["per_gripper"]["franka_panda"]["trials"] == N
+    assert "eval/scene_00000" in (tmp_path / "out" / REPORT_MD).read_text()
+
+
+def test_two_workers_give_the_same_trials_as_one(mini_data, gt_run, tmp_path):
+    out, _ = gt_run
+    runner.evaluate(cfg(mini_data, tmp_path / "w2", workers=2), progress=False)
+    assert outcome(records(tmp_path / "w2")) == outcome(records(out))
+
+
+def test_canonical_policy_uses_oracle_seeds_on_the_target(mini_data, tmp_path):
+    summary = runner.evaluate(cfg(mini_data, tmp_path / "can", policy="canonical"),
+                              progress=False)
+    recs = records(tmp_path / "can")
+    assert len(recs) == 2 * N and summary["seed_on_target"] == 1.0
+    for r in recs:
+        assert r["seeder"] == "oracle" and r["seed"]["label"] == r["target"]
+        # the canonical palm sits 6 cm from the seed point along its normal
+        d = np.linalg.norm(np.subtract(r["grasp"]["palm_pos"], r["seed"]["point"]))
+        assert d == pytest.approx(0.06, abs=1e-9)
+
+
+def test_retrieval_only_answers_for_seen_objects(mini_data, tmp_path):
+    unseen = runner.evaluate(cfg(mini_data, tmp_path / "r_eval", policy="retrieval"),
+                             progress=False)
+    seen_ids = set(json.loads((mini_data / "dataset.json").read_text())["splits"]["train"]
+                   ["object_ids"])
+    for r in records(tmp_path / "r_eval"):
+        assert (r["skipped"] is None) == (r["object"] in seen_ids)
+    assert unseen["skipped"] == sum(r["object"] not in seen_ids
+                                    for r in records(tmp_path / "r_eval"))
+    runner.evaluate(cfg(mini_data, tmp_path / "r_train", policy="retrieval", split="train"),
+                    progress=False)
+    recs = records(tmp_path / "r_train")
+    assert recs and all(r["skipped"] is None for r in recs)
+    gt = runner.evaluate(cfg(mini_data, tmp_path / "gt_train", split="train"), progress=False)
+    # on the training scene the nearest training grasp is a ground-truth grasp of the target
+    assert gt["per_gripper"]["franka_panda"]["trials"] == len(recs)
+
+
+def test_a_model_policy_is_any_predictor(mini_data, tmp_path):
+    calls = []
+
+    def far_away(scene, seed_index, gripper, k, seed):
+        calls.append((seed_index, gripper, k))
+        p = scene.points[seed_index] + np.array([0.0, 0.0, 0.5])
+        return [Grasp(p, np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.04, 0.04]))]
+
+    c = cfg(mini_data, tmp_path / "model", policy="model", checkpoint=tmp_path / "unused")
+    summary = runner.evaluate(c, policy=ModelPolicy(far_away), progress=False)
+    assert len(calls) == 2 * N and all(g == "franka_panda" and k == 1 for _, g, k in calls)
+    assert summary["per_gripper"]["franka_panda"]["successes"] == 0
+    assert summary["failures"]["no_contact"] == 2 * N
+
+
+def test_config_errors_name_the_flag(mini_data, tmp_path):
+    with pytest.raises(SeededGraspError, match="--checkpoint"):
+        EvalConfig(data=mini_data, out=tmp_path, policy="model")
+    with pytest.raises(SeededGraspError, match="--policy"):
+        EvalConfig(data=mini_data, out=tmp_path, policy="oracle")
+    with pytest.raises(SeededGraspError, match="allegro"):
+        runner.evaluate(EvalConfig(data=mini_data, out=tmp_path, gripper="allegro"),
+                        progress=False)
+    with pytest.raises(SeededGraspError, match="not a dataset folder"):
+        runner.evaluate(EvalConfig(data=tmp_path, out=tmp_path / "o"), progress=False)
+
+
+class _Seed:
+    def __init__(self, scene, label):
+        self.index = int(np.flatnonzero(scene.labels == label)[0])
+        self.point = scene.points[self.index]
+        self.label = label
+        self.pixel = (500.0, 500.0)
+        self.seeder = "fake:first-object"
+        self.raw = None
+
+
+class _FirstObjectSeeder:
+    """Always seeds object 0, whatever the instruction (so later targets are missed)."""
+
+    instructions: list[str] = []
+
+    def seed(self, scene, instruction, gripper=None, rng=None):
+        self.instructions.append(instruction)
+        return _Seed(scene, 0)
+
+
+def test_other_seeders_come_from_the_seeders_package(mini_data, tmp_path, monkeypatch):
+    import types
+
+    from seededgrasp.evaluation import seeding
+
+    fake = _FirstObjectSeeder()
+    monkeypatch.setitem(__import__("sys").modules, "seededgrasp.seeders",
+                        types.SimpleNamespace(get=lambda spec: fake))
+    monkeypatch.setattr(seeding, "_seeders", {})
+    summary = runner.evaluate(cfg(mini_data, tmp_path / "lab", policy="canonical",
+                                  seeder="label"), progress=False)
+    recs = records(tmp_path / "lab")
+    assert all(r["seeder"] == "label" and r["seed"]["seeder"] == "fake:first-object"
+               for r in recs)
+    assert [r["seed_on_target"] for r in recs] == [r["target"] == 0 for r in recs]
+    assert summary["seed_on_target"] == pytest.approx(np.mean([r["target"] == 0 for r in recs]))
+    assert len(fake.instructions) == len(recs)  # instruction = the target's name
+    assert set(fake.instructions) <= {"red box", "blue can", "green ball", "yellow capsule",
+                                      "white mug", "orange bowl", "purple cube", "wooden plank",
+                                      "hammer", "dumbbell", "bottle", "black tube"}
+
+
+def test_a_missing_seeders_package_fails_before_any_trial(mini_data, tmp_path, monkeypatch):
+    from seededgrasp.evaluation import seeding
+
+    monkeypatch.setitem(__import__("sys").modules, "seededgrasp.seeders", None)
+    monkeypatch.setattr(seeding, "_seeders", {})
+    with pytest.raises(SeededGraspError, match="seededgrasp.seeders"):
+        runner.evaluate(cfg(mini_data, tmp_path / "x", policy="canonical", seeder="label"),
+                        progress=False)
+    assert not (tmp_path / "x" / "records").exists()
+
+
+def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
+    """An untrained tiny network saved as a checkpoint: the tool loads and samples it."""
+    from seededgrasp.model.config import ModelConfig
+    from seededgrasp.train.checkpoint import save_checkpoint
+    from seededgrasp.train.config import TrainConfig
+    from seededgrasp.train.loop import build
+
+    model = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
+                        hidden=16, depth=1, heads=2, time_freq_dim=16)
+    tc = TrainConfig(preset="tiny", model=model, batch_size=4, steps=1)
+    net, specs, norm = build(tc)
+    ckpt = save_checkpoint(tmp_path / "ckpt.pt", net, None, tc, norm, specs, step=0)
+    runs = [runner.evaluate(cfg(mini_data, tmp_path / f"m{i}", policy="model", checkpoint=ckpt,
+                                max_scenes=1), progress=False) for i in range(2)]
+    recs = records(tmp_path / "m0")
+    assert len(recs) == N and runs[0]["failures"] == runs[1]["failures"]
+    assert [r["grasp"] for r in recs] == [r["grasp"] for r in records(tmp_path / "m1")]
+    assert outcome(recs) == outcome(records(tmp_path / "m1"))
+    lo, hi = specs["franka_panda"].joint_limits.T
+    for r in recs:
+        j = np.asarray(r["grasp"]["joints"])
+        assert j.shape == (2,) and (j >= lo - 1e-9).all() and (j <= hi + 1e-9).all()
+        assert np.linalg.norm(r["grasp"]["quat"]) == pytest.approx(1.0)
+        assert r["failure"] in (None, *runs[0]["failures"])

@@ -1,0 +1,118 @@
+"""The language test: prompts files, scenes holding the target, recognition and success."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.evaluation.config import LanguageConfig
+from seededgrasp.evaluation.language import (
+    LANGUAGE_JSON,
+    evaluate_language,
+    read_prompts,
+    resolve_prompts,
+    scene_ids,
+    shipped_prompts,
+)
+from seededgrasp.objects import load_set
+from seededgrasp.rng import rng_for
+
+PROMPTS = {"prompts": [
+    {"target": "p01_red_box", "kind": "easy", "text": "pick up the red box"},
+    {"target": "p05_white_mug", "kind": "difficult", "text": "what I drink coffee from"},
+]}
+
+
+class NameSeeder:
+    """Seeds the object whose catalog name occurs in the text, else the first non-target."""
+
+    def seed(self, scene, text, gripper=None, rng=None):
+        named = [o.label for o in scene.objects if o.name in text]
+        label = named[0] if named else next(o.label for o in scene.objects
+                                            if o.id != "p05_white_mug")
+        on = np.flatnonzero(scene.labels == label)
+
+        class S:
+            index = int(on[0])
+            seeder = "names"
+        return S()
+
+
+def test_shipped_prompts_cover_both_sets_and_kinds():
+    for name in ("ycb-train", "ycb-eval", "procedural"):
+        ids = set(load_set(name).ids)
+        prompts = read_prompts(shipped_prompts(name), ids)
+        assert {p["target"] for p in prompts} == ids  # every object of the set
+        for kind in ("easy", "difficult"):
+            assert {p["target"] for p in prompts if p["kind"] == kind} == ids
+        texts = [p["text"] for p in prompts]
+        assert len(set(texts)) == len(texts)
+    assert len(read_prompts(shipped_prompts("ycb-eval"))) == 2 * len(load_set("ycb-eval"))
+    assert resolve_prompts("ycb-eval") == shipped_prompts("ycb-eval")  # a bare name
+    with pytest.raises(SeededGraspError, match="shipped: ycb-train"):
+        resolve_prompts("ycb-nothing")
+
+
+@pytest.mark.parametrize("doc, match", [
+    ({"prompts": [{"target": "p01_red_box", "kind": "hard", "text": "x"}]}, "easy or difficult"),
+    ({"prompts": [{"target": "nope", "kind": "easy", "text": "x"}]}, "not in the object set"),
+    ({"prompts": [{"target": "p01_red_box", "kind": "easy"}]}, "'text'"),
+    ({"prompts": []}, "no prompts"),
+    ([1, 2], "list 'prompts'"),
+])
+def test_bad_prompts_files_are_refused(tmp_path, doc, match):
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(doc))
+    with pytest.raises(SeededGraspError, match=match):
+        read_prompts(f, set(load_set("procedural").ids))
+    f.write_text("{not json")
+    with pytest.raises(SeededGraspError, match="not valid JSON"):
+        read_prompts(f)
+
+
+def test_scenes_hold_the_target_among_seeded_distractors():
+    ids = load_set("procedural").ids
+    for j in range(20):
+        a = scene_ids("p05_white_mug", ids, (2, 4), rng_for(0, "language-objects", 3, j))
+        assert a == scene_ids("p05_white_mug", ids, (2, 4), rng_for(0, "language-objects", 3, j))
+        assert a[0] == "p05_white_mug" and "p05_white_mug" not in a[1:]
+        assert 2 <= len(a) - 1 <= 4 and len(set(a)) == len(a)
+
+
+def _cfg(tmp_path, **kw) -> LanguageConfig:
+    f = tmp_path / "prompts.json"
+    f.write_text(json.dumps(PROMPTS))
+    return LanguageConfig(prompts=f, out=tmp_path / "out", objects="procedural",
+                          distractors=(1, 2), gripper="franka_panda", **kw)
+
+
+def test_recognition_and_success_per_kind(tmp_path):
+    cfg = _cfg(tmp_path)
+    summary = evaluate_language(cfg, seeder=NameSeeder(), progress=False)
+    assert summary["easy"]["recognition"] == 1.0 and summary["easy"]["pairs"] == 1
+    assert summary["difficult"]["recognition"] == 0.0
+    assert summary["difficult"]["recognised"] == 0 and summary["difficult"]["success"] == 0.0
+    assert summary["overall"]["recognition"] == 0.5 and summary["overall"]["pairs"] == 2
+    on_disk = json.loads((cfg.out / LANGUAGE_JSON).read_text())
+    assert set(on_disk) >= {"easy", "difficult", "overall", "protocol"}
+    recs = [json.loads(p.read_text()) for p in sorted((cfg.out / "records").glob("*.json"))]
+    assert [r["recognised"] for r in recs] == [True, False]
+    assert recs[1]["seed_object"] != "p05_white_mug" and "grasp" not in recs[1]
+    assert "grasp" in recs[0]  # only a recognised prompt is grasped
+    assert summary["easy"]["grasped"] == int(recs[0]["success"])
+    # resumable: a rerun with the same settings redoes nothing; other settings are refused
+    mtimes = [p.stat().st_mtime_ns for p in sorted((cfg.out / "scenes").glob("*.npz"))]
+    evaluate_language(cfg, seeder=NameSeeder(), progress=False)
+    assert [p.stat().st_mtime_ns for p in sorted((cfg.out / "scenes").glob("*.npz"))] == mtimes
+    with pytest.raises(SeededGraspError, match="seed"):
+        evaluate_language(_cfg(tmp_path, seed=5), seeder=NameSeeder(), progress=False)
+
+
+def test_oracle_seeds_always_land_on_the_target(tmp_path):
+    cfg = _cfg(tmp_path, seeder="oracle")
+    summary = evaluate_language(cfg, progress=False)
+    assert summary["overall"]["recognition"] == 1.0
+    assert summary["overall"]["recognised"] == 2

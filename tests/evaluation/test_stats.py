@@ -1,0 +1,42 @@
+"""Wilson intervals against known values and scipy's implementation."""
+
+from __future__ import annotations
+
+import pytest
+from scipy.stats import binomtest
+
+from seededgrasp.evaluation.stats import rate_entry, wilson_interval
+
+
+@pytest.mark.parametrize("k, n, lo, hi", [
+    (8, 10, 0.4902, 0.9433),  # the textbook example
+    (0, 10, 0.0, 0.2775),
+    (10, 10, 0.7225, 1.0),
+    (50, 100, 0.4038, 0.5962),
+    (1, 1, 0.2065, 1.0),
+])
+def test_wilson_known_values(k, n, lo, hi):
+    a, b = wilson_interval(k, n)
+    assert a == pytest.approx(lo, abs=1e-4) and b == pytest.approx(hi, abs=1e-4)
+
+
+@pytest.mark.parametrize("k, n", [(3, 7), (17, 40), (199, 226), (1, 300)])
+def test_wilson_matches_scipy(k, n):
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    assert wilson_interval(k, n) == pytest.approx((ci.low, ci.high), abs=1e-9)
+
+
+def test_wilson_is_symmetric_and_contains_the_rate():
+    for n in (5, 33):
+        for k in range(n + 1):
+            lo, hi = wilson_interval(k, n)
+            rlo, rhi = wilson_interval(n - k, n)
+            assert lo == pytest.approx(1 - rhi) and hi == pytest.approx(1 - rlo)
+            assert lo <= k / n <= hi
+
+
+def test_edge_cases():
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+    assert rate_entry(0, 0) == {"trials": 0, "successes": 0, "rate": 0.0, "ci95": [0.0, 1.0]}
+    with pytest.raises(ValueError):
+        wilson_interval(4, 3)
