@@ -13,4 +13,13 @@ __version__ = "0.1.0"
 
 from seededgrasp.errors import SeededGraspError  # noqa: E402
 
-__all__ = ["SeededGraspError", "__version__"]
+__all__ = ["SeededGrasp", "SeededGraspError", "__version__"]
+
+
+def __getattr__(name: str):
+    """``seededgrasp.SeededGrasp`` without importing torch at package import."""
+    if name == "SeededGrasp":
+        from seededgrasp.predict import SeededGrasp
+
+        return SeededGrasp
+    raise AttributeError(f"module 'seededgrasp' has no attribute {name!r}")

@@ -1,0 +1,121 @@
+"""Benchmark of the predict pipeline: end-to-end latency without the VLM call, load excluded.
+
+A ``cpu-small`` model with untrained weights (the cost does not depend on them) predicts on a
+generated scene for K = 1 and K = 32 with the ``pixel:Y,X`` seeder (what a VLM seeder does
+after its answer arrives: project the pixel onto the cloud), and with ``label`` (the
+sentence-embedding match) and on a user's 20k-point ``.npy`` cloud (``point:X,Y,Z``, cloud
+preparation included). Torch uses ``--threads`` (2) threads. Targets (issue 6): 100 ms for
+K = 1 and 300 ms for K = 32 with the pixel seeder.
+
+    python benchmarks/bench_predict.py [--out DIR] [--repeats 20] [--threads 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import write_result  # noqa: E402
+
+TARGETS_MS = {1: 100.0, 32: 300.0}
+
+
+def make_checkpoint(out: Path) -> Path:
+    from seededgrasp.train.checkpoint import save_checkpoint
+    from seededgrasp.train.config import train_preset
+    from seededgrasp.train.loop import build
+
+    cfg = train_preset("cpu-small")
+    net, specs, norm = build(cfg)
+    return save_checkpoint(out / "checkpoint.pt", net, None, cfg, norm, specs, 0)
+
+
+def make_scene(out: Path):
+    import seededgrasp.scenes as scenes
+    from seededgrasp.scenes.drop import DropConfig
+    from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
+
+    generate(GenerateConfig(out=out, count=1, objects="procedural", seed=11,
+                            scene=SceneConfig(drop=DropConfig(min_objects=5, max_objects=5))),
+             progress=False)
+    return scenes.load(scenes.list_dir(out)[0])
+
+
+def object_pixel(scene, label: int) -> tuple[float, float]:
+    rows, cols = np.nonzero(scene.bev_labels == label)
+    h, w = scene.bev_labels.shape
+    k = np.argmin((rows - np.median(rows)) ** 2 + (cols - np.median(cols)) ** 2)
+    return (rows[k] + 0.5) / h * 1000, (cols[k] + 0.5) / w * 1000
+
+
+def user_cloud(path: Path, n: int = 20000) -> Path:
+    """A box on a table, ``n`` points, as a user's .npy."""
+    rng = np.random.default_rng(0)
+    table = np.c_[rng.uniform(-0.25, 0.25, (n // 2, 2)), np.zeros(n // 2)]
+    box = rng.uniform(-1, 1, (n - n // 2, 3)) * [0.03, 0.04, 0.05]
+    box[:, 2] = 0.05  # the top face
+    np.save(path, np.concatenate([table, box + [0, 0, 0.05]]))
+    return path
+
+
+def measure(model, scene, seeder: str, gripper: str, k: int, repeats: int) -> dict:
+    model.predict(scene, "the object", gripper, k=k, seeder=seeder, seed=0)  # warm-up
+    runs = [model.predict(scene, "the object", gripper, k=k, seeder=seeder, seed=i).timings_ms
+            for i in range(repeats)]
+    keys = runs[0].keys()
+    med = {f"{key}_ms": statistics.median(r[key] for r in runs) for key in keys}
+    med["total_ms_min"] = min(r["total"] for r in runs)  # least disturbed by other jobs
+    med["total_ms_max"] = max(r["total"] for r in runs)
+    return med
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--gripper", default="allegro")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    import os
+
+    from seededgrasp.predict import SeededGrasp
+
+    figures: dict = {"model": "cpu-small (untrained weights)", "torch_threads": args.threads,
+                     "gripper": args.gripper, "repeats": args.repeats,
+                     "load_average_1_5_15_before": list(os.getloadavg()),
+                     "targets_ms": TARGETS_MS}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        model = SeededGrasp.load(make_checkpoint(tmp))
+        scene = make_scene(tmp / "scenes")
+        y, x = object_pixel(scene, 0)
+        for k in (1, 32):
+            m = measure(model, scene, f"pixel:{y:.1f},{x:.1f}", args.gripper, k, args.repeats)
+            m["meets_target"] = m["total_ms"] <= TARGETS_MS[k]
+            figures[f"pixel_seeder_k{k}"] = m
+            print(f"pixel seeder K={k}: total {m['total_ms']:.1f} ms median, "
+                  f"{m['total_ms_min']:.1f} ms min, "
+                  f"target {TARGETS_MS[k]:.0f} ms", flush=True)
+        try:
+            figures["label_seeder_k32"] = measure(model, scene, "label", args.gripper, 32,
+                                                  args.repeats)
+        except Exception as exc:  # the embedding model package is optional
+            figures["label_seeder_k32"] = {"skipped": f"{type(exc).__name__}: {exc}"}
+        cloud = user_cloud(tmp / "cloud.npy")
+        figures["user_cloud_20k_k32"] = measure(model, cloud, "point:0,0,0.1", args.gripper, 32,
+                                                max(3, args.repeats // 4))
+    figures["load_average_1_5_15_after"] = list(os.getloadavg())
+    path = write_result("predict", figures, args.out)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

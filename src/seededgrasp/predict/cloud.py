@@ -1,0 +1,323 @@
+"""A user's own point cloud as a scene: normals, curvature, 2048 points, table, objects, BEV.
+
+``load_cloud`` reads a ``.ply`` / ``.npy`` (N, 3) cloud in a world frame with z up (metres),
+checks it, finds the table plane (horizontal, at the densest low height unless ``table_z`` is
+given), estimates PCA normals and curvature (oriented toward the camera when one is given,
+else upward), samples ``num_points`` by farthest-point sampling (a table share as in
+generated scenes) and splits the non-table points into objects (connected components). With a BEV image and its camera the result also maps pixels
+to points, so every seeder that only needs ``points``/``labels``/``bev_*`` works on it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.geometry import check_points, farthest_point_sample, pca_normals_curvature
+from seededgrasp.perception import pixels
+from seededgrasp.perception.cameras import Camera
+from seededgrasp.scenes.scene import SceneObject
+
+MIN_POINTS = 100
+"""A user cloud needs at least this many points (normals use 16 neighbours)."""
+CLOUD_SUFFIXES = (".ply", ".npy")
+TABLE, BACKGROUND = -1, -2
+
+
+@dataclass(frozen=True)
+class CloudConfig:
+    """How a user cloud is prepared (the model's inputs use the method's numbers)."""
+
+    num_points: int = 2048
+    """Points the model sees (the method's scene cloud size); FPS from the user's cloud."""
+    dense_points: int = 20000
+    """Normals are estimated on the cloud FPS-thinned to at most this many points."""
+    table_fraction: float = 0.15
+    """Share of the sampled points taken on the table (the bias of generated scenes)."""
+    normal_k: int = 16
+    """Neighbours for the PCA normals and curvature (as for generated scenes), computed
+    separately on the table and the object points so they do not smear into each other."""
+    table_z: float | None = None
+    """Table height (m, world z); None estimates it: the most populated 2 mm height bin
+    among the lower half of the points, or the lowest point if no bin holds 5% of them."""
+    table_band: float = 0.005
+    """Points at most this far (m) above the table plane are table points."""
+    object_radius: float = 0.015
+    """Object points closer than this (m) belong to the same object (connected components)."""
+    seed: int = 0
+    """Start point of the farthest-point sampling."""
+
+    def __post_init__(self) -> None:
+        check(self.num_points >= MIN_POINTS, f"num_points must be >= {MIN_POINTS}")
+        check(3 <= self.normal_k <= self.num_points, "normal_k must be in 3..num_points")
+        check(self.dense_points >= self.num_points, "dense_points must be >= num_points")
+        check(0.0 <= self.table_fraction <= 1.0, "table_fraction must be in [0, 1]")
+        check(self.table_band >= 0, f"table_band must be >= 0 m, got {self.table_band}")
+        check(self.object_radius > 0, f"object_radius must be > 0 m, got {self.object_radius}")
+        check(self.table_z is None or np.isfinite(self.table_z), "table_z must be finite")
+
+
+def read_points(path: str | Path) -> np.ndarray:
+    """The (N, 3) points of a ``.npy`` array or a ``.ply`` file (vertices), unchecked."""
+    path = Path(path)
+    if not path.is_file():
+        raise SeededGraspError(f"no cloud file at {path}")
+    suffix = path.suffix.lower()
+    if suffix == ".npy":
+        try:
+            return np.load(path, allow_pickle=False)
+        except Exception as exc:  # truncated, pickled or not an .npy
+            raise SeededGraspError(f"{path} is not a readable .npy array ({type(exc).__name__})"
+                                   ) from None
+    if suffix == ".ply":
+        import trimesh
+
+        try:
+            geom = trimesh.load(path, force=None)
+        except Exception as exc:
+            raise SeededGraspError(f"{path} is not a readable .ply file ({type(exc).__name__})"
+                                   ) from None
+        verts = getattr(geom, "vertices", None)
+        if verts is None:
+            raise SeededGraspError(f"{path} holds no points (expected a point cloud or mesh)")
+        return np.asarray(verts)
+    raise SeededGraspError(f"{path}: a cloud must be {' or '.join(CLOUD_SUFFIXES)}")
+
+
+def read_camera(path: str | Path, width: int, height: int) -> Camera:
+    """A camera JSON: ``K`` (3x3 intrinsics, pixel centres at integers) and ``T_world_cam``
+    (4x4 camera-to-world, OpenCV axes: x right, y down, z forward)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+        K = np.asarray(data["K"], np.float64)
+        T = np.asarray(data["T_world_cam"], np.float64)
+    except FileNotFoundError:
+        raise SeededGraspError(f"no camera file at {path}") from None
+    except (ValueError, KeyError, TypeError):
+        raise SeededGraspError(f"{path} must be JSON with 'K' (3x3) and 'T_world_cam' (4x4, "
+                               "camera to world, OpenCV axes)") from None
+    check(K.shape == (3, 3) and T.shape == (4, 4) and np.isfinite(K).all()
+          and np.isfinite(T).all(), f"{path}: 'K' must be 3x3 and 'T_world_cam' 4x4, finite")
+    return Camera("bev", int(width), int(height), K, T)
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """An RGB image (H, W, 3) uint8 from a PNG/JPEG (or a .npy array)."""
+    path = Path(path)
+    if not path.is_file():
+        raise SeededGraspError(f"no BEV image at {path}")
+    if path.suffix.lower() == ".npy":
+        img = np.load(path, allow_pickle=False)
+    else:
+        from PIL import Image
+
+        try:
+            with Image.open(path) as im:
+                img = np.asarray(im.convert("RGB"))
+        except Exception as exc:
+            raise SeededGraspError(f"{path} is not a readable image ({type(exc).__name__})"
+                                   ) from None
+    check(img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8,
+          f"{path}: the BEV image must be RGB uint8 (H, W, 3), got {img.dtype} {img.shape}")
+    return img
+
+
+def estimate_table_z(points: np.ndarray) -> float:
+    """Height of the horizontal table: the densest 2 mm bin of the lower half of the cloud."""
+    z = points[:, 2]
+    low = z[z <= np.median(z)]
+    bins = np.arange(low.min(), low.max() + 0.004, 0.002)
+    if len(bins) < 2:
+        return float(low.min())
+    counts, edges = np.histogram(low, bins=bins)
+    best = int(np.argmax(counts))
+    if counts[best] < 0.05 * len(z):
+        return float(z.min())
+    in_bin = low[(low >= edges[best]) & (low <= edges[best + 1])]
+    return float(np.median(in_bin))
+
+
+def object_labels(points: np.ndarray, on_table: np.ndarray, radius: float) -> np.ndarray:
+    """Labels (N,): -1 on the table, else object index 0.. by size (connected components)."""
+    labels = np.full(len(points), TABLE, np.int64)
+    idx = np.flatnonzero(~on_table)
+    if not len(idx):
+        return labels
+    pairs = cKDTree(points[idx]).query_pairs(radius, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
+                       shape=(len(idx), len(idx)))
+    _, comp = connected_components(graph, directed=False)
+    sizes = np.bincount(comp)
+    order = np.argsort(-sizes, kind="stable")  # largest object = label 0
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    labels[idx] = rank[comp]
+    return labels
+
+
+class CloudScene:
+    """A user's cloud prepared like a scene: ``points`` (num_points, 3), ``normals``,
+    ``curvature``, ``labels`` (-1 table), ``objects``, ``table_plane``; with a BEV image and
+    camera also ``bev_rgb``, ``bev_depth``, ``bev_labels``, ``pixel_to_point``."""
+
+    def __init__(self, points: np.ndarray, normals: np.ndarray, curvature: np.ndarray,
+                 labels: np.ndarray, table_z: float, bev_rgb: np.ndarray | None = None,
+                 camera: Camera | None = None, path: Path | None = None) -> None:
+        self.points, self.normals, self.curvature, self.labels = points, normals, curvature, labels
+        self.table_plane = np.array([0.0, 0.0, 1.0, -table_z])
+        self.bev_rgb, self.camera, self.path = bev_rgb, camera, path
+        self.objects: list[SceneObject] = []
+        for k in range(int(labels.max()) + 1 if len(labels) else 0):
+            centre = points[labels == k].mean(axis=0)
+            pose = np.eye(4)
+            pose[:3, 3] = centre
+            self.objects.append(SceneObject(k, f"cluster{k}", f"object {k}", "", (0.5, 0.5, 0.5),
+                                            centre, np.array([1.0, 0, 0, 0]), pose))
+
+    def __repr__(self) -> str:
+        return f"CloudScene({len(self.points)} points, {len(self.objects)} objects)"
+
+    @property
+    def has_bev(self) -> bool:
+        return self.bev_rgb is not None and self.camera is not None
+
+    def object_of(self, label: int) -> SceneObject | None:
+        return None if label == TABLE else self.objects[label]
+
+    def _need_bev(self) -> None:
+        if not self.has_bev:
+            raise SeededGraspError("this point cloud has no BEV image: pixel and VLM seeders "
+                                   "need --bev-image and --camera; without them use "
+                                   "--seeder point:X,Y,Z")
+
+    @cached_property
+    def _bev_maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """(depth, labels) images: the cloud splatted into the BEV camera, nearest point wins."""
+        self._need_bev()
+        cam = self.camera
+        rc, z = cam.project(self.points)
+        depth = np.zeros((cam.height, cam.width), np.float32)
+        labels = np.full((cam.height, cam.width), BACKGROUND, np.int16)
+        ok = np.flatnonzero(z > 0)
+        if not len(ok):
+            return depth, labels
+        # splat radius: the median pixel spacing of neighbouring projected points
+        d, _ = cKDTree(rc[ok]).query(rc[ok], k=min(2, len(ok)))
+        r = int(np.clip(np.ceil(np.median(d[:, -1])), 1, 16))
+        dy, dx = np.mgrid[-r:r + 1, -r:r + 1]
+        disc = dy.ravel() ** 2 + dx.ravel() ** 2 <= r * r
+        dy, dx = dy.ravel()[disc], dx.ravel()[disc]
+        centre = np.floor(rc[ok] + 0.5).astype(np.int64)  # pixel centres are at integers
+        rows = (centre[:, :1] + dy).ravel()
+        cols = (centre[:, 1:] + dx).ravel()
+        who = np.repeat(ok, len(dy))
+        inside = (rows >= 0) & (rows < cam.height) & (cols >= 0) & (cols < cam.width)
+        rows, cols, who = rows[inside], cols[inside], who[inside]
+        flat = rows * cam.width + cols
+        order = np.lexsort((z[who], flat))  # by pixel, then nearest first
+        flat, who = flat[order], who[order]
+        first = np.r_[True, flat[1:] != flat[:-1]]
+        depth.ravel()[flat[first]] = z[who[first]]
+        labels.ravel()[flat[first]] = self.labels[who[first]]
+        return depth, labels
+
+    @property
+    def bev_depth(self) -> np.ndarray:
+        return self._bev_maps[0]
+
+    @property
+    def bev_labels(self) -> np.ndarray:
+        return self._bev_maps[1]
+
+    @property
+    def bev_camera(self) -> Camera:
+        self._need_bev()
+        return self.camera
+
+    def pixel_to_point(self, y: float, x: float) -> pixels.SeedPoint:
+        """BEV pixel (y, x) in 0..1000 -> the cloud point it lands on (as for scenes)."""
+        return pixels.pixel_to_point(y, x, self.bev_camera, self.bev_depth, self.bev_labels,
+                                     self.points, self.labels)
+
+    def point_to_pixel(self, p: np.ndarray) -> np.ndarray:
+        return pixels.point_to_pixel(p, self.bev_camera)
+
+
+def _normals(pts: np.ndarray, view: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    if len(pts) < 3:  # too few for a plane: face the viewpoint, flat
+        n = view - pts
+        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12), np.zeros(len(pts))
+    return pca_normals_curvature(pts, k=min(k, len(pts)), viewpoints=view)
+
+
+def _split_sample(on_table: np.ndarray, pts: np.ndarray, n: int, table_fraction: float,
+                  seed: int) -> np.ndarray:
+    """FPS indices: ``round(table_fraction * n)`` among table points, the rest among the
+    others; a side with too few points is topped up by the other (as for generated scenes)."""
+    tab, obj = np.flatnonzero(on_table), np.flatnonzero(~on_table)
+    n_tab = min(len(tab), int(round(table_fraction * n)))
+    n_obj = min(len(obj), n - n_tab)
+    n_tab = min(len(tab), n - n_obj)
+    picks = [s[farthest_point_sample(pts[s], m, seed=seed)] for s, m in ((tab, n_tab), (obj, n_obj))
+             if m > 0]
+    return np.sort(np.concatenate(picks))
+
+
+def prepare_cloud(points: np.ndarray, cfg: CloudConfig | None = None,
+                  bev_rgb: np.ndarray | None = None, camera: Camera | None = None,
+                  path: Path | None = None, name: str = "cloud") -> CloudScene:
+    """Check the cloud; find the table; PCA normals/curvature per side (table, objects) on
+    the dense cloud, oriented toward the camera (else upward); FPS to ``num_points`` with the
+    table share of generated scenes; object labels (see the module docstring)."""
+    cfg = cfg or CloudConfig()
+    arr = np.asarray(points)
+    if not np.issubdtype(arr.dtype, np.number):
+        raise SeededGraspError(f"{name} must hold numbers, got dtype {arr.dtype}")
+    pts = check_points(arr, name, min_points=MIN_POINTS)
+    if (bev_rgb is None) != (camera is None):
+        raise SeededGraspError("a BEV image needs its camera and vice versa: pass both "
+                               "--bev-image and --camera, or neither")
+    if camera is not None:
+        check(bev_rgb.shape[:2] == (camera.height, camera.width),
+              "the camera's width/height must match the BEV image")
+    if len(pts) > cfg.dense_points:
+        pts = pts[farthest_point_sample(pts, cfg.dense_points, seed=cfg.seed)]
+    table_z = estimate_table_z(pts) if cfg.table_z is None else float(cfg.table_z)
+    on_table = pts[:, 2] <= table_z + cfg.table_band
+    if camera is not None:
+        view = np.broadcast_to(camera.position, pts.shape)
+    else:  # upward: a viewpoint straight above every point
+        view = pts + np.array([0.0, 0.0, 1.0])
+    normals, curvature = np.zeros_like(pts), np.zeros(len(pts))
+    for side in (on_table, ~on_table):
+        if side.any():
+            normals[side], curvature[side] = _normals(pts[side], view[side], cfg.normal_k)
+    keep = _split_sample(on_table, pts, cfg.num_points, cfg.table_fraction, cfg.seed)
+    pts, normals, curvature, on_table = pts[keep], normals[keep], curvature[keep], on_table[keep]
+    labels = object_labels(pts, on_table, cfg.object_radius)
+    return CloudScene(pts, normals, curvature, labels, table_z, bev_rgb, camera, path)
+
+
+def load_cloud(path: str | Path, cfg: CloudConfig | None = None,
+               bev_image: str | Path | None = None,
+               camera: str | Path | None = None) -> CloudScene:
+    """:func:`prepare_cloud` on a ``.ply`` / ``.npy`` file, with an optional BEV image +
+    camera JSON (see :func:`read_camera`)."""
+    path = Path(path)
+    raw = read_points(path)
+    img = read_image(bev_image) if bev_image is not None else None
+    cam = None
+    if camera is not None:
+        if img is None:
+            raise SeededGraspError("--camera needs --bev-image (the image it took)")
+        cam = read_camera(camera, img.shape[1], img.shape[0])
+    return prepare_cloud(raw, cfg, img, cam, path, name=f"cloud {path.name}")

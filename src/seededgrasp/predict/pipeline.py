@@ -1,0 +1,197 @@
+"""The predict pipeline: scene + instruction + gripper in, ranked grasps out.
+
+``SeededGrasp.load(checkpoint).predict(scene, instruction, gripper, k, seeder)`` seeds (a
+seeder from :mod:`seededgrasp.seeders`), samples K grasps at the seed in one batch
+(:class:`~seededgrasp.model.sampler.GraspSampler`), ranks them against the scene cloud and
+the table (:mod:`seededgrasp.predict.rank`) and returns a :class:`Prediction` (``to_json``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.predict.cloud import (
+    CLOUD_SUFFIXES,
+    CloudConfig,
+    CloudScene,
+    load_cloud,
+    prepare_cloud,
+)
+from seededgrasp.predict.rank import RankConfig, rank_grasps
+
+TABLE = -1
+OFF_OBJECT = "seed off every object"
+NO_DEFAULT_MODEL = ("no default model ships yet (issue 8); pass --checkpoint RUN "
+                    "(a run folder or checkpoint.pt from `seededgrasp train`)")
+NEEDS_NAMED_OBJECTS = ("label", "oracle")  # seeders that need a generated scene's objects
+NEEDS_BEV = ("pixel", "vlm")  # seeders that need a BEV image
+
+
+def seeder_kind(seeder) -> str:
+    """``pixel``, ``point``, ``label``, ``oracle`` or ``vlm`` for a spec or a Seeder."""
+    name = seeder if isinstance(seeder, str) else getattr(seeder, "name", "")
+    return str(name).strip().partition(":")[0]
+
+
+def resolve_scene(scene, cloud: CloudConfig | None = None, bev_image=None, camera=None):
+    """A Scene or CloudScene from a scene file (.npz), a cloud file (.ply/.npy), an (N, 3)
+    array, or an already loaded scene (returned as is)."""
+    if isinstance(scene, str | os.PathLike):
+        path = Path(scene)
+        if path.suffix.lower() in CLOUD_SUFFIXES:
+            return load_cloud(path, cloud, bev_image, camera)
+        if bev_image is not None or camera is not None:
+            raise SeededGraspError("--bev-image/--camera are for a .ply/.npy cloud; a scene file "
+                                   "has its own")
+        import seededgrasp.scenes as scenes
+
+        return scenes.load(path)
+    if isinstance(scene, np.ndarray):
+        return prepare_cloud(scene, cloud)
+    if not all(hasattr(scene, a) for a in ("points", "normals", "curvature", "labels")):
+        raise SeededGraspError(f"scene must be a scene/cloud file, an (N, 3) array or a Scene, "
+                               f"got {type(scene).__name__}")
+    return scene
+
+
+def check_seeder_fits(scene, seeder) -> None:
+    """One-line error when ``seeder`` cannot work on a user's cloud (no names, no image)."""
+    if not isinstance(scene, CloudScene):
+        return
+    kind = seeder_kind(seeder)
+    if kind in NEEDS_NAMED_OBJECTS:
+        raise SeededGraspError(f"the {kind} seeder needs a generated scene's known objects; for "
+                               "your own cloud use point:X,Y,Z (or pixel:Y,X / vlm:... with "
+                               "--bev-image and --camera)")
+    if kind in NEEDS_BEV and not scene.has_bev:
+        raise SeededGraspError(f"the {kind} seeder needs a BEV image: pass --bev-image and "
+                               "--camera with the cloud, or use --seeder point:X,Y,Z")
+
+
+@dataclass
+class Prediction:
+    """Ranked grasps for one instruction: ``grasps`` best first (JSON-ready dicts)."""
+
+    gripper: str
+    joint_names: list[str]
+    seed: Any  # seededgrasp.seeders.Seed
+    grasps: list[dict[str, Any]]
+    timings_ms: dict[str, float]
+    instruction: str = ""
+    k: int = 0
+    scene: str | None = None
+    checkpoint: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The documented output (docs/predict.md)."""
+        return {"gripper": self.gripper, "joint_names": list(self.joint_names),
+                "instruction": self.instruction, "scene": self.scene,
+                "checkpoint": self.checkpoint, "k": self.k, "seed": self.seed.to_json(),
+                "grasps": self.grasps, "timings_ms": dict(self.timings_ms), **self.extra}
+
+
+class SeededGrasp:
+    """A loaded grasp generator plus the ranking; ``predict`` runs the whole job."""
+
+    def __init__(self, sampler, checkpoint: str | None = None, rank: RankConfig | None = None,
+                 cloud: CloudConfig | None = None) -> None:
+        self.sampler, self.checkpoint = sampler, checkpoint
+        self.rank_cfg, self.cloud_cfg = rank or RankConfig(), cloud or CloudConfig()
+
+    @classmethod
+    def load(cls, checkpoint: str | os.PathLike | None = None, device: str = "cpu",
+             rank: RankConfig | None = None, cloud: CloudConfig | None = None) -> SeededGrasp:
+        """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model."""
+        if checkpoint is None:
+            raise SeededGraspError(NO_DEFAULT_MODEL)
+        from seededgrasp.train.checkpoint import load_sampler
+
+        return cls(load_sampler(checkpoint, device), str(checkpoint), rank, cloud)
+
+    @property
+    def grippers(self) -> list[str]:
+        """Grippers the model was trained for."""
+        return list(self.sampler.net.cfg.grippers)
+
+    def gripper(self, name: str):
+        """The :class:`~seededgrasp.grippers.Gripper` ``name``, checked against the model."""
+        import seededgrasp.grippers as grippers
+
+        g = grippers.load(name)  # unknown name -> one-line error listing the valid ones
+        if g.name not in self.grippers or g.name not in self.sampler.specs:
+            raise SeededGraspError(f"the model knows grippers {', '.join(self.grippers)}, "
+                                   f"not {g.name!r}; pick one of them or another --checkpoint")
+        joints = len(self.sampler.specs[g.name].joint_limits)
+        if joints != g.num_joints:
+            raise SeededGraspError(f"the model's {g.name} has {joints} joints but the gripper "
+                                   f"asset has {g.num_joints}; retrain with the current assets")
+        return g
+
+    def predict(self, scene, instruction: str, gripper: str, k: int = 32,
+                seeder="label", *, top: int | None = None, seed: int = 0,
+                seeder_options: dict[str, Any] | None = None, bev_image=None,
+                camera=None) -> Prediction:
+        """Seed, sample ``k`` grasps in one batch, rank them; the ``top`` best (all if None).
+
+        ``scene``: a scene file, a user's cloud (.ply/.npy path or (N, 3) array, optionally
+        with ``bev_image`` and ``camera`` JSON paths) or a loaded Scene/CloudScene.
+        ``seeder``: a spec (``label``, ``point:X,Y,Z``, ``pixel:Y,X``, ``vlm:gemini``...)
+        or a Seeder. ``seed`` drives every random step (same seed -> same grasps)."""
+        t_start = time.perf_counter()
+        if k < 1:
+            raise SeededGraspError(f"k (grasps to sample) must be >= 1, got {k}")
+        if top is not None and top < 1:
+            raise SeededGraspError(f"top must be >= 1, got {top}")
+        hand = self.gripper(gripper)
+        scene_label = str(scene) if isinstance(scene, str | os.PathLike) else None
+        scene = resolve_scene(scene, self.cloud_cfg, bev_image, camera)
+        check_seeder_fits(scene, seeder)
+        if isinstance(seeder, str):
+            from seededgrasp import seeders
+
+            seeder = seeders.get(seeder, **(seeder_options or {}))
+        t_scene = time.perf_counter()
+        s = seeder.seed(scene, instruction, hand.name, np.random.default_rng(seed))
+        if int(s.label) == TABLE:
+            raise SeededGraspError(f"{OFF_OBJECT}: {s.seeder} chose a table point; name or "
+                                   "point at an object")
+        t_seed = time.perf_counter()
+        g = self.sampler.sample(scene.points, scene.normals, scene.curvature, int(s.index),
+                                hand.name, k=k, seed=seed)
+        t_sample = time.perf_counter()
+        ranking = rank_grasps(hand, g.palm_position, g.hand_rotation, g.joints, scene.points,
+                              scene.normals, scene_table_plane(scene), s.point, self.rank_cfg)
+        order = ranking.order[:top] if top is not None else ranking.order
+        grasps = [grasp_json(hand, g, ranking, int(i), r) for r, i in enumerate(order)]
+        t_end = time.perf_counter()
+        timings = {"scene": 1e3 * (t_scene - t_start), "seed": 1e3 * (t_seed - t_scene),
+                   "encode_sample": 1e3 * (t_sample - t_seed), "rank": 1e3 * (t_end - t_sample),
+                   "total": 1e3 * (t_end - t_start)}
+        return Prediction(hand.name, list(hand.joint_names), s, grasps, timings, instruction, k,
+                          scene_label, self.checkpoint)
+
+
+def scene_table_plane(scene) -> np.ndarray:
+    """The table plane [a, b, c, d] (a x + b y + c z + d = 0) of a scene; z = 0 by default."""
+    plane = getattr(scene, "table_plane", None)
+    return np.array([0.0, 0.0, 1.0, 0.0]) if plane is None else np.asarray(plane, np.float64)
+
+
+def grasp_json(hand, g, ranking, i: int, rank: int) -> dict[str, Any]:
+    """One ranked grasp: palm ``position`` (world), hand ``quaternion`` [w, x, y, z] (world
+    from hand), ``joints`` by name, ``score`` and the ranking's checks."""
+    from seededgrasp.grasps.candidates import mat_to_quat
+
+    return {"rank": rank, "sample": i,
+            "position": [float(v) for v in g.palm_position[i]],
+            "quaternion": [float(v) for v in mat_to_quat(g.hand_rotation[i])],
+            "joints": {n: float(v) for n, v in zip(hand.joint_names, g.joints[i], strict=True)},
+            "score": float(ranking.score[i]), **ranking.checks(i)}

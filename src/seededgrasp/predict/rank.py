@@ -1,0 +1,143 @@
+"""Ranking sampled grasps against the scene CLOUD and the table, and by agreement with the seed.
+
+Works on any cloud with normals (a user's cloud has no meshes). For each grasp the gripper's
+collision surface is sampled (``points`` per grasp, fixed seed) at its joints and moved to its
+pose; then, per grasp:
+
+- ``penetration`` (m): for each gripper point p, its nearest cloud point q with normal n; p is
+  *inside* when it lies behind q along n (depth ``(q - p) . n > 0``) and within
+  ``lateral_band`` of q across the normal (so points beside an edge do not count). The grasp's
+  penetration is the deepest such depth (0 when none).
+- ``table_height`` (m): the lowest gripper point's height above the table plane.
+- ``seed_distance`` (m): palm to seed point.
+- ``approach_cos``: cosine between the hand's approach axis and the direction palm -> seed
+  (1 = heading straight at the seed; 1 when the palm is on the seed).
+
+Score (higher is better, a cost in metre-equivalents)::
+
+    score = -(w_pen * max(0, penetration - pen_tolerance)
+              + w_table * max(0, table_clearance - table_height)
+              + w_seed * seed_distance
+              + w_approach * (1 - approach_cos))
+
+``collision_free`` is ``penetration <= max_penetration and table_height >= table_clearance``
+(the dataset's thresholds). The grasps are sorted by score (ties keep the sample order).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from seededgrasp.errors import check
+
+
+@dataclass(frozen=True)
+class RankConfig:
+    """Weights and bands of the ranking score (documented in docs/predict.md)."""
+
+    points: int = 256
+    """Gripper surface points per grasp for the collision checks."""
+    point_seed: int = 0
+    """Seed of those points (fixed: the same grasp always gets the same score)."""
+    lateral_band: float = 0.01
+    """A gripper point counts as inside only within this distance (m) of its nearest cloud
+    point across that point's normal (about the cloud's point spacing)."""
+    pen_tolerance: float = 0.002
+    """Penetration (m) free of cost: the cloud is noisy at the mm level."""
+    max_penetration: float = 0.010
+    """``collision_free`` threshold on penetration (m), as the dataset's transfer check."""
+    table_clearance: float = 0.005
+    """Every gripper point should stay this high (m) above the table (dataset check)."""
+    w_pen: float = 20.0
+    """Cost per metre of penetration beyond the tolerance (1 cm = 0.2 m of seed distance)."""
+    w_table: float = 20.0
+    """Cost per metre below the table clearance."""
+    w_seed: float = 1.0
+    """Cost per metre of palm-to-seed distance."""
+    w_approach: float = 0.02
+    """Cost of approaching at right angles to the seed direction (1 - cos = 1): 2 cm."""
+
+    def __post_init__(self) -> None:
+        check(self.points >= 1, f"rank points must be >= 1, got {self.points}")
+        for name in ("lateral_band", "pen_tolerance", "max_penetration", "table_clearance",
+                     "w_pen", "w_table", "w_seed", "w_approach"):
+            v = getattr(self, name)
+            check(np.isfinite(v) and v >= 0, f"rank {name} must be finite and >= 0, got {v}")
+
+
+@dataclass
+class Ranking:
+    """Per-grasp checks (K,) and ``order``: grasp indices best first."""
+
+    score: np.ndarray
+    penetration: np.ndarray
+    table_height: np.ndarray
+    seed_distance: np.ndarray
+    approach_cos: np.ndarray
+    collision_free: np.ndarray
+    order: np.ndarray
+
+    def checks(self, i: int) -> dict[str, float | bool]:
+        """The checks of grasp ``i`` as plain numbers."""
+        return {"penetration_m": float(self.penetration[i]),
+                "table_height_m": float(self.table_height[i]),
+                "seed_distance_m": float(self.seed_distance[i]),
+                "approach_cos": float(self.approach_cos[i]),
+                "collision_free": bool(self.collision_free[i])}
+
+
+def world_surface(gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray,
+                  n: int, seed: int) -> np.ndarray:
+    """Gripper surface points (K, n, 3) in the world: palm position (K, 3), world-from-hand
+    rotation (K, 3, 3), joints (K, J)."""
+    local = gripper.surface_points(np.asarray(joints, np.float64), n, seed)  # (K, n, 3) hand
+    origin = palm - np.einsum("kij,j->ki", rot, gripper.palm_point)  # hand frame origin
+    return np.einsum("kij,knj->kni", rot, local) + origin[:, None]
+
+
+def cloud_penetration(pts: np.ndarray, cloud: np.ndarray, normals: np.ndarray,
+                      lateral_band: float, tree: cKDTree | None = None) -> np.ndarray:
+    """Deepest penetration (m) of each point set (K, n, 3) behind the cloud surface -> (K,)."""
+    K, n, _ = pts.shape
+    flat = pts.reshape(-1, 3)
+    tree = tree or cKDTree(cloud)
+    _, idx = tree.query(flat)
+    off = cloud[idx] - flat  # p -> q
+    nq = normals[idx]
+    depth = np.einsum("ij,ij->i", off, nq)
+    lateral = np.linalg.norm(off - depth[:, None] * nq, axis=1)
+    inside = (depth > 0) & (lateral <= lateral_band)
+    return np.where(inside, depth, 0.0).reshape(K, n).max(axis=1)
+
+
+def rank_grasps(gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray,
+                cloud: np.ndarray, normals: np.ndarray, table_plane: np.ndarray,
+                seed_point: np.ndarray, cfg: RankConfig | None = None,
+                tree: cKDTree | None = None) -> Ranking:
+    """Score K grasps (palm (K, 3), rotations (K, 3, 3), joints (K, J)) on a cloud with
+    normals and a table plane [a, b, c, d]; see the module docstring for the score."""
+    cfg = cfg or RankConfig()
+    palm = np.asarray(palm, np.float64).reshape(-1, 3)
+    rot = np.asarray(rot, np.float64).reshape(-1, 3, 3)
+    joints = np.asarray(joints, np.float64).reshape(len(palm), -1)
+    pts = world_surface(gripper, palm, rot, joints, cfg.points, cfg.point_seed)
+    pen = cloud_penetration(pts, np.asarray(cloud, np.float64), np.asarray(normals, np.float64),
+                            cfg.lateral_band, tree)
+    plane = np.asarray(table_plane, np.float64)
+    scale = np.linalg.norm(plane[:3])
+    height = (pts @ (plane[:3] / scale) + plane[3] / scale).min(axis=1)
+    to_seed = np.asarray(seed_point, np.float64) - palm
+    dist = np.linalg.norm(to_seed, axis=1)
+    approach = rot @ np.asarray(gripper.approach_axis, np.float64)  # (K, 3)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.where(dist > 1e-6, np.einsum("ki,ki->k", approach, to_seed) / dist, 1.0)
+    cost = (cfg.w_pen * np.maximum(0.0, pen - cfg.pen_tolerance)
+            + cfg.w_table * np.maximum(0.0, cfg.table_clearance - height)
+            + cfg.w_seed * dist + cfg.w_approach * (1.0 - cos))
+    score = -cost
+    free = (pen <= cfg.max_penetration) & (height >= cfg.table_clearance)
+    order = np.argsort(-score, kind="stable")
+    return Ranking(score, pen, height, dist, cos, free, order)

@@ -1,0 +1,104 @@
+"""A user's own cloud: read (.npy/.ply), checked, FPS to 2048, normals, table, objects, BEV."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from predict_helpers import BOX_HALF, bev_camera, box_on_table
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.predict.cloud import CloudConfig, load_cloud, prepare_cloud
+from seededgrasp.seeders.simple import PixelSeeder, PointSeeder
+
+
+def _check_box_scene(sc, table_z=0.0):
+    assert sc.points.shape == (2048, 3) and sc.normals.shape == (2048, 3)
+    assert sc.curvature.shape == (2048,) and sc.labels.shape == (2048,)
+    np.testing.assert_allclose(np.linalg.norm(sc.normals, axis=1), 1.0, atol=1e-9)
+    assert (sc.curvature >= 0).all() and (sc.curvature <= 1 / 3 + 1e-12).all()
+    assert sc.table_plane[3] == pytest.approx(-table_z, abs=1e-3)
+    z = sc.points[:, 2] - table_z
+    on_table = z <= CloudConfig().table_band
+    assert (sc.labels[on_table] == -1).all() and (sc.labels[~on_table] == 0).all()
+    assert len(sc.objects) == 1
+    share = on_table.mean()  # the table share of generated scenes, not FPS's area share
+    assert share == pytest.approx(CloudConfig().table_fraction, abs=0.01)
+    # flat regions (the table, the box top) get normals pointing up, curvature ~ 0
+    top = (np.abs(z - 2 * BOX_HALF[2]) < 1e-5) & (np.abs(sc.points[:, :2]) < 0.02).all(axis=1)
+    flat = on_table & (np.linalg.norm(sc.points[:, :2], axis=1) > 0.1)
+    for mask in (top, flat):
+        assert mask.sum() > 10
+        assert (sc.normals[mask, 2] > 0.99).all()
+        assert np.median(sc.curvature[mask]) < 1e-6
+
+
+def test_npy_cloud_is_resampled_with_normals(tmp_path):
+    raw = box_on_table(seed=2)
+    path = tmp_path / "mine.npy"
+    np.save(path, raw)
+    sc = load_cloud(path)
+    _check_box_scene(sc)
+    # the 2048 points are input points, spread out (FPS): no duplicates
+    assert len(np.unique(sc.points, axis=0)) == 2048
+    d = np.min(np.linalg.norm(raw[:, None] - sc.points[None, :200], axis=2), axis=0)
+    np.testing.assert_allclose(d, 0.0, atol=1e-12)
+
+
+def test_ply_cloud_and_an_estimated_table_height(tmp_path):
+    raw = box_on_table(seed=3, table_z=0.72)  # a table at 72 cm, not at z = 0
+    path = tmp_path / "mine.ply"
+    trimesh.PointCloud(raw).export(path)
+    sc = load_cloud(path)
+    _check_box_scene(sc, table_z=0.72)
+    given = load_cloud(path, CloudConfig(table_z=0.72))
+    assert given.table_plane[3] == -0.72
+
+
+def test_point_seeder_on_a_user_cloud_refuses_the_table():
+    sc = prepare_cloud(box_on_table(seed=4))
+    s = PointSeeder([0.0, 0.0, 0.1]).seed(sc)
+    assert s.label == 0 and s.object == "cluster0"
+    assert np.linalg.norm(s.point - [0, 0, 0.1]) < 0.02
+    with pytest.raises(SeededGraspError, match="seed off every object"):
+        PointSeeder([0.15, 0.15, 0.0]).seed(sc)
+
+
+def test_bev_image_and_camera_map_pixels_to_points(tmp_path):
+    cam = bev_camera()
+    img = np.zeros((cam.height, cam.width, 3), np.uint8)
+    np.save(tmp_path / "bev.npy", img)
+    (tmp_path / "cam.json").write_text(json.dumps({"K": cam.K.tolist(),
+                                                   "T_world_cam": cam.T_world_cam.tolist()}))
+    np.save(tmp_path / "c.npy", box_on_table(seed=5))
+    sc = load_cloud(tmp_path / "c.npy", bev_image=tmp_path / "bev.npy", camera=tmp_path / "cam.json")
+    y, x = sc.point_to_pixel(np.array([0.01, -0.01, 2 * BOX_HALF[2]]))
+    s = PixelSeeder(y, x).seed(sc)
+    assert s.label == 0
+    assert abs(s.point[2] - 2 * BOX_HALF[2]) < 1e-9  # on the top face, seen from above
+    assert np.linalg.norm(s.point[:2] - [0.01, -0.01]) < 0.015
+    assert sc.bev_labels[int(y / 1000 * cam.height), int(x / 1000 * cam.width)] == 0
+    ty, tx = sc.point_to_pixel(np.array([0.15, 0.15, 0.0]))
+    with pytest.raises(SeededGraspError, match="seed off every object"):
+        PixelSeeder(ty, tx).seed(sc)
+
+
+@pytest.mark.parametrize(("arr", "match"), [
+    (np.full((500, 3), np.nan), "NaN or inf"),
+    (np.zeros((500, 2)), r"shape \(N, 3\)"),
+    (np.random.default_rng(0).random((99, 3)), "at least 100"),
+])
+def test_bad_clouds_are_refused(arr, match):
+    with pytest.raises(SeededGraspError, match=match):
+        prepare_cloud(arr)
+
+
+def test_missing_camera_or_image_is_refused(tmp_path):
+    np.save(tmp_path / "c.npy", box_on_table())
+    with pytest.raises(SeededGraspError, match="needs --bev-image"):
+        load_cloud(tmp_path / "c.npy", camera=tmp_path / "cam.json")
+    with pytest.raises(SeededGraspError, match="a cloud must be"):
+        (tmp_path / "c.xyz").write_text("1 2 3")
+        load_cloud(tmp_path / "c.xyz")
