@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test bench lint sysdeps install install-test assets clean
+.PHONY: demo test bench results lint sysdeps sysdeps-test install install-test assets clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,18 +27,27 @@ install-test: $(VENV)/.installed-test
 sysdeps:
 	@bash scripts/ensure_sysdeps.sh
 
+# the tests also drive a real headless browser over the HTML 3D view
+sysdeps-test:
+	@bash scripts/ensure_sysdeps.sh chromium
+
 assets: install
 	$(BIN)/seededgrasp assets ensure
 
+# PROMPT="hold the mug by its handle" GRIPPER=franka_panda make demo
 demo: install sysdeps assets
-	$(BIN)/seededgrasp demo --out demo_out
+	$(BIN)/seededgrasp demo --out demo_out $(if $(PROMPT),--prompt "$(PROMPT)") $(if $(GRIPPER),--gripper $(GRIPPER))
 
-test: install-test sysdeps
+test: install-test sysdeps sysdeps-test
 	$(BIN)/python -m ruff check src tests benchmarks
 	$(BIN)/python -m pytest -q
 
 bench: install sysdeps
 	$(BIN)/python benchmarks/run_all.py --out benchmarks/results
+
+# docs/RESULTS.md from measured outputs: DATASET=DIR RUN=DIR EVALS="DIR ..." ABLATIONS="NAME=DIR ..."
+results: install
+	$(BIN)/python scripts/results.py $(if $(DATASET),--dataset $(DATASET)) $(if $(RUN),--run $(RUN)) $(if $(EVALS),--eval $(EVALS)) $(if $(ABLATIONS),--ablation $(ABLATIONS))
 
 lint: install-test
 	$(BIN)/python -m ruff check src tests benchmarks

@@ -1,24 +1,117 @@
-"""The demo runs on built-in defaults and writes a non-blank picture and a summary."""
+"""The demo end to end on small sizes: scene, instruction, seed, grasps (model or the labelled
+canonical fallback), lift test, BEV image, HTML view and the JSON summary."""
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
+import pytest
 from PIL import Image
 
-from seededgrasp.demo import DemoConfig, run_demo
+from seededgrasp.demo import DemoConfig, default_instruction, run_demo
+from seededgrasp.evaluation.protocols import FAILURE_KINDS
+from seededgrasp.models import default as dm
+from seededgrasp.viz.bev import SEED_RGB
+from seededgrasp.viz.html import PLOT_DIV_ID
 
 
-def test_demo_writes_picture_and_summary(tmp_path):
-    out = tmp_path / "demo"
-    summary = run_demo(DemoConfig(out=out, objects="procedural", num_objects=3, width=160,
-                                  height=120), progress=False)
-    assert [g["joints"] for g in summary["grippers"]] == [2, 11, 16]
-    assert summary["cloud"]["points"] == 2048 and summary["cloud"]["fraction_on_table"] < 0.5
-    img = np.asarray(Image.open(out / "grippers.png"))
-    assert img.shape == (120, 160, 3) and img.std() > 10
-    assert np.asarray(Image.open(out / "scene.png")).std() > 10
+@pytest.fixture
+def no_default_model(monkeypatch, tmp_path):
+    monkeypatch.delenv(dm.ENV_VAR, raising=False)
+    monkeypatch.delenv(dm.URL_ENV, raising=False)
+    monkeypatch.setattr(dm, "HERE", tmp_path / "no_pkg")
+    monkeypatch.setattr(dm, "cache_dir", lambda: tmp_path / "no_cache")
+    for key in ("GEMINI_API_KEY", "GOOGLE_API_KEY", "OPENAI_API_KEY"):
+        monkeypatch.delenv(key, raising=False)
+
+
+@pytest.fixture(scope="module")
+def demo_ckpt(tmp_path_factory):
+    from seededgrasp.model.config import ModelConfig
+    from seededgrasp.train.checkpoint import save_checkpoint
+    from seededgrasp.train.config import TrainConfig
+    from seededgrasp.train.loop import build
+
+    tiny = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
+                       hidden=16, depth=1, heads=2, time_freq_dim=16)
+    cfg = TrainConfig(preset="tiny", model=tiny, batch_size=4, steps=1, warmup_steps=1,
+                      val_every=0)
+    net, specs, norm = build(cfg)
+    return save_checkpoint(tmp_path_factory.mktemp("demo_ckpt") / "checkpoint.pt", net, None,
+                           cfg, norm, specs, 0)
+
+
+def _check_files(out, summary):
     saved = json.loads((out / "summary.json").read_text())
-    assert len(saved["objects"]) == 3 and all(o["position"][2] > -0.01 for o in saved["objects"])
-    assert json.loads((out / "config.json").read_text())["config"]["num_objects"] == 3
+    assert saved == json.loads(json.dumps(summary))
+    assert json.loads((out / "config.json").read_text())["config"]["gripper"] == summary["gripper"]
+    img = np.asarray(Image.open(out / "bev_seed.png").convert("RGB"))
+    assert img.std() > 10 and (img == np.array(SEED_RGB, np.uint8)).all(-1).sum() > 50
+    html = (out / "scene_3d.html").read_text()
+    assert f'id="{PLOT_DIV_ID}"' in html and "Plotly.newPlot" in html
+    for g in summary["grasps"]:
+        assert isinstance(g["lift"]["success"], bool)
+        assert g["lift"]["failure"] in (None, *FAILURE_KINDS)
+        assert (g["lift"]["failure"] is None) == g["lift"]["success"]
+
+
+def test_demo_without_a_model_uses_the_labelled_canonical_grasp(no_default_model, tmp_path,
+                                                                capsys):
+    out = tmp_path / "demo"
+    summary = run_demo(DemoConfig(out=out, objects="procedural", num_objects=3, lift=2))
+    err = capsys.readouterr().err
+    assert "[7/7]" in err and "no trained model" in err and "NOT model predictions" in err
+    assert summary["model"]["available"] is False and "seededgrasp train" in \
+        summary["model"]["message"]
+    assert summary["grasp_source"] == "canonical" and "NOT model" in summary["grasp_note"]
+    assert len(summary["grasps"]) == 1 and summary["grasps"][0]["source"] == "canonical"
+    # the default instruction names a scene object and the label seeder finds it
+    assert summary["instruction_source"].startswith("default") and summary["seed_on_target"]
+    assert summary["seeder"] == "label" and summary["seed"]["seeder"].startswith("label")
+    # canonical = palm on the seed normal at the 6 cm standoff, open hand
+    from seededgrasp import grippers, scenes
+
+    scene = scenes.load(summary["scene"])
+    s = summary["seed"]
+    g = summary["grasps"][0]
+    np.testing.assert_allclose(g["position"],
+                               np.array(s["point"]) + 0.06 * scene.normals[s["index"]], atol=1e-9)
+    hand = grippers.load("allegro")
+    np.testing.assert_allclose([g["joints"][n] for n in hand.joint_names], hand.open_joints)
+    assert summary["success"] == g["lift"]["success"]
+    _check_files(out, summary)
+
+
+def test_demo_with_a_model_prompt_and_gripper(no_default_model, demo_ckpt, tmp_path):
+    first = run_demo(DemoConfig(out=tmp_path / "a", objects="procedural", num_objects=3,
+                                checkpoint=demo_ckpt, gripper="franka_panda", k=8, lift=2),
+                     progress=False)
+    scene_file = first["scene"]
+    import seededgrasp.scenes as scenes
+
+    scene = scenes.load(scene_file)
+    _, label = default_instruction(scene, 0)
+    other = next(o for o in scene.objects if o.label != label)
+    out = tmp_path / "b"
+    summary = run_demo(DemoConfig(out=out, scene=scene_file, prompt=f"the {other.name}",
+                                  checkpoint=demo_ckpt, gripper="franka_panda", k=8, lift=2),
+                       progress=False)
+    assert summary["instruction"] == f"the {other.name}" and summary["instruction_source"] == "user"
+    assert summary["seed"]["object"] == other.id and summary["target"]["id"] == other.id
+    assert summary["model"]["available"] and summary["grasp_source"] == "model"
+    assert [g["rank"] for g in summary["grasps"]] == [0, 1]
+    assert summary["grasps"][0]["score"] >= summary["grasps"][1]["score"]
+    assert all(len(g["joints"]) == 2 for g in summary["grasps"])
+    assert summary["successes"] == sum(g["lift"]["success"] for g in summary["grasps"])
+    _check_files(out, summary)
+
+
+def test_demo_cli_bad_gripper_is_one_line_exit_2(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "seededgrasp.cli", "demo", "--out",
+                          str(tmp_path / "d"), "--gripper", "nope"], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 2 and res.stderr.strip().count("\n") == 0
+    assert res.stderr.startswith("error:") and "franka_panda" in res.stderr

@@ -1,23 +1,33 @@
-"""``seededgrasp demo``: the main job on built-in defaults.
+"""``seededgrasp demo``: the whole job on one scene, on built-in defaults.
 
-Today: load the three grippers, generate one cluttered scene (objects dropped on the table in
-MuJoCo, four RGB-D views and the bird's-eye image fused into a 2048-point cloud), hold each
-gripper open above one of the objects, and write pictures and a summary. Later stages
-(language seed -> predicted grasp -> lift test) grow from here.
+Generate a cluttered scene (seeded; YCB eval objects when the assets have them, else
+procedural ones), take an instruction (default: one naming an object of the scene), pick the
+seed (the ``label`` seeder offline, a VLM when GEMINI_API_KEY / OPENAI_API_KEY is set),
+predict grasps with the shipped model (or, when none is available, the sampler's start
+``canonical`` grasp, labelled as such), lift-test the top grasps in MuJoCo and write the
+marked BEV image, an interactive HTML 3D view and a summary (terminal + JSON) to ``--out``.
 """
 
 from __future__ import annotations
 
-import json
+import os
+import re
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
-from seededgrasp.errors import check
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.io import save_config, write_json
+
+STEPS = 7
+VLM_KEYS = (("GEMINI_API_KEY", "vlm:gemini"), ("GOOGLE_API_KEY", "vlm:gemini"),
+            ("OPENAI_API_KEY", "vlm:openai"))
+CANONICAL_NOTE = ("no trained model is available, so these are NOT model predictions: the "
+                  "grasp is the sampler's canonical start (open hand on the seed normal)")
 
 
 @dataclass
@@ -26,142 +36,313 @@ class DemoConfig:
 
     out: Path = Path("demo_out")
     """Output folder."""
+    prompt: str | None = None
+    """The instruction; default: one naming an object of the generated scene."""
+    gripper: str = "allegro"
+    """franka_panda, robotiq_3finger or allegro."""
+    seeder: str = "auto"
+    """auto (a VLM when GEMINI_API_KEY/GOOGLE_API_KEY or OPENAI_API_KEY is set, else label),
+    or any seeder spec: label, vlm:gemini, pixel:Y,X, point:X,Y,Z."""
+    checkpoint: Path | None = None
+    """Model checkpoint or run folder; default: the shipped model (canonical grasp if none)."""
+    scene: Path | None = None
+    """Use this scene file instead of generating one."""
     objects: str = "auto"
-    """Object set: 'auto' (ycb-train when the assets have it, else procedural), a set or folder."""
+    """Object set: 'auto' (ycb-eval when the assets have it, else procedural), a set or folder."""
     num_objects: int = 5
     """Objects dropped on the table (1-10)."""
-    grippers: tuple[str, ...] = ("franka_panda", "robotiq_3finger", "allegro")
     seed: int = 0
-    width: int = 640
-    height: int = 480
+    """Seed of every random step (scene, default target, sampling)."""
+    k: int = 32
+    """Grasps sampled by the model."""
+    lift: int = 3
+    """How many of the top-ranked grasps are lift-tested (and drawn in the 3D view)."""
+    device: str = "cpu"
+    """Torch device of the model."""
 
     def __post_init__(self) -> None:
         check(1 <= self.num_objects <= 10, f"num_objects must be 1..10, got {self.num_objects}")
-        check(self.width >= 64 and self.height >= 64, "width and height must be >= 64 pixels")
+        check(self.k >= 1, f"k must be >= 1, got {self.k}")
+        check(self.lift >= 1, f"lift must be >= 1, got {self.lift}")
+        check(self.prompt is None or self.prompt.strip() != "",
+              "--prompt is empty; name an object, e.g. --prompt 'the red mug'")
 
 
-def _object_set_name(name: str) -> str:
+class _Progress:
+    """``[i/7] step ... (t s)`` lines on stderr."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled, self.i, self.t0 = enabled, 0, time.perf_counter()
+        self.timings: dict[str, float] = {}
+        self._last = self.t0
+
+    def step(self, what: str) -> None:
+        self.i += 1
+        if self.enabled:
+            print(f"[{self.i}/{STEPS}] {what} ({time.perf_counter() - self.t0:.1f} s)",
+                  file=sys.stderr, flush=True)
+
+    def done(self, key: str) -> None:
+        now = time.perf_counter()
+        self.timings[key] = round(now - self._last, 3)
+        self._last = now
+
+
+def object_set_name(name: str) -> str:
+    """``auto`` -> ``ycb-eval`` when the assets hold it, else ``procedural``."""
     from seededgrasp import objects
 
     if name != "auto":
         return name
     try:
-        objects.load_set("ycb-train")
-        return "ycb-train"
-    except Exception:
+        objects.load_set("ycb-eval")
+        return "ycb-eval"
+    except SeededGraspError:
         return "procedural"
 
 
-def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
-    """Generate a scene, place the grippers over it, render, and write the outputs."""
-    import mujoco
-
-    from seededgrasp import grippers, scenes
-    from seededgrasp.grippers.render import save_png
-    from seededgrasp.grippers.sim import attach_floating
+def make_scene(cfg: DemoConfig):
+    """The demo's scene: ``cfg.scene`` loaded, or one generated into ``out/scenes``."""
+    from seededgrasp import scenes
     from seededgrasp.scenes.drop import DropConfig
     from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
-    from seededgrasp.scenes.show import render_figure
 
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    save_config(cfg, cfg.out)
-    timings: dict[str, float] = {}
-    bar = tqdm(total=4, desc="demo", unit="step", disable=not progress)
-
-    t0 = time.perf_counter()
-    hands = [grippers.load(n) for n in cfg.grippers]
-    set_name = _object_set_name(cfg.objects)
-    timings["load_s"] = time.perf_counter() - t0
-    bar.update()
-
-    t0 = time.perf_counter()
+    if cfg.scene is not None:
+        return scenes.load(cfg.scene)
     drop = DropConfig(min_objects=cfg.num_objects, max_objects=cfg.num_objects)
-    gen = GenerateConfig(out=cfg.out / "scenes", count=1, objects=set_name, seed=cfg.seed,
-                         scene=SceneConfig(drop=drop))
+    gen = GenerateConfig(out=cfg.out / "scenes", count=1, objects=object_set_name(cfg.objects),
+                         seed=cfg.seed, scene=SceneConfig(drop=drop))
     run = generate(gen, progress=False)
     paths = scenes.list_dir(gen.out)
     check(bool(paths), f"the demo scene could not be made: {run.get('dropped')}")
-    scene = scenes.load(paths[0])
-    figure = render_figure(scene, cfg.out / "scene.png")
-    timings["scene_s"] = time.perf_counter() - t0
-    bar.update()
+    return scenes.load(paths[0])
 
-    # each gripper hovers above one object, approach axis pointing down
-    t0 = time.perf_counter()
-    spec = scene.build_world()
-    for j, hand in enumerate(hands):
-        target = scene.objects[j % len(scene.objects)].pos
-        R = _down_rotation(hand.approach_axis)
-        pos = np.asarray(target) + np.array([0.0, 0.0, 0.15]) - R @ hand.palm_point
-        attach_floating(hand, spec, prefix=f"{hand.name}/", pos=pos, quat=_quat(R))
-    spec.visual.global_.offwidth = max(cfg.width, 640)
-    spec.visual.global_.offheight = max(cfg.height, 480)
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    for hand in hands:
-        qadr = model.jnt_qposadr[[model.joint(f"{hand.name}/{n}").id for n in hand.joint_names]]
-        data.qpos[qadr] = hand.open_joints
-    mujoco.mj_forward(model, data)
-    picture = save_png(_render(model, data, cfg.width, cfg.height), cfg.out / "grippers.png")
-    timings["render_s"] = time.perf_counter() - t0
-    bar.update()
 
-    on_table = float(np.mean(scene.labels < 0))
+def default_instruction(scene, seed: int, min_points: int = 30) -> tuple[str, int]:
+    """An instruction naming one well-visible object (seeded pick) and that object's label."""
+    from seededgrasp.rng import rng_for
+
+    counts = np.bincount(scene.labels[scene.labels >= 0], minlength=len(scene.objects))
+    visible = [i for i in range(len(scene.objects)) if counts[i] >= min_points]
+    pool = visible or [int(np.argmax(counts))]
+    label = int(pool[int(rng_for(seed, "demo-target").integers(len(pool)))])
+    o = scene.objects[label]
+    text = re.sub(r"\s*\([^)]*\)", "", o.description or o.name).strip() or o.name
+    return f"the {text}", label
+
+
+def seeder_spec(spec: str) -> str:
+    """``auto`` -> the VLM whose key is set, else ``label``."""
+    if spec != "auto":
+        return spec
+    for env, name in VLM_KEYS:
+        if os.environ.get(env):
+            return name
+    return "label"
+
+
+def pick_seed(scene, instruction: str, spec: str, gripper: str, seed: int,
+              auto: bool) -> tuple[Any, str | None]:
+    """The seed and a note when an automatic VLM choice failed and ``label`` stood in."""
+    from seededgrasp import seeders
+
+    rng = np.random.default_rng(seed)
+    try:
+        return seeders.get(spec).seed(scene, instruction, gripper, rng), None
+    except SeededGraspError as exc:
+        if not (auto and spec.startswith("vlm")):
+            raise
+        note = f"{spec} failed ({exc}); used the offline label seeder instead"
+        return seeders.get("label").seed(scene, instruction, gripper, rng), note
+
+
+class _FixedSeeder:
+    """Hands predict the seed already chosen (so the model and the report use the same one)."""
+
+    def __init__(self, s) -> None:
+        self.s, self.name = s, s.seeder
+
+    def seed(self, scene, instruction, gripper=None, rng=None):
+        return self.s
+
+
+def load_model(cfg: DemoConfig):
+    """``(model or None, info)``: the checkpoint asked for, else the default; None if none."""
+    from seededgrasp.models import NoDefaultModel, default_checkpoint
+    from seededgrasp.predict.pipeline import SeededGrasp
+
+    path = cfg.checkpoint
+    if path is None:
+        try:
+            path = default_checkpoint()
+        except NoDefaultModel as exc:
+            return None, {"available": False, "checkpoint": None, "message": str(exc)}
+    model = SeededGrasp.load(path, cfg.device)
+    return model, {"available": True, "checkpoint": str(path), "message": ""}
+
+
+def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict[str, Any]]:
+    """The sampler's start grasp at the seed, with predict's ranking checks."""
+    from seededgrasp.grasp import canonical_grasp, gripper_spec
+    from seededgrasp.grasps.candidates import mat_to_quat
+    from seededgrasp.model.config import FlowConfig
+    from seededgrasp.predict.pipeline import scene_table_plane
+    from seededgrasp.predict.rank import RankConfig, rank_grasps
+
+    standoff = FlowConfig().standoff if standoff is None else standoff
+    palm, rot, joints = canonical_grasp(s.point, scene.normals[s.index], gripper_spec(hand.name),
+                                        standoff)
+    r = rank_grasps(hand, palm[None], rot[None], joints[None], scene.points, scene.normals,
+                    scene_table_plane(scene), s.point, RankConfig())
+    return [{"rank": 0, "sample": 0, "source": "canonical",
+             "position": [float(v) for v in palm],
+             "quaternion": [float(v) for v in mat_to_quat(rot)],
+             "joints": {n: float(v) for n, v in zip(hand.joint_names, joints, strict=True)},
+             "score": float(r.score[0]), **r.checks(0)}]
+
+
+def lift_test(scene, hand, grasps: list[dict[str, Any]], target: int) -> list[dict[str, Any]]:
+    """The lift protocol (docs/evaluation.md) on each grasp; one compiled world."""
+    from seededgrasp.evaluation.protocols import make_protocol
+    from seededgrasp.evaluation.world import EvalWorld, Grasp
+
+    world = EvalWorld(scene, hand)
+    protocol = make_protocol("lift")
+    out = []
+    for g in grasps:
+        grasp = Grasp(np.asarray(g["position"]), np.asarray(g["quaternion"]),
+                      np.array([g["joints"][n] for n in hand.joint_names]))
+        t0 = time.perf_counter()
+        res = protocol.run(world, grasp, target)
+        rise = res.details.get("rise")
+        out.append({"success": bool(res.success), "failure": res.failure,
+                    "rise_m": None if rise is None else round(float(rise), 4),
+                    "penetration_m": round(float(res.details.get("penetration", 0.0)), 4),
+                    "sim_s": round(time.perf_counter() - t0, 3)})
+    return out
+
+
+def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
+    """Run every step and write the outputs; returns the summary (also ``summary.json``)."""
+    from seededgrasp import grippers
+    from seededgrasp.viz import write_bev_png, write_scene_html
+
+    grippers.info(cfg.gripper)  # an unknown name -> one-line error before any output
+    p = _Progress(progress)
+    p.step(f"loading gripper {cfg.gripper}")
+    hand = grippers.load(cfg.gripper)
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, cfg.out)
+    p.done("gripper_s")
+
+    p.step("generating the scene" if cfg.scene is None else f"loading {cfg.scene}")
+    scene = make_scene(cfg)
+    p.done("scene_s")
+
+    if cfg.prompt is None:
+        instruction, target = default_instruction(scene, cfg.seed)
+        prompt_source = "default (names an object of the scene)"
+    else:
+        instruction, target, prompt_source = cfg.prompt, None, "user"
+    spec = seeder_spec(cfg.seeder)
+    p.step(f"seeding '{instruction}' with {spec}")
+    s, seeder_note = pick_seed(scene, instruction, spec, hand.name, cfg.seed, cfg.seeder == "auto")
+    if int(s.label) < 0:
+        raise SeededGraspError(f"seed off every object: {s.seeder} chose a table point for "
+                               f"'{instruction}'; name an object of the scene (--prompt)")
+    target = int(s.label) if target is None else target
+    p.done("seed_s")
+
+    p.step("loading the model")
+    model, model_info = load_model(cfg)
+    p.done("model_s")
+    if model is None:
+        p.step("no trained model: using the canonical grasp")
+        if progress:
+            print(f"note: {model_info['message']}\nnote: {CANONICAL_NOTE}", file=sys.stderr)
+        grasps = canonical_grasps(scene, s, hand)
+        source = "canonical"
+    else:
+        p.step(f"predicting {cfg.k} grasps")
+        pred = model.predict(scene, instruction, hand.name, k=cfg.k, seeder=_FixedSeeder(s),
+                             top=cfg.lift, seed=cfg.seed)
+        grasps = [{**g, "source": "model"} for g in pred.grasps]
+        source = "model"
+    grasps = grasps[:cfg.lift]
+    p.done("predict_s")
+
+    p.step(f"lift test of {len(grasps)} grasp(s) in MuJoCo")
+    for g, res in zip(grasps, lift_test(scene, hand, grasps, target), strict=True):
+        g["lift"] = res
+    p.done("lift_s")
+
+    p.step("writing the BEV image and the 3D view")
+    tgt = scene.objects[target]
+    caption = f"'{instruction}' -> seed on {s.object_name or 'the table'} ({s.seeder})"
+    bev = write_bev_png(cfg.out / "bev_seed.png", scene, s, grasps, caption=caption)
+    labels = [f"{g['source']} grasp {i}: "
+              + ("lifted" if g["lift"]["success"] else g["lift"]["failure"])
+              for i, g in enumerate(grasps)]
+    title = (f"{instruction} - {hand.name}, {source} grasps"
+             + (" (no trained model)" if source == "canonical" else ""))
+    html = write_scene_html(cfg.out / "scene_3d.html", scene, grasps, hand, s, title=title,
+                            labels=labels)
+    p.done("write_s")
+
     summary = {
-        "scene": str(paths[0]),
-        "object_set": set_name,
-        "objects": [{"id": o.id, "name": o.name, "description": o.description,
-                     "position": np.round(o.pos, 4).tolist()} for o in scene.objects],
-        "cloud": {"points": int(len(scene.points)), "fraction_on_table": round(on_table, 3)},
-        "grippers": [{"name": h.name, "joints": h.num_joints} for h in hands],
-        "pictures": {"scene": str(figure), "grippers": str(picture)},
-        "timings_s": {k: round(v, 3) for k, v in timings.items()},
+        "instruction": instruction, "instruction_source": prompt_source,
+        "gripper": hand.name, "scene": str(scene.path) if scene.path else None,
+        "object_set": scene.meta.get("object_set"),
+        "objects": [{"label": o.label, "id": o.id, "name": o.name} for o in scene.objects],
+        "target": {"label": target, "id": tgt.id, "name": tgt.name},
+        "seeder": spec, "seeder_note": seeder_note, "seed": s.to_json(),
+        "seed_on_target": int(s.label) == target,
+        "model": model_info, "grasp_source": source,
+        "grasp_note": CANONICAL_NOTE if source == "canonical" else "",
+        "grasps": grasps,
+        "success": bool(grasps[0]["lift"]["success"]),
+        "successes": int(sum(g["lift"]["success"] for g in grasps)),
+        "files": {"bev": str(bev), "html": str(html), "summary": str(cfg.out / "summary.json"),
+                  "config": str(cfg.out / "config.json")},
+        "timings_s": {**p.timings, "total_s": round(time.perf_counter() - p.t0, 3)},
     }
     write_json(cfg.out / "summary.json", summary)
-    bar.update()
-    bar.close()
     return summary
 
 
-def _quat(R: np.ndarray) -> list[float]:
-    from scipy.spatial.transform import Rotation
-
-    x, y, z, w = Rotation.from_matrix(R).as_quat()
-    return [w, x, y, z]
-
-
-def _down_rotation(axis: np.ndarray) -> np.ndarray:
-    """A rotation taking the hand's approach ``axis`` to world -z."""
-    from scipy.spatial.transform import Rotation
-
-    R, _ = Rotation.align_vectors([[0.0, 0.0, -1.0]], [axis])
-    return R.as_matrix()
-
-
-def _render(model, data, width: int, height: int) -> np.ndarray:
-    import mujoco
-
-    from seededgrasp.objects.mjcf import COLLISION_GROUP
-
-    option = mujoco.MjvOption()
-    option.geomgroup[COLLISION_GROUP] = 0
-    cam = mujoco.MjvCamera()
-    cam.lookat[:] = [0.0, 0.0, 0.08]
-    cam.distance, cam.azimuth, cam.elevation = 1.0, 120.0, -35.0
-    with mujoco.Renderer(model, height=height, width=width) as renderer:
-        renderer.update_scene(data, cam, option)
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        return renderer.render().copy()
+def format_summary(summary: dict) -> str:
+    """The terminal summary: seed, grasps with their lift results, files."""
+    s = summary["seed"]
+    lines = [f"instruction: {summary['instruction']!r} ({summary['instruction_source']})",
+             f"scene: {', '.join(o['name'] for o in summary['objects'])} "
+             f"({summary['object_set']})",
+             f"seed: {s['seeder']} on {s['object_name'] or 'the table'} at "
+             f"({', '.join(f'{v:.3f}' for v in s['point'])}) m"
+             + (f", BEV pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else "")
+             + ("" if summary["seed_on_target"] else
+                f"  [target was {summary['target']['name']}]")]
+    if summary["seeder_note"]:
+        lines.append(f"note: {summary['seeder_note']}")
+    if summary["grasp_source"] == "canonical":
+        lines += [f"MODEL: none available - {summary['model']['message']}",
+                  f"GRASPS: {summary['grasp_note']}"]
+    else:
+        lines.append(f"model: {summary['model']['checkpoint']}")
+    lines.append(f"{summary['gripper']} grasps (lift test, target {summary['target']['name']}):")
+    for g in summary["grasps"]:
+        res = g["lift"]
+        verdict = "SUCCESS" if res["success"] else f"failed: {res['failure']}"
+        lines.append(f"  {g['rank']}: {g['source']:9s} score {g['score']:+.3f}  palm "
+                     f"({', '.join(f'{v:.3f}' for v in g['position'])})  -> {verdict}")
+    lines.append(f"success (top grasp): {'yes' if summary['success'] else 'no'}; "
+                 f"{summary['successes']}/{len(summary['grasps'])} lifted")
+    f = summary["files"]
+    lines.append(f"wrote {f['bev']}, {f['html']}, {f['summary']}, {f['config']} "
+                 f"in {summary['timings_s']['total_s']:.1f} s")
+    return "\n".join(lines)
 
 
 def main(cfg: DemoConfig) -> None:
     """Run the demo and print a summary."""
     summary = run_demo(cfg)
-    names = ", ".join(o["name"] for o in summary["objects"])
-    print(f"scene: {len(summary['objects'])} objects ({names}) from {summary['object_set']}; "
-          f"cloud {summary['cloud']['points']} points, "
-          f"{summary['cloud']['fraction_on_table']:.0%} on the table")
-    print(f"grippers: {', '.join(g['name'] for g in summary['grippers'])}")
-    print(f"wrote {summary['pictures']['scene']}, {summary['pictures']['grippers']} and "
-          f"{cfg.out / 'summary.json'}")
-    print(json.dumps(summary["timings_s"]))
+    print(format_summary(summary))

@@ -110,8 +110,10 @@ class SeededGrasp:
     def load(cls, checkpoint: str | os.PathLike | None = None, device: str = "cpu",
              rank: RankConfig | None = None, cloud: CloudConfig | None = None) -> SeededGrasp:
         """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model."""
-        if checkpoint is None:
-            raise SeededGraspError(NO_DEFAULT_MODEL)
+        if checkpoint is None:  # the shipped default (env var > packaged > cache > download)
+            from seededgrasp.models import default_checkpoint
+
+            checkpoint = default_checkpoint()
         from seededgrasp.train.checkpoint import load_sampler
 
         return cls(load_sampler(checkpoint, device), str(checkpoint), rank, cloud)

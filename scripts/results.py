@@ -1,0 +1,343 @@
+"""Regenerate docs/RESULTS.md from measured outputs only: no number in it is written by hand.
+
+    python scripts/results.py [--dataset DIR | --dataset-stats FILE] [--run DIR]
+        [--eval DIR ...] [--ablation NAME=DIR ...] [--predict-bench FILE]
+        [--out docs/RESULTS.md] [--figures docs/results]
+
+Inputs: the dataset table from `seededgrasp dataset stats DIR --json` (run here) or a saved
+copy of it; training curves from RUN/metrics.jsonl (the train loop's JSON lines); the
+evaluation table from `seededgrasp eval ... --out DIR` folders (their report.json; each row is
+named from its policy, seeder and guidance); the predict latency from
+benchmarks/results/predict.json. A missing input leaves its section saying "not measured
+yet" and the command that makes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
+GOAL_MEAN = 0.72  # issue 8: mean oracle-seed success over the grippers
+GOAL_MARGIN = 0.20  # issue 8: every gripper this far above the canonical baseline
+ROW_ORDER = ("model, oracle seeds", "model, label seeds", "ground truth", "canonical baseline",
+             "no guidance")
+NOT_YET = "_Not measured yet._ Make it with:"
+
+
+def _show(p: Path) -> str:
+    """A path as the reader would type it: relative to the project when inside it."""
+    try:
+        return str(Path(p).resolve().relative_to(ROOT))
+    except ValueError:
+        return str(p)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}"
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Atomic write (temp file beside it, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".tmp-{path.name}")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+# dataset --------------------------------------------------------------------------------
+def dataset_stats(dataset: Path | None, stats_file: Path | None) -> tuple[dict | None, str]:
+    """The stats JSON and where it came from (or None and why not)."""
+    if stats_file is not None:
+        if not stats_file.is_file():
+            return None, f"{stats_file} does not exist"
+        return json.loads(stats_file.read_text()), f"`{stats_file}`"
+    if dataset is None or not dataset.exists():
+        return None, f"{dataset} does not exist" if dataset else "no dataset given"
+    cmd = [sys.executable, "-m", "seededgrasp.cli", "dataset", "stats", str(dataset), "--json"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        return None, (res.stderr.strip().splitlines() or ["failed"])[-1]
+    return json.loads(res.stdout), f"`seededgrasp dataset stats {dataset} --json`"
+
+
+def dataset_section(stats: dict | None, source: str) -> list[str]:
+    lines = ["## Dataset", ""]
+    if stats is None:
+        return lines + [f"{NOT_YET} `seededgrasp dataset build --recipe default --out "
+                        "data/default`, then `make results` (reason: " + source + ").", ""]
+    lines += [f"Recipe `{stats.get('recipe')}`, from {source}. Grasps per gripper: synthesized "
+              "mid-air, passing the physics filter, kept in scenes (train / eval).", "",
+              "| gripper | synthesized | filtered | in-scene train | in-scene eval |",
+              "|---|---:|---:|---:|---:|"]
+    rows = list(stats.get("grippers", {}).items()) + [("**total**", stats.get("totals", {}))]
+    for g, e in rows:
+        lines.append(f"| {g} | " + " | ".join(str(e.get(k, "-")) for k in
+                     ("synthesized", "filtered", "in_scene_train", "in_scene_eval")) + " |")
+    sc, planned = stats.get("scenes", {}), stats.get("planned_scenes", {})
+    lines += ["", "Scenes (made / planned): " + ", ".join(
+        f"{s} {sc.get(s, 0)} / {planned.get(s, '?')}" for s in sorted(set(sc) | set(planned)))
+        + f". Corrupt shards: {len(stats.get('corrupt', []))}; failed tasks: "
+        f"{len(stats.get('failed', []))}; unfinished: {len(stats.get('unfinished', []))}.", ""]
+    return lines
+
+
+# training -------------------------------------------------------------------------------
+def read_metrics(run: Path | None) -> list[dict] | None:
+    f = run / "metrics.jsonl" if run is not None else None
+    if f is None or not f.is_file():
+        return None
+    rows = []
+    for line in f.read_text().splitlines():
+        line = line.strip()
+        if line:
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:  # a line cut by a kill: skip it
+                continue
+    return rows or None
+
+
+def plot_curves(rows: list[dict], png: Path) -> Path:
+    """Training losses (total and terms) and validation scalars against the step."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    train = [r for r in rows if "loss/total" in r]
+    val = [r for r in rows if any(k.startswith("val/") for k in r)]
+    fig, axes = plt.subplots(1, 2 if val else 1, figsize=(12 if val else 7, 4.5), squeeze=False)
+    ax = axes[0, 0]
+    for key in ("loss/total", "loss/trans", "loss/rot", "loss/joints"):
+        pts = [(r["step"], r[key]) for r in train if key in r]
+        if pts:
+            ax.plot(*zip(*pts, strict=True), label=key.split("/")[1])
+    ax.set(xlabel="step", ylabel="flow-matching loss", title="training loss", yscale="log")
+    ax.legend()
+    if val:
+        ax = axes[0, 1]
+        keys = sorted({k for r in val for k in r if k.startswith("val/")})
+        for key in keys:
+            pts = [(r["step"], r[key]) for r in val if key in r]
+            ax.plot(*zip(*pts, strict=True), marker="o", label=key[4:])
+        ax.set(xlabel="step", title="validation")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=png.parent, prefix=".tmp-", suffix=".png")
+    os.close(fd)
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    os.replace(tmp, png)
+    return png
+
+
+def training_section(run: Path | None, rows: list[dict] | None, png: Path | None,
+                     out_md: Path) -> list[str]:
+    lines = ["## Training", ""]
+    if rows is None:
+        return lines + [f"{NOT_YET} `seededgrasp train --data data/default --config cpu-small "
+                        "--out runs/default`, then `make results RUN=runs/default`.", ""]
+    train = [r for r in rows if "loss/total" in r]
+    rel = os.path.relpath(png, out_md.parent) if png else None
+    lines += [f"From `{_show(run)}/metrics.jsonl` ({len(rows)} logged points).", ""]
+    if rel:
+        lines += [f"![training curves]({rel})", ""]
+    if train:
+        first, last = train[0], train[-1]
+        lines += ["| | step | total | trans | rot | joints |", "|---|---:|---:|---:|---:|---:|"]
+        for name, r in (("first", first), ("last", last)):
+            lines.append(f"| {name} | {r['step']} | " + " | ".join(
+                f"{r[k]:.4f}" if k in r else "-" for k in
+                ("loss/total", "loss/trans", "loss/rot", "loss/joints")) + " |")
+        lines.append("")
+    return lines
+
+
+# evaluation -----------------------------------------------------------------------------
+def row_name(report: dict) -> str:
+    """What an eval run measured, from its own report."""
+    policy, seeder = report.get("policy"), report.get("seeder")
+    if policy == "ground-truth":
+        return "ground truth"
+    if policy == "canonical":
+        return "canonical baseline"
+    if policy == "model":
+        if report.get("guidance") == 1.0:
+            return "no guidance"
+        if seeder == "oracle":
+            return "model, oracle seeds"
+        if str(seeder).startswith("label"):
+            return "model, label seeds"
+        return f"model, {seeder} seeds"
+    return f"{policy} ({seeder})"
+
+
+def read_evals(dirs: list[Path], ablations: list[tuple[str, Path]]) -> tuple[list, list[str]]:
+    """``[(row name, report, dir, is_ablation)]`` and the folders without a report."""
+    rows, missing = [], []
+    for d, name in [(d, None) for d in dirs] + [(d, n) for n, d in ablations]:
+        f = d / "report.json"
+        if not f.is_file():
+            missing.append(str(d))
+            continue
+        rep = json.loads(f.read_text())
+        rows.append((name or row_name(rep), rep, d, name is not None))
+    order = {n: i for i, n in enumerate(ROW_ORDER)}
+    rows.sort(key=lambda r: (r[3], order.get(r[0], len(order)), r[0]))
+    return rows, missing
+
+
+def _cell(e: dict | None) -> str:
+    if not e or not e.get("trials"):
+        return "-"
+    lo, hi = e["ci95"]
+    return f"{_pct(e['rate'])} ({_pct(lo)}-{_pct(hi)}, n={e['trials']})"
+
+
+def goal_lines(rows: list) -> list[str]:
+    """Issue 8's goal checked on the oracle-seed and canonical rows."""
+    by = {name: rep for name, rep, _, abl in rows if not abl}
+    model, floor = by.get("model, oracle seeds"), by.get("canonical baseline")
+    if model is None:
+        return ["Goal (mean oracle-seed success >= 72 %, every gripper 20 points above the "
+                "canonical baseline): not measured yet (needs an `--seeder oracle` model run)."]
+    rated = {g: e["rate"] for g, e in model["per_gripper"].items() if e.get("trials")}
+    mean = sum(rated.values()) / len(rated) if rated else 0.0
+    verdict = "met" if mean >= GOAL_MEAN else f"missed by {_pct(GOAL_MEAN - mean)} points"
+    out = [f"Goal 1, mean oracle-seed success over {len(rated)} gripper(s) >= "
+           f"{_pct(GOAL_MEAN)} %: {_pct(mean)} % - **{verdict}**."]
+    if floor is None:
+        return out + ["Goal 2 (20 points above the canonical baseline): not measured yet "
+                      "(needs a `--policy canonical` run)."]
+    parts = []
+    for g, r in rated.items():
+        base = floor["per_gripper"].get(g, {})
+        if not base.get("trials"):
+            parts.append(f"{g}: no canonical trials")
+            continue
+        gap = r - base["rate"]
+        ok = "met" if gap >= GOAL_MARGIN else f"short by {_pct(GOAL_MARGIN - gap)}"
+        parts.append(f"{g} {_pct(gap):s} points ({ok})")
+    return out + [f"Goal 2, every gripper >= {_pct(GOAL_MARGIN)} points above the canonical "
+                  "baseline: " + "; ".join(parts) + "."]
+
+
+def eval_section(rows: list, missing: list[str]) -> list[str]:
+    lines = ["## Evaluation (lift test)", ""]
+    if not rows:
+        return lines + [f"{NOT_YET} `seededgrasp eval --data data/default --policy model "
+                        "--checkpoint runs/default --seeder oracle --out runs/eval_oracle` (and "
+                        "`--seeder label`, `--policy ground-truth`, `--policy canonical`, "
+                        "`--no-guidance`), then `make results EVALS=\"runs/eval_oracle ...\"`."
+                        + (f" Folders without report.json: {', '.join(missing)}." if missing
+                           else ""), ""]
+    grippers = [g for g in GRIPPERS if any(g in r[1]["per_gripper"] for r in rows)]
+    grippers += sorted({g for r in rows for g in r[1]["per_gripper"]} - set(grippers))
+    splits = sorted({str(r[1].get("split")) for r in rows})
+    protos = sorted({str(r[1].get("protocol", {}).get("name")) for r in rows})
+    lines += [f"Success rate % (95 % Wilson interval, trials) on split {', '.join(splits)}, "
+              f"protocol {', '.join(protos)}; one row per `seededgrasp eval` run.", "",
+              "| run | " + " | ".join(grippers) + " | mean | source |",
+              "|---|" + "---|" * len(grippers) + "---:|---|"]
+    for name, rep, d, abl in rows:
+        label = f"ablation: {name}" if abl else name
+        lines.append(f"| {label} | " + " | ".join(_cell(rep["per_gripper"].get(g))
+                                                   for g in grippers)
+                     + f" | {_pct(rep.get('mean_rate', 0.0))} | `{_show(d)}` |")
+    lines += [""] + goal_lines(rows) + [""]
+    if missing:
+        lines += [f"Folders without report.json (not included): {', '.join(missing)}.", ""]
+    return lines
+
+
+# latency --------------------------------------------------------------------------------
+def latency_section(bench: Path) -> list[str]:
+    lines = ["## Predict latency", ""]
+    if not bench.is_file():
+        return lines + [f"{NOT_YET} `python benchmarks/bench_predict.py --out "
+                        f"{_show(bench.parent)}`.", ""]
+    d = json.loads(bench.read_text())
+    fig, m = d.get("figures", {}), d.get("machine", {})
+    targets = fig.get("targets_ms", {})
+    lines += [f"From `{_show(bench)}` (measured {d.get('measured_at')}; {m.get('cpu_model', '?')}, "
+              f"{m.get('cpu_count', '?')} cores, torch {m.get('torch', '?')}, "
+              f"{fig.get('torch_threads', '?')} threads; model {fig.get('model', '?')}, gripper "
+              f"{fig.get('gripper', '?')}; median of {fig.get('repeats', '?')} warm calls).", "",
+              "| case | seed ms | encode + sample ms | rank ms | total ms (min) | target ms |",
+              "|---|---:|---:|---:|---:|---:|"]
+    for case, e in fig.items():
+        if not isinstance(e, dict) or "total_ms" not in e:
+            continue
+        k = case.rsplit("_k", 1)[-1] if "meets_target" in e else ""  # only targeted cases
+        lines.append(f"| {case} | {e.get('seed_ms', 0):.1f} | {e.get('encode_sample_ms', 0):.1f}"
+                     f" | {e.get('rank_ms', 0):.1f} | {e['total_ms']:.1f} "
+                     f"({e.get('total_ms_min', e['total_ms']):.1f}) | "
+                     f"{targets.get(k, '-')} |")
+    return lines + [""]
+
+
+# main -----------------------------------------------------------------------------------
+def build(args: argparse.Namespace) -> str:
+    out: Path = args.out
+    stats, source = dataset_stats(args.dataset, args.dataset_stats)
+    metrics = read_metrics(args.run)
+    png = plot_curves(metrics, args.figures / "training_curves.png") if metrics else None
+    evals, missing = read_evals(args.eval, args.ablation)
+    lines = ["# Results", "",
+             "Generated by `make results` (`scripts/results.py`) from the files and commands "
+             "named in each section; no number here is written by hand. Rerun it after a new "
+             "build, training, evaluation or benchmark.", ""]
+    lines += dataset_section(stats, source)
+    lines += training_section(args.run, metrics, png, out)
+    lines += eval_section(evals, missing)
+    lines += latency_section(args.predict_bench)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _ablation(text: str) -> tuple[str, Path]:
+    name, sep, path = text.partition("=")
+    if not sep or not name or not path:
+        raise argparse.ArgumentTypeError(f"--ablation takes NAME=DIR, got {text!r}")
+    return name, Path(path)
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--dataset", type=Path, default=Path("data/default"),
+                   help="dataset folder (runs `seededgrasp dataset stats DIR --json`)")
+    p.add_argument("--dataset-stats", type=Path, help="a saved `dataset stats --json` output")
+    p.add_argument("--run", type=Path, default=Path("runs/default"),
+                   help="training run folder with metrics.jsonl")
+    p.add_argument("--eval", type=Path, nargs="*", default=[],
+                   help="`seededgrasp eval --out` folders (report.json)")
+    p.add_argument("--ablation", type=_ablation, nargs="*", default=[],
+                   help="NAME=DIR eval folders listed as ablation rows")
+    p.add_argument("--predict-bench", type=Path,
+                   default=ROOT / "benchmarks" / "results" / "predict.json")
+    p.add_argument("--out", type=Path, default=ROOT / "docs" / "RESULTS.md")
+    p.add_argument("--figures", type=Path, default=None,
+                   help="where the PNGs go (default: results/ beside --out)")
+    args = p.parse_args(argv)
+    if args.figures is None:
+        args.figures = args.out.parent / "results"
+    return args
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = parse(argv)
+    _write_text(args.out, build(args))
+    print(f"wrote {args.out}")
+    return args.out
+
+
+if __name__ == "__main__":
+    main()

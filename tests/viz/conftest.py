@@ -1,0 +1,41 @@
+"""Session fixtures: one small generated scene and a seed on one of its objects."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import seededgrasp.scenes as scenes
+from seededgrasp.scenes.drop import DropConfig
+from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
+
+
+@pytest.fixture(scope="session")
+def viz_scene(tmp_path_factory):
+    out: Path = tmp_path_factory.mktemp("viz_scene")
+    generate(GenerateConfig(out=out, count=1, objects="procedural", seed=5,
+                            scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3))),
+             progress=False)
+    return scenes.load(scenes.list_dir(out)[0])
+
+
+@pytest.fixture(scope="session")
+def viz_seed(viz_scene):
+    """A seed on the top of object 0 (the point with the highest z among its points)."""
+    from seededgrasp.seeders.base import make_seed
+
+    idx = np.flatnonzero(viz_scene.labels == 0)
+    return make_seed(viz_scene, int(idx[np.argmax(viz_scene.points[idx, 2])]), "test")
+
+
+@pytest.fixture(scope="session")
+def viz_grasp(viz_scene, viz_seed):
+    """The canonical grasp of the Allegro hand at the seed (an evaluation Grasp)."""
+    from seededgrasp.evaluation.world import Grasp
+    from seededgrasp.grasp import canonical_grasp, gripper_spec
+
+    palm, rot, joints = canonical_grasp(viz_seed.point, viz_scene.normals[viz_seed.index],
+                                        gripper_spec("allegro"), 0.06)
+    return Grasp.from_rotation(palm, rot, joints)
