@@ -138,6 +138,11 @@ def scene_cloud(frames: list[Frame], cameras: list[Camera], geom_labels: np.ndar
     points, labels, view = fuse(frames, cameras, geom_labels, cfg.below_table)
     check(int((labels != TABLE).sum()) > 0, "no object is visible from the side cameras")
     keep = thin(points, labels, cfg.voxel, cfg.table_margin)
+    margin = cfg.table_margin
+    while len(keep) < cfg.num_points and margin < 1.0:
+        # few or small objects: take table points from a wider ring around them
+        margin *= 2.0
+        keep = thin(points, labels, cfg.voxel, margin)
     points, labels, view = points[keep], labels[keep], view[keep]
     cam_pos = np.stack([c.position for c in cameras])
     idx = biased_sample(points, labels, cfg.num_points, cfg.table_fraction, seed)
