@@ -65,3 +65,19 @@ def test_transform_points_matches_matrix_product():
     p = np.random.default_rng(0).normal(size=(10, 3))
     expect = (T @ np.c_[p, np.ones(10)].T).T[:, :3]
     assert np.allclose(geometry.transform_points(T, p), expect)
+
+
+def test_quaternion_matrix_round_trip_matches_mujoco():
+    import mujoco
+
+    q = np.random.default_rng(0).normal(size=(50, 4))
+    R = geometry.quat_to_matrix(q)
+    assert R.shape == (50, 3, 3)
+    for qi, Ri in zip(q, R, strict=True):
+        ref = np.zeros(9)
+        mujoco.mju_quat2Mat(ref, qi / np.linalg.norm(qi))
+        np.testing.assert_allclose(Ri, ref.reshape(3, 3), atol=1e-12)
+    back = geometry.matrix_to_quat(R)
+    assert (back[:, 0] >= 0).all()
+    np.testing.assert_allclose(geometry.quat_to_matrix(back), R, atol=1e-12)
+    assert geometry.matrix_to_quat(R[0]).shape == (4,)

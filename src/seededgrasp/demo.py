@@ -183,8 +183,8 @@ def load_model(cfg: DemoConfig):
 
 def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict[str, Any]]:
     """The sampler's start grasp at the seed, with predict's ranking checks."""
+    from seededgrasp.geometry import matrix_to_quat
     from seededgrasp.grasp import canonical_grasp, gripper_spec
-    from seededgrasp.grasps.candidates import mat_to_quat
     from seededgrasp.model.config import FlowConfig
     from seededgrasp.predict.pipeline import scene_table_plane
     from seededgrasp.predict.rank import RankConfig, rank_grasps
@@ -196,7 +196,7 @@ def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict
                     scene_table_plane(scene), s.point, RankConfig())
     return [{"rank": 0, "sample": 0, "source": "canonical",
              "position": [float(v) for v in palm],
-             "quaternion": [float(v) for v in mat_to_quat(rot)],
+             "quaternion": [float(v) for v in matrix_to_quat(rot)],
              "joints": {n: float(v) for n, v in zip(hand.joint_names, joints, strict=True)},
              "score": float(r.score[0]), **r.checks(0)}]
 

@@ -101,3 +101,26 @@ def make_transform(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     T[:3, :3] = rotation
     T[:3, 3] = translation
     return T
+
+
+def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions (w, x, y, z; normalised here) -> (..., 3, 3) rotation matrices."""
+    q = np.asarray(quat, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions (w, x, y, z) with w >= 0."""
+    from scipy.spatial.transform import Rotation
+
+    R = np.asarray(rotation, dtype=np.float64)
+    flat = R.reshape(-1, 3, 3)
+    q = Rotation.from_matrix(flat).as_quat(scalar_first=True) if len(flat) else np.zeros((0, 4))
+    q = np.where(q[:, :1] < 0, -q, q)
+    return q.reshape(*R.shape[:-2], 4)

@@ -10,9 +10,9 @@ import pytest
 from dataset_helpers import scene_loader
 
 from seededgrasp.dataset import open_dataset, schema
-from seededgrasp.dataset.reader import quat_to_matrix
 from seededgrasp.dataset.stats import dataset_stats
 from seededgrasp.dataset.store import ShardError, read_shard
+from seededgrasp.geometry import quat_to_matrix
 from seededgrasp.train.data import GraspSource, draw_sample
 
 

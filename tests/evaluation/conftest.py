@@ -24,7 +24,7 @@ GRIPPER = "franka_panda"
 
 
 def _mat(quat) -> np.ndarray:
-    from seededgrasp.dataset.reader import quat_to_matrix
+    from seededgrasp.geometry import quat_to_matrix
 
     return quat_to_matrix(np.asarray(quat))
 
@@ -62,7 +62,7 @@ def scene_grasps(scene: Scene) -> dict[str, np.ndarray]:
 
 def _midair(scene: Scene, gt: dict[str, np.ndarray]) -> dict[str, dict[str, np.ndarray]]:
     """The in-scene grasps expressed in their object's frame, as passing mid-air grasps."""
-    from seededgrasp.grasps.candidates import mat_to_quat
+    from seededgrasp.geometry import matrix_to_quat
 
     g = load(GRIPPER)
     out: dict[str, dict[str, list]] = {}
@@ -73,7 +73,7 @@ def _midair(scene: Scene, gt: dict[str, np.ndarray]) -> dict[str, dict[str, np.n
         T[:3, :3], T[:3, 3] = R, palm - R @ g.palm_point
         local = np.linalg.inv(scene.objects[k].pose) @ T
         d = out.setdefault(scene.objects[k].id, {"pose": [], "joints": []})
-        d["pose"].append(np.r_[local[:3, 3], mat_to_quat(local[:3, :3])])
+        d["pose"].append(np.r_[local[:3, 3], matrix_to_quat(local[:3, :3])])
         d["joints"].append(j)
     return {oid: {"pose": np.asarray(v["pose"]), "joints": np.asarray(v["joints"]),
                   "axis_pass": np.ones((len(v["pose"]), 6), bool),

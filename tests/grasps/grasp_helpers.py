@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from seededgrasp.grasps.candidates import HandGeometry, approach_rotation, mat_to_quat
+from seededgrasp.geometry import matrix_to_quat
+from seededgrasp.grasps.candidates import HandGeometry, approach_rotation
 from seededgrasp.objects import ObjectSpec, Part
 
 
@@ -22,7 +23,7 @@ def panda_on_box_pose(gripper, inset: float = 0.015) -> tuple[np.ndarray, np.nda
     h = HandGeometry(gripper)
     R = np.column_stack([np.cross([1.0, 0, 0], [0, 0, -1.0]), [1.0, 0, 0], [0, 0, -1.0]])
     pos = -R @ (h.approach * (h.tip - inset))
-    return pos, mat_to_quat(R)
+    return pos, matrix_to_quat(R)
 
 
 def enclosing_pose(gripper, radius: float, standoff: float = 0.0

@@ -9,7 +9,8 @@ import pytest
 from grasp_helpers import BOX
 
 import seededgrasp.grippers as grippers
-from seededgrasp.grasps.candidates import CandidateSampler, HandGeometry, quat_to_mat
+from seededgrasp.geometry import quat_to_matrix
+from seededgrasp.grasps.candidates import CandidateSampler, HandGeometry
 from seededgrasp.grasps.config import SynthesisConfig
 from seededgrasp.grasps.mgg import read_mgg
 from seededgrasp.grasps.synthesize import SynthesizeArgs, synthesize_command, synthesize_object
@@ -28,7 +29,7 @@ def test_antipodal_candidates_straddle_the_box():
     rng = rng_for("cand")
     for _ in range(20):
         c = s.sample(rng)
-        R = quat_to_mat(c.quat)
+        R = quat_to_matrix(c.quat)
         centre = c.pos + R @ (h.approach * (h.tip - 0.02))
         pair = R @ h.finger_axis
         # the pair axis is a box axis and the approach is perpendicular to it
@@ -48,7 +49,7 @@ def test_normal_candidates_face_the_object(name):
     rng = rng_for("normal", name)
     for _ in range(20):
         c = s.sample(rng)
-        R = quat_to_mat(c.quat)
+        R = quat_to_matrix(c.quat)
         palm = c.pos + R @ g.palm_point
         approach = R @ g.approach_axis
         r = np.linalg.norm(palm)

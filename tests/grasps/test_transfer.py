@@ -9,7 +9,8 @@ import pytest
 from grasp_helpers import BALL, BOX, CAN, down_rotation, obj, surface_cloud
 
 import seededgrasp.grippers as grippers
-from seededgrasp.grasps.candidates import approach_rotation, mat_to_quat
+from seededgrasp.geometry import matrix_to_quat
+from seededgrasp.grasps.candidates import approach_rotation
 from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
 from seededgrasp.grasps.filter import GraspSim
 from seededgrasp.grasps.synthesize import synthesize_object
@@ -51,7 +52,7 @@ def test_approach_angle_analytic(panda, angle, ok):
     a = np.array([np.cos(angle), 0.0, -np.sin(angle)])  # `angle` below horizontal
     R = approach_rotation(panda.approach_axis, a, 0.3)
     origin = np.array([0, 0, 0.5])
-    c = check_grasp(panda, _palm_for(panda, R, origin), mat_to_quat(R), panda.closed_joints,
+    c = check_grasp(panda, _palm_for(panda, R, origin), matrix_to_quat(R), panda.closed_joints,
                     [], np.zeros((0, 4, 4)), cfg=CFG)
     assert c.approach_angle == pytest.approx(angle, abs=1e-9)
     assert c.approach_ok is ok and c.clearance_ok and c.penetration_ok
@@ -63,7 +64,7 @@ def test_table_clearance_analytic(name, height, ok):
     g = grippers.load(name)
     R = down_rotation(g)
     origin = np.array([0.0, 0.0, height - _lowest(g, R)])  # lowest surface point at `height`
-    c = check_grasp(g, _palm_for(g, R, origin), mat_to_quat(R), g.closed_joints, [],
+    c = check_grasp(g, _palm_for(g, R, origin), matrix_to_quat(R), g.closed_joints, [],
                     np.zeros((0, 4, 4)), cfg=CFG)
     assert c.min_link_height == pytest.approx(height, abs=1e-9)
     assert c.clearance_ok is ok
@@ -79,7 +80,7 @@ def test_penetration_hand_inside_a_box(panda):
     geo = SceneGeometry([BIG], box_pose[None])
     for lowest, expect in [(0.11, 0.0), (0.095, 0.005), (0.07, 0.03)]:
         origin = np.array([0.0, 0.0, lowest - _lowest(panda, R)])
-        c = check_grasp(panda, _palm_for(panda, R, origin), mat_to_quat(R),
+        c = check_grasp(panda, _palm_for(panda, R, origin), matrix_to_quat(R),
                         panda.closed_joints, [BIG], box_pose[None], cfg=CFG)
         assert c.max_penetration == pytest.approx(expect, abs=2e-3)  # sampled points
         assert c.penetration_ok is (expect <= CFG.max_penetration)
@@ -100,7 +101,7 @@ def _with_top_grasp(g, spec, arrays, roll=0.4):
     R = approach_rotation(g.approach_axis, [0, 0, -1.0], roll)
     top = spec.collision_mesh.bounds[1, 2]
     pos = np.array([0, 0, top]) - R @ g.palm_point
-    t = sim.trial(pos, mat_to_quat(R))
+    t = sim.trial(pos, matrix_to_quat(R))
     assert t.passed
     row = {"pose": t.pose, "joints": t.joints, "axis_pass": t.axis_pass, "passed": True,
            "started": True, "closed": True}

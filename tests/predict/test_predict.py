@@ -10,7 +10,7 @@ from predict_helpers import BOX_HALF, box_on_table
 
 import seededgrasp.grippers as grippers
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.grasps.candidates import quat_to_mat
+from seededgrasp.geometry import quat_to_matrix
 from seededgrasp.predict import SeededGrasp
 from seededgrasp.seeders.label import top_centre_index
 
@@ -50,7 +50,7 @@ def test_output_schema_and_ranking(model, scene, scene_file):
         np.testing.assert_allclose(g["position"], raw.palm_position[i], atol=1e-12)
         q = np.asarray(g["quaternion"])
         assert np.linalg.norm(q) == pytest.approx(1.0) and q[0] >= 0
-        np.testing.assert_allclose(quat_to_mat(q), raw.hand_rotation[i], atol=1e-9)
+        np.testing.assert_allclose(quat_to_matrix(q), raw.hand_rotation[i], atol=1e-9)
         assert list(g["joints"]) == hand.joint_names
         j = np.array(list(g["joints"].values()))
         np.testing.assert_allclose(j, raw.joints[i], atol=1e-12)

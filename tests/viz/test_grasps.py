@@ -8,7 +8,7 @@ from scipy.spatial import cKDTree
 
 from seededgrasp import grippers
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.grasps.candidates import mat_to_quat
+from seededgrasp.geometry import matrix_to_quat
 from seededgrasp.viz import as_pose, gripper_mesh
 from seededgrasp.viz.grasps import decimate
 
@@ -38,7 +38,7 @@ def test_mesh_holds_the_surface_points_at_the_pose(name):
     dist, _ = cKDTree(np.vstack([mesh.vertices, mesh.sample(60000, seed=0)])).query(pts)
     assert np.percentile(dist, 95) < 0.004
     # a wrong pose (hand rotated 90 degrees) does not fit
-    wrong = dict(g, quaternion=mat_to_quat(pose.rotation @ np.array(
+    wrong = dict(g, quaternion=matrix_to_quat(pose.rotation @ np.array(
         [[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])).tolist())
     far, _ = cKDTree(gripper_mesh(hand, wrong, max_faces=None).vertices).query(pts)
     assert np.median(far) > 0.01

@@ -24,17 +24,7 @@ import numpy as np
 from seededgrasp.dataset import schema
 from seededgrasp.dataset.store import ShardError, find_shards, read_shard, shard_info
 from seededgrasp.errors import SeededGraspError
-
-
-def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
-    """(..., 4) w x y z quaternions -> (..., 3, 3) rotation matrices."""
-    from scipy.spatial.transform import Rotation
-
-    q = np.asarray(quat, np.float64)
-    flat = q.reshape(-1, 4)
-    if len(flat) == 0:
-        return np.zeros((*q.shape[:-1], 3, 3))
-    return Rotation.from_quat(flat, scalar_first=True).as_matrix().reshape(*q.shape[:-1], 3, 3)
+from seededgrasp.geometry import quat_to_matrix
 
 
 def _default_scene_loader(path: Path) -> Any:

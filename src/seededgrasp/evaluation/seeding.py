@@ -8,6 +8,7 @@ RNG). Every other spec (``label``, ``vlm:...``, ``pixel:...``) goes to
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,7 +56,7 @@ def external_seeder(spec: str):
     """``seededgrasp.seeders.get(spec)``, made once per process (a VLM client is reused)."""
     if spec not in _seeders:
         try:
-            from seededgrasp import seeders
+            seeders = importlib.import_module("seededgrasp.seeders")
         except ImportError:
             raise SeededGraspError(f"seeder {spec!r} needs the seededgrasp.seeders package, "
                                    "which is not installed; use --seeder oracle") from None

@@ -18,6 +18,7 @@ import numpy as np
 import trimesh
 
 from seededgrasp.errors import check
+from seededgrasp.geometry import matrix_to_quat, quat_to_matrix
 from seededgrasp.grasps.convex import ConvexSet, convex_set
 from seededgrasp.grippers.gripper import Gripper
 from seededgrasp.objects.spec import ObjectSpec
@@ -80,22 +81,13 @@ class Candidate:
         return self.pos - self.approach * dist, self.quat
 
 
-def mat_to_quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix."""
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
-    return q if q[0] >= 0 else -q
 
 
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, np.asarray(q, dtype=np.float64))
-    return R.reshape(3, 3)
 
 
 def pose_matrix(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     T = np.eye(4)
-    T[:3, :3] = quat_to_mat(quat)
+    T[:3, :3] = quat_to_matrix(quat)
     T[:3, 3] = pos
     return T
 
@@ -123,7 +115,7 @@ def _jitter(direction: np.ndarray, angle: float, rng: np.random.Generator) -> np
     if angle <= 0:
         return direction
     side = _perpendicular(direction)
-    side = quat_to_mat(_axis_quat(direction, rng.uniform(0, 2 * np.pi))) @ side
+    side = quat_to_matrix(_axis_quat(direction, rng.uniform(0, 2 * np.pi))) @ side
     tilt = rng.uniform(0, angle)
     return _unit(np.cos(tilt) * direction + np.sin(tilt) * side)
 
@@ -139,7 +131,7 @@ def approach_rotation(hand_axis: np.ndarray, approach: np.ndarray, roll: float =
     A = _unit(np.asarray(hand_axis, np.float64))
     a = _unit(np.asarray(approach, np.float64))
     R = _frame(a, _perpendicular(a)) @ _frame(A, _perpendicular(A)).T
-    return quat_to_mat(_axis_quat(a, roll)) @ R
+    return quat_to_matrix(_axis_quat(a, roll)) @ R
 
 
 class HandGeometry:
@@ -251,7 +243,7 @@ class CandidateSampler:
         R = self._rotation(approach, roll)
         palm_target = p - approach * standoff
         pos = palm_target - R @ self.gripper.palm_point
-        return Candidate(pos, mat_to_quat(R), cfg.backoff_max, approach)
+        return Candidate(pos, matrix_to_quat(R), cfg.backoff_max, approach)
 
     def _rotation(self, approach: np.ndarray, roll: float) -> np.ndarray:
         return approach_rotation(self.hand.approach, approach, roll)
@@ -271,7 +263,7 @@ class CandidateSampler:
         pair = _unit(q - p)
         # approach perpendicular to the pair axis, random roll about it
         side = _perpendicular(pair)
-        approach = quat_to_mat(_axis_quat(pair, rng.uniform(0, 2 * np.pi))) @ side
+        approach = quat_to_matrix(_axis_quat(pair, rng.uniform(0, 2 * np.pi))) @ side
         if cone is not None:  # the roll about the pair axis that points into the cone
             axis, cos_max = cone
             flat = axis - pair * (pair @ axis)
@@ -279,7 +271,7 @@ class CandidateSampler:
                 return None  # no approach perpendicular to this pair fits the cone
             centre = _unit(flat)
             spread = np.arccos(np.clip(cos_max / np.linalg.norm(flat), -1.0, 1.0))
-            approach = quat_to_mat(_axis_quat(pair, rng.uniform(-spread, spread))) @ centre
+            approach = quat_to_matrix(_axis_quat(pair, rng.uniform(-spread, spread))) @ centre
         if rng.uniform() < 0.5:
             pair = -pair  # which finger takes which side
         hand_frame = _frame(hand.approach, hand.finger_axis)
@@ -288,4 +280,4 @@ class CandidateSampler:
         inset = rng.uniform(*cfg.pad_depth)
         pos = mid - R @ (hand.approach * (hand.tip - inset))
         room = min(cfg.backoff_max, max(0.0, inset - cfg.pad_depth[0]))
-        return Candidate(pos, mat_to_quat(R), room, approach)
+        return Candidate(pos, matrix_to_quat(R), room, approach)

@@ -14,16 +14,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from seededgrasp.geometry import quat_to_matrix
 from seededgrasp.objects.spec import ObjectSpec, Part
-
-
-def _quat_mat(q) -> np.ndarray:
-    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 def hull_planes(vertices: np.ndarray) -> np.ndarray:
@@ -72,7 +64,7 @@ def _piece(part: Part) -> Piece:
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     centre = (lo + hi) / 2
     radius = float(np.linalg.norm(verts - centre, axis=1).max())
-    return Piece(part.kind, _quat_mat(part.quat), np.asarray(part.pos, np.float64),
+    return Piece(part.kind, quat_to_matrix(part.quat), np.asarray(part.pos, np.float64),
                  np.asarray(part.size, np.float64), planes, centre, radius)
 
 

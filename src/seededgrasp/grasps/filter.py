@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from seededgrasp.errors import check
-from seededgrasp.grasps.candidates import mat_to_quat
+from seededgrasp.geometry import matrix_to_quat
 from seededgrasp.grasps.config import AXES, SynthesisConfig
 from seededgrasp.grippers import attach_floating, close_fingers
 from seededgrasp.grippers.gripper import Gripper
@@ -189,7 +189,7 @@ class GraspSim:
             mujoco.mj_step(self.model, self.data, nstep=max(k, 1))
             steps += k
         T = _relative(self.model, self.data, self.object_body, self.base_body)
-        pose = np.concatenate([T[:3, 3], mat_to_quat(T[:3, :3])])
+        pose = np.concatenate([T[:3, 3], matrix_to_quat(T[:3, :3])])
         joints = self.hand.joints_of(self.data, self.model)
         return Trial(True, bool(res.ready), pose, joints, steps=steps)
 

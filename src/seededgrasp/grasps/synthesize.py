@@ -137,9 +137,9 @@ class Synthesizer:
     def clearance(self, pose: np.ndarray, joints: np.ndarray, rest: int) -> float:
         """Lowest point (m) of the hand at ``pose``/``joints`` (object frame) above the table
         of resting pose ``rest``."""
-        from seededgrasp.grasps.candidates import quat_to_mat
+        from seededgrasp.geometry import quat_to_matrix
 
-        pts = self.gripper.surface_points(joints, 256, 0) @ quat_to_mat(pose[3:]).T + pose[:3]
+        pts = self.gripper.surface_points(joints, 256, 0) @ quat_to_matrix(pose[3:]).T + pose[:3]
         return float((pts @ self.prior.up[rest]).min() - self.prior.floor[rest])
 
 

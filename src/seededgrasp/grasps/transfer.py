@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from seededgrasp.errors import check
-from seededgrasp.grasps.candidates import mat_to_quat, quat_to_mat
+from seededgrasp.geometry import matrix_to_quat, quat_to_matrix
 from seededgrasp.grasps.config import TransferConfig
 from seededgrasp.grasps.convex import convex_set, hull_planes
 
@@ -28,21 +28,12 @@ POINT_SEED = 0
 """Seed of those points (fixed, so a re-check uses the same points)."""
 
 
-def _quats_to_mats(q: np.ndarray) -> np.ndarray:
-    q = np.asarray(q, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
 
 
 def _pose_mats(pose7: np.ndarray) -> np.ndarray:
     """(B, 7) x y z qw qx qy qz -> (B, 4, 4)."""
     T = np.zeros((len(pose7), 4, 4))
-    T[:, :3, :3] = _quats_to_mats(pose7[:, 3:7])
+    T[:, :3, :3] = quat_to_matrix(pose7[:, 3:7])
     T[:, :3, 3] = pose7[:, :3]
     T[:, 3, 3] = 1.0
     return T
@@ -130,7 +121,7 @@ def transfer_grasps(gripper, geometry: SceneGeometry, points: np.ndarray, labels
             order = order[:, np.arange(S) % order.shape[1]]
         out["object_index"].append(np.full(len(rows), k, np.int16))
         out["palm_pos"].append(palm)
-        out["quat"].append(np.stack([mat_to_quat(r) for r in R]))
+        out["quat"].append(np.stack([matrix_to_quat(r) for r in R]))
         out["joints"].append(joints)
         out["approach_angle"].append(angle.astype(np.float32))
         out["min_link_height"].append(height.astype(np.float32))
@@ -206,7 +197,7 @@ def check_grasp(gripper, palm_pos, quat, joints, specs, poses,
 
     cfg = cfg or TransferConfig()
     g = load(gripper) if isinstance(gripper, str) else gripper
-    R = quat_to_mat(np.asarray(quat, np.float64))
+    R = quat_to_matrix(np.asarray(quat, np.float64))
     origin = np.asarray(palm_pos, np.float64) - R @ g.palm_point
     pts = g.surface_points(np.asarray(joints, np.float64), n_points, point_seed) @ R.T + origin
     plane = np.asarray(table_plane, np.float64)

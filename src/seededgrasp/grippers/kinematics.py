@@ -13,17 +13,7 @@ from collections import deque
 import mujoco
 import numpy as np
 
-
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+from seededgrasp.geometry import quat_to_matrix
 
 
 def _axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -45,7 +35,7 @@ class TreeFK:
         self.names = [model.body(b).name for b in self.bodies]
         self.parent = {b: int(model.body_parentid[b]) for b in self.bodies[1:]}
         self.offset = {
-            b: (model.body_pos[b].copy(), quat_to_mat(model.body_quat[b])) for b in self.bodies
+            b: (model.body_pos[b].copy(), quat_to_matrix(model.body_quat[b])) for b in self.bodies
         }
         self.joints: dict[int, list[tuple[int, np.ndarray, np.ndarray, int, float]]] = {}
         for b in self.bodies:

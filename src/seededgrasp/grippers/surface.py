@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import trimesh
 
-from seededgrasp.grippers.kinematics import quat_to_mat
+from seededgrasp.geometry import quat_to_matrix
 
 G = mujoco.mjtGeom
 
@@ -63,7 +63,7 @@ def body_meshes(model: mujoco.MjModel, bodies: list[int]) -> dict[int, trimesh.T
             continue
         mesh = geom_mesh(model, g)
         T = np.eye(4)
-        T[:3, :3] = quat_to_mat(model.geom_quat[g])
+        T[:3, :3] = quat_to_matrix(model.geom_quat[g])
         T[:3, 3] = model.geom_pos[g]
         mesh.apply_transform(T)
         parts.setdefault(b, []).append(mesh)

@@ -190,10 +190,10 @@ def scene_table_plane(scene) -> np.ndarray:
 def grasp_json(hand, g, ranking, i: int, rank: int) -> dict[str, Any]:
     """One ranked grasp: palm ``position`` (world), hand ``quaternion`` [w, x, y, z] (world
     from hand), ``joints`` by name, ``score`` and the ranking's checks."""
-    from seededgrasp.grasps.candidates import mat_to_quat
+    from seededgrasp.geometry import matrix_to_quat
 
     return {"rank": rank, "sample": i,
             "position": [float(v) for v in g.palm_position[i]],
-            "quaternion": [float(v) for v in mat_to_quat(g.hand_rotation[i])],
+            "quaternion": [float(v) for v in matrix_to_quat(g.hand_rotation[i])],
             "joints": {n: float(v) for n, v in zip(hand.joint_names, g.joints[i], strict=True)},
             "score": float(ranking.score[i]), **ranking.checks(i)}

@@ -14,7 +14,7 @@ import numpy as np
 import trimesh
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.grippers.kinematics import quat_to_mat
+from seededgrasp.geometry import quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ def as_pose(grasp, gripper) -> GraspPose:
                                "JSON dict, an evaluation Grasp or a GraspPose")
     q = np.asarray(quat, np.float64)
     q = q / np.linalg.norm(q)
-    return GraspPose(np.asarray(palm, np.float64).reshape(3), quat_to_mat(q), _joints(joints, gripper))
+    return GraspPose(np.asarray(palm, np.float64).reshape(3), quat_to_matrix(q), _joints(joints, gripper))
 
 
 @lru_cache(maxsize=16)
