@@ -28,8 +28,6 @@ from seededgrasp.predict.rank import RankConfig, rank_grasps
 
 TABLE = -1
 OFF_OBJECT = "seed off every object"
-NO_DEFAULT_MODEL = ("no default model ships yet (issue 8); pass --checkpoint RUN "
-                    "(a run folder or checkpoint.pt from `seededgrasp train`)")
 NEEDS_NAMED_OBJECTS = ("label", "oracle")  # seeders that need a generated scene's objects
 NEEDS_BEV = ("pixel", "vlm")  # seeders that need a BEV image
 
