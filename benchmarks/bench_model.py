@@ -123,7 +123,8 @@ def main() -> None:
     ap.add_argument("--batch-size", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--paper", action="store_true", help="also time the paper preset")
-    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_model.json")
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results",
+                    help="folder for bench_model.json (or a .json file path)")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     result = {
@@ -137,8 +138,9 @@ def main() -> None:
         result["training"].append(bench_training("paper", 2, 4))
         result["inference"].append(bench_inference("paper", [1, 32], 3))
     result["machine"]["load_average_after"] = list(os.getloadavg())
-    write_json(a.out, result)
-    print(f"wrote {a.out}")
+    out = a.out if a.out.suffix == ".json" else a.out / "bench_model.json"
+    write_json(out, result)
+    print(f"wrote {out}")
     for r in result["training"]:
         print(f"train {r['preset']}: {r['samples_per_s']:.1f} samples/s (network alone "
               f"{r['samples_per_s_network_only']:.1f}), batch {r['batch_size']}")
