@@ -81,3 +81,12 @@ def test_quaternion_matrix_round_trip_matches_mujoco():
     assert (back[:, 0] >= 0).all()
     np.testing.assert_allclose(geometry.quat_to_matrix(back), R, atol=1e-12)
     assert geometry.matrix_to_quat(R[0]).shape == (4,)
+
+
+def test_pose_to_matrix_batches_and_matches_make_transform():
+    pose = np.array([[0.1, -0.2, 0.3, 0.9, 0.1, -0.3, 0.2], [1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0]])
+    T = geometry.pose_to_matrix(pose)
+    assert T.shape == (2, 4, 4)
+    for p, Ti in zip(pose, T, strict=True):
+        np.testing.assert_allclose(Ti, geometry.make_transform(geometry.quat_to_matrix(p[3:]), p[:3]))
+    np.testing.assert_allclose(T[1], np.c_[np.eye(4)[:, :3], [1.0, 2.0, 3.0, 1.0]])

@@ -124,3 +124,13 @@ def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:
     q = Rotation.from_matrix(flat).as_quat(scalar_first=True) if len(flat) else np.zeros((0, 4))
     q = np.where(q[:, :1] < 0, -q, q)
     return q.reshape(*R.shape[:-2], 4)
+
+
+def pose_to_matrix(pose: np.ndarray) -> np.ndarray:
+    """(..., 7) poses x y z qw qx qy qz -> (..., 4, 4) homogeneous transforms."""
+    p = np.asarray(pose, dtype=np.float64)
+    T = np.zeros(p.shape[:-1] + (4, 4))
+    T[..., :3, :3] = quat_to_matrix(p[..., 3:7])
+    T[..., :3, 3] = p[..., :3]
+    T[..., 3, 3] = 1.0
+    return T

@@ -123,7 +123,8 @@ class RetrievalPolicy:
         return self._cache[key]
 
     def propose(self, job, target, seed, rng):
-        from seededgrasp.grasps.transfer import _pose_mats, approach_angles
+        from seededgrasp.geometry import pose_to_matrix
+        from seededgrasp.grasps.transfer import approach_angles
         from seededgrasp.grippers import load
 
         obj = job.scene.objects[target]
@@ -136,7 +137,7 @@ class RetrievalPolicy:
         if len(rows) == 0:
             return None
         g = load(job.gripper)
-        T = np.asarray(obj.pose, np.float64) @ _pose_mats(np.asarray(arrays["pose"])[rows])
+        T = np.asarray(obj.pose, np.float64) @ pose_to_matrix(np.asarray(arrays["pose"])[rows])
         R = T[:, :3, :3]
         palm = np.einsum("bij,j->bi", R, g.palm_point) + T[:, :3, 3]
         angle = approach_angles(R, g.approach_axis, np.array([0.0, 0.0, 1.0]))

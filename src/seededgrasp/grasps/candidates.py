@@ -85,13 +85,6 @@ class Candidate:
 
 
 
-def pose_matrix(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(quat)
-    T[:3, 3] = pos
-    return T
-
-
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 

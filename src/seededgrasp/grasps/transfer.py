@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from seededgrasp.errors import check
-from seededgrasp.geometry import matrix_to_quat, quat_to_matrix
+from seededgrasp.geometry import matrix_to_quat, pose_to_matrix, quat_to_matrix
 from seededgrasp.grasps.config import TransferConfig
 from seededgrasp.grasps.convex import convex_set, hull_planes
 
@@ -28,15 +28,6 @@ POINT_SEED = 0
 """Seed of those points (fixed, so a re-check uses the same points)."""
 
 
-
-
-def _pose_mats(pose7: np.ndarray) -> np.ndarray:
-    """(B, 7) x y z qw qx qy qz -> (B, 4, 4)."""
-    T = np.zeros((len(pose7), 4, 4))
-    T[:, :3, :3] = quat_to_matrix(pose7[:, 3:7])
-    T[:, :3, 3] = pose7[:, :3]
-    T[:, 3, 3] = 1.0
-    return T
 
 
 def approach_angles(R_world: np.ndarray, approach_axis: np.ndarray,
@@ -91,7 +82,7 @@ def transfer_grasps(gripper, geometry: SceneGeometry, points: np.ndarray, labels
         rows = np.flatnonzero(np.asarray(arrays["passed"], bool))
         if len(rows) == 0 or len(on_obj) == 0:
             continue
-        T = geometry.poses[k] @ _pose_mats(np.asarray(arrays["pose"], np.float64)[rows])
+        T = geometry.poses[k] @ pose_to_matrix(np.asarray(arrays["pose"], np.float64)[rows])
         joints = np.asarray(arrays["joints"], np.float64)[rows]
         R = T[:, :3, :3]
         angle = approach_angles(R, g.approach_axis, geometry.normal)
