@@ -104,3 +104,18 @@ def test_objects_render_in_catalog_colour():
     model = spec.compile()
     gid = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 1]
     assert gid and all(np.allclose(model.geom_rgba[g][:3], obj.rgb) for g in gid)
+
+
+def test_sets_are_shared_per_process_until_the_catalog_changes(tmp_path):
+    assert objects.load_set("ycb-eval") is objects.load_set("ycb-eval")
+    assert objects.load_set("procedural") is objects.load_set("procedural")
+    folder = tmp_path / "mine"
+    (folder / "025_mug").mkdir(parents=True)
+    shutil.copy(YCB / "025_mug" / "textured.obj", folder / "025_mug")
+    entry = {"name": "cup", "description": "my cup", "rgb": [1, 0, 0]}
+    (folder / "catalog.json").write_text(json.dumps({"025_mug": entry}))
+    first = objects.load_set(folder)
+    assert objects.load_set(folder) is first
+    (folder / "catalog.json").write_text(json.dumps({"025_mug": dict(entry, name="big cup")}))
+    second = objects.load_set(folder)
+    assert second is not first and second.entry("025_mug")["name"] == "big cup"

@@ -146,9 +146,7 @@ def _object_set(cfg: LanguageConfig):
     from seededgrasp.scenes.generate import set_key
 
     key = set_key(cfg.objects, cfg.objects_dir)
-    if key not in _worker:
-        _worker[key] = load_set(key)
-    return key, _worker[key]
+    return key, load_set(key)  # shared per process by load_set
 
 
 def run_prompt(cfg: LanguageConfig, i: int, prompt: dict[str, str], j: int,

@@ -8,12 +8,12 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Iterator
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.objects.folder import load_object, read_catalog
+from seededgrasp.objects.folder import CATALOG, load_object, read_catalog
 from seededgrasp.objects.procedural import procedural_objects
 from seededgrasp.objects.spec import ObjectSpec
 
@@ -71,33 +71,63 @@ def ycb_folder() -> Path:
     return root() / "objects" / "ycb"
 
 
-def _folder_set(name: str, folder: Path, keep=None) -> ObjectSet:
+def _folder_set(name: str, folder: Path, split: str | None = None) -> ObjectSet:
     catalog = read_catalog(folder)
     ids = [oid for oid in sorted(catalog) if (folder / oid).is_dir()]
-    if keep is not None:
-        ids = [oid for oid in ids if keep(oid)]
+    if split is not None:
+        held_out = set(eval_ids())
+        ids = [oid for oid in ids if (oid in held_out) == (split == "eval")]
     entries = {oid: catalog[oid] for oid in ids}
     source = name if name in SET_NAMES else str(folder)
     return ObjectSet(name, ids, lambda oid: load_object(folder, oid, entries[oid], source), entries)
 
 
+@lru_cache(maxsize=32)
+def _cached_folder_set(name: str, folder: Path, split: str | None, stamp: tuple) -> ObjectSet:
+    return _folder_set(name, folder, split)
+
+
+def _catalog_stamp(folder: Path) -> tuple | None:
+    try:
+        st = (folder / CATALOG).stat()
+    except OSError:
+        return None
+    return (st.st_mtime_ns, st.st_size, st.st_ino)
+
+
+def _shared_folder_set(name: str, folder: Path, split: str | None = None) -> ObjectSet:
+    """One ObjectSet per folder and process, so meshes (and what is derived from them, e.g.
+    convex pieces) load once however many scenes or tasks use them; a changed catalog.json
+    gives a fresh set."""
+    stamp = _catalog_stamp(folder)
+    if stamp is None:
+        return _folder_set(name, folder, split)  # raises the missing-catalog error
+    return _cached_folder_set(name, folder.resolve(), split, stamp)
+
+
+@cache
+def _procedural_set() -> ObjectSet:
+    objs = procedural_objects()
+    entries = {o.id: {"name": o.name, "description": o.description, "rgb": list(o.rgb)}
+               for o in objs}
+    by_id = {o.id: o for o in objs}
+    return ObjectSet("procedural", [o.id for o in objs], by_id.__getitem__, entries)
+
+
 def load_set(name_or_dir: str | os.PathLike[str]) -> ObjectSet:
-    """A named set or any folder in the YCB layout (``catalog.json`` + one folder per id)."""
+    """A named set or any folder in the YCB layout (``catalog.json`` + one folder per id).
+
+    Sets are shared within a process: loading the same set again returns the same object.
+    """
     key = os.fspath(name_or_dir)
     if key == "procedural":
-        objs = procedural_objects()
-        entries = {o.id: {"name": o.name, "description": o.description, "rgb": list(o.rgb)}
-                   for o in objs}
-        by_id = {o.id: o for o in objs}
-        return ObjectSet("procedural", [o.id for o in objs], by_id.__getitem__, entries)
+        return _procedural_set()
     if key in ("ycb", "ycb-train", "ycb-eval"):
-        held_out = set(eval_ids())
-        keep = {"ycb": None, "ycb-train": lambda i: i not in held_out,
-                "ycb-eval": lambda i: i in held_out}[key]
-        return _folder_set(key, ycb_folder(), keep)
+        split = {"ycb": None, "ycb-train": "train", "ycb-eval": "eval"}[key]
+        return _shared_folder_set(key, ycb_folder(), split)
     path = Path(key).expanduser()
     if path.exists() or os.sep in key or key.startswith("."):
-        return _folder_set(key, path)
+        return _shared_folder_set(key, path)
     raise SeededGraspError(
         f"unknown object set {key!r}; valid sets: {', '.join(SET_NAMES)}, or a folder with catalog.json"
     )

@@ -182,18 +182,11 @@ class GenerateConfig:
                   f"--objects-dir {self.objects_dir} is not a folder")
 
 
-_SETS: dict[str, ObjectSet] = {}
-
-
-def _object_set(key: str) -> ObjectSet:
-    if key not in _SETS:  # meshes load once per process
-        _SETS[key] = load_set(key)
-    return _SETS[key]
 
 
 def _work(args: tuple[str, int, int, SceneConfig, Path]) -> tuple[int, list[str], dict, bool]:
     key, seed, index, cfg, out = args
-    made = make_scene(_object_set(key), key, seed, index, cfg)
+    made = make_scene(load_set(key), key, seed, index, cfg)
     if made.arrays is not None:
         write_scene(out / scene_name(index), made.arrays, made.meta)
     return index, made.failures, made.timings, made.arrays is not None
@@ -219,7 +212,7 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     from tqdm import tqdm
 
     key = set_key(cfg.objects, cfg.objects_dir)
-    objects = _object_set(key)
+    objects = load_set(key)
     check(len(objects) > 0, f"object set {key!r} is empty")
     cfg.out.mkdir(parents=True, exist_ok=True)
     _check_resume(cfg, key)
