@@ -21,8 +21,8 @@ import numpy as np
 from _common import write_result
 
 from seededgrasp.evaluation.protocols import LiftProtocol
-from seededgrasp.evaluation.world import EvalWorld, Grasp
 from seededgrasp.grasp.representation import align_rotation
+from seededgrasp.grasps.world import Grasp, HandWorld
 from seededgrasp.grippers import load
 from seededgrasp.scenes import list_dir
 from seededgrasp.scenes import load as load_scene
@@ -54,7 +54,7 @@ def bench_scene(scene, objects, repeat: int) -> dict[str, dict]:
     res = {}
     for gripper in GRIPPERS:
         t0 = time.perf_counter()
-        world = EvalWorld(scene, gripper, objects)
+        world = HandWorld(scene, gripper, objects)
         compile_s = time.perf_counter() - t0
         trials = top_down_grasps(scene, gripper) * repeat
         times, wins, kinds = [], [], Counter()

@@ -204,9 +204,9 @@ def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict
 def lift_test(scene, hand, grasps: list[dict[str, Any]], target: int) -> list[dict[str, Any]]:
     """The lift protocol (docs/evaluation.md) on each grasp; one compiled world."""
     from seededgrasp.evaluation.protocols import make_protocol
-    from seededgrasp.evaluation.world import EvalWorld, Grasp
+    from seededgrasp.grasps.world import Grasp, HandWorld
 
-    world = EvalWorld(scene, hand)
+    world = HandWorld(scene, hand)
     protocol = make_protocol("lift")
     out = []
     for g in grasps:

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seededgrasp.evaluation.world import Grasp
 from seededgrasp.grasp.representation import align_rotation
+from seededgrasp.grasps.world import Grasp
 from seededgrasp.objects import load_set
 from seededgrasp.scenes.drop import build_world
 from seededgrasp.sim import SimSettings
@@ -23,7 +23,7 @@ class _Obj:
 
 
 class BoxScene:
-    """What :class:`EvalWorld` needs from a scene: objects with ids and ``build_world``."""
+    """What :class:`HandWorld` needs from a scene: objects with ids and ``build_world``."""
 
     def __init__(self, positions, ids=None) -> None:
         self.pos = np.asarray(positions, np.float64).reshape(-1, 3)

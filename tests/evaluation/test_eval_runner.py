@@ -12,7 +12,7 @@ from seededgrasp.evaluation import runner
 from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.evaluation.report import REPORT_JSON, REPORT_MD, REPORT_PNG
-from seededgrasp.evaluation.world import Grasp
+from seededgrasp.grasps.world import Grasp
 
 N = 3
 

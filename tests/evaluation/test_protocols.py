@@ -13,14 +13,14 @@ from seededgrasp.evaluation.protocols import (
     LiftProtocol,
     make_protocol,
 )
-from seededgrasp.evaluation.world import EvalWorld
+from seededgrasp.grasps.world import HandWorld
 
 GOOD_HEIGHT = 0.13  # palm 3 cm above the box top: fingers reach ~1 cm down its sides
 
 
 @pytest.fixture(scope="module")
 def panda_world():
-    return EvalWorld(BoxScene([[0.0, 0.0, 0.05]]), "franka_panda")
+    return HandWorld(BoxScene([[0.0, 0.0, 0.05]]), "franka_panda")
 
 
 def test_grasp_inside_the_object_fails_for_penetration(panda_world):
@@ -45,7 +45,7 @@ def test_open_hand_far_from_everything_fails_with_no_contact(panda_world):
 
 @pytest.mark.parametrize("gripper", ["franka_panda", "robotiq_3finger", "allegro"])
 def test_known_good_top_grasp_on_a_box_lifts_it(gripper):
-    world = EvalWorld(BoxScene([[0.0, 0.0, 0.05]]), gripper)
+    world = HandWorld(BoxScene([[0.0, 0.0, 0.05]]), gripper)
     out = LiftProtocol().run(world, top_down(world.gripper, (0, 0), GOOD_HEIGHT), 0)
     assert out.success, out.details
     assert out.failure is None
@@ -62,13 +62,13 @@ def test_same_grasp_gives_the_same_result_whatever_ran_before(panda_world):
     a = proto.run(panda_world, good, 0)
     proto.run(panda_world, top_down(panda_world.gripper, (0.01, 0.0), 0.12), 0)  # another
     b = proto.run(panda_world, good, 0)
-    fresh = LiftProtocol().run(EvalWorld(BoxScene([[0.0, 0.0, 0.05]]), "franka_panda"), good, 0)
+    fresh = LiftProtocol().run(HandWorld(BoxScene([[0.0, 0.0, 0.05]]), "franka_panda"), good, 0)
     assert a.details == b.details == fresh.details
     assert a.success == b.success == fresh.success
 
 
 def test_lifting_the_neighbour_is_reported_as_wrong_object():
-    world = EvalWorld(BoxScene([[0.0, 0.0, 0.05], [0.15, 0.0, 0.05]]), "franka_panda")
+    world = HandWorld(BoxScene([[0.0, 0.0, 0.05], [0.15, 0.0, 0.05]]), "franka_panda")
     good = top_down(world.gripper, (0, 0), GOOD_HEIGHT)
     assert LiftProtocol().run(world, good, 0).success
     out = LiftProtocol().run(world, good, 1)  # target: the other box
@@ -112,3 +112,26 @@ def test_pregrasp_choice_decides_the_placed_joints(panda_world):
     assert LiftProtocol().run(panda_world, shut, 0).failure == "initial_penetration"
     # ... placed open (pregrasp=open) it closes on the box and lifts it
     assert LiftProtocol(LiftConfig(pregrasp="open")).run(panda_world, shut, 0).success
+
+
+def test_the_lift_test_meets_objects_with_the_filters_contact(panda_world):
+    """The mid-air filter closes on stiff object contacts; the lift test must use the same,
+    or a filtered grasp squeezes 1-2 cm deeper into a soft object here and slips."""
+    from seededgrasp.grasps.filter import FilterConfig
+
+    f, lift = FilterConfig(), LiftConfig()
+    assert tuple(lift.object_solref) == f.object_solref
+    assert tuple(lift.object_solimp) == f.object_solimp
+    w = HandWorld(BoxScene([[0.0, 0.0, 0.05]]), "franka_panda")
+    m = w.model
+    objects = np.isin(m.geom_bodyid, w.object_bodies)
+    hand = np.isin(m.geom_bodyid, w.hand_bodies)
+    hand_solref = m.geom_solref[hand].copy()
+    LiftProtocol().run(w, top_down(w.gripper, (0, 0), GOOD_HEIGHT), 0)
+    np.testing.assert_allclose(m.geom_solref[objects], np.tile(f.object_solref, (objects.sum(), 1)))
+    np.testing.assert_allclose(m.geom_solimp[objects][:, :3],
+                               np.tile(f.object_solimp, (objects.sum(), 1)))
+    assert (m.geom_priority[objects] == 1).all()
+    np.testing.assert_array_equal(m.geom_solref[hand], hand_solref)  # the hand is unchanged
+    with pytest.raises(SeededGraspError, match="object_solimp"):
+        LiftConfig(object_solimp=(0.99, 0.9, 0.001))

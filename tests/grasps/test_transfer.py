@@ -21,6 +21,8 @@ from seededgrasp.grasps.transfer import (
     transfer_scene,
 )
 from seededgrasp.objects import ObjectSet, Part
+from seededgrasp.scenes.drop import build_world
+from seededgrasp.sim import SimSettings
 
 CFG = TransferConfig()
 BIG = obj("big", Part("box", (0.05, 0.05, 0.05)))
@@ -120,11 +122,18 @@ def midair():
 
 
 def _scene(objs, ids, poses):
+    """What transfer_scene needs from a scene, with its MuJoCo world (no settling)."""
     specs = [objs.get(i) for i in ids]
     points, labels = surface_cloud(specs, poses)
     objects = [SimpleNamespace(label=k, id=i, pose=poses[k]) for k, i in enumerate(ids)]
+    quats = np.stack([matrix_to_quat(T[:3, :3]) for T in poses])
+
+    def world(objects=None):
+        return build_world(objects or objs, list(ids), poses[:, :3, 3], quats, SimSettings())
+
     return SimpleNamespace(objects=objects, points=points, labels=labels,
-                           table_plane=np.array([0, 0, 1.0, 0]), object_set=lambda: objs)
+                           table_plane=np.array([0, 0, 1.0, 0]), object_set=lambda: objs,
+                           build_world=world)
 
 
 @pytest.mark.parametrize("gripper,oid", [("franka_panda", "box"), ("robotiq_3finger", "can")])
@@ -146,8 +155,9 @@ def test_every_stored_grasp_passes_an_independent_recheck(midair, gripper, oid):
     specs = [objs.get(i) for i in ids]
     for r in range(n):
         c = check_grasp(g, out["palm_pos"][r], out["quat"][r], out["joints"][r], specs, poses,
-                        scene.table_plane, CFG)
+                        scene.table_plane, CFG, scene=scene, objects=objs)
         assert c.ok, (r, c)
+        assert c.contact_depth <= out["max_penetration"][r] + 1e-6
         assert c.approach_angle == pytest.approx(out["approach_angle"][r], abs=1e-5)
         assert c.min_link_height == pytest.approx(out["min_link_height"][r], abs=1e-5)
         assert c.max_penetration == pytest.approx(out["max_penetration"][r], abs=1e-3)
@@ -188,3 +198,30 @@ def test_empty_inputs_give_empty_arrays(panda):
     geo = SceneGeometry([BOX], _pose([0, 0, 0.02])[None])
     out = transfer_grasps(panda, geo, np.zeros((1, 3)), np.array([-1]), {}, CFG)
     assert out["seeds"].shape == (0, 8) and out["joints"].shape == (0, 2)
+
+
+def test_a_neighbour_piercing_the_hand_between_check_points_is_dropped(midair):
+    """The point check samples the hand surface; a neighbour's edge can pass between the
+    points. The MuJoCo contact check (the lift test's own) catches it."""
+    objs, grasps = midair
+    g = grippers.load("franka_panda")
+    arrays = grasps[("franka_panda", "box")]
+    rest = _pose([0.0, 0.0, 0.0201])
+    alone = _scene(objs, ["box"], rest[None])
+    free = transfer_scene(alone, "franka_panda", {"box": arrays}, CFG)
+    assert len(free["object_index"]) >= 1
+    # a ball centred on the first kept grasp's palm point: deep inside the hand's volume
+    palm = free["palm_pos"][0]
+    poses = np.stack([rest, _pose(palm + np.array([0.0, 0.0, 0.03]))])
+    scene = _scene(objs, ["box", "ball"], poses)
+    few = 4  # so few surface points that the point check alone misses the ball
+    points_only = transfer_grasps(g, SceneGeometry([objs.get("box"), objs.get("ball")], poses),
+                                  scene.points, scene.labels, {0: arrays}, CFG, n_points=few)
+    both = transfer_scene(scene, "franka_panda", {"box": arrays}, CFG, n_points=few)
+    missed = set(points_only["midair_index"].tolist()) - set(both["midair_index"].tolist())
+    assert free["midair_index"][0] in missed
+    for r in range(len(both["object_index"])):
+        c = check_grasp(g, both["palm_pos"][r], both["quat"][r], both["joints"][r],
+                        [objs.get("box"), objs.get("ball")], poses, cfg=CFG, scene=scene,
+                        objects=objs)
+        assert c.contact_depth <= CFG.max_penetration

@@ -45,7 +45,7 @@ def test_mesh_holds_the_surface_points_at_the_pose(name):
 
 
 def test_dict_and_eval_grasp_agree():
-    from seededgrasp.evaluation.world import Grasp
+    from seededgrasp.grasps.world import Grasp
 
     hand = grippers.load("allegro")
     g = _random_grasp(hand, 2)

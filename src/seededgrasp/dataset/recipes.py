@@ -126,7 +126,7 @@ def default() -> Recipe:
     # so the dataset gets its size from many scenes and few candidates (docs/dataset.md).
     return Recipe(name="default", train_scenes=1000, eval_scenes=50,
                   synthesis=SynthesisConfig(per_object=100, scene_prior=SCENE_PRIOR),
-                  per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 200})
+                  per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 280, "allegro": 270})
 
 
 def paper() -> Recipe:

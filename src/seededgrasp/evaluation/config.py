@@ -12,6 +12,12 @@ from seededgrasp.errors import check
 PREGRASP_CHOICES = ("grasp", "open")
 
 
+def _filter():
+    from seededgrasp.grasps.filter import FilterConfig
+
+    return FilterConfig()
+
+
 @dataclass(frozen=True)
 class LiftConfig:
     """The method's lift test: place, reject penetration, close until contact, lift, hold."""
@@ -20,6 +26,13 @@ class LiftConfig:
     """A grasp fails at once (``initial_penetration``) if the placed hand is deeper than this
     (m) inside any object or the table (MuJoCo contact depth, hand vs. everything else). The
     transfer filter's limit (10 mm) is the default, so the two agree on what 'significant' is."""
+    object_solref: tuple[float, float] = field(default_factory=lambda: _filter().object_solref)
+    """Contact solref of the scene objects during the test: the mid-air filter's stiff contact
+    (default), so a squeezing hand sinks ~1 mm as it did when the grasp was filtered instead of
+    the 1-2 cm MuJoCo's soft default gives (that mismatch made filtered grasps slip here)."""
+    object_solimp: tuple[float, float, float] = field(
+        default_factory=lambda: _filter().object_solimp)
+    """Contact solimp of the scene objects during the test (see ``object_solref``)."""
     pregrasp: str = "grasp"
     """Joint values the hand is placed with: ``grasp`` = the grasp's own joints as pre-shape
     (MGG's protocol), ``open`` = the gripper's open joints."""
@@ -42,6 +55,11 @@ class LiftConfig:
     def __post_init__(self) -> None:
         check(self.max_penetration >= 0,
               f"max_penetration must be >= 0 m, got {self.max_penetration}")
+        check(len(self.object_solref) == 2 and self.object_solref[0] > 0,
+              f"object_solref must be (timeconst > 0, dampratio), got {self.object_solref}")
+        check(len(self.object_solimp) == 3 and 0 < self.object_solimp[0] <= self.object_solimp[1] < 1,
+              f"object_solimp must be (dmin, dmax, width) with 0 < dmin <= dmax < 1, got "
+              f"{self.object_solimp}")
         check(self.pregrasp in PREGRASP_CHOICES,
               f"pregrasp must be one of {', '.join(PREGRASP_CHOICES)}, got {self.pregrasp!r}")
         check(self.close_speed > 0, f"close_speed must be > 0, got {self.close_speed}")

@@ -153,7 +153,7 @@ def run_prompt(cfg: LanguageConfig, i: int, prompt: dict[str, str], j: int,
                seeder=None, policy=None) -> dict[str, Any]:
     """One (prompt, scene): build the scene, seed, grasp, test; write and return the record."""
     from seededgrasp.evaluation.policies import Job
-    from seededgrasp.evaluation.world import EvalWorld
+    from seededgrasp.grasps.world import HandWorld
 
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"prompt": i, "scene": j, **prompt, "gripper": cfg.gripper,
@@ -179,7 +179,7 @@ def run_prompt(cfg: LanguageConfig, i: int, prompt: dict[str, str], j: int,
             job = Job(scene, "language", f"prompt_{i:04d}_{j:02d}", cfg.gripper, {})
             grasp = policy.propose(job, target, seed, rng_for(cfg.seed, "language-policy", i, j))
             if grasp is not None:
-                out = LiftProtocol(cfg.lift).run(EvalWorld(scene, cfg.gripper, objects), grasp,
+                out = LiftProtocol(cfg.lift).run(HandWorld(scene, cfg.gripper, objects), grasp,
                                                  target)
                 rec.update(success=bool(out.success), failure=out.failure,
                            grasp=grasp.to_json())

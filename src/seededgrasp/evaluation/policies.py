@@ -23,7 +23,7 @@ import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.evaluation.seeding import SeedChoice
-from seededgrasp.evaluation.world import Grasp
+from seededgrasp.grasps.world import Grasp
 from seededgrasp.registry import Registry
 
 Predictor = Callable[[Any, int, str, int, int], list[Grasp]]

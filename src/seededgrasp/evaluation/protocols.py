@@ -1,6 +1,6 @@
 """Pluggable grasp tests: ``lift`` (the method's, default) and ``disturbance`` (six forces).
 
-A protocol runs one grasp on an :class:`~seededgrasp.evaluation.world.EvalWorld` and says
+A protocol runs one grasp on an :class:`~seededgrasp.grasps.world.HandWorld` and says
 whether it held the target object and, if not, why (one of :data:`FAILURE_KINDS`).
 ``protocol.params()`` is written into every report.
 """
@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from seededgrasp.evaluation.config import DisturbanceConfig, LiftConfig
-from seededgrasp.evaluation.world import EvalWorld, Grasp
+from seededgrasp.grasps.world import Grasp, HandWorld
 from seededgrasp.grippers import close_fingers
 from seededgrasp.registry import Registry
 
@@ -46,7 +46,7 @@ class GraspProtocol(Protocol):
 
     def params(self) -> dict[str, Any]: ...
 
-    def run(self, world: EvalWorld, grasp: Grasp, target: int) -> Outcome: ...
+    def run(self, world: HandWorld, grasp: Grasp, target: int) -> Outcome: ...
 
 
 def _min_jerk(s: float) -> float:
@@ -68,10 +68,11 @@ class LiftProtocol:
     def params(self) -> dict[str, Any]:
         return {"name": self.name, **dataclasses.asdict(self.cfg)}
 
-    def run(self, world: EvalWorld, grasp: Grasp, target: int) -> Outcome:
+    def run(self, world: HandWorld, grasp: Grasp, target: int) -> Outcome:
         cfg, m, d = self.cfg, world.model, world.data
         g = world.gripper
         pre = grasp.joints if cfg.pregrasp == "grasp" else g.open_joints
+        world.set_object_contact(cfg.object_solref, cfg.object_solimp)
         world.place(grasp, pre)
         depth, into = world.penetration()
         info: dict[str, Any] = {"penetration": depth, "penetrated": into}
@@ -121,7 +122,7 @@ class DisturbanceProtocol:
         return {"name": self.name, **dataclasses.asdict(self.cfg),
                 "lift": self.lift.params()}
 
-    def run(self, world: EvalWorld, grasp: Grasp, target: int) -> Outcome:
+    def run(self, world: HandWorld, grasp: Grasp, target: int) -> Outcome:
         out = self.lift.run(world, grasp, target)
         if not out.success:
             return out

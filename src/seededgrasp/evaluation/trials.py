@@ -18,7 +18,7 @@ import numpy as np
 from seededgrasp.evaluation.policies import Job, Policy
 from seededgrasp.evaluation.protocols import GraspProtocol
 from seededgrasp.evaluation.seeding import SeedChoice, choose_seed
-from seededgrasp.evaluation.world import EvalWorld
+from seededgrasp.grasps.world import HandWorld
 from seededgrasp.rng import rng_for
 
 
@@ -43,7 +43,7 @@ def _instruction(job: Job, target: int) -> str:
 
 
 def run_trials(job: Job, policy: Policy, protocol: GraspProtocol, plan: TrialPlan,
-               world: EvalWorld | None = None, objects=None) -> list[dict[str, Any]]:
+               world: HandWorld | None = None, objects=None) -> list[dict[str, Any]]:
     """Every trial of ``job``: one record (a JSON-able dict) per trial."""
     targets = targets_of(job)
     if not targets:
@@ -82,7 +82,7 @@ def run_trials(job: Job, policy: Policy, protocol: GraspProtocol, plan: TrialPla
             records.append(rec)
             continue
         if world is None:
-            world = EvalWorld(job.scene, job.gripper, objects)
+            world = HandWorld(job.scene, job.gripper, objects)
         t2 = time.perf_counter()
         out = protocol.run(world, grasp, target)
         t3 = time.perf_counter()

@@ -5,8 +5,10 @@ joints) are moved into the world (scene pose of the object @ grasp pose) and kep
 (a) the approach points down into the table at least ``approach_min_angle`` below
 horizontal, (b) every gripper surface point is at least ``table_clearance`` above the
 table, (c) no gripper surface point is deeper than ``max_penetration`` inside any scene
-object (convex pieces, :mod:`seededgrasp.grasps.convex`). The checks run batched, cheapest
-first. Ground-truth seeds: the ``seeds_per_grasp`` cloud points on the target object
+object (convex pieces, :mod:`seededgrasp.grasps.convex`) and, in the scene's MuJoCo world,
+no hand-object contact is deeper than ``max_penetration`` (this catches a neighbour's edge
+piercing the hand between the sampled points: the lift test's own penetration check). The
+checks run batched, cheapest first. Ground-truth seeds: the ``seeds_per_grasp`` cloud points on the target object
 nearest the palm centre.
 """
 
@@ -130,6 +132,20 @@ def transfer_grasps(gripper, geometry: SceneGeometry, points: np.ndarray, labels
             for k, v in out.items()}
 
 
+def contact_depths(world, palm_pos: np.ndarray, quat: np.ndarray,
+                   joints: np.ndarray) -> np.ndarray:
+    """Deepest MuJoCo contact (m, >= 0) of the hand placed at each grasp in ``world`` (a
+    :class:`~seededgrasp.grasps.world.HandWorld`), exactly as the lift test places it."""
+    from seededgrasp.grasps.world import Grasp
+
+    out = np.zeros(len(palm_pos))
+    for i, (p, q, j) in enumerate(zip(palm_pos, quat, joints, strict=True)):
+        world.place(Grasp(np.asarray(p, np.float64), np.asarray(q, np.float64),
+                          np.asarray(j, np.float64)), j)
+        out[i] = world.penetration()[0]
+    return out
+
+
 def transfer_scene(scene, gripper_name: str, midair_by_object: dict[str, dict[str, np.ndarray]],
                    cfg: TransferConfig | None = None, objects=None,
                    n_points: int = CHECK_POINTS) -> dict[str, np.ndarray]:
@@ -137,16 +153,28 @@ def transfer_scene(scene, gripper_name: str, midair_by_object: dict[str, dict[st
 
     ``midair_by_object`` maps object ids to their mid-air arrays; objects without an entry
     get no grasps. ``objects`` is the scene's object set (default: the one it records).
+    Grasps that pass the point checks are placed in the scene's MuJoCo world; ones with a
+    contact deeper than ``max_penetration`` are dropped (``max_penetration`` stores the
+    larger of the two depths).
     """
+    from seededgrasp.grasps.world import HandWorld
     from seededgrasp.grippers import load
 
+    cfg = cfg or TransferConfig()
     g = load(gripper_name)
     objects = objects if objects is not None else scene.object_set()
     specs = [objects.get(o.id) for o in scene.objects]
     geom = SceneGeometry(specs, np.stack([o.pose for o in scene.objects]), scene.table_plane)
     by_index = {o.label: midair_by_object[o.id] for o in scene.objects
                 if o.id in midair_by_object}
-    return transfer_grasps(g, geom, scene.points, scene.labels, by_index, cfg, n_points)
+    out = transfer_grasps(g, geom, scene.points, scene.labels, by_index, cfg, n_points)
+    if len(out["object_index"]) == 0:
+        return out
+    depth = contact_depths(HandWorld(scene, g, objects), out["palm_pos"], out["quat"],
+                           out["joints"])
+    keep = depth <= cfg.max_penetration
+    out["max_penetration"] = np.maximum(out["max_penetration"], depth).astype(np.float32)
+    return {k: v[keep] for k, v in out.items()}
 
 
 @dataclass(frozen=True)
@@ -157,6 +185,8 @@ class GraspCheck:
     min_link_height: float
     max_penetration: float
     cfg: TransferConfig
+    contact_depth: float = 0.0
+    """Deepest MuJoCo hand contact in the scene world (0 when no scene was given)."""
 
     @property
     def approach_ok(self) -> bool:
@@ -168,7 +198,7 @@ class GraspCheck:
 
     @property
     def penetration_ok(self) -> bool:
-        return self.max_penetration <= self.cfg.max_penetration
+        return max(self.max_penetration, self.contact_depth) <= self.cfg.max_penetration
 
     @property
     def ok(self) -> bool:
@@ -177,12 +207,14 @@ class GraspCheck:
 
 def check_grasp(gripper, palm_pos, quat, joints, specs, poses,
                 table_plane=(0.0, 0.0, 1.0, 0.0), cfg: TransferConfig | None = None,
-                n_points: int = CHECK_POINTS, point_seed: int = POINT_SEED) -> GraspCheck:
+                n_points: int = CHECK_POINTS, point_seed: int = POINT_SEED,
+                scene=None, objects=None) -> GraspCheck:
     """Re-check one stored in-scene grasp from scratch (no shared fast path).
 
     The hand frame is rebuilt from the palm position and quaternion; penetration is tested
     point by point against every plane of every collision piece's hull (curved primitives
-    by their tessellation, which lies inside the true surface), without pruning.
+    by their tessellation, which lies inside the true surface), without pruning. With a
+    ``scene``, the contact depth is measured in a freshly compiled scene world too.
     """
     from seededgrasp.grippers import load
 
@@ -204,7 +236,13 @@ def check_grasp(gripper, palm_pos, quat, joints, specs, poses,
             planes = hull_planes(part.to_trimesh().vertices)
             signed = local @ planes[:, :3].T + planes[:, 3]  # (n, P), <= 0 inside
             deepest = max(deepest, float((-signed.max(axis=1)).max()))
-    return GraspCheck(angle, height, max(deepest, 0.0), cfg)
+    contact = 0.0
+    if scene is not None:
+        from seededgrasp.grasps.world import HandWorld
+
+        contact = float(contact_depths(HandWorld(scene, g, objects), [palm_pos], [quat],
+                                       [joints])[0])
+    return GraspCheck(angle, height, max(deepest, 0.0), cfg, contact)
 
 
 def inscene_task(task, ctx) -> tuple[dict[str, np.ndarray], dict]:

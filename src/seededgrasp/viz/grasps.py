@@ -1,7 +1,7 @@
 """A grasp as a hand pose in the world, and the gripper's surface mesh placed at it.
 
 Accepts the grasps the project produces: predict's JSON dicts (``position`` = palm point,
-``quaternion`` w x y z, ``joints`` by name), evaluation :class:`~seededgrasp.evaluation.world.Grasp`
+``quaternion`` w x y z, ``joints`` by name), evaluation :class:`~seededgrasp.grasps.world.Grasp`
 objects (``palm_pos``, ``quat``, ``joints`` array) and :class:`GraspPose`.
 """
 

@@ -1,4 +1,4 @@
-"""One compiled MuJoCo world per (scene, gripper) for the grasp tests.
+"""One compiled MuJoCo world per (scene, gripper): the lift test and the transfer's contact check.
 
 The scene's own world (table plus objects ``obj0..`` at their settled poses, with the
 contact settings they settled in) gets the floating hand of :mod:`seededgrasp.grippers.sim`;
@@ -47,8 +47,9 @@ def quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-class EvalWorld:
+class HandWorld:
     """The scene's world with a floating ``gripper``; places hands and reads contacts."""
+
 
     def __init__(self, scene, gripper: str | Gripper, objects=None) -> None:
         self.scene = scene
@@ -69,6 +70,15 @@ class EvalWorld:
         self._is_hand[self.hand_bodies] = True
         self._label_of_body = np.full(m.nbody, -1, np.int64)
         self._label_of_body[self.object_bodies] = np.arange(len(self.object_bodies))
+
+    def set_object_contact(self, solref, solimp) -> None:
+        """Give every scene object's geoms this contact (priority over the hand's), e.g. the
+        mid-air filter's stiff contact, so that a squeezing hand meets the same physics."""
+        m = self.model
+        geoms = np.flatnonzero(np.isin(m.geom_bodyid, self.object_bodies))
+        m.geom_priority[geoms] = 1
+        m.geom_solref[geoms] = np.asarray(solref, np.float64)
+        m.geom_solimp[geoms] = [*solimp, 0.5, 2.0]
 
     # placing -------------------------------------------------------------------------
     def hand_origin(self, grasp: Grasp) -> np.ndarray:
