@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "seed": ("seededgrasp.seeders.cli", "seed points from an instruction: list the seeders, run one on a scene (pixel, point, label, oracle, VLMs)"),
     "predict": ("seededgrasp.predict.cli", "ranked grasps for an instruction on a scene or your own point cloud"),
     "train": ("seededgrasp.train.cli", "train the flow-matching grasp generator (DDP under torchrun)"),
+    "export-model": ("seededgrasp.models.export:main", "a training checkpoint -> a small file to ship (no optimizer state), with its SHA-256 pin"),
     "eval": ("seededgrasp.evaluation.cli:main_eval", "grasp success in simulation (lift/disturbance test) per gripper with 95% CIs; reference rows: ground-truth, canonical, retrieval, model"),
     "eval-language": ("seededgrasp.evaluation.cli:main_language", "language test: seed recognition and grasp success per prompt kind (easy/difficult)"),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),

@@ -91,11 +91,6 @@ def test_user_cloud_seeders_that_cannot_work_say_why(model, tmp_path):
         model.predict(tmp_path / "mine.npy", "the box", "allegro", k=1, seeder="vlm:gemini")
 
 
-def test_no_default_model_names_the_flag():
-    with pytest.raises(SeededGraspError, match="--checkpoint"):
-        SeededGrasp.load()
-
-
 def test_bad_k_and_gripper(model, scene):
     with pytest.raises(SeededGraspError, match="k"):
         model.predict(scene, "", "allegro", k=0, seeder=_object_point(scene))

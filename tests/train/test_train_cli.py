@@ -29,3 +29,19 @@ def test_cli_trains_resumes_and_validates(tmp_path, capsys):
 def test_cli_rejects_unknown_data(tmp_path):
     with pytest.raises(SeededGraspError, match="neither 'synthetic'"):
         main(data=str(tmp_path / "nope"), out=tmp_path / "run", steps=1, progress=False)
+
+
+@pytest.mark.parametrize("flag,off", [("--no-gripper-query", "use_gripper_query"),
+                                      ("--no-gripper-cloud", "use_gripper_cloud")])
+def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flag, off):
+    run = tmp_path / "run"
+    tyro.cli(main, args=["--data", "synthetic", "--out", str(run), "--batch-size", "2",
+                         "--steps", "1", "--val-every", "0", "--no-progress", flag])
+    model = load_checkpoint(run)["config"]["model"]
+    assert model[off] is False and model["point_dim"] == 128  # still the cpu-small widths
+    other = ({"use_gripper_query", "use_gripper_cloud"} - {off}).pop()
+    assert model[other] is True
+    from seededgrasp.train.checkpoint import build_net, load_checkpoint as lc
+
+    net = build_net(lc(run))
+    assert net.cfg.robot_tokens == (2 if off == "use_gripper_query" else 1)

@@ -20,6 +20,8 @@ def main(
     checkpoint_every: int | None = None,
     val_every: int | None = None,
     seed: int = 0,
+    gripper_query: bool = True,
+    gripper_cloud: bool = True,
     progress: bool = True,
 ) -> None:
     """Train the flow-matching grasp generator.
@@ -34,13 +36,21 @@ def main(
         checkpoint_every: steps between checkpoints (also written on Ctrl-C and at the end).
         val_every: steps between validations on the eval split, also run at the end (0: none).
         seed: seed of every random draw (data, augmentation, noise, initial weights).
+        gripper_query: the learnable query per gripper (`--no-gripper-query`: the method's
+            ablation without it).
+        gripper_cloud: the gripper point-cloud tokens (`--no-gripper-cloud`: the ablation
+            with the query token only).
         progress: show a progress bar.
     """
+    from seededgrasp.model.config import model_preset
     from seededgrasp.train.loop import train
 
     overrides = {k: v for k, v in dict(steps=steps, batch_size=batch_size,
                                        checkpoint_every=checkpoint_every,
                                        val_every=val_every).items() if v is not None}
+    if not (gripper_query and gripper_cloud):
+        overrides["model"] = model_preset(config, use_gripper_query=gripper_query,
+                                          use_gripper_cloud=gripper_cloud)
     cfg = train_preset(config, seed=seed, **overrides)
     info = distributed.setup()
     try:

@@ -127,6 +127,9 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         saved = ckpt["config"]
         if saved["model"] != config_to_dict(cfg)["model"]:
             raise SeededGraspError(f"{ckpt_path} was trained with another model config; use a new --out")
+        if ckpt.get("optimizer") is None:
+            raise SeededGraspError(f"{ckpt_path} is an exported model without optimizer "
+                                   "state; resume from the run's own checkpoint.pt")
         net.load_state_dict(ckpt["model"])
         opt.load_state_dict(ckpt["optimizer"])
         normalizer = GraspNormalizer.from_state_dict(ckpt["normalizer"])

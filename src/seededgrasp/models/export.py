@@ -1,0 +1,69 @@
+"""``seededgrasp export-model``: a training checkpoint -> a small file to ship or share.
+
+Keeps what sampling needs (weights, config, normalizer, gripper facts, step, data name) and
+drops the optimizer and RNG state (two thirds of a run's ``checkpoint.pt``); with
+``--pin`` also writes the file's size and SHA-256 into a pin JSON (``default.json``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.io import atomic_path, write_json
+
+
+def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> dict:
+    """Write the sampling-only copy of checkpoint ``src`` to ``dst``; return its facts."""
+    from seededgrasp.assets.manifest import sha256_file
+    from seededgrasp.train.checkpoint import load_checkpoint
+
+    ckpt = load_checkpoint(src)
+    weights = ckpt["model"]
+    if half:  # float16 storage; loaded back as float32 (load_state_dict casts)
+        weights = {k: v.half() if v.is_floating_point() else v for k, v in weights.items()}
+    payload = {**ckpt, "model": weights, "optimizer": None, "rng": None,
+               "extra": {**ckpt.get("extra", {}), "exported_from": str(src),
+                         "weights_dtype": "float16" if half else "float32"}}
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(dst) as tmp:
+        torch.save(payload, tmp)
+    return {"file": str(dst), "size": dst.stat().st_size, "sha256": sha256_file(dst),
+            "step": int(ckpt["step"]), "preset": ckpt["config"].get("preset")}
+
+
+def main(checkpoint: Path, out: Path, pin: Path | None = None, url: str | None = None,
+         half: bool = False) -> None:
+    """Export a checkpoint for shipping (no optimizer state) and optionally pin it.
+
+    Args:
+        checkpoint: a run folder or checkpoint.pt from `seededgrasp train`.
+        out: the file to write (e.g. src/seededgrasp/models/cpu-small.pt, at most 25 MB).
+        pin: a pin JSON to update with the file name, size and SHA-256 (e.g. default.json).
+        url: download URL to record in the pin (for a file too big to package).
+        half: store the weights as float16 (half the size; sampling runs in float32).
+    """
+    facts = export_checkpoint(checkpoint, out, half)
+    if pin is not None:
+        pin = Path(pin)
+        if not pin.is_file():
+            raise SeededGraspError(f"no pin file at {pin}; pass the package's "
+                                   "seededgrasp/models/default.json or leave --pin out")
+        d = json.loads(pin.read_text())
+        d.update(file=Path(out).name, size=facts["size"], sha256=facts["sha256"],
+                 step=facts["step"], preset=facts["preset"])
+        if url is not None:
+            d["url"] = url
+        write_json(pin, d)
+    print(f"wrote {out}: {facts['size'] / 1e6:.1f} MB, sha256 {facts['sha256']}, "
+          f"step {facts['step']}" + (f"; pinned in {pin}" if pin else ""))
+
+
+if __name__ == "__main__":
+    import tyro
+
+    tyro.cli(main)
