@@ -11,7 +11,6 @@ from predict_helpers import BOX_HALF, box_on_table
 import seededgrasp.grippers as grippers
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.geometry import quat_to_matrix
-from seededgrasp.predict import SeededGrasp
 from seededgrasp.seeders.label import top_centre_index
 
 

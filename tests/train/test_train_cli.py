@@ -41,7 +41,8 @@ def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flag, off):
     assert model[off] is False and model["point_dim"] == 128  # still the cpu-small widths
     other = ({"use_gripper_query", "use_gripper_cloud"} - {off}).pop()
     assert model[other] is True
-    from seededgrasp.train.checkpoint import build_net, load_checkpoint as lc
+    from seededgrasp.train.checkpoint import build_net
+    from seededgrasp.train.checkpoint import load_checkpoint as lc
 
     net = build_net(lc(run))
     assert net.cfg.robot_tokens == (2 if off == "use_gripper_query" else 1)
