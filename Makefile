@@ -45,9 +45,12 @@ test: install-test sysdeps sysdeps-test
 bench: install sysdeps
 	$(BIN)/python benchmarks/run_all.py --out benchmarks/results
 
-# docs/RESULTS.md from measured outputs: DATASET=DIR RUN=DIR EVALS="DIR ..." ABLATIONS="NAME=DIR ..."
+# docs/RESULTS.md from measured outputs. Plain `make results` rebuilds it from the inputs
+# saved in results/ (works on a clean clone); with DATASET=DIR RUN=DIR EVALS="DIR ..."
+# ABLATIONS="NAME=DIR ..." it reads those, saves their small files into results/ and rebuilds.
+RESULTS_LIVE = $(or $(DATASET),$(RUN),$(EVALS),$(ABLATIONS))
 results: install
-	$(BIN)/python scripts/results.py $(if $(DATASET),--dataset $(DATASET)) $(if $(RUN),--run $(RUN)) $(if $(EVALS),--eval $(EVALS)) $(if $(ABLATIONS),--ablation $(ABLATIONS))
+	$(BIN)/python scripts/results.py $(if $(RESULTS_LIVE),$(if $(DATASET),--dataset $(DATASET)) $(if $(RUN),--run $(RUN)) $(if $(EVALS),--eval $(EVALS)) $(if $(ABLATIONS),--ablation $(ABLATIONS)) --save-inputs results,--inputs results)
 
 lint: install-test
 	$(BIN)/python -m ruff check src tests benchmarks

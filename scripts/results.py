@@ -2,14 +2,17 @@
 
     python scripts/results.py [--dataset DIR | --dataset-stats FILE] [--run DIR]
         [--eval DIR ...] [--ablation NAME=DIR ...] [--predict-bench FILE]
-        [--out docs/RESULTS.md] [--figures docs/results]
+        [--out docs/RESULTS.md] [--figures docs/results] [--save-inputs results]
+    python scripts/results.py --inputs results      # what `make results` runs by default
 
 Inputs: the dataset table from `seededgrasp dataset stats DIR --json` (run here) or a saved
 copy of it; training curves from RUN/metrics.jsonl (the train loop's JSON lines); the
 evaluation table from `seededgrasp eval ... --out DIR` folders (their report.json; each row is
 named from its policy, seeder and guidance); the predict latency from
 benchmarks/results/predict.json. A missing input leaves its section saying "not measured
-yet" and the command that makes it.
+yet" and the command that makes it. ``--save-inputs DIR`` copies those small inputs (stats
+JSON, metrics.jsonl, each report.json and config.json) into DIR with a manifest, so that
+``--inputs DIR`` rebuilds the same page on a clean clone without the dataset or the runs.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -326,14 +330,74 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "RESULTS.md")
     p.add_argument("--figures", type=Path, default=None,
                    help="where the PNGs go (default: results/ beside --out)")
+    p.add_argument("--save-inputs", type=Path, default=None,
+                   help="copy the inputs (stats, metrics, reports) here, with a manifest")
+    p.add_argument("--inputs", type=Path, default=None,
+                   help="read every input from a folder written by --save-inputs")
     args = p.parse_args(argv)
     if args.figures is None:
         args.figures = args.out.parent / "results"
     return args
 
 
+MANIFEST = "inputs.json"
+
+
+def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
+    """Copy the inputs of this page into ``dest`` (replacing what was there) + a manifest."""
+    stats, _ = dataset_stats(args.dataset, args.dataset_stats)
+    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".tmp-{dest.name}"))
+    man: dict = {"dataset": None, "run": None, "evals": [], "ablations": [],
+                 "sources": {"dataset": str(args.dataset_stats or args.dataset),
+                             "run": str(args.run)}}
+    if stats is not None:
+        (tmp / "dataset_stats.json").write_text(json.dumps(stats, indent=1))
+        man["dataset"] = "dataset_stats.json"
+    if args.run is not None and (args.run / "metrics.jsonl").is_file():
+        (tmp / "run").mkdir()
+        for name in ("metrics.jsonl", "config.json"):
+            if (args.run / name).is_file():
+                shutil.copy2(args.run / name, tmp / "run" / name)
+        man["run"] = "run"
+    for key, items in (("evals", [(None, d) for d in args.eval]), ("ablations", args.ablation)):
+        for i, (name, d) in enumerate(items):
+            if not (d / "report.json").is_file():
+                continue
+            sub = f"{key}/{i:02d}-{d.name}"
+            (tmp / sub).mkdir(parents=True)
+            for f in ("report.json", "config.json"):
+                if (d / f).is_file():
+                    shutil.copy2(d / f, tmp / sub / f)
+            man[key].append({"dir": sub, "source": str(d), **({"name": name} if name else {})})
+    (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
+    if dest.exists():
+        shutil.rmtree(dest)
+    os.replace(tmp, dest)
+    return dest
+
+
+def apply_inputs(args: argparse.Namespace, src: Path) -> None:
+    """Point every input of ``args`` at a folder written by :func:`save_inputs`."""
+    f = src / MANIFEST
+    if not f.is_file():
+        raise SystemExit(f"error: {f} does not exist; make it with --save-inputs {src} "
+                         "(with --dataset/--run/--eval), or give those inputs directly")
+    man = json.loads(f.read_text())
+    args.dataset = None
+    args.dataset_stats = src / man["dataset"] if man.get("dataset") else Path("(none saved)")
+    args.run = src / man["run"] if man.get("run") else None
+    args.eval = [src / e["dir"] for e in man.get("evals", [])]
+    args.ablation = [(e["name"], src / e["dir"]) for e in man.get("ablations", [])]
+
+
 def main(argv: list[str] | None = None) -> Path:
     args = parse(argv)
+    if args.inputs is not None:
+        apply_inputs(args, args.inputs)
+    elif args.save_inputs is not None:
+        save_inputs(args, args.save_inputs)
+        print(f"saved the inputs in {args.save_inputs}")
+        apply_inputs(args, args.save_inputs)  # the page names the saved copies
     _write_text(args.out, build(args))
     print(f"wrote {args.out}")
     return args.out

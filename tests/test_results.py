@@ -117,3 +117,25 @@ def test_dataset_dir_goes_through_the_stats_command(tmp_path):
     (tmp_path / "empty").mkdir()
     stats, why = results.dataset_stats(tmp_path / "empty", None)
     assert stats is None and why.startswith("error:")
+
+
+def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
+    import shutil
+
+    tmp, run, evals, abl = inputs
+    first, second = tmp / "a" / "RESULTS.md", tmp / "b" / "RESULTS.md"
+    saved = tmp / "saved"
+    common = ["--predict-bench", str(tmp / "predict.json")]
+    results.main(["--dataset-stats", str(tmp / "stats.json"), "--run", str(run),
+                  "--eval", *map(str, evals), "--ablation", f"no seed token={abl}",
+                  "--save-inputs", str(saved), "--out", str(first), *common])
+    for d in [run, *evals, abl]:  # the originals go away (a clean clone has none of them)
+        shutil.rmtree(d)
+    (tmp / "stats.json").unlink()
+    results.main(["--inputs", str(saved), "--out", str(second), *common])
+    assert first.read_text() == second.read_text()
+    md = second.read_text()
+    assert "| allegro | 192 | 80 | 37 | 12 |" in md and "ablation: no seed token" in md
+    assert "not measured yet" not in md.lower()
+    with pytest.raises(SystemExit, match="--save-inputs"):
+        results.main(["--inputs", str(tmp / "nothing"), "--out", str(second)])
