@@ -86,6 +86,10 @@ def dataset_section(stats: dict | None, source: str) -> list[str]:
         lines.append(f"| {g} | " + " | ".join(str(e.get(k, "-")) for k in
                      ("synthesized", "filtered", "in_scene_train", "in_scene_eval")) + " |")
     sc, planned = stats.get("scenes", {}), stats.get("planned_scenes", {})
+    cand = stats.get("candidates_per_object") or {}
+    if cand:
+        lines += ["", "Mid-air candidates per (object, gripper) this folder was built with: "
+                  + ", ".join(f"{g} {n}" for g, n in cand.items()) + "."]
     lines += ["", "Scenes (made / planned): " + ", ".join(
         f"{s} {sc.get(s, 0)} / {planned.get(s, '?')}" for s in sorted(set(sc) | set(planned)))
         + f". Corrupt shards: {len(stats.get('corrupt', []))}; failed tasks: "

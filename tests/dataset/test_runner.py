@@ -161,6 +161,7 @@ def test_stats_of_built_dataset_matches_its_arrays(built):
     for g in recipe.grippers:
         row = s["grippers"][g]
         assert row["synthesized"] == n_objects * recipe.synthesis.per_object
+        assert s["candidates_per_object"][g] == recipe.synthesis_for(g).per_object
         passed = sum(int(v.sum()) for k, v in arrays.items()
                      if k.startswith(f"midair/{g}/") and k.endswith("/passed"))
         assert row["filtered"] == passed

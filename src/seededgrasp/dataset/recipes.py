@@ -117,16 +117,17 @@ def tiny() -> Recipe:
 
 
 def default() -> Recipe:
-    """Fits one 2-core machine in a few hours: YCB objects, 200 train + 50 eval scenes.
+    """Fits one 2-core machine in about two hours: YCB objects, 1000 train + 50 eval scenes.
 
     Sized for >= 10,000 in-scene training grasps per gripper (see docs/dataset.md).
     """
-    # Measured (2 cores, scene prior on): kept in-scene grasps per (scene object, candidate)
-    # ~0.09 Panda, ~0.046 Allegro, ~0.019 Robotiq; transfer is cheap and synthesis is not,
-    # so the dataset gets its size from many scenes and few candidates (docs/dataset.md).
+    # Measured on this recipe's 1000 train scenes with 80 / 200 / 100 candidates (Panda /
+    # Robotiq / Allegro) and the MuJoCo contact check: 23,184 / 7,439 / 4,841 train grasps;
+    # kept grasps scale with candidates, so 80 / 300 / 230 gives ~23k / ~11k / ~11k.
     return Recipe(name="default", train_scenes=1000, eval_scenes=50,
                   synthesis=SynthesisConfig(per_object=100, scene_prior=SCENE_PRIOR),
-                  per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 280, "allegro": 270})
+                  per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 300,
+                                         "allegro": 230})
 
 
 def paper() -> Recipe:

@@ -86,11 +86,16 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
             failed.append({"kind": e.get("kind", "?"), "key": e.get("key", f.stem),
                            "error": lines[-1] if lines else ""})
     totals = {c: sum(r[c] for r in grippers.values()) for c in COLUMNS}
+    rc = (desc or {}).get("recipe_config", {})
+    base_n = rc.get("synthesis", {}).get("per_object")
+    by = rc.get("per_object_by_gripper", {}) or {}
+    candidates = {g: by.get(g, base_n) for g in grippers} if base_n is not None else {}
     return {
         "format_version": schema.FORMAT_VERSION,
         "recipe": (desc or {}).get("recipe"),
         "grippers": grippers,
         "totals": totals,
+        "candidates_per_object": candidates,  # mid-air candidates per (object, gripper) built
         "scenes": scenes,
         "planned_scenes": {s: (desc or {}).get("splits", {}).get(s, {}).get("scenes", 0)
                            for s in schema.SPLITS},
