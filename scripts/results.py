@@ -374,6 +374,8 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
                     shutil.copy2(d / f, tmp / sub / f)
             man[key].append({"dir": sub, "source": str(d), **({"name": name} if name else {})})
     (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
+    if (dest / "README.md").is_file():  # the folder's own description stays
+        shutil.copy2(dest / "README.md", tmp / "README.md")
     if dest.exists():
         shutil.rmtree(dest)
     os.replace(tmp, dest)

@@ -125,6 +125,9 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
     tmp, run, evals, abl = inputs
     first, second = tmp / "a" / "RESULTS.md", tmp / "b" / "RESULTS.md"
     saved = tmp / "saved"
+    saved.mkdir()
+    (saved / "README.md").write_text("what this folder is")
+    (saved / "stale.json").write_text("{}")
     common = ["--predict-bench", str(tmp / "predict.json")]
     results.main(["--dataset-stats", str(tmp / "stats.json"), "--run", str(run),
                   "--eval", *map(str, evals), "--ablation", f"no seed token={abl}",
@@ -132,6 +135,8 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
     for d in [run, *evals, abl]:  # the originals go away (a clean clone has none of them)
         shutil.rmtree(d)
     (tmp / "stats.json").unlink()
+    assert (saved / "README.md").read_text() == "what this folder is"
+    assert not (saved / "stale.json").exists()  # replaced as a whole
     results.main(["--inputs", str(saved), "--out", str(second), *common])
     assert first.read_text() == second.read_text()
     md = second.read_text()
