@@ -179,13 +179,15 @@ def row_name(report: dict) -> str:
     if policy == "canonical":
         return "canonical baseline"
     if policy == "model":
+        k = report.get("samples") or 1
+        best = f", best of {k} ranked" if k > 1 else ""
         if report.get("guidance") == 1.0:
-            return "no guidance"
+            return "no guidance" + best
         if seeder == "oracle":
-            return "model, oracle seeds"
+            return "model, oracle seeds" + best
         if str(seeder).startswith("label"):
-            return "model, label seeds"
-        return f"model, {seeder} seeds"
+            return "model, label seeds" + best
+        return f"model, {seeder} seeds{best}"
     return f"{policy} ({seeder})"
 
 

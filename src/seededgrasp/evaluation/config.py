@@ -128,6 +128,10 @@ class EvalConfig:
     """Model only: classifier-free guidance weight (default: the checkpoint's, 1.1)."""
     no_guidance: bool = False
     """Model only: sample without classifier-free guidance (weight 1.0)."""
+    samples: int = 1
+    """Model only: grasps sampled per trial. 1 tests the raw sample (the method's number);
+    K > 1 tests the best of K by the predict ranking (cloud penetration, table clearance,
+    seed distance: what `seededgrasp predict` returns first)."""
     standoff: float | None = None
     """Canonical only: palm distance from the seed (default: the model's FlowConfig, 0.06 m)."""
     json: bool = False
@@ -152,6 +156,7 @@ class EvalConfig:
         check(not (self.no_guidance and self.guidance is not None),
               "give either --guidance W or --no-guidance, not both")
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
+        check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
 
     @property
     def guidance_weight(self) -> float | None:

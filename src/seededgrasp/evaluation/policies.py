@@ -148,8 +148,8 @@ class RetrievalPolicy:
 
 
 class ModelPolicy:
-    """Grasps from the model: ``predictor`` (scene, seed index, gripper, k, seed) -> grasps;
-    the first of ``k`` is tested."""
+    """Grasps from the model: ``predictor`` (scene, seed index, gripper, k, seed) -> grasps,
+    best first; the first of ``k`` is tested."""
 
     name = "model"
     uses_seed = True
@@ -166,7 +166,10 @@ class ModelPolicy:
 
 def checkpoint_predictor(checkpoint: str | Path, guidance: float | None = None) -> Predictor:
     """A :data:`Predictor` from a training checkpoint (``seededgrasp.train.checkpoint``);
-    ``guidance`` overrides the checkpoint's weight (1.0 = no classifier-free guidance)."""
+    ``guidance`` overrides the checkpoint's weight (1.0 = no classifier-free guidance).
+    With ``k > 1`` the samples come back in the predict ranking's order (best first)."""
+    from seededgrasp.grippers import load
+    from seededgrasp.predict.rank import rank_grasps
     from seededgrasp.train.checkpoint import load_sampler
 
     sampler = load_sampler(checkpoint)
@@ -174,8 +177,13 @@ def checkpoint_predictor(checkpoint: str | Path, guidance: float | None = None) 
     def predict(scene, seed_index, gripper, k, seed):
         out = sampler.sample(scene.points, scene.normals, scene.curvature, seed_index, gripper,
                              k=k, seed=seed, guidance=guidance)
-        return [Grasp.from_rotation(p, r, j) for p, r, j in
-                zip(out.palm_position, out.hand_rotation, out.joints, strict=True)]
+        order = range(len(out.palm_position))
+        if k > 1:
+            order = rank_grasps(load(gripper), out.palm_position, out.hand_rotation, out.joints,
+                                scene.points, scene.normals, scene.table_plane,
+                                scene.points[seed_index]).order
+        return [Grasp.from_rotation(out.palm_position[i], out.hand_rotation[i], out.joints[i])
+                for i in order]
 
     return predict
 

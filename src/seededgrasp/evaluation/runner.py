@@ -73,10 +73,13 @@ _object_sets: dict[str, Any] = {}
 
 
 def policy_for(cfg: EvalConfig) -> Policy:
-    key = json.dumps([cfg.policy, str(cfg.checkpoint), cfg.guidance_weight, cfg.standoff])
+    key = json.dumps([cfg.policy, str(cfg.checkpoint), cfg.guidance_weight, cfg.standoff,
+                      cfg.samples])
     if key not in _policies:
+        extra = {"k": cfg.samples} if cfg.policy == "model" else {}
         _policies[key] = make_policy(cfg.policy, checkpoint=cfg.checkpoint,
-                                     guidance=cfg.guidance_weight, standoff=cfg.standoff)
+                                     guidance=cfg.guidance_weight, standoff=cfg.standoff,
+                                     **extra)
     return _policies[key]
 
 
@@ -214,6 +217,7 @@ def collect(cfg: EvalConfig, grippers: list[str], jobs: list[tuple[str, str, str
         "split": cfg.split,
         "data": str(cfg.data), "checkpoint": str(cfg.checkpoint) if cfg.checkpoint else None,
         "guidance": cfg.guidance_weight, "trials_per_scene": cfg.trials_per_scene,
+        "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
         "seed": cfg.seed, "protocol": protocol.params(),
         "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},
         "errors": errors, "run_seconds": seconds,
