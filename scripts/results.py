@@ -30,8 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
 GOAL_MEAN = 0.72  # issue 8: mean oracle-seed success over the grippers
 GOAL_MARGIN = 0.20  # issue 8: every gripper this far above the canonical baseline
-ROW_ORDER = ("model, oracle seeds", "model, label seeds", "ground truth", "canonical baseline",
-             "no guidance")
+ROW_ORDER = ("model, oracle seeds", "model, oracle seeds, best of 32 ranked", "model, label seeds",
+             "model, label seeds, best of 32 ranked", "ground truth", "canonical baseline",
+             "no guidance", "no guidance, best of 32 ranked")
 NOT_YET = "_Not measured yet._ Make it with:"
 
 
@@ -214,9 +215,20 @@ def _cell(e: dict | None) -> str:
 
 
 def goal_lines(rows: list) -> list[str]:
-    """Issue 8's goal checked on the oracle-seed and canonical rows."""
+    """Issue 8's goal checked on the oracle-seed rows (raw sample, and best of K ranked when
+    measured) against the canonical row."""
     by = {name: rep for name, rep, _, abl in rows if not abl}
-    model, floor = by.get("model, oracle seeds"), by.get("canonical baseline")
+    if "model, oracle seeds" not in by:
+        return _goal(rows, "model, oracle seeds")
+    out = _goal(rows, "model, oracle seeds")
+    for name in sorted(n for n in by if n.startswith("model, oracle seeds, best of")):
+        out += [""] + [f"{line} (row `{name}`)" for line in _goal(rows, name)]
+    return out
+
+
+def _goal(rows: list, row: str) -> list[str]:
+    by = {name: rep for name, rep, _, abl in rows if not abl}
+    model, floor = by.get(row), by.get("canonical baseline")
     if model is None:
         return ["Goal (mean oracle-seed success >= 72 %, every gripper 20 points above the "
                 "canonical baseline): not measured yet (needs an `--seeder oracle` model run)."]

@@ -1,0 +1,35 @@
+"""The default model shipped in the package: it matches its pin, loads without a path and
+predicts finite, in-limit grasps for every gripper."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+import seededgrasp.grippers as grippers
+from seededgrasp.models import default as dm
+from seededgrasp.predict import SeededGrasp
+
+
+def test_packaged_model_matches_its_pin_and_predicts(monkeypatch, scene):
+    monkeypatch.delenv(dm.ENV_VAR, raising=False)
+    pin = json.loads(dm.PIN_FILE.read_text())
+    path = dm.HERE / pin["file"]
+    assert path.is_file() and path.stat().st_size <= dm.MAX_PACKAGED_BYTES
+    assert pin["sha256"] and pin["size"] == path.stat().st_size
+    rule, found = dm.find_default()
+    assert (rule, found) == ("packaged", path)  # size and SHA-256 checked on the way
+    model = SeededGrasp.load()
+    p = scene.points[np.flatnonzero(scene.labels == 0)[0]]
+    seeder = "point:" + ",".join(f"{v:.6f}" for v in p)
+    for name in grippers.names():
+        pred = model.predict(scene, "", name, k=4, seeder=seeder, seed=0)
+        hand = grippers.load(name)
+        lo, hi = hand.joint_limits.T
+        for g in pred.grasps:
+            j = np.array([g["joints"][n] for n in hand.joint_names])
+            assert np.isfinite(g["position"]).all() and np.isfinite(j).all()
+            assert np.all(j >= lo - 1e-6) and np.all(j <= hi + 1e-6)
+            # a grasp for this seed: the palm within 15 cm of it
+            assert np.linalg.norm(np.asarray(g["position"]) - p) < 0.15
