@@ -7,8 +7,12 @@ and with the restored optimiser state it follows the same loss curve.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -111,6 +115,24 @@ class _Logger:
             self.writer.close()
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM (a scheduler's preemption, `kill`) stops training like Ctrl-C: checkpoint, then
+    exit. Background jobs ignore SIGINT, so SIGTERM is how a user stops them cleanly."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):  # noqa: ARG001
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bool = False,
           progress: bool = True, eval_data: str | GraspSource | None = None) -> TrainResult:
     """Train to ``cfg.steps`` steps in ``out`` (checkpoint ``out/checkpoint.pt``)."""
@@ -174,6 +196,8 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         bar = tqdm(total=cfg.steps, initial=start, desc="train", unit="step", dynamic_ncols=True)
     step = start
     tick = time.perf_counter()
+    guard = contextlib.ExitStack()
+    guard.enter_context(_sigterm_as_interrupt())
     try:
         model.train()
         while step < cfg.steps:
@@ -219,6 +243,7 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         checkpoint(step)
         raise
     finally:
+        guard.close()
         if bar is not None:
             bar.close()
         logger.close()
