@@ -281,6 +281,19 @@ def eval_section(rows: list, missing: list[str]) -> list[str]:
     return lines
 
 
+def shipped_section(pin: Path) -> list[str]:
+    """Which checkpoint ships as the default model (its pin)."""
+    if not pin.is_file():
+        return []
+    d = json.loads(pin.read_text())
+    if not d.get("sha256"):
+        return ["## Shipped model", "", "None yet (the pin has no SHA-256).", ""]
+    return ["## Shipped model", "",
+            f"`{d['file']}` ({d.get('preset', '?')}, step {d.get('step', '?')}, "
+            f"{d['size'] / 1e6:.1f} MB, sha256 `{d['sha256'][:16]}...`), from `{_show(pin)}`.",
+            ""]
+
+
 # latency --------------------------------------------------------------------------------
 def latency_section(bench: Path) -> list[str]:
     lines = ["## Predict latency", ""]
@@ -320,6 +333,7 @@ def build(args: argparse.Namespace) -> str:
              "build, training, evaluation or benchmark.", ""]
     lines += dataset_section(stats, source)
     lines += training_section(args.run, metrics, png, out)
+    lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
     lines += latency_section(args.predict_bench)
     return "\n".join(lines).rstrip() + "\n"
@@ -346,6 +360,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--predict-bench", type=Path,
                    default=ROOT / "benchmarks" / "results" / "predict.json")
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "RESULTS.md")
+    p.add_argument("--pin", type=Path,
+                   default=ROOT / "src" / "seededgrasp" / "models" / "default.json",
+                   help="the default model's pin (which checkpoint ships)")
     p.add_argument("--figures", type=Path, default=None,
                    help="where the PNGs go (default: results/ beside --out)")
     p.add_argument("--save-inputs", type=Path, default=None,
