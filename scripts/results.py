@@ -421,7 +421,7 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
                          "(with --dataset/--run/--eval), or give those inputs directly")
     man = json.loads(f.read_text())
     args.dataset = None
-    args.dataset_stats = src / man["dataset"] if man.get("dataset") else Path("(none saved)")
+    args.dataset_stats = src / man["dataset"] if man.get("dataset") else None
     args.run = src / man["run"] if man.get("run") else None
     args.eval = [src / e["dir"] for e in man.get("evals", [])]
     args.ablation = [(e["name"], src / e["dir"]) for e in man.get("ablations", [])]

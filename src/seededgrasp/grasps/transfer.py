@@ -6,10 +6,10 @@ joints) are moved into the world (scene pose of the object @ grasp pose) and kep
 horizontal, (b) every gripper surface point is at least ``table_clearance`` above the
 table, (c) no gripper surface point is deeper than ``max_penetration`` inside any scene
 object (convex pieces, :mod:`seededgrasp.grasps.convex`) and, in the scene's MuJoCo world,
-no hand-object contact is deeper than ``max_penetration`` (this catches a neighbour's edge
-piercing the hand between the sampled points: the lift test's own penetration check). The
-checks run batched, cheapest first. Ground-truth seeds: the ``seeds_per_grasp`` cloud points on the target object
-nearest the palm centre.
+no hand contact is deeper than ``max_penetration`` (this catches a neighbour's edge inside
+the hand between the sampled points: the lift test's own penetration check). The checks
+run batched, cheapest first. Ground-truth seeds: the ``seeds_per_grasp`` cloud points on
+the target object nearest the palm centre.
 """
 
 from __future__ import annotations

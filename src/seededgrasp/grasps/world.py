@@ -70,12 +70,12 @@ class HandWorld:
         self._is_hand[self.hand_bodies] = True
         self._label_of_body = np.full(m.nbody, -1, np.int64)
         self._label_of_body[self.object_bodies] = np.arange(len(self.object_bodies))
+        self._object_geoms = np.flatnonzero(np.isin(m.geom_bodyid, self.object_bodies))
 
     def set_object_contact(self, solref, solimp) -> None:
         """Give every scene object's geoms this contact (priority over the hand's), e.g. the
         mid-air filter's stiff contact, so that a squeezing hand meets the same physics."""
-        m = self.model
-        geoms = np.flatnonzero(np.isin(m.geom_bodyid, self.object_bodies))
+        m, geoms = self.model, self._object_geoms
         m.geom_priority[geoms] = 1
         m.geom_solref[geoms] = np.asarray(solref, np.float64)
         m.geom_solimp[geoms] = [*solimp, 0.5, 2.0]

@@ -7,12 +7,11 @@ and with the restored optimiser state it follows the same loss curve.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -115,22 +114,17 @@ class _Logger:
             self.writer.close()
 
 
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM (a scheduler's preemption, `kill`) stops training like Ctrl-C: checkpoint, then
-    exit. Background jobs ignore SIGINT, so SIGTERM is how a user stops them cleanly."""
+def _sigterm_as_interrupt() -> Callable[[], None]:
+    """Make SIGTERM (a scheduler's preemption, `kill`) stop training like Ctrl-C: checkpoint,
+    then exit; background jobs ignore SIGINT. Returns the call that restores the old handler."""
     if threading.current_thread() is not threading.main_thread():
-        yield
-        return
+        return lambda: None
 
     def handler(signum, frame):  # noqa: ARG001
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
+    return lambda: signal.signal(signal.SIGTERM, old)
 
 
 def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bool = False,
@@ -196,8 +190,7 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         bar = tqdm(total=cfg.steps, initial=start, desc="train", unit="step", dynamic_ncols=True)
     step = start
     tick = time.perf_counter()
-    guard = contextlib.ExitStack()
-    guard.enter_context(_sigterm_as_interrupt())
+    restore_sigterm = _sigterm_as_interrupt()
     try:
         model.train()
         while step < cfg.steps:
@@ -243,7 +236,7 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         checkpoint(step)
         raise
     finally:
-        guard.close()
+        restore_sigterm()
         if bar is not None:
             bar.close()
         logger.close()
