@@ -233,3 +233,13 @@ def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
         assert j.shape == (2,) and (j >= lo - 1e-9).all() and (j <= hi + 1e-9).all()
         assert np.linalg.norm(r["grasp"]["quat"]) == pytest.approx(1.0)
         assert r["failure"] in (None, *runs[0]["failures"])
+
+
+def test_an_unreadable_checkpoint_fails_before_the_output_folder_exists(mini_data, tmp_path):
+    bad = tmp_path / "trunc.pt"
+    bad.write_bytes(b"not a checkpoint")
+    out = tmp_path / "e"
+    with pytest.raises(SeededGraspError, match="not a readable checkpoint"):
+        runner.evaluate(EvalConfig(data=mini_data, out=out, policy="model", checkpoint=bad),
+                        progress=False)
+    assert not out.exists()

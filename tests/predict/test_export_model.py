@@ -66,3 +66,4 @@ def test_an_exported_model_cannot_be_resumed(checkpoint, tmp_path):
         train(cfg, "synthetic", run, resume=True, progress=False)
     with pytest.raises(SeededGraspError, match="no pin file"):
         export_main(checkpoint, tmp_path / "y.pt", pin=tmp_path / "missing.json")
+    assert not (tmp_path / "y.pt").exists()  # nothing written for a bad --pin

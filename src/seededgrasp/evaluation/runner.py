@@ -166,14 +166,14 @@ def evaluate(cfg: EvalConfig, policy: Policy | None = None,
     grippers = resolve_grippers(cfg)
     jobs = plan_jobs(cfg, grippers)
     check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}")
-    cfg.out.mkdir(parents=True, exist_ok=True)
     _check_resume(cfg)
-    save_config(cfg, cfg.out)
     todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
-    if todo:  # fail early (a bad checkpoint, an unknown seeder) before any worker starts
+    if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
         p = policy or policy_for(cfg)
         if p.uses_seed and cfg.seeder != "oracle":
             external_seeder(cfg.seeder)
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, cfg.out)
     bar = tqdm(total=len(todo), desc="eval", unit="job", disable=not progress)
     t0 = time.perf_counter()
     if cfg.workers == 1 or policy is not None or len(todo) <= 1:

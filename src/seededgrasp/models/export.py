@@ -47,12 +47,12 @@ def main(checkpoint: Path, out: Path, pin: Path | None = None, url: str | None =
         url: download URL to record in the pin (for a file too big to package).
         half: store the weights as float16 (half the size; sampling runs in float32).
     """
+    if pin is not None and not Path(pin).is_file():  # before anything is written
+        raise SeededGraspError(f"no pin file at {pin}; pass the package's "
+                               "seededgrasp/models/default.json or leave --pin out")
     facts = export_checkpoint(checkpoint, out, half)
     if pin is not None:
         pin = Path(pin)
-        if not pin.is_file():
-            raise SeededGraspError(f"no pin file at {pin}; pass the package's "
-                                   "seededgrasp/models/default.json or leave --pin out")
         d = json.loads(pin.read_text())
         d.update(file=Path(out).name, size=facts["size"], sha256=facts["sha256"],
                  step=facts["step"], preset=facts["preset"])
