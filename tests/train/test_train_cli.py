@@ -20,6 +20,7 @@ def test_cli_trains_resumes_and_validates(tmp_path, capsys):
     ckpt = load_checkpoint(run)
     assert ckpt["step"] == 2 and ckpt["config"]["preset"] == "cpu-small"
     assert ckpt["config"]["model"]["point_dim"] == 128
+    assert ckpt["config"]["ema_decay"] == 0.999 and ckpt["ema"]["updates"] == 2  # EMA resumed
     saved = json.loads((run / "config.json").read_text())
     assert saved["config"]["steps"] == 2 and saved["config"]["batch_size"] == 2
     out = capsys.readouterr().out
@@ -29,6 +30,9 @@ def test_cli_trains_resumes_and_validates(tmp_path, capsys):
 def test_cli_rejects_unknown_data(tmp_path):
     with pytest.raises(SeededGraspError, match="neither 'synthetic'"):
         main(data=str(tmp_path / "nope"), out=tmp_path / "run", steps=1, progress=False)
+    with pytest.raises(SeededGraspError, match="ema_decay must be in"):
+        main(data="synthetic", out=tmp_path / "run", steps=1, ema_decay=1.0, progress=False)
+    assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize("flag,off", [("--no-gripper-query", "use_gripper_query"),

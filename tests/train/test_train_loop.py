@@ -79,10 +79,11 @@ def test_resume_continues_the_same_curve(tmp_path, tiny_source):
                  progress=False)
     assert rest.start_step == 3 and rest.end_step == 6
     assert part.losses + rest.losses == full.losses  # bit-identical curve
-    wa = load_checkpoint(tmp_path / "a")["model"]
-    wb = load_checkpoint(tmp_path / "b")["model"]
-    for k in wa:
-        torch.testing.assert_close(wa[k], wb[k], rtol=0, atol=0)
+    ca, cb = load_checkpoint(tmp_path / "a"), load_checkpoint(tmp_path / "b")
+    assert ca["ema"]["updates"] == cb["ema"]["updates"] == 6
+    for wa, wb in ((ca["model"], cb["model"]), (ca["ema"]["weights"], cb["ema"]["weights"])):
+        for k in wa:
+            torch.testing.assert_close(wa[k], wb[k], rtol=0, atol=0)
     assert (tmp_path / "a" / "config.json").is_file()
     assert any((tmp_path / "a" / "tb").iterdir())
     lines = [json.loads(x) for x in (tmp_path / "a" / "metrics.jsonl").read_text().splitlines()]

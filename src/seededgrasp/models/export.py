@@ -1,7 +1,8 @@
 """``seededgrasp export-model``: a training checkpoint -> a small file to ship or share.
 
-Keeps what sampling needs (weights, config, normalizer, gripper facts, step, data name) and
-drops the optimizer and RNG state (two thirds of a run's ``checkpoint.pt``); with
+Keeps what sampling needs (the sampling weights, i.e. the EMA when the run kept one, config,
+normalizer, gripper facts, step, data name) and drops the raw weights' optimizer and RNG
+state (two thirds of a run's ``checkpoint.pt``); with
 ``--pin`` also writes the file's size and SHA-256 into a pin JSON (``default.json``).
 """
 
@@ -19,14 +20,15 @@ from seededgrasp.io import atomic_path, write_json
 def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> dict:
     """Write the sampling-only copy of checkpoint ``src`` to ``dst``; return its facts."""
     from seededgrasp.assets.manifest import sha256_file
-    from seededgrasp.train.checkpoint import load_checkpoint
+    from seededgrasp.train.checkpoint import load_checkpoint, sampling_weights
 
     ckpt = load_checkpoint(src)
-    weights = ckpt["model"]
+    weights = sampling_weights(ckpt)
     if half:  # float16 storage; loaded back as float32 (load_state_dict casts)
         weights = {k: v.half() if v.is_floating_point() else v for k, v in weights.items()}
-    payload = {**ckpt, "model": weights, "optimizer": None, "rng": None,
+    payload = {**ckpt, "model": weights, "ema": None, "optimizer": None, "rng": None,
                "extra": {**ckpt.get("extra", {}), "exported_from": str(src),
+                         "weights": "ema" if ckpt.get("ema") else "raw",
                          "weights_dtype": "float16" if half else "float32"}}
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)

@@ -29,15 +29,17 @@ def _spec_dict(spec: GripperSpec) -> dict:
 def save_checkpoint(
     path: str | Path, net: SeededGraspNet, optimizer: torch.optim.Optimizer | None,
     cfg: TrainConfig, normalizer: GraspNormalizer, specs: dict[str, GripperSpec], step: int,
-    data: str = "", extra: dict[str, Any] | None = None,
+    data: str = "", extra: dict[str, Any] | None = None, ema: dict[str, Any] | None = None,
 ) -> Path:
-    """Write everything needed to resume or sample to ``path`` (temp file + rename)."""
+    """Write everything needed to resume or sample to ``path`` (temp file + rename);
+    ``ema`` is :func:`seededgrasp.train.ema.ema_state`."""
     payload = {
         "format": FORMAT,
         "step": int(step),
         "data": data,
         "config": config_to_dict(cfg),
         "model": net.state_dict(),
+        "ema": ema,
         "optimizer": optimizer.state_dict() if optimizer is not None else None,
         "normalizer": normalizer.state_dict(),
         "grippers": {name: _spec_dict(spec) for name, spec in specs.items()},
@@ -79,9 +81,16 @@ def checkpoint_specs(ckpt: dict[str, Any]) -> dict[str, GripperSpec]:
             for name, d in ckpt["grippers"].items()}
 
 
+def sampling_weights(ckpt: dict[str, Any]) -> dict[str, torch.Tensor]:
+    """The weights to sample with: the EMA when the checkpoint has one, else the raw ones."""
+    ema = ckpt.get("ema")
+    return ema["weights"] if ema else ckpt["model"]
+
+
 def build_net(ckpt: dict[str, Any]) -> SeededGraspNet:
+    """The network of a checkpoint with its sampling weights (:func:`sampling_weights`)."""
     net = SeededGraspNet(checkpoint_config(ckpt).model)
-    net.load_state_dict(ckpt["model"])
+    net.load_state_dict(sampling_weights(ckpt))
     return net
 
 

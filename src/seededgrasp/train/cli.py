@@ -19,6 +19,7 @@ def main(
     batch_size: int | None = None,
     checkpoint_every: int | None = None,
     val_every: int | None = None,
+    ema_decay: float | None = None,
     seed: int = 0,
     gripper_query: bool = True,
     gripper_cloud: bool = True,
@@ -35,6 +36,8 @@ def main(
         batch_size: grasps per process and step (default: the preset's).
         checkpoint_every: steps between checkpoints (also written on Ctrl-C and at the end).
         val_every: steps between validations on the eval split, also run at the end (0: none).
+        ema_decay: decay of the EMA weights that validation and sampling use (default: the
+            preset's; 0: sample with the raw weights).
         seed: seed of every random draw (data, augmentation, noise, initial weights).
         gripper_query: the learnable query per gripper (`--no-gripper-query`: the method's
             ablation without it).
@@ -47,7 +50,8 @@ def main(
 
     overrides = {k: v for k, v in dict(steps=steps, batch_size=batch_size,
                                        checkpoint_every=checkpoint_every,
-                                       val_every=val_every).items() if v is not None}
+                                       val_every=val_every, ema_decay=ema_decay).items()
+                 if v is not None}
     if not (gripper_query and gripper_cloud):
         overrides["model"] = model_preset(config, use_gripper_query=gripper_query,
                                           use_gripper_cloud=gripper_cloud)

@@ -35,6 +35,7 @@ class TrainConfig:
     weight_decay: float = 0.0
     warmup_steps: int = 500  # linear warm-up, then constant
     grad_clip: float = 1.0
+    ema_decay: float = 0.999  # EMA of the weights that sampling uses (train/ema.py); 0 = raw
     steps: int = 10_000  # total optimiser steps
     checkpoint_every: int = 500
     log_every: int = 10
@@ -50,11 +51,12 @@ class TrainConfig:
         check(self.weight_decay >= 0 and self.warmup_steps >= 0 and self.val_every >= 0,
               "train.weight_decay, warmup_steps and val_every must be >= 0")
         check(self.grad_clip > 0, "train.grad_clip must be > 0")
+        check(0 <= self.ema_decay < 1, f"train.ema_decay must be in [0, 1), got {self.ema_decay}")
 
 
 TRAIN_PRESETS: dict[str, dict] = {
     # The method's network; batch per GPU, two GPUs in the method (48 h on two A100s).
-    "paper": dict(batch_size=64, lr=1e-4, warmup_steps=2000, steps=400_000,
+    "paper": dict(batch_size=64, lr=1e-4, warmup_steps=2000, steps=400_000, ema_decay=0.9999,
                   checkpoint_every=2000, val_every=10_000, val_groups=32, val_k=32),
     # Narrow model for 2 CPU cores: about two hours (see docs/model.md for the rate).
     "cpu-small": dict(batch_size=16, lr=3e-4, warmup_steps=500, steps=10_000,

@@ -31,6 +31,7 @@ from seededgrasp.train.batch import make_batch
 from seededgrasp.train.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from seededgrasp.train.config import TrainConfig, config_to_dict
 from seededgrasp.train.data import GraspSource, draw_sample, open_source
+from seededgrasp.train.ema import ema_of, ema_state, load_ema_state
 from seededgrasp.train.loss import flow_loss
 from seededgrasp.train.validate import validate
 
@@ -44,7 +45,8 @@ class TrainResult:
     end_step: int
     losses: list[float] = field(default_factory=list)
     validation: dict = field(default_factory=dict)
-    net: SeededGraspNet | None = None  # the trained network (unwrapped from DDP)
+    net: SeededGraspNet | None = None  # the trained raw weights (unwrapped from DDP)
+    sampling_net: SeededGraspNet | None = None  # what validation and sampling use (the EMA)
 
 
 def gripper_inputs(specs: list[GripperSpec], n: int) -> tuple[torch.Tensor, ...]:
@@ -138,6 +140,7 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
     net, specs, normalizer = build(cfg)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     start = 0
+    saved_ema = None
     if resume and ckpt_path.exists():
         ckpt = load_checkpoint(ckpt_path)
         saved = ckpt["config"]
@@ -151,7 +154,11 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         normalizer = GraspNormalizer.from_state_dict(ckpt["normalizer"])
         torch.set_rng_state(ckpt["rng"]["torch"])
         start = int(ckpt["step"])
+        saved_ema = ckpt.get("ema")
     net.to(info.device)
+    ema = ema_of(net, cfg.ema_decay)
+    load_ema_state(ema, saved_ema)
+    sampling_net = ema.module if ema is not None else net
     model = net
     if info.enabled:
         model = torch.nn.parallel.DistributedDataParallel(
@@ -163,12 +170,13 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         save_config(cfg, out)
         write_text(out / "model.txt", f"parameters: {count_parameters(net)}\n{net}\n")
     logger = _Logger(out, info.is_main)
-    result = TrainResult(out, start, start, net=net)
+    result = TrainResult(out, start, start, net=net, sampling_net=sampling_net)
     G = len(cfg.model.grippers)
 
     def checkpoint(step: int) -> None:
         if info.is_main:
-            save_checkpoint(ckpt_path, net, opt, cfg, normalizer, specs, step, data_name)
+            save_checkpoint(ckpt_path, net, opt, cfg, normalizer, specs, step, data_name,
+                            ema=ema_state(ema))
 
     def run_validation(step: int) -> None:
         if not info.is_main:
@@ -179,7 +187,7 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
             src = open_source(src, "eval", cfg.seed)
         if src is None:
             return
-        res = validate(net, src, specs, normalizer, cfg)
+        res = validate(sampling_net, src, specs, normalizer, cfg)
         result.validation = res
         logger.log(step, {f"val/{k}/{g}": v for g, r in res.items() for k, v in r.items()})
 
@@ -207,6 +215,8 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
             terms["total"].backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.grad_clip)
             opt.step()
+            if ema is not None:
+                ema.update_parameters(net)
             step += 1
             loss = terms["total"].item()
             if not np.isfinite(loss):
