@@ -39,10 +39,12 @@ def test_ema_follows_the_reference_recursion():
 
 
 def test_checkpoints_sample_with_the_ema_and_export_keeps_only_it(tmp_path, tiny_source):
-    train(tiny_config(steps=5, ema_decay=0.99), tiny_source, tmp_path / "ema", progress=False)
+    res = train(tiny_config(steps=5, ema_decay=0.99), tiny_source, tmp_path / "ema", progress=False)
     ckpt = load_checkpoint(tmp_path / "ema")
     assert ckpt["ema"]["updates"] == 5
     raw, avg = ckpt["model"], ckpt["ema"]["weights"]
+    for k, v in res.sampling_net.state_dict().items():
+        torch.testing.assert_close(v, avg[k], rtol=0, atol=0)
     assert any(not torch.equal(raw[k], avg[k]) for k in raw)
     for k, v in build_net(ckpt).state_dict().items():
         torch.testing.assert_close(v, avg[k], rtol=0, atol=0)
