@@ -122,7 +122,8 @@ def default() -> Recipe:
     Sized for >= 10,000 in-scene training grasps per gripper (see docs/dataset.md).
     """
     # Built with these counts: 23,184 / 11,746 / 10,961 in-scene train grasps (Panda /
-    # Robotiq / Allegro), 82 min for synthesis + transfer and 11 min of scenes on 2 workers.
+    # Robotiq / Allegro); on 2 workers: scenes 11 min, Robotiq + Allegro synthesis and all
+    # transfer 82 min (docs/dataset.md).
     return Recipe(name="default", train_scenes=1000, eval_scenes=50,
                   synthesis=SynthesisConfig(per_object=100, scene_prior=SCENE_PRIOR),
                   per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 300,
