@@ -38,8 +38,9 @@ def machine_info() -> dict[str, Any]:
     return info
 
 
-def write_result(name: str, figures: dict[str, Any], out_dir: str | os.PathLike[str] | None = None
-                 ) -> Path:
+def write_result(
+    name: str, figures: dict[str, Any], out_dir: str | os.PathLike[str] | None = None
+) -> Path:
     """Write ``figures`` with machine info to ``<out_dir>/<name>.json`` and return the path."""
     out = Path(out_dir) if out_dir else RESULTS
     out.mkdir(parents=True, exist_ok=True)

@@ -74,16 +74,25 @@ def bench_scene(scene, objects, repeat: int) -> dict[str, dict]:
             "outcomes": dict(sorted(kinds.items())),
             "world_compile_s": compile_s,
         }
-        print(f"{scene.meta['object_set'][:12]:>12} {gripper:>16}: "
-              f"{res[gripper]['trials_per_second_per_core']:.1f} trials/s "
-              f"({len(times)} trials, {100 * wins.mean():.0f}% lifted)")
+        print(
+            f"{scene.meta['object_set'][:12]:>12} {gripper:>16}: "
+            f"{res[gripper]['trials_per_second_per_core']:.1f} trials/s "
+            f"({len(times)} trials, {100 * wins.mean():.0f}% lifted)"
+        )
     return res
 
 
 def make_scene(folder: Path, objects: str, seed: int):
-    generate(GenerateConfig(out=folder, count=1, objects=objects, seed=seed,
-                            scene=SceneConfig(drop=DropConfig(min_objects=5, max_objects=5))),
-             progress=False)
+    generate(
+        GenerateConfig(
+            out=folder,
+            count=1,
+            objects=objects,
+            seed=seed,
+            scene=SceneConfig(drop=DropConfig(min_objects=5, max_objects=5)),
+        ),
+        progress=False,
+    )
     return load_scene(list_dir(folder)[0])
 
 
@@ -100,8 +109,10 @@ def main() -> None:
             except Exception as exc:  # YCB meshes missing: report and go on
                 figures[name] = {"skipped": f"{type(exc).__name__}: {exc}"}
                 continue
-            figures[name] = {"objects": [o.id for o in scene.objects],
-                             **bench_scene(scene, scene.object_set(), args.repeat)}
+            figures[name] = {
+                "objects": [o.id for o in scene.objects],
+                **bench_scene(scene, scene.object_set(), args.repeat),
+            }
     print(write_result("eval", figures, args.out))
 
 

@@ -22,8 +22,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import write_result  # noqa: E402
 
-YCB_IDS = ("003_cracker_box", "005_tomato_soup_can", "006_mustard_bottle", "025_mug",
-           "036_wood_block", "044_flat_screwdriver", "054_softball", "061_foam_brick")
+YCB_IDS = (
+    "003_cracker_box",
+    "005_tomato_soup_can",
+    "006_mustard_bottle",
+    "025_mug",
+    "036_wood_block",
+    "044_flat_screwdriver",
+    "054_softball",
+    "061_foam_brick",
+)
 GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
 
 
@@ -67,10 +75,13 @@ def bench_midair(gripper: str, objects: str, ids: list[str], n: int) -> tuple[di
         "pass_rate": round(passed / total, 3),
         "started_rate": round(sum(int(a["started"].sum()) for a in arrays.values()) / total, 3),
         "closed_rate": round(sum(int(a["closed"].sum()) for a in arrays.values()) / total, 3),
-        "axis_pass_rate": {ax: round(int(v) / total, 3) for ax, v in
-                           zip(("-x", "+x", "-y", "+y", "-z", "+z"), axis, strict=True)},
-        "pass_rate_per_object": {oid: round(float(a["passed"].mean()), 3)
-                                 for oid, a in arrays.items()},
+        "axis_pass_rate": {
+            ax: round(int(v) / total, 3)
+            for ax, v in zip(("-x", "+x", "-y", "+y", "-z", "+z"), axis, strict=True)
+        },
+        "pass_rate_per_object": {
+            oid: round(float(a["passed"].mean()), 3) for oid, a in arrays.items()
+        },
     }
     return figures, arrays
 
@@ -92,10 +103,14 @@ def bench_transfer(gripper: str, objects: str, scene_dir: Path, arrays: dict) ->
         seconds += time.perf_counter() - t0
         checks += sum(int(arrays[o.id]["passed"].sum()) for o in scene.objects if o.id in arrays)
         kept += len(out["object_index"])
-    return {"scenes": len(files), "checked": checks, "kept": kept,
-            "kept_rate": round(kept / max(checks, 1), 3),
-            "checks_per_s": round(checks / max(seconds, 1e-9), 1),
-            "kept_per_scene": round(kept / max(len(files), 1), 2)}
+    return {
+        "scenes": len(files),
+        "checked": checks,
+        "kept": kept,
+        "kept_rate": round(kept / max(checks, 1), 3),
+        "checks_per_s": round(checks / max(seconds, 1e-9), 1),
+        "kept_per_scene": round(kept / max(len(files), 1), 2),
+    }
 
 
 def main() -> None:
@@ -120,11 +135,22 @@ def run(args, objects: str, ids: list[str], scene_dir: Path) -> None:
     from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
 
     gen = {"objects_dir": Path(objects)} if objects != "procedural" else {"objects": objects}
-    generate(GenerateConfig(out=scene_dir, count=args.scenes, seed=1, **gen,
-                            scene=SceneConfig(drop=DropConfig(min_objects=4, max_objects=8))),
-             progress=False)
-    figures: dict = {"objects": objects if objects == "procedural" else "ycb subset",
-                     "object_ids": ids, "per_object": args.per_object, "grippers": {}}
+    generate(
+        GenerateConfig(
+            out=scene_dir,
+            count=args.scenes,
+            seed=1,
+            **gen,
+            scene=SceneConfig(drop=DropConfig(min_objects=4, max_objects=8)),
+        ),
+        progress=False,
+    )
+    figures: dict = {
+        "objects": objects if objects == "procedural" else "ycb subset",
+        "object_ids": ids,
+        "per_object": args.per_object,
+        "grippers": {},
+    }
     for g in args.grippers:
         midair, arrays = bench_midair(g, objects, ids, args.per_object)
         midair["transfer"] = bench_transfer(g, objects, scene_dir, arrays)

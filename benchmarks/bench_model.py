@@ -57,8 +57,9 @@ def bench_training(preset: str, steps: int, batch_size: int | None) -> dict:
         t0 = time.perf_counter()
         rng = rng_for("bench", step)
         samples = [draw_sample(source, rng) for _ in range(cfg.batch_size)]
-        batch = make_batch(samples, specs, cfg.model.grippers, norm, cfg.flow, cfg.augment, rng,
-                           knn=cfg.model.knn)
+        batch = make_batch(
+            samples, specs, cfg.model.grippers, norm, cfg.flow, cfg.augment, rng, knn=cfg.model.knn
+        )
         t1 = time.perf_counter()
         for g in opt.param_groups:
             g["lr"] = lr_at(cfg, step)
@@ -91,8 +92,13 @@ def bench_inference(preset: str, ks: list[int], repeats: int) -> dict:
         torch.nn.init.normal_(head.weight, std=0.1)
     sampler = GraspSampler(net, norm, cfg.flow, specs)
     block = SyntheticSource("eval", 0).grasps("allegro", "eval-00000", "obj0")
-    args = (block.scene_points, block.scene_normals, block.scene_curvature,
-            int(block.seed_indices[0, 0]), "allegro")
+    args = (
+        block.scene_points,
+        block.scene_normals,
+        block.scene_curvature,
+        int(block.seed_indices[0, 0]),
+        "allegro",
+    )
     out = {"preset": preset, "guidance": cfg.flow.guidance, "euler_steps": None}
     with torch.inference_mode():
         for k in ks:
@@ -123,13 +129,19 @@ def main() -> None:
     ap.add_argument("--batch-size", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--paper", action="store_true", help="also time the paper preset")
-    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results",
-                    help="folder for bench_model.json (or a .json file path)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path(__file__).parent / "results",
+        help="folder for bench_model.json (or a .json file path)",
+    )
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     result = {
         "machine": machine_info(a.threads),
-        "parameters": {p: count_parameters(SeededGraspNet(model_preset(p))) for p in ("paper", "cpu-small")},
+        "parameters": {
+            p: count_parameters(SeededGraspNet(model_preset(p))) for p in ("paper", "cpu-small")
+        },
         "training": [bench_training("cpu-small", a.train_steps, a.batch_size)],
         "inference": [bench_inference("cpu-small", [1, 32], a.repeats)],
         "targets_cpu_small_ms": {"k1": 50, "k32": 150},
@@ -142,12 +154,16 @@ def main() -> None:
     write_json(out, result)
     print(f"wrote {out}")
     for r in result["training"]:
-        print(f"train {r['preset']}: {r['samples_per_s']:.1f} samples/s (network alone "
-              f"{r['samples_per_s_network_only']:.1f}), batch {r['batch_size']}")
+        print(
+            f"train {r['preset']}: {r['samples_per_s']:.1f} samples/s (network alone "
+            f"{r['samples_per_s_network_only']:.1f}), batch {r['batch_size']}"
+        )
     for r in result["inference"]:
-        print(f"infer {r['preset']}: K=1 {r['k1_ms_median']:.1f} ms, K=32 {r['k32_ms_median']:.1f} ms "
-              f"(cold {r['k1_ms_cold_median']:.1f} / {r['k32_ms_cold_median']:.1f} ms), "
-              f"{r['euler_steps']} Euler steps")
+        print(
+            f"infer {r['preset']}: K=1 {r['k1_ms_median']:.1f} ms, K=32 {r['k32_ms_median']:.1f} ms "
+            f"(cold {r['k1_ms_cold_median']:.1f} / {r['k32_ms_cold_median']:.1f} ms), "
+            f"{r['euler_steps']} Euler steps"
+        )
 
 
 if __name__ == "__main__":

@@ -42,9 +42,16 @@ def make_scene(out: Path):
     from seededgrasp.scenes.drop import DropConfig
     from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
 
-    generate(GenerateConfig(out=out, count=1, objects="procedural", seed=11,
-                            scene=SceneConfig(drop=DropConfig(min_objects=5, max_objects=5))),
-             progress=False)
+    generate(
+        GenerateConfig(
+            out=out,
+            count=1,
+            objects="procedural",
+            seed=11,
+            scene=SceneConfig(drop=DropConfig(min_objects=5, max_objects=5)),
+        ),
+        progress=False,
+    )
     return scenes.load(scenes.list_dir(out)[0])
 
 
@@ -67,8 +74,10 @@ def user_cloud(path: Path, n: int = 20000) -> Path:
 
 def measure(model, scene, seeder: str, gripper: str, k: int, repeats: int) -> dict:
     model.predict(scene, "the object", gripper, k=k, seeder=seeder, seed=0)  # warm-up
-    runs = [model.predict(scene, "the object", gripper, k=k, seeder=seeder, seed=i).timings_ms
-            for i in range(repeats)]
+    runs = [
+        model.predict(scene, "the object", gripper, k=k, seeder=seeder, seed=i).timings_ms
+        for i in range(repeats)
+    ]
     keys = runs[0].keys()
     med = {f"{key}_ms": statistics.median(r[key] for r in runs) for key in keys}
     med["total_ms_min"] = min(r["total"] for r in runs)  # least disturbed by other jobs
@@ -88,10 +97,14 @@ def main() -> None:
 
     from seededgrasp.predict import SeededGrasp
 
-    figures: dict = {"model": "cpu-small (untrained weights)", "torch_threads": args.threads,
-                     "gripper": args.gripper, "repeats": args.repeats,
-                     "load_average_1_5_15_before": list(os.getloadavg()),
-                     "targets_ms": TARGETS_MS}
+    figures: dict = {
+        "model": "cpu-small (untrained weights)",
+        "torch_threads": args.threads,
+        "gripper": args.gripper,
+        "repeats": args.repeats,
+        "load_average_1_5_15_before": list(os.getloadavg()),
+        "targets_ms": TARGETS_MS,
+    }
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         model = SeededGrasp.load(make_checkpoint(tmp))
@@ -101,17 +114,22 @@ def main() -> None:
             m = measure(model, scene, f"pixel:{y:.1f},{x:.1f}", args.gripper, k, args.repeats)
             m["meets_target"] = m["total_ms"] <= TARGETS_MS[k]
             figures[f"pixel_seeder_k{k}"] = m
-            print(f"pixel seeder K={k}: total {m['total_ms']:.1f} ms median, "
-                  f"{m['total_ms_min']:.1f} ms min, "
-                  f"target {TARGETS_MS[k]:.0f} ms", flush=True)
+            print(
+                f"pixel seeder K={k}: total {m['total_ms']:.1f} ms median, "
+                f"{m['total_ms_min']:.1f} ms min, "
+                f"target {TARGETS_MS[k]:.0f} ms",
+                flush=True,
+            )
         try:
-            figures["label_seeder_k32"] = measure(model, scene, "label", args.gripper, 32,
-                                                  args.repeats)
+            figures["label_seeder_k32"] = measure(
+                model, scene, "label", args.gripper, 32, args.repeats
+            )
         except Exception as exc:  # the embedding model package is optional
             figures["label_seeder_k32"] = {"skipped": f"{type(exc).__name__}: {exc}"}
         cloud = user_cloud(tmp / "cloud.npy")
-        figures["user_cloud_20k_k32"] = measure(model, cloud, "point:0,0,0.1", args.gripper, 32,
-                                                max(3, args.repeats // 4))
+        figures["user_cloud_20k_k32"] = measure(
+            model, cloud, "point:0,0,0.1", args.gripper, 32, max(3, args.repeats // 4)
+        )
     figures["load_average_1_5_15_after"] = list(os.getloadavg())
     path = write_result("predict", figures, args.out)
     print(f"wrote {path}")

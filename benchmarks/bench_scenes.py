@@ -53,7 +53,8 @@ def timed_scenes(objects, key: str, count: int, n_objects: int, seed: int) -> di
                 write_scene(Path(tmp) / scene_name(i), made.arrays, made.meta)
                 writes.append(time.perf_counter() - t1)
     return {
-        "objects_per_scene": n_objects, "scenes": count,
+        "objects_per_scene": n_objects,
+        "scenes": count,
         "seconds_per_scene": _stats(totals),
         "seconds_per_stage_mean": {k: float(np.mean(v)) for k, v in stages.items()},
         "write_seconds_mean": float(np.mean(writes)) if writes else None,
@@ -79,7 +80,8 @@ def scene_statistics(objects, key: str, count: int, seed: int, min_pixels: int) 
         visible.append(float((pixels >= min_pixels).mean()))
         visible_any.append(float((pixels > 0).mean()))
     return {
-        "scenes": count, "dropped_scenes": dropped,
+        "scenes": count,
+        "dropped_scenes": dropped,
         "drop_attempts_mean": float(np.mean(attempts)),
         "mean_objects_per_scene": float(np.mean(n_obj)),
         "fraction_cloud_points_on_table": float(np.mean(table_frac)),
@@ -109,7 +111,8 @@ def main() -> None:
     proc = load_set("procedural")
     figures["ten_objects_procedural"] = timed_scenes(proc, "procedural", args.timed, 10, args.seed)
     figures["statistics_1_to_10_objects"] = scene_statistics(
-        objects, args.objects, args.stats, args.seed, min_pixels=50)
+        objects, args.objects, args.stats, args.seed, min_pixels=50
+    )
     path = write_result("scenes", figures, args.out)
     print(path)
     ten = figures["ten_objects"]["seconds_per_scene"]

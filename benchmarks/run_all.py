@@ -26,8 +26,11 @@ def main() -> int:
         t0 = time.perf_counter()
         print(f"== {script.stem}", flush=True)
         rc = subprocess.call([sys.executable, str(script), "--out", args.out])
-        print(f"== {script.stem}: {'ok' if rc == 0 else f'FAILED ({rc})'} "
-              f"in {time.perf_counter() - t0:.1f} s", flush=True)
+        print(
+            f"== {script.stem}: {'ok' if rc == 0 else f'FAILED ({rc})'} "
+            f"in {time.perf_counter() - t0:.1f} s",
+            flush=True,
+        )
         if rc:
             failed.append(script.stem)
     print(f"results in {args.out}")

@@ -35,13 +35,21 @@ def demo_ckpt(tmp_path_factory):
     from seededgrasp.train.config import TrainConfig
     from seededgrasp.train.loop import build
 
-    tiny = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
-                       hidden=16, depth=1, heads=2, time_freq_dim=16)
-    cfg = TrainConfig(preset="tiny", model=tiny, batch_size=4, steps=1, warmup_steps=1,
-                      val_every=0)
+    tiny = ModelConfig(
+        scene_points=256,
+        gripper_points=128,
+        edge_channels=(8, 8),
+        point_dim=16,
+        hidden=16,
+        depth=1,
+        heads=2,
+        time_freq_dim=16,
+    )
+    cfg = TrainConfig(preset="tiny", model=tiny, batch_size=4, steps=1, warmup_steps=1, val_every=0)
     net, specs, norm = build(cfg)
-    return save_checkpoint(tmp_path_factory.mktemp("demo_ckpt") / "checkpoint.pt", net, None,
-                           cfg, norm, specs, 0)
+    return save_checkpoint(
+        tmp_path_factory.mktemp("demo_ckpt") / "checkpoint.pt", net, None, cfg, norm, specs, 0
+    )
 
 
 def _check_files(out, summary):
@@ -58,14 +66,15 @@ def _check_files(out, summary):
         assert (g["lift"]["failure"] is None) == g["lift"]["success"]
 
 
-def test_demo_without_a_model_uses_the_labelled_canonical_grasp(no_default_model, tmp_path,
-                                                                capsys):
+def test_demo_without_a_model_uses_the_labelled_canonical_grasp(no_default_model, tmp_path, capsys):
     out = tmp_path / "demo"
     summary = run_demo(DemoConfig(out=out, objects="procedural", num_objects=3, lift=2))
     err = capsys.readouterr().err
     assert "[7/7]" in err and "no trained model" in err and "NOT model predictions" in err
-    assert summary["model"]["available"] is False and "seededgrasp train" in \
-        summary["model"]["message"]
+    assert (
+        summary["model"]["available"] is False
+        and "seededgrasp train" in summary["model"]["message"]
+    )
     assert summary["grasp_source"] == "canonical" and "NOT model" in summary["grasp_note"]
     assert len(summary["grasps"]) == 1 and summary["grasps"][0]["source"] == "canonical"
     # the default instruction names a scene object and the label seeder finds it
@@ -77,8 +86,9 @@ def test_demo_without_a_model_uses_the_labelled_canonical_grasp(no_default_model
     scene = scenes.load(summary["scene"])
     s = summary["seed"]
     g = summary["grasps"][0]
-    np.testing.assert_allclose(g["position"],
-                               np.array(s["point"]) + 0.06 * scene.normals[s["index"]], atol=1e-9)
+    np.testing.assert_allclose(
+        g["position"], np.array(s["point"]) + 0.06 * scene.normals[s["index"]], atol=1e-9
+    )
     hand = grippers.load("allegro")
     np.testing.assert_allclose([g["joints"][n] for n in hand.joint_names], hand.open_joints)
     assert summary["success"] == g["lift"]["success"]
@@ -86,9 +96,18 @@ def test_demo_without_a_model_uses_the_labelled_canonical_grasp(no_default_model
 
 
 def test_demo_with_a_model_prompt_and_gripper(no_default_model, demo_ckpt, tmp_path):
-    first = run_demo(DemoConfig(out=tmp_path / "a", objects="procedural", num_objects=3,
-                                checkpoint=demo_ckpt, gripper="franka_panda", k=8, lift=2),
-                     progress=False)
+    first = run_demo(
+        DemoConfig(
+            out=tmp_path / "a",
+            objects="procedural",
+            num_objects=3,
+            checkpoint=demo_ckpt,
+            gripper="franka_panda",
+            k=8,
+            lift=2,
+        ),
+        progress=False,
+    )
     scene_file = first["scene"]
     import seededgrasp.scenes as scenes
 
@@ -96,9 +115,18 @@ def test_demo_with_a_model_prompt_and_gripper(no_default_model, demo_ckpt, tmp_p
     _, label = default_instruction(scene, 0)
     other = next(o for o in scene.objects if o.label != label)
     out = tmp_path / "b"
-    summary = run_demo(DemoConfig(out=out, scene=scene_file, prompt=f"the {other.name}",
-                                  checkpoint=demo_ckpt, gripper="franka_panda", k=8, lift=2),
-                       progress=False)
+    summary = run_demo(
+        DemoConfig(
+            out=out,
+            scene=scene_file,
+            prompt=f"the {other.name}",
+            checkpoint=demo_ckpt,
+            gripper="franka_panda",
+            k=8,
+            lift=2,
+        ),
+        progress=False,
+    )
     assert summary["instruction"] == f"the {other.name}" and summary["instruction_source"] == "user"
     assert summary["seed"]["object"] == other.id and summary["target"]["id"] == other.id
     assert summary["model"]["available"] and summary["grasp_source"] == "model"
@@ -110,8 +138,20 @@ def test_demo_with_a_model_prompt_and_gripper(no_default_model, demo_ckpt, tmp_p
 
 
 def test_demo_cli_bad_gripper_is_one_line_exit_2(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "seededgrasp.cli", "demo", "--out",
-                          str(tmp_path / "d"), "--gripper", "nope"], capture_output=True,
-                         text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "seededgrasp.cli",
+            "demo",
+            "--out",
+            str(tmp_path / "d"),
+            "--gripper",
+            "nope",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 2 and res.stderr.strip().count("\n") == 0
     assert res.stderr.startswith("error:") and "franka_panda" in res.stderr

@@ -22,7 +22,9 @@ def test_pca_normals_on_sphere_point_outward_and_curvature_small_on_plane():
     assert np.einsum("ni,ni->n", normals, radial).min() > 0.95
     xy = np.random.default_rng(1).uniform(-1, 1, size=(2000, 2))
     plane = np.c_[xy, np.zeros(len(xy))]
-    n_plane, c_plane = geometry.pca_normals_curvature(plane, k=16, outward_from=np.array([0, 0, -1]))
+    n_plane, c_plane = geometry.pca_normals_curvature(
+        plane, k=16, outward_from=np.array([0, 0, -1])
+    )
     assert np.allclose(n_plane, [0, 0, 1], atol=1e-6)
     assert c_plane.max() < 1e-9
     assert curv.mean() > c_plane.mean()
@@ -88,5 +90,7 @@ def test_pose_to_matrix_batches_and_matches_make_transform():
     T = geometry.pose_to_matrix(pose)
     assert T.shape == (2, 4, 4)
     for p, Ti in zip(pose, T, strict=True):
-        np.testing.assert_allclose(Ti, geometry.make_transform(geometry.quat_to_matrix(p[3:]), p[:3]))
+        np.testing.assert_allclose(
+            Ti, geometry.make_transform(geometry.quat_to_matrix(p[3:]), p[:3])
+        )
     np.testing.assert_allclose(T[1], np.c_[np.eye(4)[:, :3], [1.0, 2.0, 3.0, 1.0]])

@@ -27,46 +27,105 @@ def _report(d: Path, policy: str, seeder: str, counts: dict, guidance=None) -> P
     per = {g: _entry(*c) for g, c in counts.items()}
     rates = [e["rate"] for e in per.values() if e["trials"]]
     d.mkdir(parents=True)
-    (d / "report.json").write_text(json.dumps({
-        "policy": policy, "seeder": seeder, "guidance": guidance, "split": "eval",
-        "protocol": {"name": "lift"}, "per_gripper": per, "mean_rate": float(np.mean(rates))}))
+    (d / "report.json").write_text(
+        json.dumps(
+            {
+                "policy": policy,
+                "seeder": seeder,
+                "guidance": guidance,
+                "split": "eval",
+                "protocol": {"name": "lift"},
+                "per_gripper": per,
+                "mean_rate": float(np.mean(rates)),
+            }
+        )
+    )
     return d
 
 
 @pytest.fixture
 def inputs(tmp_path):
-    stats = {"format_version": 1, "recipe": "tiny",
-             "grippers": {"allegro": {"synthesized": 192, "filtered": 80, "in_scene_train": 37,
-                                      "in_scene_eval": 12}},
-             "totals": {"synthesized": 192, "filtered": 80, "in_scene_train": 37,
-                        "in_scene_eval": 12},
-             "scenes": {"train": 4, "eval": 2}, "planned_scenes": {"train": 4, "eval": 2},
-             "corrupt": [], "unfinished": [], "failed": [], "verified": True}
+    stats = {
+        "format_version": 1,
+        "recipe": "tiny",
+        "grippers": {
+            "allegro": {
+                "synthesized": 192,
+                "filtered": 80,
+                "in_scene_train": 37,
+                "in_scene_eval": 12,
+            }
+        },
+        "totals": {"synthesized": 192, "filtered": 80, "in_scene_train": 37, "in_scene_eval": 12},
+        "scenes": {"train": 4, "eval": 2},
+        "planned_scenes": {"train": 4, "eval": 2},
+        "corrupt": [],
+        "unfinished": [],
+        "failed": [],
+        "verified": True,
+    }
     (tmp_path / "stats.json").write_text(json.dumps(stats))
     run = tmp_path / "run"
     run.mkdir()
-    lines = [{"step": s, "loss/total": 2.0 / s, "loss/trans": 1.0 / s, "loss/rot": 0.6 / s,
-              "loss/joints": 0.4 / s, "lr": 1e-4} for s in (10, 20, 30)]
+    lines = [
+        {
+            "step": s,
+            "loss/total": 2.0 / s,
+            "loss/trans": 1.0 / s,
+            "loss/rot": 0.6 / s,
+            "loss/joints": 0.4 / s,
+            "lr": 1e-4,
+        }
+        for s in (10, 20, 30)
+    ]
     lines.insert(2, {"step": 20, "val/loss/allegro": 0.5})
-    (run / "metrics.jsonl").write_text("\n".join(json.dumps(x) for x in lines) + "\n{\"step\": 4")
+    (run / "metrics.jsonl").write_text("\n".join(json.dumps(x) for x in lines) + '\n{"step": 4')
     two = {"franka_panda": (45, 60), "allegro": (30, 60)}
-    evals = [_report(tmp_path / "e_oracle", "model", "oracle", two),
-             _report(tmp_path / "e_label", "model", "label", {"franka_panda": (20, 60),
-                                                                "allegro": (10, 60)}),
-             _report(tmp_path / "e_gt", "ground-truth", "none", {"franka_panda": (58, 60),
-                                                                   "allegro": (60, 60)}),
-             _report(tmp_path / "e_canon", "canonical", "oracle", {"franka_panda": (0, 60),
-                                                                     "allegro": (19, 60)}),
-             _report(tmp_path / "e_nog", "model", "oracle", two, guidance=1.0)]
+    evals = [
+        _report(tmp_path / "e_oracle", "model", "oracle", two),
+        _report(
+            tmp_path / "e_label", "model", "label", {"franka_panda": (20, 60), "allegro": (10, 60)}
+        ),
+        _report(
+            tmp_path / "e_gt",
+            "ground-truth",
+            "none",
+            {"franka_panda": (58, 60), "allegro": (60, 60)},
+        ),
+        _report(
+            tmp_path / "e_canon",
+            "canonical",
+            "oracle",
+            {"franka_panda": (0, 60), "allegro": (19, 60)},
+        ),
+        _report(tmp_path / "e_nog", "model", "oracle", two, guidance=1.0),
+    ]
     abl = _report(tmp_path / "e_abl", "model", "oracle", {"franka_panda": (6, 60)})
-    bench = {"measured_at": "2026-01-01T00:00:00", "machine": {"cpu_count": 2, "torch": "2.x"},
-             "figures": {"model": "cpu-small", "torch_threads": 2, "gripper": "allegro",
-                         "repeats": 20, "targets_ms": {"1": 100.0, "32": 300.0},
-                         "pixel_seeder_k1": {"seed_ms": 0.3, "encode_sample_ms": 38.2,
-                                             "rank_ms": 1.7, "total_ms": 41.1,
-                                             "total_ms_min": 38.1, "meets_target": True},
-                         "label_seeder_k32": {"seed_ms": 18.6, "encode_sample_ms": 78.4,
-                                              "rank_ms": 15.2, "total_ms": 113.2}}}
+    bench = {
+        "measured_at": "2026-01-01T00:00:00",
+        "machine": {"cpu_count": 2, "torch": "2.x"},
+        "figures": {
+            "model": "cpu-small",
+            "torch_threads": 2,
+            "gripper": "allegro",
+            "repeats": 20,
+            "targets_ms": {"1": 100.0, "32": 300.0},
+            "pixel_seeder_k1": {
+                "seed_ms": 0.3,
+                "encode_sample_ms": 38.2,
+                "rank_ms": 1.7,
+                "total_ms": 41.1,
+                "total_ms_min": 38.1,
+                "meets_target": True,
+            },
+            "label_seeder_k32": {
+                "seed_ms": 18.6,
+                "encode_sample_ms": 78.4,
+                "rank_ms": 15.2,
+                "total_ms": 113.2,
+            },
+        },
+    }
     (tmp_path / "predict.json").write_text(json.dumps(bench))
     return tmp_path, run, evals, abl
 
@@ -74,9 +133,20 @@ def inputs(tmp_path):
 def test_every_section_comes_from_the_inputs(inputs):
     tmp, run, evals, abl = inputs
     out = tmp / "docs" / "RESULTS.md"
-    argv = ["--dataset-stats", str(tmp / "stats.json"), "--run", str(run),
-            "--eval", *map(str, evals), "--ablation", f"no seed token={abl}",
-            "--predict-bench", str(tmp / "predict.json"), "--out", str(out)]
+    argv = [
+        "--dataset-stats",
+        str(tmp / "stats.json"),
+        "--run",
+        str(run),
+        "--eval",
+        *map(str, evals),
+        "--ablation",
+        f"no seed token={abl}",
+        "--predict-bench",
+        str(tmp / "predict.json"),
+        "--out",
+        str(out),
+    ]
     results.main(argv)
     md = out.read_text()
     assert "| allegro | 192 | 80 | 37 | 12 |" in md and "train 4 / 4" in md
@@ -87,8 +157,14 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert "| last | 30 | 0.0667 | 0.0333 | 0.0200 | 0.0133 |" in md  # the cut last line skipped
     rows = [ln for ln in md.splitlines() if ln.startswith("| ") and "(" in ln and "n=60" in ln]
     names = [r.split(" | ")[0][2:] for r in rows]
-    assert names == ["model, oracle seeds", "model, label seeds", "ground truth",
-                     "canonical baseline", "no guidance", "ablation: no seed token"]
+    assert names == [
+        "model, oracle seeds",
+        "model, label seeds",
+        "ground truth",
+        "canonical baseline",
+        "no guidance",
+        "ablation: no seed token",
+    ]
     lo, hi = _entry(45, 60)["ci95"]
     assert f"75.0 ({100 * lo:.1f}-{100 * hi:.1f}, n=60)" in rows[0]
     # goal: mean (75 + 50) / 2 = 62.5 -> missed by 9.5; gaps 75.0 and 18.3 points
@@ -101,13 +177,28 @@ def test_every_section_comes_from_the_inputs(inputs):
 
 def test_missing_inputs_say_how_to_make_them(tmp_path):
     out = tmp_path / "RESULTS.md"
-    results.main(["--dataset", str(tmp_path / "nope"), "--run", str(tmp_path / "norun"),
-                  "--eval", str(tmp_path / "noeval"), "--predict-bench",
-                  str(tmp_path / "none.json"), "--out", str(out)])
+    results.main(
+        [
+            "--dataset",
+            str(tmp_path / "nope"),
+            "--run",
+            str(tmp_path / "norun"),
+            "--eval",
+            str(tmp_path / "noeval"),
+            "--predict-bench",
+            str(tmp_path / "none.json"),
+            "--out",
+            str(out),
+        ]
+    )
     md = out.read_text()
     assert md.count("Not measured yet") == 4
-    for cmd in ("seededgrasp dataset build", "seededgrasp train", "seededgrasp eval",
-                "benchmarks/bench_predict.py"):
+    for cmd in (
+        "seededgrasp dataset build",
+        "seededgrasp train",
+        "seededgrasp eval",
+        "benchmarks/bench_predict.py",
+    ):
         assert cmd in md
     assert str(tmp_path / "noeval") in md
 
@@ -129,9 +220,23 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
     (saved / "README.md").write_text("what this folder is")
     (saved / "stale.json").write_text("{}")
     common = ["--predict-bench", str(tmp / "predict.json")]
-    results.main(["--dataset-stats", str(tmp / "stats.json"), "--run", str(run),
-                  "--eval", *map(str, evals), "--ablation", f"no seed token={abl}",
-                  "--save-inputs", str(saved), "--out", str(first), *common])
+    results.main(
+        [
+            "--dataset-stats",
+            str(tmp / "stats.json"),
+            "--run",
+            str(run),
+            "--eval",
+            *map(str, evals),
+            "--ablation",
+            f"no seed token={abl}",
+            "--save-inputs",
+            str(saved),
+            "--out",
+            str(first),
+            *common,
+        ]
+    )
     for d in [run, *evals, abl]:  # the originals go away (a clean clone has none of them)
         shutil.rmtree(d)
     (tmp / "stats.json").unlink()

@@ -24,15 +24,39 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "assets": ("seededgrasp.assets.cli", "find, download and verify the gripper and object assets"),
     "grippers": ("seededgrasp.grippers.cli", "list grippers, show joints and a picture"),
     "objects": ("seededgrasp.objects.cli", "list object sets"),
-    "scenes": ("seededgrasp.scenes.cli", "make cluttered table scenes (drop, 4 RGB-D views + BEV, 2048-point cloud) and show one"),
+    "scenes": (
+        "seededgrasp.scenes.cli",
+        "make cluttered table scenes (drop, 4 RGB-D views + BEV, 2048-point cloud) and show one",
+    ),
     "grasps": ("seededgrasp.grasps.cli", "mid-air grasps: synthesize, import/export MGG files"),
-    "dataset": ("seededgrasp.dataset.cli", "build a grasp dataset, print its stats (Table 1), verify it"),
-    "seed": ("seededgrasp.seeders.cli", "seed points from an instruction: list the seeders, run one on a scene (pixel, point, label, oracle, VLMs)"),
-    "predict": ("seededgrasp.predict.cli", "ranked grasps for an instruction on a scene or your own point cloud"),
-    "train": ("seededgrasp.train.cli", "train the flow-matching grasp generator (DDP under torchrun)"),
-    "export-model": ("seededgrasp.models.export:main", "a training checkpoint -> a small file to ship (no optimizer state), with its SHA-256 pin"),
-    "eval": ("seededgrasp.evaluation.cli:main_eval", "grasp success in simulation (lift/disturbance test) per gripper with 95% CIs; reference rows: ground-truth, canonical, retrieval, model"),
-    "eval-language": ("seededgrasp.evaluation.cli:main_language", "language test: seed recognition and grasp success per prompt kind (easy/difficult)"),
+    "dataset": (
+        "seededgrasp.dataset.cli",
+        "build a grasp dataset, print its stats (Table 1), verify it",
+    ),
+    "seed": (
+        "seededgrasp.seeders.cli",
+        "seed points from an instruction: list the seeders, run one on a scene (pixel, point, label, oracle, VLMs)",
+    ),
+    "predict": (
+        "seededgrasp.predict.cli",
+        "ranked grasps for an instruction on a scene or your own point cloud",
+    ),
+    "train": (
+        "seededgrasp.train.cli",
+        "train the flow-matching grasp generator (DDP under torchrun)",
+    ),
+    "export-model": (
+        "seededgrasp.models.export:main",
+        "a training checkpoint -> a small file to ship (no optimizer state), with its SHA-256 pin",
+    ),
+    "eval": (
+        "seededgrasp.evaluation.cli:main_eval",
+        "grasp success in simulation (lift/disturbance test) per gripper with 95% CIs; reference rows: ground-truth, canonical, retrieval, model",
+    ),
+    "eval-language": (
+        "seededgrasp.evaluation.cli:main_language",
+        "language test: seed recognition and grasp success per prompt kind (easy/difficult)",
+    ),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }
 
@@ -72,9 +96,7 @@ def run(argv: Sequence[str]) -> int:
         return 0 if argv else 2
     name, rest = argv[0], list(argv[1:])
     if name not in COMMANDS:
-        raise SeededGraspError(
-            f"unknown command {name!r}; valid commands: {', '.join(COMMANDS)}"
-        )
+        raise SeededGraspError(f"unknown command {name!r}; valid commands: {', '.join(COMMANDS)}")
     target = COMMANDS[name][0]
     module_name, _, attr = target.partition(":")
     module = importlib.import_module(module_name)

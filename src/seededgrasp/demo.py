@@ -24,10 +24,15 @@ from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.io import save_config, write_json
 
 STEPS = 7
-VLM_KEYS = (("GEMINI_API_KEY", "vlm:gemini"), ("GOOGLE_API_KEY", "vlm:gemini"),
-            ("OPENAI_API_KEY", "vlm:openai"))
-CANONICAL_NOTE = ("no trained model is available, so these are NOT model predictions: the "
-                  "grasp is the sampler's canonical start (open hand on the seed normal)")
+VLM_KEYS = (
+    ("GEMINI_API_KEY", "vlm:gemini"),
+    ("GOOGLE_API_KEY", "vlm:gemini"),
+    ("OPENAI_API_KEY", "vlm:openai"),
+)
+CANONICAL_NOTE = (
+    "no trained model is available, so these are NOT model predictions: the "
+    "grasp is the sampler's canonical start (open hand on the seed normal)"
+)
 
 
 @dataclass
@@ -64,8 +69,10 @@ class DemoConfig:
         check(1 <= self.num_objects <= 10, f"num_objects must be 1..10, got {self.num_objects}")
         check(self.k >= 1, f"k must be >= 1, got {self.k}")
         check(self.lift >= 1, f"lift must be >= 1, got {self.lift}")
-        check(self.prompt is None or self.prompt.strip() != "",
-              "--prompt is empty; name an object, e.g. --prompt 'the red mug'")
+        check(
+            self.prompt is None or self.prompt.strip() != "",
+            "--prompt is empty; name an object, e.g. --prompt 'the red mug'",
+        )
 
 
 class _Progress:
@@ -79,8 +86,11 @@ class _Progress:
     def step(self, what: str) -> None:
         self.i += 1
         if self.enabled:
-            print(f"[{self.i}/{STEPS}] {what} ({time.perf_counter() - self.t0:.1f} s)",
-                  file=sys.stderr, flush=True)
+            print(
+                f"[{self.i}/{STEPS}] {what} ({time.perf_counter() - self.t0:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def done(self, key: str) -> None:
         now = time.perf_counter()
@@ -110,8 +120,13 @@ def make_scene(cfg: DemoConfig):
     if cfg.scene is not None:
         return scenes.load(cfg.scene)
     drop = DropConfig(min_objects=cfg.num_objects, max_objects=cfg.num_objects)
-    gen = GenerateConfig(out=cfg.out / "scenes", count=1, objects=object_set_name(cfg.objects),
-                         seed=cfg.seed, scene=SceneConfig(drop=drop))
+    gen = GenerateConfig(
+        out=cfg.out / "scenes",
+        count=1,
+        objects=object_set_name(cfg.objects),
+        seed=cfg.seed,
+        scene=SceneConfig(drop=drop),
+    )
     run = generate(gen, progress=False)
     paths = scenes.list_dir(gen.out)
     check(bool(paths), f"the demo scene could not be made: {run.get('dropped')}")
@@ -141,8 +156,9 @@ def seeder_spec(spec: str) -> str:
     return "label"
 
 
-def pick_seed(scene, instruction: str, spec: str, gripper: str, seed: int,
-              auto: bool) -> tuple[Any, str | None]:
+def pick_seed(
+    scene, instruction: str, spec: str, gripper: str, seed: int, auto: bool
+) -> tuple[Any, str | None]:
     """The seed and a note when an automatic VLM choice failed and ``label`` stood in."""
     from seededgrasp import seeders
 
@@ -190,15 +206,32 @@ def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict
     from seededgrasp.predict.rank import RankConfig, rank_grasps
 
     standoff = FlowConfig().standoff if standoff is None else standoff
-    palm, rot, joints = canonical_grasp(s.point, scene.normals[s.index], gripper_spec(hand.name),
-                                        standoff)
-    r = rank_grasps(hand, palm[None], rot[None], joints[None], scene.points, scene.normals,
-                    scene_table_plane(scene), s.point, RankConfig())
-    return [{"rank": 0, "sample": 0, "source": "canonical",
-             "position": [float(v) for v in palm],
-             "quaternion": [float(v) for v in matrix_to_quat(rot)],
-             "joints": {n: float(v) for n, v in zip(hand.joint_names, joints, strict=True)},
-             "score": float(r.score[0]), **r.checks(0)}]
+    palm, rot, joints = canonical_grasp(
+        s.point, scene.normals[s.index], gripper_spec(hand.name), standoff
+    )
+    r = rank_grasps(
+        hand,
+        palm[None],
+        rot[None],
+        joints[None],
+        scene.points,
+        scene.normals,
+        scene_table_plane(scene),
+        s.point,
+        RankConfig(),
+    )
+    return [
+        {
+            "rank": 0,
+            "sample": 0,
+            "source": "canonical",
+            "position": [float(v) for v in palm],
+            "quaternion": [float(v) for v in matrix_to_quat(rot)],
+            "joints": {n: float(v) for n, v in zip(hand.joint_names, joints, strict=True)},
+            "score": float(r.score[0]),
+            **r.checks(0),
+        }
+    ]
 
 
 def lift_test(scene, hand, grasps: list[dict[str, Any]], target: int) -> list[dict[str, Any]]:
@@ -210,15 +243,23 @@ def lift_test(scene, hand, grasps: list[dict[str, Any]], target: int) -> list[di
     protocol = make_protocol("lift")
     out = []
     for g in grasps:
-        grasp = Grasp(np.asarray(g["position"]), np.asarray(g["quaternion"]),
-                      np.array([g["joints"][n] for n in hand.joint_names]))
+        grasp = Grasp(
+            np.asarray(g["position"]),
+            np.asarray(g["quaternion"]),
+            np.array([g["joints"][n] for n in hand.joint_names]),
+        )
         t0 = time.perf_counter()
         res = protocol.run(world, grasp, target)
         rise = res.details.get("rise")
-        out.append({"success": bool(res.success), "failure": res.failure,
-                    "rise_m": None if rise is None else round(float(rise), 4),
-                    "penetration_m": round(float(res.details.get("penetration", 0.0)), 4),
-                    "sim_s": round(time.perf_counter() - t0, 3)})
+        out.append(
+            {
+                "success": bool(res.success),
+                "failure": res.failure,
+                "rise_m": None if rise is None else round(float(rise), 4),
+                "penetration_m": round(float(res.details.get("penetration", 0.0)), 4),
+                "sim_s": round(time.perf_counter() - t0, 3),
+            }
+        )
     return out
 
 
@@ -248,8 +289,10 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
     p.step(f"seeding '{instruction}' with {spec}")
     s, seeder_note = pick_seed(scene, instruction, spec, hand.name, cfg.seed, cfg.seeder == "auto")
     if int(s.label) < 0:
-        raise SeededGraspError(f"seed off every object: {s.seeder} chose a table point for "
-                               f"'{instruction}'; name an object of the scene (--prompt)")
+        raise SeededGraspError(
+            f"seed off every object: {s.seeder} chose a table point for "
+            f"'{instruction}'; name an object of the scene (--prompt)"
+        )
     target = int(s.label) if target is None else target
     p.done("seed_s")
 
@@ -264,11 +307,18 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
         source = "canonical"
     else:
         p.step(f"predicting {cfg.k} grasps")
-        pred = model.predict(scene, instruction, hand.name, k=cfg.k, seeder=_FixedSeeder(s),
-                             top=cfg.lift, seed=cfg.seed)
+        pred = model.predict(
+            scene,
+            instruction,
+            hand.name,
+            k=cfg.k,
+            seeder=_FixedSeeder(s),
+            top=cfg.lift,
+            seed=cfg.seed,
+        )
         grasps = [{**g, "source": "model"} for g in pred.grasps]
         source = "model"
-    grasps = grasps[:cfg.lift]
+    grasps = grasps[: cfg.lift]
     p.done("predict_s")
 
     p.step(f"lift test of {len(grasps)} grasp(s) in MuJoCo")
@@ -280,30 +330,42 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
     tgt = scene.objects[target]
     caption = f"'{instruction}' -> seed on {s.object_name or 'the table'} ({s.seeder})"
     bev = write_bev_png(cfg.out / "bev_seed.png", scene, s, grasps, caption=caption)
-    labels = [f"{g['source']} grasp {i}: "
-              + ("lifted" if g["lift"]["success"] else g["lift"]["failure"])
-              for i, g in enumerate(grasps)]
-    title = (f"{instruction} - {hand.name}, {source} grasps"
-             + (" (no trained model)" if source == "canonical" else ""))
-    html = write_scene_html(cfg.out / "scene_3d.html", scene, grasps, hand, s, title=title,
-                            labels=labels)
+    labels = [
+        f"{g['source']} grasp {i}: " + ("lifted" if g["lift"]["success"] else g["lift"]["failure"])
+        for i, g in enumerate(grasps)
+    ]
+    title = f"{instruction} - {hand.name}, {source} grasps" + (
+        " (no trained model)" if source == "canonical" else ""
+    )
+    html = write_scene_html(
+        cfg.out / "scene_3d.html", scene, grasps, hand, s, title=title, labels=labels
+    )
     p.done("write_s")
 
     summary = {
-        "instruction": instruction, "instruction_source": prompt_source,
-        "gripper": hand.name, "scene": str(scene.path) if scene.path else None,
+        "instruction": instruction,
+        "instruction_source": prompt_source,
+        "gripper": hand.name,
+        "scene": str(scene.path) if scene.path else None,
         "object_set": scene.meta.get("object_set"),
         "objects": [{"label": o.label, "id": o.id, "name": o.name} for o in scene.objects],
         "target": {"label": target, "id": tgt.id, "name": tgt.name},
-        "seeder": spec, "seeder_note": seeder_note, "seed": s.to_json(),
+        "seeder": spec,
+        "seeder_note": seeder_note,
+        "seed": s.to_json(),
         "seed_on_target": int(s.label) == target,
-        "model": model_info, "grasp_source": source,
+        "model": model_info,
+        "grasp_source": source,
         "grasp_note": CANONICAL_NOTE if source == "canonical" else "",
         "grasps": grasps,
         "success": bool(grasps[0]["lift"]["success"]),
         "successes": int(sum(g["lift"]["success"] for g in grasps)),
-        "files": {"bev": str(bev), "html": str(html), "summary": str(cfg.out / "summary.json"),
-                  "config": str(cfg.out / "config.json")},
+        "files": {
+            "bev": str(bev),
+            "html": str(html),
+            "summary": str(cfg.out / "summary.json"),
+            "config": str(cfg.out / "config.json"),
+        },
         "timings_s": {**p.timings, "total_s": round(time.perf_counter() - p.t0, 3)},
     }
     write_json(cfg.out / "summary.json", summary)
@@ -313,32 +375,40 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
 def format_summary(summary: dict) -> str:
     """The terminal summary: seed, grasps with their lift results, files."""
     s = summary["seed"]
-    lines = [f"instruction: {summary['instruction']!r} ({summary['instruction_source']})",
-             f"scene: {', '.join(o['name'] for o in summary['objects'])} "
-             f"({summary['object_set']})",
-             f"seed: {s['seeder']} on {s['object_name'] or 'the table'} at "
-             f"({', '.join(f'{v:.3f}' for v in s['point'])}) m"
-             + (f", BEV pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else "")
-             + ("" if summary["seed_on_target"] else
-                f"  [target was {summary['target']['name']}]")]
+    lines = [
+        f"instruction: {summary['instruction']!r} ({summary['instruction_source']})",
+        f"scene: {', '.join(o['name'] for o in summary['objects'])} ({summary['object_set']})",
+        f"seed: {s['seeder']} on {s['object_name'] or 'the table'} at "
+        f"({', '.join(f'{v:.3f}' for v in s['point'])}) m"
+        + (f", BEV pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else "")
+        + ("" if summary["seed_on_target"] else f"  [target was {summary['target']['name']}]"),
+    ]
     if summary["seeder_note"]:
         lines.append(f"note: {summary['seeder_note']}")
     if summary["grasp_source"] == "canonical":
-        lines += [f"MODEL: none available - {summary['model']['message']}",
-                  f"GRASPS: {summary['grasp_note']}"]
+        lines += [
+            f"MODEL: none available - {summary['model']['message']}",
+            f"GRASPS: {summary['grasp_note']}",
+        ]
     else:
         lines.append(f"model: {summary['model']['checkpoint']}")
     lines.append(f"{summary['gripper']} grasps (lift test, target {summary['target']['name']}):")
     for g in summary["grasps"]:
         res = g["lift"]
         verdict = "SUCCESS" if res["success"] else f"failed: {res['failure']}"
-        lines.append(f"  {g['rank']}: {g['source']:9s} score {g['score']:+.3f}  palm "
-                     f"({', '.join(f'{v:.3f}' for v in g['position'])})  -> {verdict}")
-    lines.append(f"success (top grasp): {'yes' if summary['success'] else 'no'}; "
-                 f"{summary['successes']}/{len(summary['grasps'])} lifted")
+        lines.append(
+            f"  {g['rank']}: {g['source']:9s} score {g['score']:+.3f}  palm "
+            f"({', '.join(f'{v:.3f}' for v in g['position'])})  -> {verdict}"
+        )
+    lines.append(
+        f"success (top grasp): {'yes' if summary['success'] else 'no'}; "
+        f"{summary['successes']}/{len(summary['grasps'])} lifted"
+    )
     f = summary["files"]
-    lines.append(f"wrote {f['bev']}, {f['html']}, {f['summary']}, {f['config']} "
-                 f"in {summary['timings_s']['total_s']:.1f} s")
+    lines.append(
+        f"wrote {f['bev']}, {f['html']}, {f['summary']}, {f['config']} "
+        f"in {summary['timings_s']['total_s']:.1f} s"
+    )
     return "\n".join(lines)
 
 

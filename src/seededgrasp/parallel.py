@@ -19,8 +19,11 @@ THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 def threads_per_worker(workers: int, cores: int | None = None) -> int:
     """Math threads for each of ``workers`` processes sharing ``cores`` (>= 1)."""
     if cores is None:
-        cores = (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                 else os.cpu_count() or 1)
+        cores = (
+            len(os.sched_getaffinity(0))
+            if hasattr(os, "sched_getaffinity")
+            else os.cpu_count() or 1
+        )
     return max(1, cores // max(1, workers))
 
 
@@ -35,6 +38,9 @@ def process_pool(workers: int) -> ProcessPoolExecutor:
     """A process pool of ``workers`` spawned (never forked) processes."""
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                               initializer=_init_worker,
-                               initargs=(threads_per_worker(workers),))
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=_init_worker,
+        initargs=(threads_per_worker(workers),),
+    )

@@ -52,15 +52,24 @@ def new_world(settings: SimSettings | None = None, table: bool = True) -> mujoco
     apply_options(spec, settings)
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
-    spec.worldbody.add_light(name="sun", pos=[0, 0, 2.0], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-                             castshadow=False)
+    spec.worldbody.add_light(
+        name="sun",
+        pos=[0, 0, 2.0],
+        dir=[0, 0, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        castshadow=False,
+    )
     if table:
         hx, hy = settings.table_half_size
         spec.worldbody.add_geom(
-            name="table", type=mujoco.mjtGeom.mjGEOM_BOX,
+            name="table",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[hx, hy, settings.table_thickness / 2],
             pos=[0, 0, -settings.table_thickness / 2],
-            rgba=[*settings.table_rgb, 1.0], friction=list(settings.friction), condim=4, group=1,
+            rgba=[*settings.table_rgb, 1.0],
+            friction=list(settings.friction),
+            condim=4,
+            group=1,
         )
     return spec
 
@@ -75,9 +84,15 @@ def body_pose(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> np.ndarr
     return T
 
 
-def settle(model: mujoco.MjModel, data: mujoco.MjData, max_time: float = 4.0,
-           lin_tol: float = 0.01, ang_tol: float = 0.1, check_every: float = 0.05,
-           calm_checks: int = 4) -> bool:
+def settle(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    max_time: float = 4.0,
+    lin_tol: float = 0.01,
+    ang_tol: float = 0.1,
+    check_every: float = 0.05,
+    calm_checks: int = 4,
+) -> bool:
     """Step until every free body stays at rest (speeds below tolerances at ``calm_checks``
     checks in a row) or ``max_time`` passes. Returns True when the world came to rest.
     """
@@ -90,12 +105,15 @@ def settle(model: mujoco.MjModel, data: mujoco.MjData, max_time: float = 4.0,
         if model.nv == 0:
             return True
         qvel = data.qvel.reshape(-1)
-        free = [model.jnt_dofadr[j] for j in range(model.njnt)
-                if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        free = [
+            model.jnt_dofadr[j]
+            for j in range(model.njnt)
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE
+        ]
         if not free:
             return True
-        lin = max(np.linalg.norm(qvel[a:a + 3]) for a in free)
-        ang = max(np.linalg.norm(qvel[a + 3:a + 6]) for a in free)
+        lin = max(np.linalg.norm(qvel[a : a + 3]) for a in free)
+        ang = max(np.linalg.norm(qvel[a + 3 : a + 6]) for a in free)
         calm = calm + 1 if (lin < lin_tol and ang < ang_tol) else 0
         if calm >= calm_checks:
             return True

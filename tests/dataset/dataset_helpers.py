@@ -47,8 +47,15 @@ def standin_scene(task, ctx) -> None:
     labels = rng.integers(-1, n, CLOUD).astype(np.int16)
     normals = np.tile(np.float32([0, 0, 1]), (CLOUD, 1))
     with atomic_path(ctx.output_path) as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, object_ids=ids, poses=poses, points=points, labels=labels,
-                 normals=normals, curvature=np.zeros(CLOUD, np.float32))
+        np.savez(
+            fh,
+            object_ids=ids,
+            poses=poses,
+            points=points,
+            labels=labels,
+            normals=normals,
+            curvature=np.zeros(CLOUD, np.float32),
+        )
 
 
 def load_standin_scene(path):
@@ -72,8 +79,12 @@ def standin_midair(task, ctx) -> dict[str, np.ndarray]:
     pose = np.concatenate([rng.normal(0, 0.1, (n, 3)), rng.normal(size=(n, 4))], axis=1)
     pose[:, 3:] /= np.linalg.norm(pose[:, 3:], axis=1, keepdims=True)
     axis = rng.random((n, 6)) < 0.9
-    return {"pose": pose, "joints": rng.uniform(0, 1, (n, j)), "axis_pass": axis,
-            "passed": axis.all(axis=1)}
+    return {
+        "pose": pose,
+        "joints": rng.uniform(0, 1, (n, j)),
+        "axis_pass": axis,
+        "passed": axis.all(axis=1),
+    }
 
 
 def standin_inscene(task, ctx) -> dict[str, np.ndarray]:
@@ -81,9 +92,19 @@ def standin_inscene(task, ctx) -> dict[str, np.ndarray]:
     p = task.params
     scene = load_standin_scene(ctx.scene_file())
     rng = ctx.rng
-    cols: dict[str, list] = {k: [] for k in ("object_index", "palm_pos", "quat", "joints",
-                                             "approach_angle", "min_link_height",
-                                             "max_penetration", "seeds")}
+    cols: dict[str, list] = {
+        k: []
+        for k in (
+            "object_index",
+            "palm_pos",
+            "quat",
+            "joints",
+            "approach_angle",
+            "min_link_height",
+            "max_penetration",
+            "seeds",
+        )
+    }
     for k, oid in enumerate(scene["object_ids"]):
         m = ctx.midair(p["gripper"], str(oid))
         keep = m["passed"] & (rng.random(len(m["passed"])) < 0.5)
@@ -107,8 +128,11 @@ def standin_inscene(task, ctx) -> dict[str, np.ndarray]:
     return out
 
 
-STANDINS = TaskFunctions(scene=f"{HERE}:standin_scene", midair=f"{HERE}:standin_midair",
-                         inscene=f"{HERE}:standin_inscene")
+STANDINS = TaskFunctions(
+    scene=f"{HERE}:standin_scene",
+    midair=f"{HERE}:standin_midair",
+    inscene=f"{HERE}:standin_inscene",
+)
 
 
 def standin_recipe(**kw) -> Recipe:
@@ -117,8 +141,7 @@ def standin_recipe(**kw) -> Recipe:
 
     base = dataclasses.replace(tiny(), tasks=STANDINS, train_scenes=3, eval_scenes=2)
     syn = kw.pop("per_object", 12)
-    base = dataclasses.replace(base, synthesis=dataclasses.replace(base.synthesis,
-                                                                   per_object=syn))
+    base = dataclasses.replace(base, synthesis=dataclasses.replace(base.synthesis, per_object=syn))
     return dataclasses.replace(base, **kw)
 
 

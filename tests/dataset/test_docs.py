@@ -18,6 +18,8 @@ def _table(section: str) -> dict[str, str]:
 
 def test_documented_arrays_match_the_schema():
     assert f"format_version {schema.FORMAT_VERSION}" in DOC.read_text()
-    for section, fields in (("### Mid-air shard", schema.MIDAIR_FIELDS),
-                            ("### In-scene shard", schema.INSCENE_FIELDS)):
+    for section, fields in (
+        ("### Mid-air shard", schema.MIDAIR_FIELDS),
+        ("### In-scene shard", schema.INSCENE_FIELDS),
+    ):
         assert _table(section) == {k: f.dtype for k, f in fields.items()}

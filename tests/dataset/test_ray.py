@@ -18,8 +18,13 @@ from seededgrasp.dataset.runner import build
 def local_ray():
     """One local Ray instance for the module (its start-up is the slow part)."""
     env = {"PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), *sys.path])}
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-             object_store_memory=80 * 1024**2, runtime_env={"env_vars": env})
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        object_store_memory=80 * 1024**2,
+        runtime_env={"env_vars": env},
+    )
     yield
     ray.shutdown()
 

@@ -88,14 +88,18 @@ def test_corrupt_shard_is_not_read_silently(built_copy):
     f = next(p for p in (shard / "joints").rglob("*") if p.is_file() and p.name != "zarr.json")
     f.unlink()
     reader = open_dataset(built_copy, scene_loader=scene_loader).split("train")
-    i = next(i for i in range(len(reader)) if reader._shards[
-        int(np.searchsorted(reader._starts, i, side="right") - 1)].path == shard)
+    i = next(
+        i
+        for i in range(len(reader))
+        if reader._shards[int(np.searchsorted(reader._starts, i, side="right") - 1)].path == shard
+    )
     with pytest.raises(ShardError) as err:
         reader.sample(i)
     assert err.value.path == shard
     # a shard whose index array is damaged fails at open, or is skipped with a warning
-    g = next(p for p in (shard / "object_index").rglob("*") if p.is_file()
-             and p.name != "zarr.json")
+    g = next(
+        p for p in (shard / "object_index").rglob("*") if p.is_file() and p.name != "zarr.json"
+    )
     g.write_bytes(g.read_bytes()[:-4])
     with pytest.raises(ShardError):
         open_dataset(built_copy, scene_loader=scene_loader).split("train")

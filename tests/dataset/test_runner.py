@@ -81,8 +81,9 @@ def test_rerun_remakes_a_shard_without_metadata(built_copy):
     s = dataset_stats(built_copy)
     assert [c["path"] for c in s["corrupt"]] == [str(shard)]
     report = build(standin_recipe(), built_copy, backend="inline", progress=False)
-    assert report.complete and report.redone_corrupt == [schema.midair_path("franka_panda",
-                                                                            "p01_red_box")]
+    assert report.complete and report.redone_corrupt == [
+        schema.midair_path("franka_panda", "p01_red_box")
+    ]
     assert report.done == 1
     verify_shard(shard)
 
@@ -108,16 +109,24 @@ def _write(root, kind, rel, key, rows, passed=0, j=2, split="train"):
     if kind == "midair":
         axis = np.zeros((rows, 6), bool)
         axis[:passed] = True
-        arrays = {"pose": rng.random((rows, 7)), "joints": rng.random((rows, j)),
-                  "axis_pass": axis, "passed": axis.all(1)}
+        arrays = {
+            "pose": rng.random((rows, 7)),
+            "joints": rng.random((rows, j)),
+            "axis_pass": axis,
+            "passed": axis.all(1),
+        }
         params = {"gripper": key.split("/")[0]}
     else:
-        arrays = {"object_index": np.zeros(rows, np.int16), "palm_pos": rng.random((rows, 3)),
-                  "quat": rng.random((rows, 4)), "joints": rng.random((rows, j)),
-                  "approach_angle": np.ones(rows, np.float32),
-                  "min_link_height": np.ones(rows, np.float32),
-                  "max_penetration": np.zeros(rows, np.float32),
-                  "seeds": np.zeros((rows, 8), np.int32)}
+        arrays = {
+            "object_index": np.zeros(rows, np.int16),
+            "palm_pos": rng.random((rows, 3)),
+            "quat": rng.random((rows, 4)),
+            "joints": rng.random((rows, j)),
+            "approach_angle": np.ones(rows, np.float32),
+            "min_link_height": np.ones(rows, np.float32),
+            "max_penetration": np.zeros(rows, np.float32),
+            "seeds": np.zeros((rows, 8), np.int32),
+        }
         params = {"gripper": key.split("/")[0], "split": split}
     write_shard(root, rel, kind, key, arrays, {"params": params})
 
@@ -129,11 +138,18 @@ def test_stats_counts_a_hand_made_store(tmp_path):
     _write(tmp_path, "midair", m("allegro", "a"), "allegro/a", 9, passed=0, j=16)
     _write(tmp_path, "inscene", i("franka_panda", "train", "s0"), "franka_panda/train/s0", 6)
     _write(tmp_path, "inscene", i("franka_panda", "train", "s1"), "franka_panda/train/s1", 0)
-    _write(tmp_path, "inscene", i("franka_panda", "eval", "s0"), "franka_panda/eval/s0", 2,
-           split="eval")
+    _write(
+        tmp_path,
+        "inscene",
+        i("franka_panda", "eval", "s0"),
+        "franka_panda/eval/s0",
+        2,
+        split="eval",
+    )
     _write(tmp_path, "inscene", i("allegro", "train", "s0"), "allegro/train/s0", 11, j=16)
-    _write(tmp_path, "inscene", i("allegro", "eval", "s9"), "allegro/eval/s9", 4, j=16,
-           split="eval")
+    _write(
+        tmp_path, "inscene", i("allegro", "eval", "s9"), "allegro/eval/s9", 4, j=16, split="eval"
+    )
     (tmp_path / "scenes" / "train").mkdir(parents=True)
     for k in range(3):
         (tmp_path / "scenes" / "train" / f"scene_{k:05d}.npz").write_bytes(b"x")
@@ -142,12 +158,15 @@ def test_stats_counts_a_hand_made_store(tmp_path):
         tyro.extras.subcommand_cli_from_dict(COMMANDS, args=["stats", str(tmp_path), "--json"])
     s = json.loads(out.getvalue())
     assert s["grippers"] == {
-        "franka_panda": {"synthesized": 12, "filtered": 7, "in_scene_train": 6,
-                         "in_scene_eval": 2},
+        "franka_panda": {"synthesized": 12, "filtered": 7, "in_scene_train": 6, "in_scene_eval": 2},
         "allegro": {"synthesized": 9, "filtered": 0, "in_scene_train": 11, "in_scene_eval": 4},
     }
-    assert s["totals"] == {"synthesized": 21, "filtered": 7, "in_scene_train": 17,
-                           "in_scene_eval": 6}
+    assert s["totals"] == {
+        "synthesized": 21,
+        "filtered": 7,
+        "in_scene_train": 17,
+        "in_scene_eval": 6,
+    }
     assert s["scenes"] == {"train": 3, "eval": 0}
     assert s["corrupt"] == [] and s["failed"] == []
 
@@ -156,18 +175,26 @@ def test_stats_of_built_dataset_matches_its_arrays(built):
     s = dataset_stats(built)
     recipe = standin_recipe()
     desc = json.loads((built / schema.DATASET_FILE).read_text())
-    n_objects = len(desc["splits"]["train"]["object_ids"]) + len(desc["splits"]["eval"]["object_ids"])
+    n_objects = len(desc["splits"]["train"]["object_ids"]) + len(
+        desc["splits"]["eval"]["object_ids"]
+    )
     arrays = all_arrays(built)
     for g in recipe.grippers:
         row = s["grippers"][g]
         assert row["synthesized"] == n_objects * recipe.synthesis.per_object
         assert s["candidates_per_object"][g] == recipe.synthesis_for(g).per_object
-        passed = sum(int(v.sum()) for k, v in arrays.items()
-                     if k.startswith(f"midair/{g}/") and k.endswith("/passed"))
+        passed = sum(
+            int(v.sum())
+            for k, v in arrays.items()
+            if k.startswith(f"midair/{g}/") and k.endswith("/passed")
+        )
         assert row["filtered"] == passed
         for split in ("train", "eval"):
-            rows = sum(len(v) for k, v in arrays.items()
-                       if k.startswith(f"inscene/{g}/{split}/") and k.endswith("/joints"))
+            rows = sum(
+                len(v)
+                for k, v in arrays.items()
+                if k.startswith(f"inscene/{g}/{split}/") and k.endswith("/joints")
+            )
             assert row[f"in_scene_{split}"] == rows
     assert s["scenes"] == {"train": recipe.train_scenes, "eval": recipe.eval_scenes}
     assert s["unfinished"] == [] and s["corrupt"] == []
@@ -180,13 +207,19 @@ def test_rebuilding_with_another_recipe_is_refused(built_copy):
 
 
 def test_missing_task_function_fails_early_with_a_clear_message(tmp_path):
-    recipe = dataclasses.replace(standin_recipe(), tasks=TaskFunctions(
-        scene="dataset_helpers:standin_scene", midair="no_such_module:f",
-        inscene="dataset_helpers:standin_inscene"))
+    recipe = dataclasses.replace(
+        standin_recipe(),
+        tasks=TaskFunctions(
+            scene="dataset_helpers:standin_scene",
+            midair="no_such_module:f",
+            inscene="dataset_helpers:standin_inscene",
+        ),
+    )
     with pytest.raises(SeededGraspError, match="task function no_such_module:f is not available"):
         build(recipe, tmp_path / "x", backend="inline", progress=False)
-    recipe = dataclasses.replace(recipe, tasks=dataclasses.replace(
-        recipe.tasks, midair="dataset_helpers:nothing_here"))
+    recipe = dataclasses.replace(
+        recipe, tasks=dataclasses.replace(recipe.tasks, midair="dataset_helpers:nothing_here")
+    )
     with pytest.raises(SeededGraspError, match="has no function 'nothing_here'"):
         build(recipe, tmp_path / "x", backend="inline", progress=False)
 

@@ -65,8 +65,12 @@ def test_named_recipes_state_their_scale():
     for r in (tiny, default, paper):
         assert r.grippers == ("franka_panda", "robotiq_3finger", "allegro")
         assert r.transfer == TransferConfig()
-        assert (r.transfer.approach_min_angle, r.transfer.table_clearance,
-                r.transfer.max_penetration, r.transfer.seeds_per_grasp) == (0.5, 0.005, 0.010, 8)
+        assert (
+            r.transfer.approach_min_angle,
+            r.transfer.table_clearance,
+            r.transfer.max_penetration,
+            r.transfer.seeds_per_grasp,
+        ) == (0.5, 0.005, 0.010, 8)
 
 
 def test_overrides_and_round_trip():
@@ -79,19 +83,22 @@ def test_overrides_and_round_trip():
         get_recipe("tiny", colour="red")
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda: Recipe(grippers=()), "at least one gripper"),
-    (lambda: Recipe(grippers=("allegro", "allegro")), "twice"),
-    (lambda: Recipe(min_objects=0), "1 <= min <= max <= 10"),
-    (lambda: Recipe(max_objects=11), "1 <= min <= max <= 10"),
-    (lambda: Recipe(train_scenes=0, eval_scenes=0), "at least one scene"),
-    (lambda: Recipe(train_scenes=-1), ">= 0"),
-    (lambda: SynthesisConfig(per_object=0), "per_object"),
-    (lambda: SynthesisConfig(axis_tolerance=0), "axis_tolerance"),
-    (lambda: TransferConfig(approach_min_angle=2.0), "approach_min_angle"),
-    (lambda: TransferConfig(max_penetration=-1), "max_penetration"),
-    (lambda: dataclasses.replace(Recipe().tasks, midair="nocolon"), "package.module:function"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: Recipe(grippers=()), "at least one gripper"),
+        (lambda: Recipe(grippers=("allegro", "allegro")), "twice"),
+        (lambda: Recipe(min_objects=0), "1 <= min <= max <= 10"),
+        (lambda: Recipe(max_objects=11), "1 <= min <= max <= 10"),
+        (lambda: Recipe(train_scenes=0, eval_scenes=0), "at least one scene"),
+        (lambda: Recipe(train_scenes=-1), ">= 0"),
+        (lambda: SynthesisConfig(per_object=0), "per_object"),
+        (lambda: SynthesisConfig(axis_tolerance=0), "axis_tolerance"),
+        (lambda: TransferConfig(approach_min_angle=2.0), "approach_min_angle"),
+        (lambda: TransferConfig(max_penetration=-1), "max_penetration"),
+        (lambda: dataclasses.replace(Recipe().tasks, midair="nocolon"), "package.module:function"),
+    ],
+)
 def test_bad_settings_are_refused(make, message):
     with pytest.raises(SeededGraspError, match=message.replace("(", r"\(")):
         make()
@@ -104,5 +111,6 @@ def test_task_rng_depends_on_seed_kind_and_key():
     a = TaskContext(None, 0, t).rng.random(4)
     assert np.array_equal(a, TaskContext(None, 0, t).rng.random(4))
     assert not np.array_equal(a, TaskContext(None, 1, t).rng.random(4))
-    assert not np.array_equal(a, TaskContext(None, 0, Task("midair", "allegro/b", "x")).rng
-                              .random(4))
+    assert not np.array_equal(
+        a, TaskContext(None, 0, Task("midair", "allegro/b", "x")).rng.random(4)
+    )

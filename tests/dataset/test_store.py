@@ -28,8 +28,12 @@ from seededgrasp.errors import SeededGraspError
 def midair_arrays(n: int = 50, j: int = 16, seed: int = 0) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     axis = rng.random((n, 6)) < 0.8
-    return {"pose": rng.normal(size=(n, 7)), "joints": rng.normal(size=(n, j)),
-            "axis_pass": axis, "passed": axis.all(1)}
+    return {
+        "pose": rng.normal(size=(n, 7)),
+        "joints": rng.normal(size=(n, j)),
+        "axis_pass": axis,
+        "passed": axis.all(1),
+    }
 
 
 REL = schema.midair_path("allegro", "obj")
@@ -38,8 +42,9 @@ REL = schema.midair_path("allegro", "obj")
 def test_round_trip_keeps_every_value_and_dtype(tmp_path):
     a = midair_arrays()
     a["index"] = np.arange(50, dtype=np.int32)  # extra arrays are kept too
-    info = write_shard(tmp_path, REL, "midair", "allegro/obj", a, {"params": {"x": 1}},
-                       chunk_rows=16)
+    info = write_shard(
+        tmp_path, REL, "midair", "allegro/obj", a, {"params": {"x": 1}}, chunk_rows=16
+    )
     assert info.rows == 50 and info.path == tmp_path / REL
     back = read_shard(info.path)
     assert sorted(back) == sorted(a)
@@ -47,8 +52,12 @@ def test_round_trip_keeps_every_value_and_dtype(tmp_path):
         assert back[k].dtype == np.asarray(a[k]).dtype
         np.testing.assert_array_equal(back[k], a[k])
     meta = shard_info(info.path)
-    assert (meta.kind, meta.key, meta.rows, meta.meta) == ("midair", "allegro/obj", 50,
-                                                           {"params": {"x": 1}})
+    assert (meta.kind, meta.key, meta.rows, meta.meta) == (
+        "midair",
+        "allegro/obj",
+        50,
+        {"params": {"x": 1}},
+    )
     # a Zarr v3 sharded array: one shard file holding 4 chunks of 16 rows
     doc = json.loads((info.path / "pose" / "zarr.json").read_text())
     assert doc["zarr_format"] == 3 and doc["codecs"][0]["name"] == "sharding_indexed"
@@ -71,12 +80,15 @@ def test_rewrite_replaces_the_old_shard(tmp_path):
     assert [p.name for p in (tmp_path / REL).parent.iterdir()] == ["obj.zarr"]
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda a: a.pop("passed"), "lacks arrays"),
-    (lambda a: a.update(pose=a["pose"][:, :6]), "expected (N, 7)"),
-    (lambda a: a.update(joints=a["joints"][:10]), "rows"),
-    (lambda a: a.update(pose=a["pose"][0]), "expected (N, 7)"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda a: a.pop("passed"), "lacks arrays"),
+        (lambda a: a.update(pose=a["pose"][:, :6]), "expected (N, 7)"),
+        (lambda a: a.update(joints=a["joints"][:10]), "rows"),
+        (lambda a: a.update(pose=a["pose"][0]), "expected (N, 7)"),
+    ],
+)
 def test_schema_violations_are_refused(tmp_path, change, message):
     a = midair_arrays()
     change(a)

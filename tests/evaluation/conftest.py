@@ -32,9 +32,19 @@ def _mat(quat) -> np.ndarray:
 def scene_grasps(scene: Scene) -> dict[str, np.ndarray]:
     """Two top-down grasps per object (yaw 0 and 90 deg), palm 3 cm above its top point."""
     g = load(GRIPPER)
-    cols: dict[str, list] = {k: [] for k in ("object_index", "palm_pos", "quat", "joints",
-                                             "approach_angle", "min_link_height",
-                                             "max_penetration", "seeds")}
+    cols: dict[str, list] = {
+        k: []
+        for k in (
+            "object_index",
+            "palm_pos",
+            "quat",
+            "joints",
+            "approach_angle",
+            "min_link_height",
+            "max_penetration",
+            "seeds",
+        )
+    }
     for obj in scene.objects:
         on = np.flatnonzero(scene.labels == obj.label)
         if len(on) < 8:
@@ -66,8 +76,9 @@ def _midair(scene: Scene, gt: dict[str, np.ndarray]) -> dict[str, dict[str, np.n
 
     g = load(GRIPPER)
     out: dict[str, dict[str, list]] = {}
-    for k, palm, q, j in zip(gt["object_index"], gt["palm_pos"], gt["quat"], gt["joints"],
-                             strict=True):
+    for k, palm, q, j in zip(
+        gt["object_index"], gt["palm_pos"], gt["quat"], gt["joints"], strict=True
+    ):
         R = _mat(q)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, palm - R @ g.palm_point
@@ -75,17 +86,30 @@ def _midair(scene: Scene, gt: dict[str, np.ndarray]) -> dict[str, dict[str, np.n
         d = out.setdefault(scene.objects[k].id, {"pose": [], "joints": []})
         d["pose"].append(np.r_[local[:3, 3], matrix_to_quat(local[:3, :3])])
         d["joints"].append(j)
-    return {oid: {"pose": np.asarray(v["pose"]), "joints": np.asarray(v["joints"]),
-                  "axis_pass": np.ones((len(v["pose"]), 6), bool),
-                  "passed": np.ones(len(v["pose"]), bool)} for oid, v in out.items()}
+    return {
+        oid: {
+            "pose": np.asarray(v["pose"]),
+            "joints": np.asarray(v["joints"]),
+            "axis_pass": np.ones((len(v["pose"]), 6), bool),
+            "passed": np.ones(len(v["pose"]), bool),
+        }
+        for oid, v in out.items()
+    }
 
 
 @pytest.fixture(scope="session")
 def mini_data(tmp_path_factory) -> Path:
     made = tmp_path_factory.mktemp("mini_scenes")
-    generate(GenerateConfig(out=made, count=3, objects="procedural", seed=11,
-                            scene=SceneConfig(drop=DropConfig(min_objects=2, max_objects=3))),
-             progress=False)
+    generate(
+        GenerateConfig(
+            out=made,
+            count=3,
+            objects="procedural",
+            seed=11,
+            scene=SceneConfig(drop=DropConfig(min_objects=2, max_objects=3)),
+        ),
+        progress=False,
+    )
     root = tmp_path_factory.mktemp("mini") / "data"
     placement = {"eval": ["scene_00000", "scene_00001"], "train": ["scene_00002"]}
     seen: list[str] = []
@@ -96,17 +120,32 @@ def mini_data(tmp_path_factory) -> Path:
             shutil.copy(made / f"{name}.npz", dst)
             scene = load_scene(dst)
             gt = scene_grasps(scene)
-            write_shard(root, schema.inscene_path(GRIPPER, split, f"scene_{i:05d}"), "inscene",
-                        f"{GRIPPER}/{split}/scene_{i:05d}", gt)
+            write_shard(
+                root,
+                schema.inscene_path(GRIPPER, split, f"scene_{i:05d}"),
+                "inscene",
+                f"{GRIPPER}/{split}/scene_{i:05d}",
+                gt,
+            )
             if split == "train":
                 seen = sorted({o.id for o in scene.objects})
                 for oid, arrays in _midair(scene, gt).items():
-                    write_shard(root, schema.midair_path(GRIPPER, oid), "midair",
-                                f"{GRIPPER}/{oid}", arrays)
-    (root / schema.DATASET_FILE).write_text(json.dumps({
-        "format_version": schema.FORMAT_VERSION, "recipe": "test", "grippers": [GRIPPER],
-        "splits": {"train": {"object_set": "procedural", "object_ids": seen, "scenes": 1},
-                   "eval": {"object_set": "procedural", "object_ids": [], "scenes": 2}}}))
+                    write_shard(
+                        root, schema.midair_path(GRIPPER, oid), "midair", f"{GRIPPER}/{oid}", arrays
+                    )
+    (root / schema.DATASET_FILE).write_text(
+        json.dumps(
+            {
+                "format_version": schema.FORMAT_VERSION,
+                "recipe": "test",
+                "grippers": [GRIPPER],
+                "splits": {
+                    "train": {"object_set": "procedural", "object_ids": seen, "scenes": 1},
+                    "eval": {"object_set": "procedural", "object_ids": [], "scenes": 2},
+                },
+            }
+        )
+    )
     return root
 
 

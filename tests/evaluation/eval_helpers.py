@@ -32,8 +32,9 @@ class BoxScene:
         self.objects = [_Obj(i, k, i) for k, i in enumerate(self.ids)]
 
     def build_world(self, objects=None):
-        return build_world(load_set("procedural"), self.ids, self.pos, self.quat,
-                           SimSettings(), 0.002)
+        return build_world(
+            load_set("procedural"), self.ids, self.pos, self.quat, SimSettings(), 0.002
+        )
 
 
 def top_down(gripper, xy, palm_height, joints=None) -> Grasp:

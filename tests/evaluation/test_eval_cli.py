@@ -12,10 +12,26 @@ from seededgrasp.evaluation.cli import main_eval, main_language
 
 def test_eval_flags_and_json_output(mini_data, tmp_path, capsys):
     out = tmp_path / "out"
-    tyro.cli(_unprefixed(main_eval), args=[
-        "--data", str(mini_data), "--out", str(out), "--policy", "ground-truth",
-        "--gripper", "franka_panda", "--trials-per-scene", "1", "--json",
-        "--lift.max-penetration", "0.02", "--max-scenes", "1"])
+    tyro.cli(
+        _unprefixed(main_eval),
+        args=[
+            "--data",
+            str(mini_data),
+            "--out",
+            str(out),
+            "--policy",
+            "ground-truth",
+            "--gripper",
+            "franka_panda",
+            "--trials-per-scene",
+            "1",
+            "--json",
+            "--lift.max-penetration",
+            "0.02",
+            "--max-scenes",
+            "1",
+        ],
+    )
     report = json.loads(capsys.readouterr().out)
     assert report["per_gripper"]["franka_panda"]["trials"] == 1
     assert set(report["per_gripper"]["franka_panda"]) >= {"trials", "successes", "rate", "ci95"}
@@ -27,13 +43,42 @@ def test_eval_flags_and_json_output(mini_data, tmp_path, capsys):
 
 def test_language_flags(tmp_path, capsys):
     prompts = tmp_path / "p.json"
-    prompts.write_text(json.dumps({"prompts": [
-        {"target": "p02_blue_can", "kind": "easy", "text": "the blue can"},
-        {"target": "p07_purple_cube", "kind": "difficult", "text": "a block with six faces"}]}))
-    tyro.cli(_unprefixed(main_language), args=[
-        "--prompts", str(prompts), "--objects", "procedural", "--out", str(tmp_path / "o"),
-        "--seeder", "oracle", "--gripper", "franka_panda", "--distractors", "0", "1",
-        "--scenes-per-prompt", "1", "--json"], prog="seededgrasp eval-language")
+    prompts.write_text(
+        json.dumps(
+            {
+                "prompts": [
+                    {"target": "p02_blue_can", "kind": "easy", "text": "the blue can"},
+                    {
+                        "target": "p07_purple_cube",
+                        "kind": "difficult",
+                        "text": "a block with six faces",
+                    },
+                ]
+            }
+        )
+    )
+    tyro.cli(
+        _unprefixed(main_language),
+        args=[
+            "--prompts",
+            str(prompts),
+            "--objects",
+            "procedural",
+            "--out",
+            str(tmp_path / "o"),
+            "--seeder",
+            "oracle",
+            "--gripper",
+            "franka_panda",
+            "--distractors",
+            "0",
+            "1",
+            "--scenes-per-prompt",
+            "1",
+            "--json",
+        ],
+        prog="seededgrasp eval-language",
+    )
     report = json.loads(capsys.readouterr().out)
     assert set(report) == {"easy", "difficult", "overall"}
     assert report["overall"]["pairs"] == 2 and report["overall"]["recognition"] == 1.0

@@ -22,9 +22,14 @@ def cfg(data, out, **kw) -> EvalConfig:
 
 
 def records(out) -> list[dict]:
-    return sorted((r for p in sorted((out / "records").rglob("*.json"))
-                   for r in json.loads(p.read_text()).get("trials", [])),
-                  key=lambda r: (r["scene"], r["trial"]))
+    return sorted(
+        (
+            r
+            for p in sorted((out / "records").rglob("*.json"))
+            for r in json.loads(p.read_text()).get("trials", [])
+        ),
+        key=lambda r: (r["scene"], r["trial"]),
+    )
 
 
 def outcome(recs):
@@ -80,8 +85,7 @@ def test_a_rerun_skips_finished_jobs_and_redoes_a_missing_one(mini_data, gt_run,
 def test_other_settings_in_the_same_folder_are_refused(mini_data, gt_run):
     out, _ = gt_run
     with pytest.raises(SeededGraspError, match="trials_per_scene"):
-        runner.evaluate(EvalConfig(data=mini_data, out=out, trials_per_scene=N + 1),
-                        progress=False)
+        runner.evaluate(EvalConfig(data=mini_data, out=out, trials_per_scene=N + 1), progress=False)
 
 
 def test_an_unreadable_scene_is_reported_and_skipped(mini_copy, tmp_path):
@@ -100,8 +104,7 @@ def test_two_workers_give_the_same_trials_as_one(mini_data, gt_run, tmp_path):
 
 
 def test_canonical_policy_uses_oracle_seeds_on_the_target(mini_data, tmp_path):
-    summary = runner.evaluate(cfg(mini_data, tmp_path / "can", policy="canonical"),
-                              progress=False)
+    summary = runner.evaluate(cfg(mini_data, tmp_path / "can", policy="canonical"), progress=False)
     recs = records(tmp_path / "can")
     assert len(recs) == 2 * N and summary["seed_on_target"] == 1.0
     for r in recs:
@@ -112,16 +115,20 @@ def test_canonical_policy_uses_oracle_seeds_on_the_target(mini_data, tmp_path):
 
 
 def test_retrieval_only_answers_for_seen_objects(mini_data, tmp_path):
-    unseen = runner.evaluate(cfg(mini_data, tmp_path / "r_eval", policy="retrieval"),
-                             progress=False)
-    seen_ids = set(json.loads((mini_data / "dataset.json").read_text())["splits"]["train"]
-                   ["object_ids"])
+    unseen = runner.evaluate(
+        cfg(mini_data, tmp_path / "r_eval", policy="retrieval"), progress=False
+    )
+    seen_ids = set(
+        json.loads((mini_data / "dataset.json").read_text())["splits"]["train"]["object_ids"]
+    )
     for r in records(tmp_path / "r_eval"):
         assert (r["skipped"] is None) == (r["object"] in seen_ids)
-    assert unseen["skipped"] == sum(r["object"] not in seen_ids
-                                    for r in records(tmp_path / "r_eval"))
-    runner.evaluate(cfg(mini_data, tmp_path / "r_train", policy="retrieval", split="train"),
-                    progress=False)
+    assert unseen["skipped"] == sum(
+        r["object"] not in seen_ids for r in records(tmp_path / "r_eval")
+    )
+    runner.evaluate(
+        cfg(mini_data, tmp_path / "r_train", policy="retrieval", split="train"), progress=False
+    )
     recs = records(tmp_path / "r_train")
     assert recs and all(r["skipped"] is None for r in recs)
     gt = runner.evaluate(cfg(mini_data, tmp_path / "gt_train", split="train"), progress=False)
@@ -150,8 +157,7 @@ def test_config_errors_name_the_flag(mini_data, tmp_path):
     with pytest.raises(SeededGraspError, match="--policy"):
         EvalConfig(data=mini_data, out=tmp_path, policy="oracle")
     with pytest.raises(SeededGraspError, match="allegro"):
-        runner.evaluate(EvalConfig(data=mini_data, out=tmp_path, gripper="allegro"),
-                        progress=False)
+        runner.evaluate(EvalConfig(data=mini_data, out=tmp_path, gripper="allegro"), progress=False)
     with pytest.raises(SeededGraspError, match="not a dataset folder"):
         runner.evaluate(EvalConfig(data=tmp_path, out=tmp_path / "o"), progress=False)
 
@@ -182,20 +188,34 @@ def test_other_seeders_come_from_the_seeders_package(mini_data, tmp_path, monkey
     from seededgrasp.evaluation import seeding
 
     fake = _FirstObjectSeeder()
-    monkeypatch.setitem(__import__("sys").modules, "seededgrasp.seeders",
-                        types.SimpleNamespace(get=lambda spec: fake))
+    monkeypatch.setitem(
+        __import__("sys").modules,
+        "seededgrasp.seeders",
+        types.SimpleNamespace(get=lambda spec: fake),
+    )
     monkeypatch.setattr(seeding, "_seeders", {})
-    summary = runner.evaluate(cfg(mini_data, tmp_path / "lab", policy="canonical",
-                                  seeder="label"), progress=False)
+    summary = runner.evaluate(
+        cfg(mini_data, tmp_path / "lab", policy="canonical", seeder="label"), progress=False
+    )
     recs = records(tmp_path / "lab")
-    assert all(r["seeder"] == "label" and r["seed"]["seeder"] == "fake:first-object"
-               for r in recs)
+    assert all(r["seeder"] == "label" and r["seed"]["seeder"] == "fake:first-object" for r in recs)
     assert [r["seed_on_target"] for r in recs] == [r["target"] == 0 for r in recs]
     assert summary["seed_on_target"] == pytest.approx(np.mean([r["target"] == 0 for r in recs]))
     assert len(fake.instructions) == len(recs)  # instruction = the target's name
-    assert set(fake.instructions) <= {"red box", "blue can", "green ball", "yellow capsule",
-                                      "white mug", "orange bowl", "purple cube", "wooden plank",
-                                      "hammer", "dumbbell", "bottle", "black tube"}
+    assert set(fake.instructions) <= {
+        "red box",
+        "blue can",
+        "green ball",
+        "yellow capsule",
+        "white mug",
+        "orange bowl",
+        "purple cube",
+        "wooden plank",
+        "hammer",
+        "dumbbell",
+        "bottle",
+        "black tube",
+    }
 
 
 def test_a_missing_seeders_package_fails_before_any_trial(mini_data, tmp_path, monkeypatch):
@@ -204,8 +224,9 @@ def test_a_missing_seeders_package_fails_before_any_trial(mini_data, tmp_path, m
     monkeypatch.setitem(__import__("sys").modules, "seededgrasp.seeders", None)
     monkeypatch.setattr(seeding, "_seeders", {})
     with pytest.raises(SeededGraspError, match="seededgrasp.seeders"):
-        runner.evaluate(cfg(mini_data, tmp_path / "x", policy="canonical", seeder="label"),
-                        progress=False)
+        runner.evaluate(
+            cfg(mini_data, tmp_path / "x", policy="canonical", seeder="label"), progress=False
+        )
     assert not (tmp_path / "x" / "records").exists()
 
 
@@ -216,13 +237,26 @@ def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
     from seededgrasp.train.config import TrainConfig
     from seededgrasp.train.loop import build
 
-    model = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
-                        hidden=16, depth=1, heads=2, time_freq_dim=16)
+    model = ModelConfig(
+        scene_points=256,
+        gripper_points=128,
+        edge_channels=(8, 8),
+        point_dim=16,
+        hidden=16,
+        depth=1,
+        heads=2,
+        time_freq_dim=16,
+    )
     tc = TrainConfig(preset="tiny", model=model, batch_size=4, steps=1)
     net, specs, norm = build(tc)
     ckpt = save_checkpoint(tmp_path / "ckpt.pt", net, None, tc, norm, specs, step=0)
-    runs = [runner.evaluate(cfg(mini_data, tmp_path / f"m{i}", policy="model", checkpoint=ckpt,
-                                max_scenes=1), progress=False) for i in range(2)]
+    runs = [
+        runner.evaluate(
+            cfg(mini_data, tmp_path / f"m{i}", policy="model", checkpoint=ckpt, max_scenes=1),
+            progress=False,
+        )
+        for i in range(2)
+    ]
     recs = records(tmp_path / "m0")
     assert len(recs) == N and runs[0]["failures"] == runs[1]["failures"]
     assert [r["grasp"] for r in recs] == [r["grasp"] for r in records(tmp_path / "m1")]
@@ -240,6 +274,7 @@ def test_an_unreadable_checkpoint_fails_before_the_output_folder_exists(mini_dat
     bad.write_bytes(b"not a checkpoint")
     out = tmp_path / "e"
     with pytest.raises(SeededGraspError, match="not a readable checkpoint"):
-        runner.evaluate(EvalConfig(data=mini_data, out=out, policy="model", checkpoint=bad),
-                        progress=False)
+        runner.evaluate(
+            EvalConfig(data=mini_data, out=out, policy="model", checkpoint=bad), progress=False
+        )
     assert not out.exists()

@@ -20,10 +20,12 @@ from seededgrasp.evaluation.language import (
 from seededgrasp.objects import load_set
 from seededgrasp.rng import rng_for
 
-PROMPTS = {"prompts": [
-    {"target": "p01_red_box", "kind": "easy", "text": "pick up the red box"},
-    {"target": "p05_white_mug", "kind": "difficult", "text": "what I drink coffee from"},
-]}
+PROMPTS = {
+    "prompts": [
+        {"target": "p01_red_box", "kind": "easy", "text": "pick up the red box"},
+        {"target": "p05_white_mug", "kind": "difficult", "text": "what I drink coffee from"},
+    ]
+}
 
 
 class NameSeeder:
@@ -31,13 +33,15 @@ class NameSeeder:
 
     def seed(self, scene, text, gripper=None, rng=None):
         named = [o.label for o in scene.objects if o.name in text]
-        label = named[0] if named else next(o.label for o in scene.objects
-                                            if o.id != "p05_white_mug")
+        label = (
+            named[0] if named else next(o.label for o in scene.objects if o.id != "p05_white_mug")
+        )
         on = np.flatnonzero(scene.labels == label)
 
         class S:
             index = int(on[0])
             seeder = "names"
+
         return S()
 
 
@@ -56,13 +60,19 @@ def test_shipped_prompts_cover_both_sets_and_kinds():
         resolve_prompts("ycb-nothing")
 
 
-@pytest.mark.parametrize("doc, match", [
-    ({"prompts": [{"target": "p01_red_box", "kind": "hard", "text": "x"}]}, "easy or difficult"),
-    ({"prompts": [{"target": "nope", "kind": "easy", "text": "x"}]}, "not in the object set"),
-    ({"prompts": [{"target": "p01_red_box", "kind": "easy"}]}, "'text'"),
-    ({"prompts": []}, "no prompts"),
-    ([1, 2], "list 'prompts'"),
-])
+@pytest.mark.parametrize(
+    "doc, match",
+    [
+        (
+            {"prompts": [{"target": "p01_red_box", "kind": "hard", "text": "x"}]},
+            "easy or difficult",
+        ),
+        ({"prompts": [{"target": "nope", "kind": "easy", "text": "x"}]}, "not in the object set"),
+        ({"prompts": [{"target": "p01_red_box", "kind": "easy"}]}, "'text'"),
+        ({"prompts": []}, "no prompts"),
+        ([1, 2], "list 'prompts'"),
+    ],
+)
 def test_bad_prompts_files_are_refused(tmp_path, doc, match):
     f = tmp_path / "p.json"
     f.write_text(json.dumps(doc))
@@ -85,8 +95,14 @@ def test_scenes_hold_the_target_among_seeded_distractors():
 def _cfg(tmp_path, **kw) -> LanguageConfig:
     f = tmp_path / "prompts.json"
     f.write_text(json.dumps(PROMPTS))
-    return LanguageConfig(prompts=f, out=tmp_path / "out", objects="procedural",
-                          distractors=(1, 2), gripper="franka_panda", **kw)
+    return LanguageConfig(
+        prompts=f,
+        out=tmp_path / "out",
+        objects="procedural",
+        distractors=(1, 2),
+        gripper="franka_panda",
+        **kw,
+    )
 
 
 def test_recognition_and_success_per_kind(tmp_path):

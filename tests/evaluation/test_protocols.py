@@ -98,8 +98,15 @@ def test_protocol_registry_and_parameters():
         make_protocol("shake")
 
 
-@pytest.mark.parametrize("bad", [{"pregrasp": "closed"}, {"max_penetration": -1.0},
-                                 {"height_tolerance": 0.5}, {"lift_time": 0.0}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"pregrasp": "closed"},
+        {"max_penetration": -1.0},
+        {"height_tolerance": 0.5},
+        {"lift_time": 0.0},
+    ],
+)
 def test_bad_lift_settings_are_refused(bad):
     with pytest.raises(SeededGraspError):
         LiftConfig(**bad)
@@ -129,8 +136,9 @@ def test_the_lift_test_meets_objects_with_the_filters_contact(panda_world):
     hand_solref = m.geom_solref[hand].copy()
     LiftProtocol().run(w, top_down(w.gripper, (0, 0), GOOD_HEIGHT), 0)
     np.testing.assert_allclose(m.geom_solref[objects], np.tile(f.object_solref, (objects.sum(), 1)))
-    np.testing.assert_allclose(m.geom_solimp[objects][:, :3],
-                               np.tile(f.object_solimp, (objects.sum(), 1)))
+    np.testing.assert_allclose(
+        m.geom_solimp[objects][:, :3], np.tile(f.object_solimp, (objects.sum(), 1))
+    )
     assert (m.geom_priority[objects] == 1).all()
     np.testing.assert_array_equal(m.geom_solref[hand], hand_solref)  # the hand is unchanged
     with pytest.raises(SeededGraspError, match="object_solimp"):

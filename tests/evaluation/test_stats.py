@@ -8,13 +8,16 @@ from scipy.stats import binomtest
 from seededgrasp.evaluation.stats import rate_entry, wilson_interval
 
 
-@pytest.mark.parametrize("k, n, lo, hi", [
-    (8, 10, 0.4902, 0.9433),  # the textbook example
-    (0, 10, 0.0, 0.2775),
-    (10, 10, 0.7225, 1.0),
-    (50, 100, 0.4038, 0.5962),
-    (1, 1, 0.2065, 1.0),
-])
+@pytest.mark.parametrize(
+    "k, n, lo, hi",
+    [
+        (8, 10, 0.4902, 0.9433),  # the textbook example
+        (0, 10, 0.0, 0.2775),
+        (10, 10, 0.7225, 1.0),
+        (50, 100, 0.4038, 0.5962),
+        (1, 1, 0.2065, 1.0),
+    ],
+)
 def test_wilson_known_values(k, n, lo, hi):
     a, b = wilson_interval(k, n)
     assert a == pytest.approx(lo, abs=1e-4) and b == pytest.approx(hi, abs=1e-4)

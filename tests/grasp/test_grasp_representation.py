@@ -55,7 +55,7 @@ def test_pose_vector_round_trip(specs, gripper):
     vec = pose_to_vector(palm, rot, joints, seed, spec)
     assert vec.shape == (20, 22)
     np.testing.assert_allclose(vec[:, :3], palm - seed)
-    assert (vec[:, 6 + spec.num_joints:] == 0).all()
+    assert (vec[:, 6 + spec.num_joints :] == 0).all()
     p2, r2, j2 = vector_to_pose(vec, seed, spec)
     np.testing.assert_allclose(p2, palm, atol=1e-12)
     np.testing.assert_allclose(r2, rot, atol=1e-9)
@@ -73,9 +73,11 @@ def test_normalisation_round_trip_and_bounds(specs, gripper):
     assert (np.abs(x) <= 1 + 1e-12).all()
     np.testing.assert_allclose(norm.denormalize(x, gripper), raw, atol=1e-12)
     j = spec.num_joints
-    np.testing.assert_allclose(norm.normalize(lo, gripper)[6:6 + j], -1.0)
-    np.testing.assert_allclose(norm.normalize(hi, gripper)[6:6 + j], 1.0)
-    np.testing.assert_allclose(norm.normalize(np.zeros(22), gripper)[6 + j:], 0.0)  # padding stays 0
+    np.testing.assert_allclose(norm.normalize(lo, gripper)[6 : 6 + j], -1.0)
+    np.testing.assert_allclose(norm.normalize(hi, gripper)[6 : 6 + j], 1.0)
+    np.testing.assert_allclose(
+        norm.normalize(np.zeros(22), gripper)[6 + j :], 0.0
+    )  # padding stays 0
     assert norm.masks[gripper].sum() == j
     back = GraspNormalizer.from_state_dict(norm.state_dict())
     np.testing.assert_allclose(back.normalize(raw, gripper), x)

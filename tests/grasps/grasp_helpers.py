@@ -26,8 +26,7 @@ def panda_on_box_pose(gripper, inset: float = 0.015) -> tuple[np.ndarray, np.nda
     return pos, matrix_to_quat(R)
 
 
-def enclosing_pose(gripper, radius: float, standoff: float = 0.0
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def enclosing_pose(gripper, radius: float, standoff: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Hand frame unrotated, the object centre ``radius + standoff`` in front of the palm."""
     pos = -(gripper.palm_point + gripper.approach_axis * (radius + standoff))
     return pos, np.array([1.0, 0, 0, 0])
@@ -38,8 +37,9 @@ def down_rotation(gripper, roll: float = 0.0) -> np.ndarray:
     return approach_rotation(gripper.approach_axis, np.array([0, 0, -1.0]), roll)
 
 
-def surface_cloud(specs, poses, n_per_object: int = 300, seed: int = 0
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def surface_cloud(
+    specs, poses, n_per_object: int = 300, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """A labelled scene cloud: points on each object's surface (world) plus table points."""
     rng = np.random.default_rng(seed)
     pts, labels = [], []

@@ -30,20 +30,33 @@ def mgg_doc(n: int = 6, j: int = 16, gripper: str = "Allegro") -> dict:
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     pose = np.concatenate([rng.normal(0, 0.1, (n, 3)), q], axis=1)
     return {
-        "gripper": gripper, "object_id": "025_mug", "pose": pose.tolist(),
+        "gripper": gripper,
+        "object_id": "025_mug",
+        "pose": pose.tolist(),
         "dofs": rng.uniform(0, 1, (n, j)).tolist(),
         "final_dofs": rng.uniform(0, 1, (n, j)).tolist(),
-        "test_type": "axes_forces", "controller": "transfer_default", "test_duration": 6.0,
-        "result_time": [6.0] * n, "result": [1.0, 0.0] * (n // 2), "runtime": 12.5,
-        "physics_dt": 1 / 120, "timestamp": 1700000000.0,
+        "test_type": "axes_forces",
+        "controller": "transfer_default",
+        "test_duration": 6.0,
+        "result_time": [6.0] * n,
+        "result": [1.0, 0.0] * (n // 2),
+        "runtime": 12.5,
+        "physics_dt": 1 / 120,
+        "timestamp": 1700000000.0,
     }
 
 
 def test_round_trip_write_read_is_exact(tmp_path):
     rng = np.random.default_rng(0)
-    g = MggGrasps("allegro", "025_mug", rng.normal(size=(5, 7)), rng.normal(size=(5, 16)),
-                  np.array([1, 0, 1, 1, 0], bool), rng.random((5, 6)) < 0.5,
-                  {"test_type": "axes_forces", "physics_dt": 0.002, "final_dofs": [[0.5] * 16] * 5})
+    g = MggGrasps(
+        "allegro",
+        "025_mug",
+        rng.normal(size=(5, 7)),
+        rng.normal(size=(5, 16)),
+        np.array([1, 0, 1, 1, 0], bool),
+        rng.random((5, 6)) < 0.5,
+        {"test_type": "axes_forces", "physics_dt": 0.002, "final_dofs": [[0.5] * 16] * 5},
+    )
     path = write_mgg(tmp_path / "g.json", g)
     doc = json.loads(path.read_text())
     assert doc["gripper"] == "Allegro" and doc["object_id"] == "025_mug"  # MGG's names
@@ -80,8 +93,9 @@ def test_reads_mgg_layout_and_keeps_its_fields(tmp_path):
 def test_joints_convert_from_isaac_order():
     allegro = load("allegro")
     doc = mgg_doc()
-    g = MggGrasps("allegro", "m", np.asarray(doc["pose"]), np.asarray(doc["dofs"]),
-                  np.ones(6, bool), None, {})
+    g = MggGrasps(
+        "allegro", "m", np.asarray(doc["pose"]), np.asarray(doc["dofs"]), np.ones(6, bool), None, {}
+    )
     arrays = to_midair(g, allegro)  # no final_dofs: the dofs themselves
     # MGG's Allegro order is joints [0,12,4,8, 1,13,5,9, ...] of ours (assets README)
     isaac = [0, 12, 4, 8, 1, 13, 5, 9, 2, 14, 6, 10, 3, 15, 7, 11]
@@ -99,7 +113,8 @@ def test_import_into_store_and_export_again(tmp_path):
         files.append(f)
     out = tmp_path / "ds"
     tyro.extras.subcommand_cli_from_dict(
-        COMMANDS, args=["import-mgg", *map(str, files), "--out", str(out)])
+        COMMANDS, args=["import-mgg", *map(str, files), "--out", str(out)]
+    )
     for name, f in zip(("allegro", "robotiq_3finger", "franka_panda"), files, strict=True):
         shard = out / schema.midair_path(name, "025_mug")
         info = shard_info(shard)
@@ -111,22 +126,26 @@ def test_import_into_store_and_export_again(tmp_path):
         np.testing.assert_array_equal(gr.to_mgg(a["joints"]), doc["final_dofs"])  # closed hand
         np.testing.assert_array_equal(a["passed"], [True, False] * 3)
     exported = tmp_path / "exported"
-    tyro.extras.subcommand_cli_from_dict(COMMANDS, args=["export-mgg", str(out), "--out",
-                                                         str(exported)])
+    tyro.extras.subcommand_cli_from_dict(
+        COMMANDS, args=["export-mgg", str(out), "--out", str(exported)]
+    )
     g = read_mgg(exported / "Allegro-025_mug.json")
     np.testing.assert_array_equal(g.dofs, json.loads(files[0].read_text())["final_dofs"])
     np.testing.assert_array_equal(g.pose, json.loads(files[0].read_text())["pose"])
     assert import_mgg([exported / "Allegro-025_mug.json"], tmp_path / "ds2")
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda d: d.pop("pose"), "lacks"),
-    (lambda d: d.pop("object_id"), "lacks"),
-    (lambda d: d.update(pose=[p[:6] for p in d["pose"]]), "expected (N, 7)"),
-    (lambda d: d.update(dofs=d["dofs"][:3]), "6 poses but 3 dofs"),
-    (lambda d: d.update(result=[1]), "6 poses but 1 results"),
-    (lambda d: d["pose"][0].__setitem__(0, float("nan")), "NaN"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d.pop("pose"), "lacks"),
+        (lambda d: d.pop("object_id"), "lacks"),
+        (lambda d: d.update(pose=[p[:6] for p in d["pose"]]), "expected (N, 7)"),
+        (lambda d: d.update(dofs=d["dofs"][:3]), "6 poses but 3 dofs"),
+        (lambda d: d.update(result=[1]), "6 poses but 1 results"),
+        (lambda d: d["pose"][0].__setitem__(0, float("nan")), "NaN"),
+    ],
+)
 def test_bad_files_are_refused(tmp_path, change, message):
     doc = mgg_doc()
     change(doc)

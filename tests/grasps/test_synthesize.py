@@ -91,8 +91,14 @@ def test_same_rows_in_a_spawned_process():
 
 
 def test_synthesize_command_writes_mgg_files_and_resumes(tmp_path, capsys):
-    args = SynthesizeArgs(gripper="franka_panda", objects="procedural", out=tmp_path,
-                          per_object=2, ids=("p07_purple_cube",), synthesis=FAST)
+    args = SynthesizeArgs(
+        gripper="franka_panda",
+        objects="procedural",
+        out=tmp_path,
+        per_object=2,
+        ids=("p07_purple_cube",),
+        synthesis=FAST,
+    )
     done = synthesize_command(args)
     f = tmp_path / "franka_panda-p07_purple_cube.json"
     g = read_mgg(f)

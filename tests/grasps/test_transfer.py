@@ -48,14 +48,22 @@ def panda():
     return grippers.load("franka_panda")
 
 
-@pytest.mark.parametrize("angle,ok", [(np.pi / 2, True), (0.6, True), (0.4, False), (0.0, False),
-                                      (-0.8, False)])
+@pytest.mark.parametrize(
+    "angle,ok", [(np.pi / 2, True), (0.6, True), (0.4, False), (0.0, False), (-0.8, False)]
+)
 def test_approach_angle_analytic(panda, angle, ok):
     a = np.array([np.cos(angle), 0.0, -np.sin(angle)])  # `angle` below horizontal
     R = approach_rotation(panda.approach_axis, a, 0.3)
     origin = np.array([0, 0, 0.5])
-    c = check_grasp(panda, _palm_for(panda, R, origin), matrix_to_quat(R), panda.closed_joints,
-                    [], np.zeros((0, 4, 4)), cfg=CFG)
+    c = check_grasp(
+        panda,
+        _palm_for(panda, R, origin),
+        matrix_to_quat(R),
+        panda.closed_joints,
+        [],
+        np.zeros((0, 4, 4)),
+        cfg=CFG,
+    )
     assert c.approach_angle == pytest.approx(angle, abs=1e-9)
     assert c.approach_ok is ok and c.clearance_ok and c.penetration_ok
 
@@ -66,8 +74,15 @@ def test_table_clearance_analytic(name, height, ok):
     g = grippers.load(name)
     R = down_rotation(g)
     origin = np.array([0.0, 0.0, height - _lowest(g, R)])  # lowest surface point at `height`
-    c = check_grasp(g, _palm_for(g, R, origin), matrix_to_quat(R), g.closed_joints, [],
-                    np.zeros((0, 4, 4)), cfg=CFG)
+    c = check_grasp(
+        g,
+        _palm_for(g, R, origin),
+        matrix_to_quat(R),
+        g.closed_joints,
+        [],
+        np.zeros((0, 4, 4)),
+        cfg=CFG,
+    )
     assert c.min_link_height == pytest.approx(height, abs=1e-9)
     assert c.clearance_ok is ok
     # the batched path finds the same height
@@ -82,8 +97,15 @@ def test_penetration_hand_inside_a_box(panda):
     geo = SceneGeometry([BIG], box_pose[None])
     for lowest, expect in [(0.11, 0.0), (0.095, 0.005), (0.07, 0.03)]:
         origin = np.array([0.0, 0.0, lowest - _lowest(panda, R)])
-        c = check_grasp(panda, _palm_for(panda, R, origin), matrix_to_quat(R),
-                        panda.closed_joints, [BIG], box_pose[None], cfg=CFG)
+        c = check_grasp(
+            panda,
+            _palm_for(panda, R, origin),
+            matrix_to_quat(R),
+            panda.closed_joints,
+            [BIG],
+            box_pose[None],
+            cfg=CFG,
+        )
         assert c.max_penetration == pytest.approx(expect, abs=2e-3)  # sampled points
         assert c.penetration_ok is (expect <= CFG.max_penetration)
         pts = panda.surface_points(panda.closed_joints[None], 1024, 0) @ R.T + origin
@@ -92,8 +114,9 @@ def test_penetration_hand_inside_a_box(panda):
 
 def _set(*specs):
     by_id = {s.id: s for s in specs}
-    entries = {s.id: {"name": s.name, "description": s.description, "rgb": list(s.rgb)}
-               for s in specs}
+    entries = {
+        s.id: {"name": s.name, "description": s.description, "rgb": list(s.rgb)} for s in specs
+    }
     return ObjectSet("test", list(by_id), by_id.__getitem__, entries)
 
 
@@ -105,8 +128,14 @@ def _with_top_grasp(g, spec, arrays, roll=0.4):
     pos = np.array([0, 0, top]) - R @ g.palm_point
     t = sim.trial(pos, matrix_to_quat(R))
     assert t.passed
-    row = {"pose": t.pose, "joints": t.joints, "axis_pass": t.axis_pass, "passed": True,
-           "started": True, "closed": True}
+    row = {
+        "pose": t.pose,
+        "joints": t.joints,
+        "axis_pass": t.axis_pass,
+        "passed": True,
+        "started": True,
+        "closed": True,
+    }
     return {k: np.concatenate([arrays[k], np.asarray(row[k])[None]]) for k in arrays}
 
 
@@ -117,7 +146,8 @@ def midair():
     return objs, {
         ("franka_panda", "box"): synthesize_object("franka_panda", objs, "box", 10, 0, FAST),
         ("robotiq_3finger", "can"): _with_top_grasp(
-            riq, CAN, synthesize_object("robotiq_3finger", objs, "can", 6, 0, FAST)),
+            riq, CAN, synthesize_object("robotiq_3finger", objs, "can", 6, 0, FAST)
+        ),
     }
 
 
@@ -131,9 +161,14 @@ def _scene(objs, ids, poses):
     def world(objects=None):
         return build_world(objects or objs, list(ids), poses[:, :3, 3], quats, SimSettings())
 
-    return SimpleNamespace(objects=objects, points=points, labels=labels,
-                           table_plane=np.array([0, 0, 1.0, 0]), object_set=lambda: objs,
-                           build_world=world)
+    return SimpleNamespace(
+        objects=objects,
+        points=points,
+        labels=labels,
+        table_plane=np.array([0, 0, 1.0, 0]),
+        object_set=lambda: objs,
+        build_world=world,
+    )
 
 
 @pytest.mark.parametrize("gripper,oid", [("franka_panda", "box"), ("robotiq_3finger", "can")])
@@ -141,8 +176,13 @@ def test_every_stored_grasp_passes_an_independent_recheck(midair, gripper, oid):
     objs, grasps = midair
     g = grippers.load(gripper)
     Rz = approach_rotation([0, 0, 1.0], [0, 0, 1.0], 0.7)
-    poses = np.stack([_pose([0.0, 0.0, 0.0201 if oid == "box" else 0.0501], Rz),
-                      _pose([0.2, 0.0, 0.0201]), _pose([-0.2, 0.1, 0.0351])])
+    poses = np.stack(
+        [
+            _pose([0.0, 0.0, 0.0201 if oid == "box" else 0.0501], Rz),
+            _pose([0.2, 0.0, 0.0201]),
+            _pose([-0.2, 0.1, 0.0351]),
+        ]
+    )
     ids = [oid, "box", "ball"]
     scene = _scene(objs, ids, poses)
     by_obj = {oid: grasps[(gripper, oid)]}
@@ -154,8 +194,18 @@ def test_every_stored_grasp_passes_an_independent_recheck(midair, gripper, oid):
     assert set(out["object_index"].tolist()) <= set(instances)
     specs = [objs.get(i) for i in ids]
     for r in range(n):
-        c = check_grasp(g, out["palm_pos"][r], out["quat"][r], out["joints"][r], specs, poses,
-                        scene.table_plane, CFG, scene=scene, objects=objs)
+        c = check_grasp(
+            g,
+            out["palm_pos"][r],
+            out["quat"][r],
+            out["joints"][r],
+            specs,
+            poses,
+            scene.table_plane,
+            CFG,
+            scene=scene,
+            objects=objs,
+        )
         assert c.ok, (r, c)
         assert c.contact_depth <= out["max_penetration"][r] + 1e-6
         assert c.approach_angle == pytest.approx(out["approach_angle"][r], abs=1e-5)
@@ -166,8 +216,11 @@ def test_every_stored_grasp_passes_an_independent_recheck(midair, gripper, oid):
         assert seeds.shape == (CFG.seeds_per_grasp,) and (scene.labels[seeds] == k).all()
         on = np.flatnonzero(scene.labels == k)
         d = np.linalg.norm(scene.points[on] - out["palm_pos"][r], axis=1)
-        np.testing.assert_allclose(np.sort(d)[:8], np.linalg.norm(
-            scene.points[seeds] - out["palm_pos"][r], axis=1), atol=1e-12)
+        np.testing.assert_allclose(
+            np.sort(d)[:8],
+            np.linalg.norm(scene.points[seeds] - out["palm_pos"][r], axis=1),
+            atol=1e-12,
+        )
     np.testing.assert_allclose(np.linalg.norm(out["quat"], axis=1), 1, atol=1e-9)
 
 
@@ -177,11 +230,13 @@ def test_grasps_from_below_and_blocked_grasps_are_dropped(midair):
     g = grippers.load("franka_panda")
     rest = _pose([0, 0, 0.0201])
     flipped = _pose([0, 0, 0.0201], np.diag([1.0, -1.0, -1.0]))  # upside down
-    free = transfer_grasps(g, SceneGeometry([BOX], rest[None]), *surface_cloud([BOX], [rest]),
-                           {0: arrays}, CFG)
+    free = transfer_grasps(
+        g, SceneGeometry([BOX], rest[None]), *surface_cloud([BOX], [rest]), {0: arrays}, CFG
+    )
     # a grasp that points down on the upright box points up on the flipped one
-    flip = transfer_grasps(g, SceneGeometry([BOX], flipped[None]),
-                           *surface_cloud([BOX], [flipped]), {0: arrays}, CFG)
+    flip = transfer_grasps(
+        g, SceneGeometry([BOX], flipped[None]), *surface_cloud([BOX], [flipped]), {0: arrays}, CFG
+    )
     kept_up = set(free["midair_index"].tolist())
     kept_flipped = set(flip["midair_index"].tolist())
     assert kept_up and not (kept_up & kept_flipped)  # angle a on one is -a on the other
@@ -215,13 +270,28 @@ def test_a_neighbour_piercing_the_hand_between_check_points_is_dropped(midair):
     poses = np.stack([rest, _pose(palm + np.array([0.0, 0.0, 0.03]))])
     scene = _scene(objs, ["box", "ball"], poses)
     few = 4  # so few surface points that the point check alone misses the ball
-    points_only = transfer_grasps(g, SceneGeometry([objs.get("box"), objs.get("ball")], poses),
-                                  scene.points, scene.labels, {0: arrays}, CFG, n_points=few)
+    points_only = transfer_grasps(
+        g,
+        SceneGeometry([objs.get("box"), objs.get("ball")], poses),
+        scene.points,
+        scene.labels,
+        {0: arrays},
+        CFG,
+        n_points=few,
+    )
     both = transfer_scene(scene, "franka_panda", {"box": arrays}, CFG, n_points=few)
     missed = set(points_only["midair_index"].tolist()) - set(both["midair_index"].tolist())
     assert free["midair_index"][0] in missed
     for r in range(len(both["object_index"])):
-        c = check_grasp(g, both["palm_pos"][r], both["quat"][r], both["joints"][r],
-                        [objs.get("box"), objs.get("ball")], poses, cfg=CFG, scene=scene,
-                        objects=objs)
+        c = check_grasp(
+            g,
+            both["palm_pos"][r],
+            both["quat"][r],
+            both["joints"][r],
+            [objs.get("box"), objs.get("ball")],
+            poses,
+            cfg=CFG,
+            scene=scene,
+            objects=objs,
+        )
         assert c.contact_depth <= CFG.max_penetration

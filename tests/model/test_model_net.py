@@ -18,8 +18,16 @@ from seededgrasp.model import (
 )
 from seededgrasp.model.encoder import EdgeConv, knn_indices
 
-TINY = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
-                   hidden=16, depth=2, heads=2, time_freq_dim=16)
+TINY = ModelConfig(
+    scene_points=256,
+    gripper_points=128,
+    edge_channels=(8, 8),
+    point_dim=16,
+    hidden=16,
+    depth=2,
+    heads=2,
+    time_freq_dim=16,
+)
 
 
 def make_net(cfg=TINY, seed=0):
@@ -27,8 +35,12 @@ def make_net(cfg=TINY, seed=0):
     net = SeededGraspNet(cfg)
     g = torch.Generator().manual_seed(seed)
     xyz = torch.rand(len(cfg.grippers), cfg.gripper_points, 3, generator=g) * 0.1
-    nrm = torch.nn.functional.normalize(torch.randn(len(cfg.grippers), cfg.gripper_points, 3, generator=g), dim=-1)
-    net.set_gripper_clouds(xyz, nrm, torch.rand(len(cfg.grippers), cfg.gripper_points, generator=g) / 3)
+    nrm = torch.nn.functional.normalize(
+        torch.randn(len(cfg.grippers), cfg.gripper_points, 3, generator=g), dim=-1
+    )
+    net.set_gripper_clouds(
+        xyz, nrm, torch.rand(len(cfg.grippers), cfg.gripper_points, generator=g) / 3
+    )
     for head in net.heads:  # heads start at zero; give them weights so outputs depend on inputs
         torch.nn.init.normal_(head.weight, std=0.5)
     for block in net.blocks:
@@ -56,8 +68,17 @@ def test_token_shapes():
     v = net.velocity(torch.randn(B, 22), torch.rand(B), torch.ones(B, 16), mem)
     assert v.shape == (B, 22)
     gid = torch.tensor([0, 1, 2, 0])
-    v2 = net(torch.randn(B, 22), torch.rand(B), torch.ones(B, 16), gid, xyz, nrm, cur, seed,
-             drop=torch.tensor([True, False, True, False]))
+    v2 = net(
+        torch.randn(B, 22),
+        torch.rand(B),
+        torch.ones(B, 16),
+        gid,
+        xyz,
+        nrm,
+        cur,
+        seed,
+        drop=torch.tensor([True, False, True, False]),
+    )
     assert v2.shape == (B, 22) and torch.isfinite(v2).all()
 
 
@@ -84,7 +105,9 @@ def test_ablation_token_counts_and_invalid_combination():
     assert no_cloud.robot_tokens().shape == (3, 1, TINY.point_dim)
     assert not hasattr(no_cloud, "robot_encoder")
     xyz, nrm, cur, seed = scene(2)
-    mem = no_cloud.memory(no_cloud.robot_tokens()[[0, 1]], no_cloud.scene_tokens(xyz, nrm, cur, seed))
+    mem = no_cloud.memory(
+        no_cloud.robot_tokens()[[0, 1]], no_cloud.scene_tokens(xyz, nrm, cur, seed)
+    )
     assert mem.shape == (2, 19, TINY.hidden)
     with pytest.raises(SeededGraspError, match="both are off"):
         dataclasses.replace(TINY, use_gripper_query=False, use_gripper_cloud=False)
@@ -133,8 +156,18 @@ def test_gather_max_gradient_matches_amax():
 
 def test_presets_and_parameter_counts():
     paper, small = model_preset("paper"), model_preset("cpu-small")
-    assert (paper.point_dim, paper.knn, paper.scene_points, paper.gripper_points) == (512, 16, 2048, 1024)
-    assert (small.knn, small.scene_points, small.gripper_points, small.seed_tokens) == (16, 2048, 1024, 16)
+    assert (paper.point_dim, paper.knn, paper.scene_points, paper.gripper_points) == (
+        512,
+        16,
+        2048,
+        1024,
+    )
+    assert (small.knn, small.scene_points, small.gripper_points, small.seed_tokens) == (
+        16,
+        2048,
+        1024,
+        16,
+    )
     assert count_parameters(SeededGraspNet(small)) < count_parameters(SeededGraspNet(paper))
 
 
@@ -151,14 +184,19 @@ def test_sampler_shapes_steps_and_limits():
     calls = []
     orig = net.velocity
     net.velocity = lambda *a, **k: (calls.append(a[0].shape[0]), orig(*a, **k))[1]
-    out = sampler.sample(xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), int(seed[0]), "allegro", k=6)
+    out = sampler.sample(
+        xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), int(seed[0]), "allegro", k=6
+    )
     assert sampler.steps_taken == 5 and calls == [12] * 5  # 5 steps, cond + uncond in one batch
     assert out.palm_position.shape == (6, 3) and out.hand_rotation.shape == (6, 3, 3)
     assert out.joints.shape == (6, 16)
     lim = sampler.specs["allegro"].joint_limits
     assert (out.joints >= lim[:, 0]).all() and (out.joints <= lim[:, 1]).all()
-    np.testing.assert_allclose(np.einsum("kji,kjl->kil", out.hand_rotation, out.hand_rotation),
-                               np.tile(np.eye(3), (6, 1, 1)), atol=1e-9)
+    np.testing.assert_allclose(
+        np.einsum("kji,kjl->kil", out.hand_rotation, out.hand_rotation),
+        np.tile(np.eye(3), (6, 1, 1)),
+        atol=1e-9,
+    )
     assert np.ptp(out.palm_position, axis=0).max() > 0  # K samples differ (noisy start)
     with pytest.raises(SeededGraspError, match="knows grippers"):
         sampler.sample(xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), 0, "shadow_hand", k=1)

@@ -99,10 +99,17 @@ def test_load_without_path_uses_the_env_checkpoint(monkeypatch, tmp_path):
     from seededgrasp.train.config import TrainConfig
     from seededgrasp.train.loop import build
 
-    tiny = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
-                       hidden=16, depth=1, heads=2, time_freq_dim=16)
-    cfg = TrainConfig(preset="tiny", model=tiny, batch_size=4, steps=1, warmup_steps=1,
-                      val_every=0)
+    tiny = ModelConfig(
+        scene_points=256,
+        gripper_points=128,
+        edge_channels=(8, 8),
+        point_dim=16,
+        hidden=16,
+        depth=1,
+        heads=2,
+        time_freq_dim=16,
+    )
+    cfg = TrainConfig(preset="tiny", model=tiny, batch_size=4, steps=1, warmup_steps=1, val_every=0)
     net, specs, norm = build(cfg)
     path: Path = save_checkpoint(tmp_path / "checkpoint.pt", net, None, cfg, norm, specs, 0)
     monkeypatch.setenv(ENV_VAR, str(path))

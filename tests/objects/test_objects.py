@@ -38,7 +38,9 @@ def test_ycb_split_is_disjoint_and_covers_folder():
 
 def test_vhacd_blocks_become_separate_convex_hulls():
     blocks = read_obj_blocks(YCB / "025_mug" / "collision_vhacd.obj")
-    n_o = sum(1 for line in (YCB / "025_mug" / "collision_vhacd.obj").open() if line.startswith("o "))
+    n_o = sum(
+        1 for line in (YCB / "025_mug" / "collision_vhacd.obj").open() if line.startswith("o ")
+    )
     assert len(blocks) == n_o == 54
     mug = objects.load_set("ycb").get("025_mug")
     assert len(mug.collision) == 54 and len(mug.visual) == 1
@@ -52,8 +54,12 @@ def test_vhacd_blocks_become_separate_convex_hulls():
 
 @pytest.mark.parametrize(
     ("set_name", "oid"),
-    [("ycb", "006_mustard_bottle"), ("ycb", "025_mug"), ("procedural", "p05_white_mug"),
-     ("procedural", "p02_blue_can")],
+    [
+        ("ycb", "006_mustard_bottle"),
+        ("ycb", "025_mug"),
+        ("procedural", "p05_white_mug"),
+        ("procedural", "p02_blue_can"),
+    ],
 )
 def test_dropped_object_comes_to_rest_on_table(set_name, oid):
     obj = objects.load_set(set_name).get(oid)

@@ -19,10 +19,22 @@ SPHERE_C = (-0.08, 0.06, 0.04)
 
 def _world():
     spec = new_world()
-    spec.worldbody.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(BOX_HALF),
-                            pos=[*BOX_POS, BOX_HALF[2]], rgba=[1, 0, 0, 1], group=1)
-    spec.worldbody.add_geom(name="ball", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[SPHERE_R, 0, 0],
-                            pos=list(SPHERE_C), rgba=[0, 1, 0, 1], group=1)
+    spec.worldbody.add_geom(
+        name="box",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=list(BOX_HALF),
+        pos=[*BOX_POS, BOX_HALF[2]],
+        rgba=[1, 0, 0, 1],
+        group=1,
+    )
+    spec.worldbody.add_geom(
+        name="ball",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[SPHERE_R, 0, 0],
+        pos=list(SPHERE_C),
+        rgba=[0, 1, 0, 1],
+        group=1,
+    )
     add_cameras(spec, CameraLayout())
     model = spec.compile()
     data = mujoco.MjData(model)
@@ -99,7 +111,9 @@ def test_sampled_cloud_normals_sphere_and_box(rendered):
     ball = cloud.labels == 1
     radial = cloud.points[ball] - np.array(SPHERE_C)
     assert np.linalg.norm(radial, axis=1) == pytest.approx(SPHERE_R, abs=2e-3)
-    cosines = np.einsum("ij,ij->i", cloud.normals[ball], radial / np.linalg.norm(radial, axis=1)[:, None])
+    cosines = np.einsum(
+        "ij,ij->i", cloud.normals[ball], radial / np.linalg.norm(radial, axis=1)[:, None]
+    )
     assert (cosines > 0).all()  # outward, away from the interior
     assert np.median(cosines) > 0.98
     # box top-face points away from the edges (the PCA neighbourhood spans ~1 cm) have

@@ -21,9 +21,16 @@ def checkpoint(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def scene_file(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("predict_scene")
-    generate(GenerateConfig(out=out, count=1, objects="procedural", seed=3,
-                            scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3))),
-             progress=False)
+    generate(
+        GenerateConfig(
+            out=out,
+            count=1,
+            objects="procedural",
+            seed=3,
+            scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3)),
+        ),
+        progress=False,
+    )
     return scenes.list_dir(out)[0]
 
 

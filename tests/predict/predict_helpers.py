@@ -11,8 +11,16 @@ from seededgrasp.model.config import ModelConfig
 from seededgrasp.perception.cameras import Camera, intrinsics
 from seededgrasp.train.config import TrainConfig
 
-TINY_MODEL = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
-                         hidden=16, depth=1, heads=2, time_freq_dim=16)
+TINY_MODEL = ModelConfig(
+    scene_points=256,
+    gripper_points=128,
+    edge_channels=(8, 8),
+    point_dim=16,
+    hidden=16,
+    depth=1,
+    heads=2,
+    time_freq_dim=16,
+)
 BOX_HALF = np.array([0.03, 0.04, 0.05])  # a 6 x 8 x 10 cm box standing at the origin
 
 
@@ -21,14 +29,16 @@ def tiny_checkpoint(path: Path) -> Path:
     from seededgrasp.train.checkpoint import save_checkpoint
     from seededgrasp.train.loop import build
 
-    cfg = TrainConfig(preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1,
-                      val_every=0)
+    cfg = TrainConfig(
+        preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1, val_every=0
+    )
     net, specs, norm = build(cfg)
     return save_checkpoint(path, net, None, cfg, norm, specs, 0)
 
 
-def box_on_table(n_table: int = 3000, n_box: int = 3000, seed: int = 0,
-                 table_z: float = 0.0) -> np.ndarray:
+def box_on_table(
+    n_table: int = 3000, n_box: int = 3000, seed: int = 0, table_z: float = 0.0
+) -> np.ndarray:
     """Points of a 0.4 m table patch at ``table_z`` and the five visible faces of a box."""
     rng = np.random.default_rng(seed)
     table = np.c_[rng.uniform(-0.2, 0.2, (n_table, 2)), np.zeros(n_table)]

@@ -70,10 +70,13 @@ def test_bev_image_and_camera_map_pixels_to_points(tmp_path):
     cam = bev_camera()
     img = np.zeros((cam.height, cam.width, 3), np.uint8)
     np.save(tmp_path / "bev.npy", img)
-    (tmp_path / "cam.json").write_text(json.dumps({"K": cam.K.tolist(),
-                                                   "T_world_cam": cam.T_world_cam.tolist()}))
+    (tmp_path / "cam.json").write_text(
+        json.dumps({"K": cam.K.tolist(), "T_world_cam": cam.T_world_cam.tolist()})
+    )
     np.save(tmp_path / "c.npy", box_on_table(seed=5))
-    sc = load_cloud(tmp_path / "c.npy", bev_image=tmp_path / "bev.npy", camera=tmp_path / "cam.json")
+    sc = load_cloud(
+        tmp_path / "c.npy", bev_image=tmp_path / "bev.npy", camera=tmp_path / "cam.json"
+    )
     y, x = sc.point_to_pixel(np.array([0.01, -0.01, 2 * BOX_HALF[2]]))
     s = PixelSeeder(y, x).seed(sc)
     assert s.label == 0
@@ -85,11 +88,14 @@ def test_bev_image_and_camera_map_pixels_to_points(tmp_path):
         PixelSeeder(ty, tx).seed(sc)
 
 
-@pytest.mark.parametrize(("arr", "match"), [
-    (np.full((500, 3), np.nan), "NaN or inf"),
-    (np.zeros((500, 2)), r"shape \(N, 3\)"),
-    (np.random.default_rng(0).random((99, 3)), "at least 100"),
-])
+@pytest.mark.parametrize(
+    ("arr", "match"),
+    [
+        (np.full((500, 3), np.nan), "NaN or inf"),
+        (np.zeros((500, 2)), r"shape \(N, 3\)"),
+        (np.random.default_rng(0).random((99, 3)), "at least 100"),
+    ],
+)
 def test_bad_clouds_are_refused(arr, match):
     with pytest.raises(SeededGraspError, match=match):
         prepare_cloud(arr)

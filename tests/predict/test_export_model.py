@@ -19,8 +19,9 @@ def _grasps(model, scene):
     p = scene.points[np.flatnonzero(scene.labels == 0)[0]]
     seeder = "point:" + ",".join(f"{v:.6f}" for v in p)
     pred = model.predict(scene, "", "franka_panda", k=4, seeder=seeder, seed=5)
-    return [(np.asarray(g["position"]), np.asarray(list(g["joints"].values())))
-            for g in pred.grasps]
+    return [
+        (np.asarray(g["position"]), np.asarray(list(g["joints"].values()))) for g in pred.grasps
+    ]
 
 
 def test_exported_model_predicts_like_the_checkpoint(checkpoint, scene, tmp_path, capsys):

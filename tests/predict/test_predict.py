@@ -20,8 +20,9 @@ def _object_point(scene, label=0) -> str:
 
 
 def test_output_schema_and_ranking(model, scene, scene_file):
-    pred = model.predict(scene_file, "the first object", "allegro", k=8,
-                         seeder=_object_point(scene))
+    pred = model.predict(
+        scene_file, "the first object", "allegro", k=8, seeder=_object_point(scene)
+    )
     out = json.loads(json.dumps(pred.to_json()))  # JSON-serialisable as is
     hand = grippers.load("allegro")
     assert out["gripper"] == "allegro" and out["k"] == 8
@@ -40,8 +41,9 @@ def test_output_schema_and_ranking(model, scene, scene_file):
     scores = [g["score"] for g in grasps]
     assert scores == sorted(scores, reverse=True)
     # each grasp is the sampler's own sample (same seed), rotation as a unit w-first quaternion
-    raw = model.sampler.sample(scene.points, scene.normals, scene.curvature, seed["index"],
-                               "allegro", k=8, seed=0)
+    raw = model.sampler.sample(
+        scene.points, scene.normals, scene.curvature, seed["index"], "allegro", k=8, seed=0
+    )
     lo, hi = hand.joint_limits.T
     for g in grasps:
         i = g["sample"]
@@ -56,10 +58,11 @@ def test_output_schema_and_ranking(model, scene, scene_file):
         assert ((j >= lo - 1e-12) & (j <= hi + 1e-12)).all()
         d = np.linalg.norm(np.asarray(g["position"]) - seed["point"])
         assert g["seed_distance_m"] == pytest.approx(d)
-        assert g["collision_free"] == (g["penetration_m"] <= 0.01
-                                       and g["table_height_m"] >= 0.005)
-    assert len(model.predict(scene, "x", "allegro", k=8, seeder=_object_point(scene),
-                             top=3).grasps) == 3
+        assert g["collision_free"] == (g["penetration_m"] <= 0.01 and g["table_height_m"] >= 0.005)
+    assert (
+        len(model.predict(scene, "x", "allegro", k=8, seeder=_object_point(scene), top=3).grasps)
+        == 3
+    )
 
 
 def test_same_seed_same_grasps(model, scene):
@@ -73,8 +76,13 @@ def test_same_seed_same_grasps(model, scene):
 
 def test_predict_on_a_user_npy_cloud(model, tmp_path):
     np.save(tmp_path / "mine.npy", box_on_table(seed=7))
-    pred = model.predict(tmp_path / "mine.npy", "the box", "robotiq_3finger", k=4,
-                         seeder=f"point:0,0,{2 * BOX_HALF[2]}")
+    pred = model.predict(
+        tmp_path / "mine.npy",
+        "the box",
+        "robotiq_3finger",
+        k=4,
+        seeder=f"point:0,0,{2 * BOX_HALF[2]}",
+    )
     assert len(pred.grasps) == 4 and pred.seed.object == "cluster0"
     assert pred.seed.pixel is None  # no BEV camera for this cloud
     assert len(pred.grasps[0]["joints"]) == 11

@@ -16,16 +16,26 @@ from seededgrasp.seeders.providers import PROVIDERS
 
 # `predict` is registered in seededgrasp.cli by the coordinator; setdefault keeps this
 # working before and after that line lands.
-RUN = ("import sys; from seededgrasp import cli; "
-       "cli.COMMANDS.setdefault('predict', ('seededgrasp.predict.cli', 'predict')); "
-       "cli.main(sys.argv[1:])")
+RUN = (
+    "import sys; from seededgrasp import cli; "
+    "cli.COMMANDS.setdefault('predict', ('seededgrasp.predict.cli', 'predict')); "
+    "cli.main(sys.argv[1:])"
+)
 
 
 def predict(*args: str) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items()
-           if not any(k in p.key_envs or k == p.url_env for p in PROVIDERS.values())}
-    return subprocess.run([sys.executable, "-c", RUN, "predict", *map(str, args)],
-                          capture_output=True, text=True, env=env, timeout=120)
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if not any(k in p.key_envs or k == p.url_env for p in PROVIDERS.values())
+    }
+    return subprocess.run(
+        [sys.executable, "-c", RUN, "predict", *map(str, args)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
 
 
 def assert_one_line_error(r: subprocess.CompletedProcess, match: str) -> None:
@@ -38,9 +48,25 @@ def assert_one_line_error(r: subprocess.CompletedProcess, match: str) -> None:
 
 def test_json_output_and_file(checkpoint, scene, scene_file, tmp_path):
     p = scene.points[top_centre_index(scene, 2)]
-    r = predict("--scene", scene_file, "--prompt", "that one", "--gripper", "franka_panda",
-                "--seeder", "point:" + ",".join(f"{v:.6f}" for v in p), "--checkpoint",
-                checkpoint, "--k", 6, "--top", 4, "--json", "--out", tmp_path / "o.json")
+    r = predict(
+        "--scene",
+        scene_file,
+        "--prompt",
+        "that one",
+        "--gripper",
+        "franka_panda",
+        "--seeder",
+        "point:" + ",".join(f"{v:.6f}" for v in p),
+        "--checkpoint",
+        checkpoint,
+        "--k",
+        6,
+        "--top",
+        4,
+        "--json",
+        "--out",
+        tmp_path / "o.json",
+    )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out == json.loads((tmp_path / "o.json").read_text())
@@ -63,14 +89,17 @@ def clouds(tmp_path_factory):
     return d
 
 
-@pytest.mark.parametrize(("case", "match"), [
-    ("gripper", "unknown gripper 'shadow_hand'"),
-    ("nan", "NaN or inf"),
-    ("shape", "must have shape (N, 3)"),
-    ("few", "at least 100 needed"),
-    ("vlm_key", "GEMINI_API_KEY"),
-    ("off_object", "seed off every object"),
-])
+@pytest.mark.parametrize(
+    ("case", "match"),
+    [
+        ("gripper", "unknown gripper 'shadow_hand'"),
+        ("nan", "NaN or inf"),
+        ("shape", "must have shape (N, 3)"),
+        ("few", "at least 100 needed"),
+        ("vlm_key", "GEMINI_API_KEY"),
+        ("off_object", "seed off every object"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2(case, match, checkpoint, scene_file, clouds):
     base = ["--prompt", "the box", "--checkpoint", checkpoint, "--k", 2]
     top = f"point:0,0,{2 * BOX_HALF[2]}"
@@ -80,7 +109,13 @@ def test_bad_input_is_one_line_exit_2(case, match, checkpoint, scene_file, cloud
         "shape": ["--scene", clouds / "flat.npy", "--gripper", "allegro", "--seeder", top],
         "few": ["--scene", clouds / "few.npy", "--gripper", "allegro", "--seeder", top],
         "vlm_key": ["--scene", scene_file, "--gripper", "allegro", "--seeder", "vlm:gemini"],
-        "off_object": ["--scene", clouds / "good.npy", "--gripper", "allegro", "--seeder",
-                       "point:0.15,0.15,0"],
+        "off_object": [
+            "--scene",
+            clouds / "good.npy",
+            "--gripper",
+            "allegro",
+            "--seeder",
+            "point:0.15,0.15,0",
+        ],
     }[case]
     assert_one_line_error(predict(*base, *args), match)

@@ -29,8 +29,12 @@ def test_penetration_depth_below_a_plane_is_exact():
     g = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 41), np.linspace(-0.1, 0.1, 41)), -1)
     cloud = np.c_[g.reshape(-1, 2), np.zeros(41 * 41)]
     normals = np.tile([0.0, 0.0, 1.0], (len(cloud), 1))
-    pts = np.array([[[0.0, 0.0, -0.013], [0.001, 0.0, 0.02]],  # 13 mm under, 2 cm above
-                    [[0.0, 0.0, 0.004], [0.05, 0.05, 0.01]]])  # both above
+    pts = np.array(
+        [
+            [[0.0, 0.0, -0.013], [0.001, 0.0, 0.02]],  # 13 mm under, 2 cm above
+            [[0.0, 0.0, 0.004], [0.05, 0.05, 0.01]],
+        ]
+    )  # both above
     pen = cloud_penetration(pts, cloud, normals, lateral_band=0.01)
     np.testing.assert_allclose(pen, [0.013, 0.0], atol=1e-12)
     # beyond the lateral band (off the plane's edge) a low point does not count
@@ -82,9 +86,12 @@ def test_table_violation_and_seed_agreement_lower_the_score(box_cloud):
     assert list(r.order) == [0, 2, 1]
     # the score is the documented sum: recompute grasp 1 from its checks
     c = RankConfig()
-    cost = (c.w_pen * max(0.0, r.penetration[1] - c.pen_tolerance)
-            + c.w_table * max(0.0, c.table_clearance - r.table_height[1])
-            + c.w_seed * r.seed_distance[1] + c.w_approach * (1 - r.approach_cos[1]))
+    cost = (
+        c.w_pen * max(0.0, r.penetration[1] - c.pen_tolerance)
+        + c.w_table * max(0.0, c.table_clearance - r.table_height[1])
+        + c.w_seed * r.seed_distance[1]
+        + c.w_approach * (1 - r.approach_cos[1])
+    )
     assert r.score[1] == pytest.approx(-cost)
 
 

@@ -32,8 +32,10 @@ def ycb_ids() -> tuple[str, ...]:
 @pytest.fixture(scope="session")
 def proc_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("proc")
-    generate(GenerateConfig(out=out, count=2, objects="procedural", seed=7, scene=scene_cfg()),
-             progress=False)
+    generate(
+        GenerateConfig(out=out, count=2, objects="procedural", seed=7, scene=scene_cfg()),
+        progress=False,
+    )
     return out
 
 
@@ -47,6 +49,14 @@ def ycb_dir(tmp_path_factory) -> Path:
     for oid in YCB_IDS:
         (folder / oid).symlink_to(ycb / oid)
     out = tmp_path_factory.mktemp("ycb_scenes")
-    generate(GenerateConfig(out=out, count=1, objects_dir=folder, seed=3,
-                            scene=scene_cfg(min_objects=3, max_objects=3)), progress=False)
+    generate(
+        GenerateConfig(
+            out=out,
+            count=1,
+            objects_dir=folder,
+            seed=3,
+            scene=scene_cfg(min_objects=3, max_objects=3),
+        ),
+        progress=False,
+    )
     return out

@@ -22,10 +22,20 @@ def test_every_stored_array_has_its_shape_and_dtype(proc_dir, ycb_dir):
     for path in files:
         scene = load(path)
         k = len(scene.objects)
-        want = {"points": (2048, 3), "normals": (2048, 3), "curvature": (2048,),
-                "labels": (2048,), "point_view": (2048,), "bev_rgb": (512, 512, 3),
-                "bev_depth": (512, 512), "bev_labels": (512, 512), "view_rgb": (4, 240, 320, 3),
-                "cam_K": (5, 3, 3), "cam_T": (5, 4, 4), "object_poses": (k, 4, 4)}
+        want = {
+            "points": (2048, 3),
+            "normals": (2048, 3),
+            "curvature": (2048,),
+            "labels": (2048,),
+            "point_view": (2048,),
+            "bev_rgb": (512, 512, 3),
+            "bev_depth": (512, 512),
+            "bev_labels": (512, 512),
+            "view_rgb": (4, 240, 320, 3),
+            "cam_K": (5, 3, 3),
+            "cam_T": (5, 4, 4),
+            "object_poses": (k, 4, 4),
+        }
         with np.load(path) as npz:
             for name, (dtype, _) in ARRAYS.items():
                 assert npz[name].dtype == np.dtype(dtype), name
@@ -74,7 +84,9 @@ def test_same_seed_same_bytes_and_resume_makes_only_missing(proc_dir, tmp_path, 
     assert (out / "config.json").is_file()
 
 
-def test_other_seed_other_scene_and_resume_with_other_settings_refused(proc_dir, tmp_path, scene_cfg):
+def test_other_seed_other_scene_and_resume_with_other_settings_refused(
+    proc_dir, tmp_path, scene_cfg
+):
     out = tmp_path / "other"
     generate(GenerateConfig(out=out, count=1, seed=8, scene=scene_cfg()), progress=False)
     a, b = load(out / "scene_00000.npz"), load(proc_dir / "scene_00000.npz")
@@ -84,8 +96,9 @@ def test_other_seed_other_scene_and_resume_with_other_settings_refused(proc_dir,
 
 
 def test_scene_that_never_settles_is_dropped_and_counted(tmp_path, scene_cfg):
-    cfg = GenerateConfig(out=tmp_path, count=1, seed=0,
-                         scene=scene_cfg(settle_time=0.02, max_attempts=2))
+    cfg = GenerateConfig(
+        out=tmp_path, count=1, seed=0, scene=scene_cfg(settle_time=0.02, max_attempts=2)
+    )
     summary = generate(cfg, progress=False)
     assert summary["written"] == 0 and list(summary["dropped"]) == ["0"]
     assert all("did not come to rest" in r for r in summary["dropped"]["0"])
@@ -103,10 +116,12 @@ def test_bad_input_refused(tmp_path):
         generate(GenerateConfig(out=tmp_path, count=1, objects="no-such-set"), progress=False)
     with pytest.raises(SeededGraspError, match="count"):
         tyro.extras.subcommand_cli_from_dict(
-            COMMANDS, args=["generate", "--out", str(tmp_path), "--count", "0"])
+            COMMANDS, args=["generate", "--out", str(tmp_path), "--count", "0"]
+        )
     with pytest.raises(SeededGraspError, match="max_objects"):
         tyro.extras.subcommand_cli_from_dict(
-            COMMANDS, args=["generate", "--out", str(tmp_path), "--scene.drop.max-objects", "11"])
+            COMMANDS, args=["generate", "--out", str(tmp_path), "--scene.drop.max-objects", "11"]
+        )
     assert not (tmp_path / "scene_00000.npz").exists()
 
 

@@ -96,8 +96,12 @@ def test_loader_refuses_bad_files(proc_dir, tmp_path):
         "schema_version 99": _rewrite(src, tmp_path / "v.npz", meta={"schema_version": 99}),
         "NaN": _rewrite(src, tmp_path / "n.npz", arrays={"points": pts}),
         "lacks array": _rewrite(src, tmp_path / "m.npz", drop=("normals",)),
-        "dtype": _rewrite(src, tmp_path / "d.npz", arrays={"labels": load(src).labels.astype(np.int64)}),
-        "sizes do not match": _rewrite(src, tmp_path / "s.npz", arrays={"curvature": np.zeros(5, np.float32)}),
+        "dtype": _rewrite(
+            src, tmp_path / "d.npz", arrays={"labels": load(src).labels.astype(np.int64)}
+        ),
+        "sizes do not match": _rewrite(
+            src, tmp_path / "s.npz", arrays={"curvature": np.zeros(5, np.float32)}
+        ),
     }
     (tmp_path / "junk.npz").write_text("not a zip")
     cases["not a readable"] = tmp_path / "junk.npz"
@@ -121,7 +125,8 @@ def test_list_dir_ignores_other_files(proc_dir, tmp_path):
 def test_show_writes_a_picture(proc_dir, tmp_path, capsys):
     out = tmp_path / "scene.png"
     tyro.extras.subcommand_cli_from_dict(
-        COMMANDS, args=["show", str(list_dir(proc_dir)[0]), "--out", str(out)])
+        COMMANDS, args=["show", str(list_dir(proc_dir)[0]), "--out", str(out)]
+    )
     img = Image.open(out)
     assert img.size[0] > 1000 and img.size[1] > 500
     arr = np.asarray(img.convert("RGB"))

@@ -15,9 +15,16 @@ from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
 @pytest.fixture(scope="session")
 def scene_files(tmp_path_factory) -> list[Path]:
     out = tmp_path_factory.mktemp("seeder_scenes")
-    generate(GenerateConfig(out=out, count=2, objects="procedural", seed=7,
-                            scene=SceneConfig(drop=DropConfig(min_objects=4, max_objects=8))),
-             progress=False)
+    generate(
+        GenerateConfig(
+            out=out,
+            count=2,
+            objects="procedural",
+            seed=7,
+            scene=SceneConfig(drop=DropConfig(min_objects=4, max_objects=8)),
+        ),
+        progress=False,
+    )
     return scenes.list_dir(out)
 
 

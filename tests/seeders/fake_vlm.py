@@ -14,18 +14,30 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 
 def gemini_body(text: str) -> dict:
-    return {"candidates": [{"content": {"role": "model", "parts": [{"text": text}]},
-                            "finishReason": "STOP", "index": 0}],
-            "usageMetadata": {"promptTokenCount": 10, "candidatesTokenCount": 5,
-                              "totalTokenCount": 15},
-            "modelVersion": "fake"}
+    return {
+        "candidates": [
+            {
+                "content": {"role": "model", "parts": [{"text": text}]},
+                "finishReason": "STOP",
+                "index": 0,
+            }
+        ],
+        "usageMetadata": {"promptTokenCount": 10, "candidatesTokenCount": 5, "totalTokenCount": 15},
+        "modelVersion": "fake",
+    }
 
 
 def openai_body(text: str) -> dict:
-    return {"id": "chatcmpl-fake", "object": "chat.completion", "created": 0, "model": "fake",
-            "choices": [{"index": 0, "message": {"role": "assistant", "content": text},
-                         "finish_reason": "stop"}],
-            "usage": {"prompt_tokens": 10, "completion_tokens": 5, "total_tokens": 15}}
+    return {
+        "id": "chatcmpl-fake",
+        "object": "chat.completion",
+        "created": 0,
+        "model": "fake",
+        "choices": [
+            {"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}
+        ],
+        "usage": {"prompt_tokens": 10, "completion_tokens": 5, "total_tokens": 15},
+    }
 
 
 def error_body(api: str, code: int, echo: str = "") -> dict:
@@ -51,8 +63,9 @@ class FakeVLM:
                 length = int(self.headers.get("content-length", 0))
                 body = json.loads(self.rfile.read(length) or b"{}")
                 api = "gemini" if ":generateContent" in self.path else "openai"
-                fake.requests.append({"path": self.path, "headers": dict(self.headers),
-                                      "body": body, "api": api})
+                fake.requests.append(
+                    {"path": self.path, "headers": dict(self.headers), "body": body, "api": api}
+                )
                 if api == "openai" and self.path != "/v1/chat/completions":
                     return self._send(404, error_body(api, 404))
                 step = fake.script.pop(0) if fake.script else ("status", 500)
@@ -60,8 +73,9 @@ class FakeVLM:
                     time.sleep(step[1])
                     step = step[2]
                 if isinstance(step, tuple) and step[0] == "status":
-                    key = (self.headers.get("x-goog-api-key")
-                           or (self.headers.get("authorization") or "").removeprefix("Bearer "))
+                    key = self.headers.get("x-goog-api-key") or (
+                        self.headers.get("authorization") or ""
+                    ).removeprefix("Bearer ")
                     return self._send(step[1], error_body(api, step[1], echo=key))
                 self._send(200, gemini_body(step) if api == "gemini" else openai_body(step))
 
@@ -78,8 +92,9 @@ class FakeVLM:
 
         self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
         self.server.daemon_threads = True
-        self.thread = threading.Thread(target=self.server.serve_forever,
-                                       kwargs={"poll_interval": 0.05}, daemon=True)
+        self.thread = threading.Thread(
+            target=self.server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True
+        )
 
     @property
     def url(self) -> str:

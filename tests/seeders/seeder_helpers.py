@@ -23,5 +23,9 @@ def table_pixel(scene) -> tuple[float, float]:
 
 
 def answer(entries: dict[int, tuple[float, float]], obj: str = "thing") -> str:
-    return json.dumps({str(k): {"object": obj, "coords": [y, x], "explanation": "stable"}
-                       for k, (y, x) in entries.items()})
+    return json.dumps(
+        {
+            str(k): {"object": obj, "coords": [y, x], "explanation": "stable"}
+            for k, (y, x) in entries.items()
+        }
+    )

@@ -27,21 +27,30 @@ from seededgrasp.seeders.prompt import (
 IMG = Image(b"", "image/png", 504, 504)
 
 
-@pytest.mark.parametrize("text", [
-    '{"1": {"coords": [1, 2]}}',
-    '```json\n{"1": {"coords": [1, 2]}}\n```',
-    'Here you go:\n```\n{"1": {"coords": [1, 2]}}\n```\nthanks',
-    'The answer is {"1": {"coords": [1, 2]}} as asked.',
-    'not this {broken, but {"1": {"coords": [1, 2]}}',
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        '{"1": {"coords": [1, 2]}}',
+        '```json\n{"1": {"coords": [1, 2]}}\n```',
+        'Here you go:\n```\n{"1": {"coords": [1, 2]}}\n```\nthanks',
+        'The answer is {"1": {"coords": [1, 2]}} as asked.',
+        'not this {broken, but {"1": {"coords": [1, 2]}}',
+    ],
+)
 def test_extract_json(text):
     assert extract_json(text) == {"1": {"coords": [1, 2]}}
 
 
-@pytest.mark.parametrize("text, msg", [
-    ("", "empty"), (None, "empty"), ("no json at all", "no JSON"),
-    ('{"1": {"coords": [1, 2]', "not valid JSON"), ("[1, 2]", "no JSON"),
-])
+@pytest.mark.parametrize(
+    "text, msg",
+    [
+        ("", "empty"),
+        (None, "empty"),
+        ("no json at all", "no JSON"),
+        ('{"1": {"coords": [1, 2]', "not valid JSON"),
+        ("[1, 2]", "no JSON"),
+    ],
+)
 def test_extract_json_problems(text, msg):
     with pytest.raises(AnswerProblem, match=msg):
         extract_json(text)
@@ -49,17 +58,20 @@ def test_extract_json_problems(text, msg):
 
 def test_read_entry_checks_and_maps():
     norm = Convention("norm1000")
-    e = read_entry({"2": {"object": "mug", "coords": [250, 1000], "explanation": "rim"}}, 2, 2,
-                   norm, IMG)
+    e = read_entry(
+        {"2": {"object": "mug", "coords": [250, 1000], "explanation": "rim"}}, 2, 2, norm, IMG
+    )
     assert (e.y, e.x, e.object, e.explanation) == (250, 1000, "mug", "rim")
     assert read_entry({"coords": [1, 2]}, 1, 1, norm, IMG).x == 2  # lone entry, one scene
-    for ans, msg in [({"1": {"coords": [1, 2]}}, "scene 2 has no entry"),
-                     ({"2": {"coords": [1]}}, "two numbers"),
-                     ({"2": {"coords": ["1", "2"]}}, "two numbers"),
-                     ({"2": {"coords": [True, 2]}}, "two numbers"),
-                     ({"2": {"coords": [-1, 2]}}, "outside the image"),
-                     ({"2": {"coords": [10, 1000.5]}}, "outside the image"),
-                     ({"2": "here"}, "must be an object")]:
+    for ans, msg in [
+        ({"1": {"coords": [1, 2]}}, "scene 2 has no entry"),
+        ({"2": {"coords": [1]}}, "two numbers"),
+        ({"2": {"coords": ["1", "2"]}}, "two numbers"),
+        ({"2": {"coords": [True, 2]}}, "two numbers"),
+        ({"2": {"coords": [-1, 2]}}, "outside the image"),
+        ({"2": {"coords": [10, 1000.5]}}, "outside the image"),
+        ({"2": "here"}, "must be an object"),
+    ]:
         with pytest.raises(AnswerProblem, match=msg):
             read_entry(ans, 2, 2, norm, IMG)
     qwen = Convention("qwen")

@@ -8,9 +8,15 @@ import pytest
 import seededgrasp.seeders as seeders
 from seededgrasp.seeders.label import embed, top_centre_index
 
-PARAPHRASES = {"white mug": "the coffee cup", "green ball": "grab the ball",
-               "wooden plank": "the board of wood", "dumbbell": "the exercise weight",
-               "blue can": "the tin can", "orange bowl": "the dish", "hammer": "a tool for nails"}
+PARAPHRASES = {
+    "white mug": "the coffee cup",
+    "green ball": "grab the ball",
+    "wooden plank": "the board of wood",
+    "dumbbell": "the exercise weight",
+    "blue can": "the tin can",
+    "orange bowl": "the dish",
+    "hammer": "a tool for nails",
+}
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +37,9 @@ def test_label_matches_descriptions_and_paraphrases(label, two_scenes):
         names = [o.name for o in scene.objects]
         assert len(set(names)) == len(names)
         for obj in scene.objects:
-            queries = [obj.description] + ([PARAPHRASES[obj.name]] if obj.name in PARAPHRASES
-                                           else [])
+            queries = [obj.description] + (
+                [PARAPHRASES[obj.name]] if obj.name in PARAPHRASES else []
+            )
             for q in queries:
                 seed = label.seed(scene, q)
                 assert seed.object_name == obj.name, (q, seed.explanation)
@@ -50,7 +57,9 @@ def test_label_point_is_on_top_of_the_object(label, scene):
         # among the object's highest points: within the top half of its height
         z = scene.points[i, 2]
         assert z >= pts[:, 2].min() + 0.5 * np.ptp(pts[:, 2]) - 1e-6
-        assert np.linalg.norm(scene.points[i, :2] - pts[:, :2].mean(0)) <= np.ptp(pts[:, :2], 0).max()
+        assert (
+            np.linalg.norm(scene.points[i, :2] - pts[:, :2].mean(0)) <= np.ptp(pts[:, :2], 0).max()
+        )
 
 
 def test_label_needs_an_instruction(label, scene):

@@ -19,9 +19,18 @@ TASKS = "seeder_dataset_tasks"
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
     recipe = dataclasses.replace(
-        tiny(), grippers=("franka_panda",), train_scenes=0, eval_scenes=2, min_objects=2,
-        max_objects=3, tasks=TaskFunctions(scene="seededgrasp.dataset.tasks:scene_task",
-                                           midair=f"{TASKS}:midair", inscene=f"{TASKS}:inscene"))
+        tiny(),
+        grippers=("franka_panda",),
+        train_scenes=0,
+        eval_scenes=2,
+        min_objects=2,
+        max_objects=3,
+        tasks=TaskFunctions(
+            scene="seededgrasp.dataset.tasks:scene_task",
+            midair=f"{TASKS}:midair",
+            inscene=f"{TASKS}:inscene",
+        ),
+    )
     root = tmp_path_factory.mktemp("oracle") / "ds"
     assert build(recipe, root, backend="inline", progress=False).complete
     return root

@@ -33,28 +33,71 @@ def _main(argv):
 def test_run_pixel_json_and_off_object(capsys, scene_files, two_scenes):
     scene = two_scenes[0]
     y, x = on_object_pixel(scene, 1)
-    code = _main(["seed", "run", "--scene", str(scene_files[0]), "--prompt", "bowl",
-                  "--seeder", f"pixel:{y},{x}", "--json"])
+    code = _main(
+        [
+            "seed",
+            "run",
+            "--scene",
+            str(scene_files[0]),
+            "--prompt",
+            "bowl",
+            "--seeder",
+            f"pixel:{y},{x}",
+            "--json",
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["label"] == 1 and out["object"] == scene.objects[1].id
     ty, tx = table_pixel(scene)
-    code = _main(["seed", "run", "--scene", str(scene_files[0]), "--prompt", "bowl",
-                  "--seeder", f"pixel:{ty},{tx}"])
+    code = _main(
+        [
+            "seed",
+            "run",
+            "--scene",
+            str(scene_files[0]),
+            "--prompt",
+            "bowl",
+            "--seeder",
+            f"pixel:{ty},{tx}",
+        ]
+    )
     assert code == 2 and "error: seed off every object" in capsys.readouterr().err
 
 
 def test_run_vlm_against_the_fake_server(capsys, monkeypatch, fake, scene_files, two_scenes):
     monkeypatch.setenv("OPENAI_API_KEY", "sk-cli-secret-1234")
     fake.script = [answer({1: on_object_pixel(two_scenes[1], 2)})]
-    code = _main(["seed", "run", "--scene", str(scene_files[1]), "--prompt", "the can",
-                  "--seeder", "vlm:openai/gpt-4o-mini", "--base-url", fake.url + "/v1"])
+    code = _main(
+        [
+            "seed",
+            "run",
+            "--scene",
+            str(scene_files[1]),
+            "--prompt",
+            "the can",
+            "--seeder",
+            "vlm:openai/gpt-4o-mini",
+            "--base-url",
+            fake.url + "/v1",
+        ]
+    )
     out = capsys.readouterr()
     assert code == 0
     assert "seed by vlm:openai/gpt-4o-mini" in out.out
     assert two_scenes[1].objects[2].name in out.out
     assert "sk-cli-secret-1234" not in out.out + out.err
     monkeypatch.delenv("OPENAI_API_KEY")
-    code = _main(["seed", "run", "--scene", str(scene_files[1]), "--prompt", "the can",
-                  "--seeder", "vlm:openai"])
+    code = _main(
+        [
+            "seed",
+            "run",
+            "--scene",
+            str(scene_files[1]),
+            "--prompt",
+            "the can",
+            "--seeder",
+            "vlm:openai",
+        ]
+    )
     assert code == 2 and "OPENAI_API_KEY" in capsys.readouterr().err

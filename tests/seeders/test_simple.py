@@ -15,13 +15,20 @@ from seededgrasp.errors import SeededGraspError
 def test_get_parses_specs_and_lists_names_on_error():
     assert seeders.get("pixel:500,250").name == "pixel:500,250"
     assert seeders.get("point:0.1,-0.2,0.03").name == "point:0.1,-0.2,0.03"
-    with pytest.raises(SeededGraspError, match="valid: pixel:Y,X, point:X,Y,Z, label, oracle, "
-                                               "vlm:gemini"):
+    with pytest.raises(
+        SeededGraspError, match="valid: pixel:Y,X, point:X,Y,Z, label, oracle, vlm:gemini"
+    ):
         seeders.get("magic")
-    for bad, msg in [("pixel:1", "2 comma-separated"), ("pixel:a,b", "2 comma-separated"),
-                     ("pixel:1200,3", "outside 0..1000"), ("point:1,2", "3 comma-separated"),
-                     ("vlm", "name the VLM provider"), ("vlm:claude", "unknown VLM provider"),
-                     ("label:x", "takes no argument"), ("oracle", "seed_indices")]:
+    for bad, msg in [
+        ("pixel:1", "2 comma-separated"),
+        ("pixel:a,b", "2 comma-separated"),
+        ("pixel:1200,3", "outside 0..1000"),
+        ("point:1,2", "3 comma-separated"),
+        ("vlm", "name the VLM provider"),
+        ("vlm:claude", "unknown VLM provider"),
+        ("label:x", "takes no argument"),
+        ("oracle", "seed_indices"),
+    ]:
         with pytest.raises(SeededGraspError, match=msg):
             seeders.get(bad)
     with pytest.raises(SeededGraspError, match="unexpected keyword"):

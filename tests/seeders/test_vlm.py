@@ -84,10 +84,18 @@ def test_request_is_the_method_prompt_and_the_seed_lands_on_the_object(api, fake
         assert fmt["json_schema"]["schema"]["required"] == ["1"]
     system, texts, images = sent_parts(req)
     expected_system = prompt_data()["system"].replace(
-        "{coordinate_rule}", prompt_data()["coordinate_rules"]["norm1000"])
+        "{coordinate_rule}", prompt_data()["coordinate_rules"]["norm1000"]
+    )
     assert system == expected_system
-    for words in ("robotic manipulation specialist", "0..1000", "Collision-free",
-                  "surface", "standard-size gripper", "Valid JSON", '"coords": [y, x]'):
+    for words in (
+        "robotic manipulation specialist",
+        "0..1000",
+        "Collision-free",
+        "surface",
+        "standard-size gripper",
+        "Valid JSON",
+        '"coords": [y, x]',
+    ):
         assert words in system
     assert texts == ["Scene number 1: Object description: the orange bowl"]
     assert len(images) == 1 and np.array_equal(images[0], scene.bev_rgb)  # lossless, same size
@@ -111,8 +119,10 @@ def test_several_scenes_in_one_request(api, fake, two_scenes):
     seeds = make(api, fake).seed_many([a, b], ["first thing", "second thing"])
     assert len(fake.requests) == 1
     _, texts, images = sent_parts(fake.requests[0])
-    assert texts == ["Scene number 1: Object description: first thing",
-                     "Scene number 2: Object description: second thing"]
+    assert texts == [
+        "Scene number 1: Object description: first thing",
+        "Scene number 2: Object description: second thing",
+    ]
     assert np.array_equal(images[0], a.bev_rgb) and np.array_equal(images[1], b.bev_rgb)
     assert [s.label for s in seeds] == [0, 2]
     assert seeds[0].pixel == pytest.approx(pa) and seeds[1].pixel == pytest.approx(pb)
@@ -142,8 +152,9 @@ def test_malformed_json_then_good_reask(api, fake, scene):
         roles = [m["role"] for m in body["messages"]][1:]
         last = body["messages"][-1]["content"][0]["text"]
         previous = body["messages"][2]["content"]
-    assert roles == (["user", "model", "user"] if api == "gemini"
-                     else ["user", "assistant", "user"])
+    assert roles == (
+        ["user", "model", "user"] if api == "gemini" else ["user", "assistant", "user"]
+    )
     assert previous.startswith('{"1": {"object": "mug"')  # the bad answer is shown back
     assert "not valid JSON" in last and "Answer again" in last
 
@@ -267,7 +278,9 @@ def test_qwen_answers_absolute_pixels_of_the_resized_image(provider, fake, scene
     y, x = on_object_pixel(scene, 1)  # 0..1000 of the original image
     qy, qx = y / 1000 * hs, x / 1000 * ws  # what Qwen says in the image it was sent
     fake.script = [answer({1: (qy, qx)})]
-    seed = seeders.get(f"vlm:{provider}", api_key=KEY, base_url=fake.url + "/v1").seed(scene, "bowl")
+    seed = seeders.get(f"vlm:{provider}", api_key=KEY, base_url=fake.url + "/v1").seed(
+        scene, "bowl"
+    )
     system, _, images = sent_parts(fake.requests[0])
     assert images[0].shape == (hs, ws, 3) and (hs % 28, ws % 28) == (0, 0)
     assert "0..1000" not in system and "pixels of the image as you see it" in system

@@ -16,8 +16,9 @@ from seededgrasp.train.synthetic import SyntheticSource  # noqa: E402
 
 out = Path(sys.argv[1])
 info = distributed.setup()
-result = train(tiny_config(steps=3, batch_size=2), SyntheticSource("train", 0, TINY_DATA), out,
-               progress=False)
+result = train(
+    tiny_config(steps=3, batch_size=2), SyntheticSource("train", 0, TINY_DATA), out, progress=False
+)
 rank = int(os.environ["RANK"])
 torch.save(result.net.state_dict(), out / f"weights_rank{rank}.pt")  # this rank's own weights
 (out / f"losses_rank{rank}.json").write_text(json.dumps(result.losses))

@@ -12,8 +12,17 @@ from seededgrasp.train.cli import main
 
 def test_cli_trains_resumes_and_validates(tmp_path, capsys):
     run = tmp_path / "run"
-    args = ["--data", "synthetic", "--config", "cpu-small", "--out", str(run), "--batch-size", "2",
-            "--no-progress"]
+    args = [
+        "--data",
+        "synthetic",
+        "--config",
+        "cpu-small",
+        "--out",
+        str(run),
+        "--batch-size",
+        "2",
+        "--no-progress",
+    ]
     tyro.cli(main, args=args + ["--steps", "1", "--val-every", "0"])
     assert load_checkpoint(run)["step"] == 1
     tyro.cli(main, args=args + ["--steps", "2", "--resume"])
@@ -35,12 +44,29 @@ def test_cli_rejects_unknown_data(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
-@pytest.mark.parametrize("flag,off", [("--no-gripper-query", "use_gripper_query"),
-                                      ("--no-gripper-cloud", "use_gripper_cloud")])
+@pytest.mark.parametrize(
+    "flag,off",
+    [("--no-gripper-query", "use_gripper_query"), ("--no-gripper-cloud", "use_gripper_cloud")],
+)
 def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flag, off):
     run = tmp_path / "run"
-    tyro.cli(main, args=["--data", "synthetic", "--out", str(run), "--batch-size", "2",
-                         "--steps", "1", "--val-every", "0", "--no-progress", flag])
+    tyro.cli(
+        main,
+        args=[
+            "--data",
+            "synthetic",
+            "--out",
+            str(run),
+            "--batch-size",
+            "2",
+            "--steps",
+            "1",
+            "--val-every",
+            "0",
+            "--no-progress",
+            flag,
+        ],
+    )
     model = load_checkpoint(run)["config"]["model"]
     assert model[off] is False and model["point_dim"] == 128  # still the cpu-small widths
     other = ({"use_gripper_query", "use_gripper_cloud"} - {off}).pop()

@@ -29,7 +29,9 @@ def test_synthetic_source_follows_the_protocol(tiny_source):
     for palm, seeds in zip(block.palm_positions, block.seed_indices, strict=True):
         assert set(seeds) <= set(obj_pts) and len(set(seeds)) == 8
         d = np.linalg.norm(block.scene_points[obj_pts] - palm, axis=1)
-        assert np.linalg.norm(block.scene_points[seeds] - palm, axis=1).max() <= np.sort(d)[7] + 1e-12
+        assert (
+            np.linalg.norm(block.scene_points[seeds] - palm, axis=1).max() <= np.sort(d)[7] + 1e-12
+        )
     assert np.isclose(np.linalg.norm(block.scene_normals, axis=1), 1).all()
     again = type(tiny_source)("train", seed=0, cfg=tiny_source.cfg).grasps("allegro", scene, obj)
     np.testing.assert_array_equal(again.scene_points, block.scene_points)  # deterministic
@@ -37,8 +39,16 @@ def test_synthetic_source_follows_the_protocol(tiny_source):
 
 def test_scene_grasps_validates_shapes():
     with pytest.raises(SeededGraspError, match="seed_indices"):
-        SceneGrasps("allegro", np.zeros((10, 3)), np.zeros((10, 3)), np.zeros(10), np.zeros((2, 3)),
-                    np.zeros((2, 3, 3)), np.zeros((2, 16)), np.zeros((2, 7), int))
+        SceneGrasps(
+            "allegro",
+            np.zeros((10, 3)),
+            np.zeros((10, 3)),
+            np.zeros(10),
+            np.zeros((2, 3)),
+            np.zeros((2, 3, 3)),
+            np.zeros((2, 16)),
+            np.zeros((2, 7), int),
+        )
 
 
 def test_draw_is_uniform_over_grippers(tiny_source):
@@ -65,12 +75,16 @@ def test_augmentation_moves_everything_together(tiny_source):
     v0 = pose_to_vector(s.palm_position, s.hand_rotation, s.joints, p0, spec)
     v1 = pose_to_vector(a.palm_position, a.hand_rotation, a.joints, p1, spec)
     # find the yaw from the cloud, check the grasp moved by the same rigid motion
-    R, _ = Rotation.align_vectors(a.scene_points - a.scene_points.mean(0), s.scene_points - s.scene_points.mean(0))
+    R, _ = Rotation.align_vectors(
+        a.scene_points - a.scene_points.mean(0), s.scene_points - s.scene_points.mean(0)
+    )
     np.testing.assert_allclose(R.as_matrix() @ v0[:3], v1[:3], atol=1e-9)
     np.testing.assert_allclose(R.as_matrix() @ s.hand_rotation, a.hand_rotation, atol=1e-9)
     np.testing.assert_allclose(a.scene_normals, s.scene_normals @ R.as_matrix().T, atol=1e-9)
     assert abs(R.as_matrix()[2, 2] - 1) < 1e-9  # a pure yaw
-    noisy = augment(s, AugmentConfig(z_rotation=0, xy_shift=0, point_noise=0.01), np.random.default_rng(2))
+    noisy = augment(
+        s, AugmentConfig(z_rotation=0, xy_shift=0, point_noise=0.01), np.random.default_rng(2)
+    )
     assert 0.007 < np.std(noisy.scene_points - s.scene_points) < 0.013
 
 
@@ -97,6 +111,17 @@ def test_batch_pairs_are_canonical_start_and_ground_truth(tiny_source):
         np.testing.assert_allclose(palm0, seed + flow.standoff * n, atol=1e-6)
         np.testing.assert_allclose(rot0 @ spec.approach_axis, -n, atol=1e-5)
     assert not b["drop"].any() or flow.cond_drop_prob > 0
-    drops = make_batch(samples * 50, specs, names, norm, dataclasses.replace(flow, cond_drop_prob=0.5),
-                       None, np.random.default_rng(5))["drop"].float().mean()
+    drops = (
+        make_batch(
+            samples * 50,
+            specs,
+            names,
+            norm,
+            dataclasses.replace(flow, cond_drop_prob=0.5),
+            None,
+            np.random.default_rng(5),
+        )["drop"]
+        .float()
+        .mean()
+    )
     assert 0.4 < drops < 0.6

@@ -14,9 +14,20 @@ def test_two_process_ddp(tmp_path):
     worker = Path(__file__).parent / "ddp_worker.py"
     env = dict(os.environ, OMP_NUM_THREADS="1")
     proc = subprocess.run(
-        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2",
-         str(worker), str(tmp_path)],
-        env=env, capture_output=True, text=True, timeout=240)
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--standalone",
+            "--nproc_per_node=2",
+            str(worker),
+            str(tmp_path),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     losses = [json.loads((tmp_path / f"losses_rank{r}.json").read_text()) for r in (0, 1)]
     assert all(len(x) == 3 and np.isfinite(x).all() for x in losses)

@@ -23,7 +23,9 @@ def test_model_overfits_one_batch(tiny_source):
     net, specs, norm = build(cfg)
     rng = np.random.default_rng(0)
     samples = [draw_sample(tiny_source, rng) for _ in range(8)]
-    batch = make_batch(samples, specs, cfg.model.grippers, norm, cfg.flow, None, rng, cond_drop=False, knn=16)
+    batch = make_batch(
+        samples, specs, cfg.model.grippers, norm, cfg.flow, None, rng, cond_drop=False, knn=16
+    )
     opt = torch.optim.Adam(net.parameters(), lr=3e-3)
     losses = []
     for _ in range(150):
@@ -48,16 +50,28 @@ def test_checkpoint_round_trip_gives_the_same_outputs(tmp_path, tiny_source):
     assert ckpt["step"] == 7 and ckpt["normalizer"]["trans_bound"] == cfg.flow.trans_bound
     net2 = build_net(ckpt)
     rng = np.random.default_rng(1)
-    batch = make_batch([draw_sample(tiny_source, rng) for _ in range(3)], specs, cfg.model.grippers,
-                       norm, cfg.flow, None, rng)
+    batch = make_batch(
+        [draw_sample(tiny_source, rng) for _ in range(3)],
+        specs,
+        cfg.model.grippers,
+        norm,
+        cfg.flow,
+        None,
+        rng,
+    )
     net.eval()
-    torch.testing.assert_close(train_step(net2, batch, cfg, 3)["total"], train_step(net, batch, cfg, 3)["total"])
+    torch.testing.assert_close(
+        train_step(net2, batch, cfg, 3)["total"], train_step(net, batch, cfg, 3)["total"]
+    )
     s = draw_sample(tiny_source, rng)
-    a = load_sampler(path).sample(s.scene_points, s.scene_normals, s.scene_curvature, s.seed_index, s.gripper, k=4)
+    a = load_sampler(path).sample(
+        s.scene_points, s.scene_normals, s.scene_curvature, s.seed_index, s.gripper, k=4
+    )
     from seededgrasp.model.sampler import GraspSampler
 
-    b = GraspSampler(net, norm, cfg.flow, specs).sample(s.scene_points, s.scene_normals, s.scene_curvature,
-                                                        s.seed_index, s.gripper, k=4)
+    b = GraspSampler(net, norm, cfg.flow, specs).sample(
+        s.scene_points, s.scene_normals, s.scene_curvature, s.seed_index, s.gripper, k=4
+    )
     np.testing.assert_allclose(a.palm_position, b.palm_position, atol=1e-6)
     np.testing.assert_allclose(a.joints, b.joints, atol=1e-6)
 
@@ -71,12 +85,21 @@ def test_bad_checkpoints_are_reported(tmp_path):
 
 
 def test_resume_continues_the_same_curve(tmp_path, tiny_source):
-    full = train(tiny_config(steps=6, checkpoint_every=3), tiny_source, tmp_path / "a", progress=False)
-    part = train(tiny_config(steps=3, checkpoint_every=3), tiny_source, tmp_path / "b", progress=False)
+    full = train(
+        tiny_config(steps=6, checkpoint_every=3), tiny_source, tmp_path / "a", progress=False
+    )
+    part = train(
+        tiny_config(steps=3, checkpoint_every=3), tiny_source, tmp_path / "b", progress=False
+    )
     with pytest.raises(SeededGraspError, match="--resume"):
         train(tiny_config(steps=6), tiny_source, tmp_path / "b", progress=False)
-    rest = train(tiny_config(steps=6, checkpoint_every=3), tiny_source, tmp_path / "b", resume=True,
-                 progress=False)
+    rest = train(
+        tiny_config(steps=6, checkpoint_every=3),
+        tiny_source,
+        tmp_path / "b",
+        resume=True,
+        progress=False,
+    )
     assert rest.start_step == 3 and rest.end_step == 6
     assert part.losses + rest.losses == full.losses  # bit-identical curve
     ca, cb = load_checkpoint(tmp_path / "a"), load_checkpoint(tmp_path / "b")
@@ -87,7 +110,9 @@ def test_resume_continues_the_same_curve(tmp_path, tiny_source):
     assert (tmp_path / "a" / "config.json").is_file()
     assert any((tmp_path / "a" / "tb").iterdir())
     lines = [json.loads(x) for x in (tmp_path / "a" / "metrics.jsonl").read_text().splitlines()]
-    assert {"loss/total", "loss/trans", "loss/rot", "loss/joints", "lr", "samples_per_s"} <= set(lines[0])
+    assert {"loss/total", "loss/trans", "loss/rot", "loss/joints", "lr", "samples_per_s"} <= set(
+        lines[0]
+    )
 
 
 class _Interrupting(SyntheticSource):

@@ -26,7 +26,9 @@ def test_weighted_total_on_known_errors():
     assert out["rot"].item() == pytest.approx(2.0)
     assert out["joints"].item() == pytest.approx(1.0)
     assert out["total"].item() == pytest.approx(0.4 * 0.5 + 0.04 * 2.0 + 0.8 * 1.0)
-    assert torch.isnan(out["per_gripper"][1]) and out["per_gripper"][0].item() == pytest.approx(1.08)
+    assert torch.isnan(out["per_gripper"][1]) and out["per_gripper"][0].item() == pytest.approx(
+        1.08
+    )
 
 
 def test_padded_joints_do_not_move_the_loss():
@@ -35,8 +37,8 @@ def test_padded_joints_do_not_move_the_loss():
     mask, gid = _masks([2, 11, 16]), torch.tensor([0, 1, 2])
     base = flow_loss(v, u, mask, gid, FlowConfig(), 3)["total"]
     v2, u2 = v.clone(), u.clone()
-    v2[0, 6 + 2:] += 7.0  # Panda: joints 2..15 are padding
-    u2[1, 6 + 11:] -= 3.0  # Robotiq: joints 11..15 are padding
+    v2[0, 6 + 2 :] += 7.0  # Panda: joints 2..15 are padding
+    u2[1, 6 + 11 :] -= 3.0  # Robotiq: joints 11..15 are padding
     assert flow_loss(v2, u2, mask, gid, FlowConfig(), 3)["total"].item() == base.item()
     v2[0, 6 + 1] += 1.0  # a used Panda joint does move it
     assert flow_loss(v2, u2, mask, gid, FlowConfig(), 3)["total"].item() != base.item()

@@ -16,14 +16,35 @@ def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "seededgrasp.cli", "train", "--data", "synthetic", "--out",
-         str(run), "--steps", "100000", "--batch-size", "2", "--checkpoint-every", "100000",
-         "--val-every", "0", "--no-progress"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "seededgrasp.cli",
+            "train",
+            "--data",
+            "synthetic",
+            "--out",
+            str(run),
+            "--steps",
+            "100000",
+            "--batch-size",
+            "2",
+            "--checkpoint-every",
+            "100000",
+            "--val-every",
+            "0",
+            "--no-progress",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     metrics = run / "metrics.jsonl"
     deadline = time.time() + 120
-    while time.time() < deadline and not (metrics.is_file() and
-                                          len(metrics.read_text().splitlines()) >= 1):
+    while time.time() < deadline and not (
+        metrics.is_file() and len(metrics.read_text().splitlines()) >= 1
+    ):
         time.sleep(0.2)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGTERM)

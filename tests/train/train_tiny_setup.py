@@ -4,13 +4,32 @@ from seededgrasp.model.config import ModelConfig
 from seededgrasp.train.config import TrainConfig
 from seededgrasp.train.synthetic import SyntheticConfig
 
-TINY_MODEL = ModelConfig(scene_points=256, gripper_points=128, edge_channels=(8, 8), point_dim=16,
-                         hidden=16, depth=1, heads=2, time_freq_dim=16)
+TINY_MODEL = ModelConfig(
+    scene_points=256,
+    gripper_points=128,
+    edge_channels=(8, 8),
+    point_dim=16,
+    hidden=16,
+    depth=1,
+    heads=2,
+    time_freq_dim=16,
+)
 TINY_DATA = SyntheticConfig(train_scenes=6, eval_scenes=2, points=256)
 
 
 def tiny_config(**kw) -> TrainConfig:
-    base = dict(preset="tiny", model=TINY_MODEL, batch_size=4, steps=4, checkpoint_every=2,
-                log_every=1, val_every=0, val_groups=2, val_k=2, warmup_steps=2, lr=1e-3)
+    base = dict(
+        preset="tiny",
+        model=TINY_MODEL,
+        batch_size=4,
+        steps=4,
+        checkpoint_every=2,
+        log_every=1,
+        val_every=0,
+        val_groups=2,
+        val_k=2,
+        warmup_steps=2,
+        lr=1e-3,
+    )
     base.update(kw)
     return TrainConfig(**base)

@@ -15,9 +15,16 @@ from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
 @pytest.fixture(scope="session")
 def viz_scene(tmp_path_factory):
     out: Path = tmp_path_factory.mktemp("viz_scene")
-    generate(GenerateConfig(out=out, count=1, objects="procedural", seed=5,
-                            scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3))),
-             progress=False)
+    generate(
+        GenerateConfig(
+            out=out,
+            count=1,
+            objects="procedural",
+            seed=5,
+            scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3)),
+        ),
+        progress=False,
+    )
     return scenes.load(scenes.list_dir(out)[0])
 
 
@@ -36,6 +43,7 @@ def viz_grasp(viz_scene, viz_seed):
     from seededgrasp.grasp import canonical_grasp, gripper_spec
     from seededgrasp.grasps.world import Grasp
 
-    palm, rot, joints = canonical_grasp(viz_seed.point, viz_scene.normals[viz_seed.index],
-                                        gripper_spec("allegro"), 0.06)
+    palm, rot, joints = canonical_grasp(
+        viz_seed.point, viz_scene.normals[viz_seed.index], gripper_spec("allegro"), 0.06
+    )
     return Grasp.from_rotation(palm, rot, joints)

@@ -40,8 +40,9 @@ def test_written_png_marks_the_scene_seed(viz_scene, viz_seed, viz_grasp, tmp_pa
     h, w = viz_scene.bev_rgb.shape[:2]
     assert img.shape == (2 * h, 2 * w, 3)
     y, x = viz_seed.pixel
-    np.testing.assert_allclose(_centroid(img, SEED_RGB), [y / 1000 * 2 * h, x / 1000 * 2 * w],
-                               atol=2.0)
+    np.testing.assert_allclose(
+        _centroid(img, SEED_RGB), [y / 1000 * 2 * h, x / 1000 * 2 * w], atol=2.0
+    )
     palm_yx = viz_scene.point_to_pixel(viz_grasp.palm_pos)
     rows, cols = np.nonzero((img == np.array(GRASP_RGB, np.uint8)).all(-1))
     near = np.hypot(rows - palm_yx[0] / 1000 * 2 * h, cols - palm_yx[1] / 1000 * 2 * w) < 10

@@ -19,8 +19,11 @@ def _random_grasp(hand, seed: int) -> dict:
     q /= np.linalg.norm(q)
     lo, hi = hand.joint_limits.T
     joints = lo + rng.uniform(size=hand.num_joints) * (hi - lo)
-    return {"position": rng.uniform(-0.2, 0.2, 3).tolist(), "quaternion": q.tolist(),
-            "joints": dict(zip(hand.joint_names, joints.tolist(), strict=True))}
+    return {
+        "position": rng.uniform(-0.2, 0.2, 3).tolist(),
+        "quaternion": q.tolist(),
+        "joints": dict(zip(hand.joint_names, joints.tolist(), strict=True)),
+    }
 
 
 @pytest.mark.parametrize("name", ["franka_panda", "allegro"])
@@ -31,15 +34,18 @@ def test_mesh_holds_the_surface_points_at_the_pose(name):
     g = _random_grasp(hand, 1)
     pose = as_pose(g, hand)
     T = pose.hand_to_world(hand)
-    np.testing.assert_allclose(T[:3, :3] @ hand.palm_point + T[:3, 3], g["position"],
-                               atol=1e-12)
+    np.testing.assert_allclose(T[:3, :3] @ hand.palm_point + T[:3, 3], g["position"], atol=1e-12)
     mesh = gripper_mesh(hand, g, max_faces=None)
     pts = hand.surface_points(pose.joints, 300, seed=0) @ T[:3, :3].T + T[:3, 3]
     dist, _ = cKDTree(np.vstack([mesh.vertices, mesh.sample(60000, seed=0)])).query(pts)
     assert np.percentile(dist, 95) < 0.004
     # a wrong pose (hand rotated 90 degrees) does not fit
-    wrong = dict(g, quaternion=matrix_to_quat(pose.rotation @ np.array(
-        [[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])).tolist())
+    wrong = dict(
+        g,
+        quaternion=matrix_to_quat(
+            pose.rotation @ np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])
+        ).tolist(),
+    )
     far, _ = cKDTree(gripper_mesh(hand, wrong, max_faces=None).vertices).query(pts)
     assert np.median(far) > 0.01
 
@@ -49,8 +55,11 @@ def test_dict_and_eval_grasp_agree():
 
     hand = grippers.load("allegro")
     g = _random_grasp(hand, 2)
-    e = Grasp(np.array(g["position"]), np.array(g["quaternion"]),
-              np.array([g["joints"][n] for n in hand.joint_names]))
+    e = Grasp(
+        np.array(g["position"]),
+        np.array(g["quaternion"]),
+        np.array([g["joints"][n] for n in hand.joint_names]),
+    )
     a, b = as_pose(g, hand), as_pose(e, hand)
     np.testing.assert_allclose(a.rotation, b.rotation, atol=1e-12)
     np.testing.assert_allclose(a.joints, b.joints)

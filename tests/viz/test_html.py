@@ -28,8 +28,9 @@ def test_figure_traces_follow_the_scene(viz_scene, viz_seed, viz_grasp):
 def test_object_meshes_sit_on_their_cloud_points(viz_scene):
     """Each object's mesh (catalog surface at the scene pose) passes through its own points."""
     fig = scene_figure(viz_scene)
-    for o, t in zip(viz_scene.objects, [t for t in fig.data if t.legendgroup == "objects"],
-                    strict=True):
+    for o, t in zip(
+        viz_scene.objects, [t for t in fig.data if t.legendgroup == "objects"], strict=True
+    ):
         mesh = trimesh.Trimesh(np.c_[t.x, t.y, t.z], np.c_[t.i, t.j, t.k], process=False)
         pts = viz_scene.points[viz_scene.labels == o.label]
         surface, _ = trimesh.sample.sample_surface(mesh, 20000, seed=0)
@@ -49,7 +50,7 @@ def _orange(img: np.ndarray) -> int:
     """Pixels of the first grasp's colour (any shade of it)."""
     r, g, b = (img[..., i].astype(int) for i in range(3))
     hexc = GRASP_COLOURS[0].lstrip("#")
-    want = np.array([int(hexc[i:i + 2], 16) for i in (0, 2, 4)], float)
+    want = np.array([int(hexc[i : i + 2], 16) for i in (0, 2, 4)], float)
     hue = want / want.max()
     rgb = np.stack([r, g, b], -1).astype(float)
     scale = rgb.max(-1, keepdims=True)
@@ -59,8 +60,9 @@ def _orange(img: np.ndarray) -> int:
 
 def test_html_loads_in_headless_chromium(viz_scene, viz_seed, viz_grasp, tmp_path):
     hand = grippers.load("allegro")
-    path = write_scene_html(tmp_path / "v.html", viz_scene, [viz_grasp], hand, viz_seed,
-                            title="browser test")
+    path = write_scene_html(
+        tmp_path / "v.html", viz_scene, [viz_grasp], hand, viz_seed, title="browser test"
+    )
     page = load_page(path, tmp_path)
     assert page.returncode == 0
     assert not page.errors, page.errors
@@ -75,8 +77,9 @@ def test_html_loads_in_headless_chromium(viz_scene, viz_seed, viz_grasp, tmp_pat
 def test_browser_check_catches_a_broken_page(tmp_path):
     """The same checks fail for a page that throws and draws nothing (they can fail)."""
     bad = tmp_path / "bad.html"
-    bad.write_text("<html><body style='background:#fff'><script>undefinedThing();</script>"
-                   "</body></html>")
+    bad.write_text(
+        "<html><body style='background:#fff'><script>undefinedThing();</script></body></html>"
+    )
     page = load_page(bad, tmp_path)
     assert page.errors and "undefinedThing" in " ".join(page.errors)
     assert page.screenshot.std() < 1 and PLOT_DIV_ID not in page.dom

@@ -108,8 +108,11 @@ class RayBackend(_Backend):
         self._started = False
         if not ray.is_initialized():
             env = {"PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
-            kwargs: dict[str, Any] = {"runtime_env": {"env_vars": env},
-                                      "include_dashboard": False, "log_to_driver": False}
+            kwargs: dict[str, Any] = {
+                "runtime_env": {"env_vars": env},
+                "include_dashboard": False,
+                "log_to_driver": False,
+            }
             if self.address:
                 ray.init(address=self.address, **kwargs)
             else:

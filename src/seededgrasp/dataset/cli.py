@@ -42,19 +42,29 @@ def build(
     from seededgrasp.dataset.recipes import get_recipe
     from seededgrasp.dataset.runner import build as run_build
 
-    chosen = get_recipe(recipe, seed=seed, train_scenes=train_scenes, eval_scenes=eval_scenes,
-                        per_object=per_object, grippers=grippers)
+    chosen = get_recipe(
+        recipe,
+        seed=seed,
+        train_scenes=train_scenes,
+        eval_scenes=eval_scenes,
+        per_object=per_object,
+        grippers=grippers,
+    )
     start = time.perf_counter()
-    report = run_build(chosen, out, workers=workers, backend=backend, address=ray_address,
-                       progress=not quiet)
+    report = run_build(
+        chosen, out, workers=workers, backend=backend, address=ray_address, progress=not quiet
+    )
     print(report.summary())
     print(f"wall time {time.perf_counter() - start:.1f} s; dataset in {out}")
     if not report.complete:
         sys.exit(1)
 
 
-def stats(dir: Annotated[Path, tyro.conf.Positional], json_: Annotated[
-        bool, tyro.conf.arg(name="json")] = False, quick: bool = False) -> None:
+def stats(
+    dir: Annotated[Path, tyro.conf.Positional],
+    json_: Annotated[bool, tyro.conf.arg(name="json")] = False,
+    quick: bool = False,
+) -> None:
     """Print the method's Table 1 for a dataset, and any corrupt or unfinished shards.
 
     Args:

@@ -71,9 +71,15 @@ class _Shard:
 class SplitReader:
     """The in-scene grasps of one split (``train`` or ``eval``)."""
 
-    def __init__(self, root: Path, split: str, grippers: list[str],
-                 scene_loader: Callable[[Path], Any] | None = None,
-                 on_corrupt: str = "raise", cache_size: int = 16) -> None:
+    def __init__(
+        self,
+        root: Path,
+        split: str,
+        grippers: list[str],
+        scene_loader: Callable[[Path], Any] | None = None,
+        on_corrupt: str = "raise",
+        cache_size: int = 16,
+    ) -> None:
         if split not in schema.SPLITS:
             raise SeededGraspError(f"unknown split {split!r}; valid: {', '.join(schema.SPLITS)}")
         self.root, self.split = root, split
@@ -98,8 +104,10 @@ class SplitReader:
                     continue
                 order = np.argsort(obj, kind="stable")
                 uniq, first = np.unique(obj[order], return_index=True)
-                groups = {int(u): order[a:b] for u, a, b in
-                          zip(uniq, first, [*first[1:], len(obj)], strict=True)}
+                groups = {
+                    int(u): order[a:b]
+                    for u, a, b in zip(uniq, first, [*first[1:], len(obj)], strict=True)
+                }
                 scene = path.name[: -len(schema.SHARD_SUFFIX)]
                 shard = _Shard(g, scene, path, info.rows, start, groups)
                 self._shards.append(shard)
@@ -142,15 +150,22 @@ class SplitReader:
         ids = _scene_object_ids(self.scene(scene))
         keys = {self._object_key(ids, k): k for k in shard.groups}
         if obj not in keys:
-            raise SeededGraspError(f"scene {scene} has no {gripper} grasps on {obj!r}; objects "
-                                   f"with grasps: {', '.join(keys)}")
+            raise SeededGraspError(
+                f"scene {scene} has no {gripper} grasps on {obj!r}; objects "
+                f"with grasps: {', '.join(keys)}"
+            )
         rows = shard.groups[keys[obj]]
         a = self._shard_arrays(shard)
         sc = self.scene(scene)
         return SceneGrasps(
-            gripper, _scene_field(sc, "points"), _scene_field(sc, "normals"),
-            _scene_field(sc, "curvature"), a["palm_pos"][rows], quat_to_matrix(a["quat"][rows]),
-            a["joints"][rows], a["seeds"][rows].astype(np.int64),
+            gripper,
+            _scene_field(sc, "points"),
+            _scene_field(sc, "normals"),
+            _scene_field(sc, "curvature"),
+            a["palm_pos"][rows],
+            quat_to_matrix(a["quat"][rows]),
+            a["joints"][rows],
+            a["seeds"][rows].astype(np.int64),
         )
 
     # flat access ------------------------------------------------------------------------
@@ -228,20 +243,27 @@ class SplitReader:
 class Dataset:
     """A dataset folder: its description and a reader per split."""
 
-    def __init__(self, root: str | os.PathLike[str],
-                 scene_loader: Callable[[Path], Any] | None = None,
-                 on_corrupt: str = "raise") -> None:
+    def __init__(
+        self,
+        root: str | os.PathLike[str],
+        scene_loader: Callable[[Path], Any] | None = None,
+        on_corrupt: str = "raise",
+    ) -> None:
         self.root = Path(root)
         meta = self.root / schema.DATASET_FILE
         if not meta.is_file():
-            raise SeededGraspError(f"{self.root} is not a dataset folder (no "
-                                   f"{schema.DATASET_FILE}); build one with `seededgrasp "
-                                   "dataset build`")
+            raise SeededGraspError(
+                f"{self.root} is not a dataset folder (no "
+                f"{schema.DATASET_FILE}); build one with `seededgrasp "
+                "dataset build`"
+            )
         self.description = json.loads(meta.read_text())
         version = self.description.get("format_version")
         if version != schema.FORMAT_VERSION:
-            raise SeededGraspError(f"{self.root} has dataset format_version {version!r}; this "
-                                   f"version of seededgrasp reads {schema.FORMAT_VERSION}")
+            raise SeededGraspError(
+                f"{self.root} has dataset format_version {version!r}; this "
+                f"version of seededgrasp reads {schema.FORMAT_VERSION}"
+            )
         if on_corrupt not in ("raise", "skip"):
             raise SeededGraspError(f"on_corrupt must be 'raise' or 'skip', got {on_corrupt!r}")
         self.grippers: list[str] = list(self.description.get("grippers", []))
@@ -251,8 +273,9 @@ class Dataset:
 
     def split(self, name: str) -> SplitReader:
         if name not in self._splits:
-            self._splits[name] = SplitReader(self.root, name, self.grippers, self._scene_loader,
-                                             self._on_corrupt)
+            self._splits[name] = SplitReader(
+                self.root, name, self.grippers, self._scene_loader, self._on_corrupt
+            )
         return self._splits[name]
 
     def midair(self, gripper: str, object_id: str) -> dict[str, np.ndarray]:
@@ -263,8 +286,11 @@ class Dataset:
         return read_shard(path)
 
 
-def open_dataset(root: str | os.PathLike[str], scene_loader: Callable[[Path], Any] | None = None,
-                 on_corrupt: str = "raise") -> Dataset:
+def open_dataset(
+    root: str | os.PathLike[str],
+    scene_loader: Callable[[Path], Any] | None = None,
+    on_corrupt: str = "raise",
+) -> Dataset:
     """Open a dataset folder (``on_corrupt='skip'`` warns about bad shards instead)."""
     return Dataset(root, scene_loader, on_corrupt)
 

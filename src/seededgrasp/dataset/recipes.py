@@ -35,9 +35,11 @@ class TaskFunctions:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            check(isinstance(value, str) and value.count(":") == 1 and all(value.split(":")),
-                  f"task function for {f.name!r} must look like 'package.module:function', "
-                  f"got {value!r}")
+            check(
+                isinstance(value, str) and value.count(":") == 1 and all(value.split(":")),
+                f"task function for {f.name!r} must look like 'package.module:function', "
+                f"got {value!r}",
+            )
 
 
 @dataclass(frozen=True)
@@ -68,25 +70,35 @@ class Recipe:
     def __post_init__(self) -> None:
         check(bool(self.name), "recipe name must not be empty")
         check(len(self.grippers) > 0, "a recipe needs at least one gripper")
-        check(len(set(self.grippers)) == len(self.grippers),
-              f"grippers are listed twice: {list(self.grippers)}")
-        check(self.train_scenes >= 0 and self.eval_scenes >= 0,
-              f"scene counts must be >= 0, got train={self.train_scenes} eval={self.eval_scenes}")
+        check(
+            len(set(self.grippers)) == len(self.grippers),
+            f"grippers are listed twice: {list(self.grippers)}",
+        )
+        check(
+            self.train_scenes >= 0 and self.eval_scenes >= 0,
+            f"scene counts must be >= 0, got train={self.train_scenes} eval={self.eval_scenes}",
+        )
         check(self.train_scenes + self.eval_scenes > 0, "a recipe needs at least one scene")
-        check(1 <= self.min_objects <= self.max_objects <= 10,
-              f"objects per scene must satisfy 1 <= min <= max <= 10, got "
-              f"{self.min_objects}..{self.max_objects}")
+        check(
+            1 <= self.min_objects <= self.max_objects <= 10,
+            f"objects per scene must satisfy 1 <= min <= max <= 10, got "
+            f"{self.min_objects}..{self.max_objects}",
+        )
         check(self.chunk_rows >= 1, f"chunk_rows must be >= 1, got {self.chunk_rows}")
         for g, n in self.per_object_by_gripper.items():
-            check(g in self.grippers, f"per_object_by_gripper names {g!r}, which is not one of "
-                  f"the recipe's grippers {list(self.grippers)}")
+            check(
+                g in self.grippers,
+                f"per_object_by_gripper names {g!r}, which is not one of "
+                f"the recipe's grippers {list(self.grippers)}",
+            )
             check(int(n) >= 1, f"per_object_by_gripper[{g!r}] must be >= 1, got {n}")
 
     def synthesis_for(self, gripper: str) -> SynthesisConfig:
         """The synthesis settings of one gripper (``per_object_by_gripper`` applied)."""
         n = self.per_object_by_gripper.get(gripper)
-        return self.synthesis if n is None else dataclasses.replace(self.synthesis,
-                                                                     per_object=int(n))
+        return (
+            self.synthesis if n is None else dataclasses.replace(self.synthesis, per_object=int(n))
+        )
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -110,8 +122,13 @@ class Recipe:
 def tiny() -> Recipe:
     """Minutes on 2 cores, no mesh files: procedural objects, a handful of scenes (tests, demo)."""
     return Recipe(
-        name="tiny", train_objects="procedural-train", eval_objects="procedural-eval",
-        train_scenes=4, eval_scenes=2, min_objects=1, max_objects=4,
+        name="tiny",
+        train_objects="procedural-train",
+        eval_objects="procedural-eval",
+        train_scenes=4,
+        eval_scenes=2,
+        min_objects=1,
+        max_objects=4,
         synthesis=SynthesisConfig(per_object=16, scene_prior=SCENE_PRIOR),
     )
 
@@ -124,16 +141,23 @@ def default() -> Recipe:
     # Built with these counts: 23,184 / 11,746 / 10,961 in-scene train grasps (Panda /
     # Robotiq / Allegro); on 2 workers: scenes 11 min, Robotiq + Allegro synthesis and all
     # transfer 82 min (docs/dataset.md).
-    return Recipe(name="default", train_scenes=1000, eval_scenes=50,
-                  synthesis=SynthesisConfig(per_object=100, scene_prior=SCENE_PRIOR),
-                  per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 300,
-                                         "allegro": 230})
+    return Recipe(
+        name="default",
+        train_scenes=1000,
+        eval_scenes=50,
+        synthesis=SynthesisConfig(per_object=100, scene_prior=SCENE_PRIOR),
+        per_object_by_gripper={"franka_panda": 80, "robotiq_3finger": 300, "allegro": 230},
+    )
 
 
 def paper() -> Recipe:
     """The method's scale: 610 scenes (504 train + 106 eval), about 2.5 M in-scene grasps."""
-    return Recipe(name="paper", train_scenes=504, eval_scenes=106,
-                  synthesis=SynthesisConfig(per_object=8000, scene_prior=SCENE_PRIOR))
+    return Recipe(
+        name="paper",
+        train_scenes=504,
+        eval_scenes=106,
+        synthesis=SynthesisConfig(per_object=8000, scene_prior=SCENE_PRIOR),
+    )
 
 
 RECIPES = {"tiny": tiny, "default": default, "paper": paper}
@@ -155,6 +179,7 @@ def get_recipe(name: str, **overrides: Any) -> Recipe:
     if "grippers" in overrides:
         overrides["grippers"] = tuple(overrides["grippers"])
         by = overrides.get("per_object_by_gripper", recipe.per_object_by_gripper)
-        overrides["per_object_by_gripper"] = {g: n for g, n in by.items()
-                                              if g in overrides["grippers"]}
+        overrides["per_object_by_gripper"] = {
+            g: n for g, n in by.items() if g in overrides["grippers"]
+        }
     return dataclasses.replace(recipe, **overrides)

@@ -47,8 +47,10 @@ class BuildReport:
     def summary(self) -> str:
         lines = [f"{self.done} tasks done, {self.skipped} already finished"]
         if self.redone_corrupt:
-            lines.append(f"{len(self.redone_corrupt)} corrupt shards were remade: "
-                         + ", ".join(self.redone_corrupt[:5]))
+            lines.append(
+                f"{len(self.redone_corrupt)} corrupt shards were remade: "
+                + ", ".join(self.redone_corrupt[:5])
+            )
         for kind, key, err in self.failed[:20]:
             lines.append(f"FAILED {kind} {key}: {err}")
         if len(self.failed) > 20:
@@ -85,8 +87,9 @@ def _lock(root: Path) -> Iterator[None]:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise SeededGraspError(f"another build is running in {root}; wait for it or use "
-                                   "another --out") from None
+            raise SeededGraspError(
+                f"another build is running in {root}; wait for it or use another --out"
+            ) from None
         try:
             yield
         finally:
@@ -94,15 +97,22 @@ def _lock(root: Path) -> Iterator[None]:
 
 
 def _describe(recipe: Recipe) -> tuple[dict[str, Any], Any]:
-    split = make_split(recipe.train_objects, recipe.eval_objects, recipe.train_scenes,
-                       recipe.eval_scenes)
+    split = make_split(
+        recipe.train_objects, recipe.eval_objects, recipe.train_scenes, recipe.eval_scenes
+    )
     return {
         "format_version": schema.FORMAT_VERSION,
         "recipe": recipe.name,
         "recipe_config": recipe.to_dict(),
         "grippers": list(recipe.grippers),
-        "splits": {s: {"object_set": split.set_name(s), "object_ids": list(split.objects(s)),
-                       "scenes": split.scenes(s)} for s in schema.SPLITS},
+        "splits": {
+            s: {
+                "object_set": split.set_name(s),
+                "object_ids": list(split.objects(s)),
+                "scenes": split.scenes(s),
+            }
+            for s in schema.SPLITS
+        },
     }, split
 
 
@@ -113,28 +123,42 @@ def prepare(recipe: Recipe, root: Path) -> list[list[Task]]:
     if meta_file.is_file():
         old = json.loads(meta_file.read_text())
         if old.get("format_version") != schema.FORMAT_VERSION:
-            raise SeededGraspError(f"{root} holds a dataset of format_version "
-                                   f"{old.get('format_version')}; build into a new --out")
+            raise SeededGraspError(
+                f"{root} holds a dataset of format_version "
+                f"{old.get('format_version')}; build into a new --out"
+            )
         if old.get("recipe_config") != desc["recipe_config"]:
             a, b = old.get("recipe_config", {}), desc["recipe_config"]
             diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
-            raise SeededGraspError(f"{root} was built with another recipe (fields {diff} "
-                                   "differ); rerun with the same settings or use a new --out")
+            raise SeededGraspError(
+                f"{root} was built with another recipe (fields {diff} "
+                "differ); rerun with the same settings or use a new --out"
+            )
     else:
         desc["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         write_json(meta_file, desc)
         save_config(recipe, root)
     stages = plan(recipe, split)
-    write_json(root / schema.PLAN_FILE, {
-        "format_version": schema.FORMAT_VERSION,
-        "tasks": [{"kind": t.kind, "key": t.key, "output": t.output} for s in stages for t in s],
-    })
+    write_json(
+        root / schema.PLAN_FILE,
+        {
+            "format_version": schema.FORMAT_VERSION,
+            "tasks": [
+                {"kind": t.kind, "key": t.key, "output": t.output} for s in stages for t in s
+            ],
+        },
+    )
     return stages
 
 
-def build(recipe: Recipe, out: str | os.PathLike[str], workers: int = 1,
-          backend: str = "local", address: str | None = None,
-          progress: bool = True) -> BuildReport:
+def build(
+    recipe: Recipe,
+    out: str | os.PathLike[str],
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+) -> BuildReport:
     """Build (or finish building) the dataset of ``recipe`` in ``out``."""
     root = Path(out).resolve()
     runner = make_backend(backend, workers, address)
@@ -150,8 +174,9 @@ def build(recipe: Recipe, out: str | os.PathLike[str], workers: int = 1,
     return report
 
 
-def _run_stage(root: Path, recipe: Recipe, stage: list[Task], runner: Any,
-               report: BuildReport, progress: bool) -> None:
+def _run_stage(
+    root: Path, recipe: Recipe, stage: list[Task], runner: Any, report: BuildReport, progress: bool
+) -> None:
     from tqdm import tqdm
 
     done: dict[str, bool] = {}

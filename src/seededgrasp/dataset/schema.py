@@ -74,7 +74,9 @@ def validate_arrays(kind: str, arrays: dict[str, np.ndarray], where: str) -> int
     Extra arrays are allowed (stored as given) as long as they share the row count.
     """
     if kind not in SHARD_FIELDS:
-        raise SeededGraspError(f"unknown shard kind {kind!r}; valid kinds: {', '.join(SHARD_FIELDS)}")
+        raise SeededGraspError(
+            f"unknown shard kind {kind!r}; valid kinds: {', '.join(SHARD_FIELDS)}"
+        )
     fields = SHARD_FIELDS[kind]
     missing = [n for n in fields if n not in arrays]
     if missing:
@@ -103,11 +105,15 @@ def validate_arrays(kind: str, arrays: dict[str, np.ndarray], where: str) -> int
         for want, got in zip(f.tail, a.shape[1:], strict=True):
             if isinstance(want, str):
                 if dims.setdefault(want, got) != got:
-                    raise SeededGraspError(f"{where}: array {name!r} has {want}={got}, "
-                                           f"another array has {want}={dims[want]}")
+                    raise SeededGraspError(
+                        f"{where}: array {name!r} has {want}={got}, "
+                        f"another array has {want}={dims[want]}"
+                    )
             elif want != got:
-                raise SeededGraspError(f"{where}: array {name!r} has shape {a.shape}, expected "
-                                       f"(N, {', '.join(map(str, f.tail))})")
+                raise SeededGraspError(
+                    f"{where}: array {name!r} has shape {a.shape}, expected "
+                    f"(N, {', '.join(map(str, f.tail))})"
+                )
     return int(rows or 0)
 
 

@@ -73,5 +73,7 @@ def check_scene_objects(split: Split, split_name: str, scene: str, ids: list[str
     allowed = set(split.objects(split_name))
     bad = sorted(set(ids) - allowed)
     if bad:
-        raise SeededGraspError(f"{split_name} scene {scene} holds objects {bad} that are not in "
-                               f"{split.set_name(split_name)}")
+        raise SeededGraspError(
+            f"{split_name} scene {scene} holds objects {bad} that are not in "
+            f"{split.set_name(split_name)}"
+        )

@@ -38,8 +38,10 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
     desc = _load_json(base / schema.DATASET_FILE)
     planned = _load_json(base / schema.PLAN_FILE)
     if desc is None and not find_shards(base):
-        raise SeededGraspError(f"{base} is not a dataset folder (no {schema.DATASET_FILE}, "
-                               "no shards); build one with `seededgrasp dataset build`")
+        raise SeededGraspError(
+            f"{base} is not a dataset folder (no {schema.DATASET_FILE}, "
+            "no shards); build one with `seededgrasp dataset build`"
+        )
     grippers: dict[str, dict[str, int]] = {}
     for g in (desc or {}).get("grippers", []):
         grippers[g] = dict.fromkeys(COLUMNS, 0)
@@ -67,8 +69,11 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
     scenes = {}
     for split in schema.SPLITS:
         d = base / "scenes" / split
-        scenes[split] = len([p for p in d.glob("*") if p.is_file() and not p.name.startswith(".")]
-                            ) if d.is_dir() else 0
+        scenes[split] = (
+            len([p for p in d.glob("*") if p.is_file() and not p.name.startswith(".")])
+            if d.is_dir()
+            else 0
+        )
     unfinished = []
     if planned:
         corrupt_rel = {Path(c["path"]).relative_to(base).as_posix() for c in corrupt}
@@ -83,8 +88,13 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
         for f in sorted(err_dir.rglob("*.json")):
             e = _load_json(f) or {}
             lines = str(e.get("error", "")).strip().splitlines()
-            failed.append({"kind": e.get("kind", "?"), "key": e.get("key", f.stem),
-                           "error": lines[-1] if lines else ""})
+            failed.append(
+                {
+                    "kind": e.get("kind", "?"),
+                    "key": e.get("key", f.stem),
+                    "error": lines[-1] if lines else "",
+                }
+            )
     totals = {c: sum(r[c] for r in grippers.values()) for c in COLUMNS}
     rc = (desc or {}).get("recipe_config", {})
     base_n = rc.get("synthesis", {}).get("per_object")
@@ -97,8 +107,9 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
         "totals": totals,
         "candidates_per_object": candidates,  # mid-air candidates per (object, gripper) built
         "scenes": scenes,
-        "planned_scenes": {s: (desc or {}).get("splits", {}).get(s, {}).get("scenes", 0)
-                           for s in schema.SPLITS},
+        "planned_scenes": {
+            s: (desc or {}).get("splits", {}).get(s, {}).get("scenes", 0) for s in schema.SPLITS
+        },
         "corrupt": corrupt,
         "unfinished": unfinished,
         "failed": failed,
@@ -112,8 +123,13 @@ def format_table(stats: dict[str, Any]) -> str:
     rows = [(g, *(f"{r[c]:,}" for c in COLUMNS)) for g, r in stats["grippers"].items()]
     rows.append(("total", *(f"{stats['totals'][c]:,}" for c in COLUMNS)))
     widths = [max(len(str(x[i])) for x in [heads, *rows]) for i in range(len(heads))]
-    fmt = lambda r: "  ".join(str(v).ljust(w) if i == 0 else str(v).rjust(w)  # noqa: E731
-                              for i, (v, w) in enumerate(zip(r, widths, strict=True)))
+
+    def fmt(r) -> str:
+        return "  ".join(
+            str(v).ljust(w) if i == 0 else str(v).rjust(w)
+            for i, (v, w) in enumerate(zip(r, widths, strict=True))
+        )
+
     out = [fmt(heads), fmt(["-" * w for w in widths]), *map(fmt, rows)]
     sc, pl = stats["scenes"], stats["planned_scenes"]
     out.append("")
@@ -123,6 +139,8 @@ def format_table(stats: dict[str, Any]) -> str:
     for f in stats["failed"]:
         out.append(f"FAILED {f['kind']} {f['key']}: {f['error']}")
     if stats["unfinished"]:
-        out.append(f"{len(stats['unfinished'])} planned outputs unfinished (rerun the build), "
-                   f"e.g. {stats['unfinished'][0]}")
+        out.append(
+            f"{len(stats['unfinished'])} planned outputs unfinished (rerun the build), "
+            f"e.g. {stats['unfinished'][0]}"
+        )
     return "\n".join(out)

@@ -40,8 +40,9 @@ class ShardError(SeededGraspError):
     def __init__(self, path: str | os.PathLike[str], reason: str) -> None:
         self.path = Path(path)
         self.reason = reason
-        super().__init__(f"corrupt shard {self.path}: {reason}; delete it and rerun the build "
-                         "to remake it")
+        super().__init__(
+            f"corrupt shard {self.path}: {reason}; delete it and rerun the build to remake it"
+        )
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,9 @@ def _codecs():
     return [BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"), Crc32cCodec()]
 
 
-def _write_group(folder: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any],
-                 chunk_rows: int) -> None:
+def _write_group(
+    folder: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any], chunk_rows: int
+) -> None:
     import zarr
 
     group = zarr.open_group(store=str(folder), mode="w")
@@ -82,8 +84,13 @@ def _write_group(folder: Path, arrays: dict[str, np.ndarray], attrs: dict[str, A
         n_chunks = max(1, -(-rows // chunk))
         tail = tuple(max(1, d) for d in a.shape[1:])
         arr = group.create_array(
-            name, shape=a.shape, dtype=a.dtype, chunks=(chunk, *tail),
-            shards=(chunk * n_chunks, *tail), compressors=_codecs(), fill_value=0,
+            name,
+            shape=a.shape,
+            dtype=a.dtype,
+            chunks=(chunk, *tail),
+            shards=(chunk * n_chunks, *tail),
+            compressors=_codecs(),
+            fill_value=0,
         )
         if a.size:
             arr[...] = a
@@ -91,9 +98,15 @@ def _write_group(folder: Path, arrays: dict[str, np.ndarray], attrs: dict[str, A
     group.attrs.update(attrs)
 
 
-def write_shard(root: str | os.PathLike[str], rel: str, kind: str, key: str,
-                arrays: dict[str, np.ndarray], meta: dict[str, Any] | None = None,
-                chunk_rows: int = DEFAULT_CHUNK_ROWS) -> ShardInfo:
+def write_shard(
+    root: str | os.PathLike[str],
+    rel: str,
+    kind: str,
+    key: str,
+    arrays: dict[str, np.ndarray],
+    meta: dict[str, Any] | None = None,
+    chunk_rows: int = DEFAULT_CHUNK_ROWS,
+) -> ShardInfo:
     """Validate and write ``arrays`` as the shard ``root/rel``, atomically (replacing any)."""
     final = Path(root) / rel
     check_name = final.name
@@ -106,8 +119,10 @@ def write_shard(root: str | os.PathLike[str], rel: str, kind: str, key: str,
         "kind": kind,
         "key": key,
         "rows": rows,
-        "arrays": {n: {"dtype": a.dtype.str, "shape": list(a.shape), "sha256": array_digest(a)}
-                   for n, a in arrays.items()},
+        "arrays": {
+            n: {"dtype": a.dtype.str, "shape": list(a.shape), "sha256": array_digest(a)}
+            for n, a in arrays.items()
+        },
         "meta": json.loads(json.dumps(meta or {})),
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "complete": True,
@@ -161,8 +176,9 @@ def shard_info(path: str | os.PathLike[str]) -> ShardInfo:
     return ShardInfo(p, a["kind"], a["key"], int(a["rows"]), a.get("meta", {}))
 
 
-def read_shard(path: str | os.PathLike[str], names: list[str] | None = None,
-               verify: bool = True) -> dict[str, np.ndarray]:
+def read_shard(
+    path: str | os.PathLike[str], names: list[str] | None = None, verify: bool = True
+) -> dict[str, np.ndarray]:
     """The arrays of a shard (all, or ``names``), checked against the stored SHA-256."""
     import zarr
 
@@ -182,19 +198,22 @@ def read_shard(path: str | os.PathLike[str], names: list[str] | None = None,
         try:
             arr = group[name]
             if list(arr.shape) != spec["shape"]:
-                raise ShardError(p, f"array {name!r} has shape {list(arr.shape)}, "
-                                    f"metadata say {spec['shape']}")
+                raise ShardError(
+                    p, f"array {name!r} has shape {list(arr.shape)}, metadata say {spec['shape']}"
+                )
             data = np.asarray(arr[...])
         except ShardError:
             raise
         except Exception as exc:  # noqa: BLE001
-            raise ShardError(p, f"array {name!r} unreadable ({type(exc).__name__}: "
-                                f"{str(exc)[:120]})") from None
+            raise ShardError(
+                p, f"array {name!r} unreadable ({type(exc).__name__}: {str(exc)[:120]})"
+            ) from None
         if data.dtype.str != spec["dtype"]:
             data = data.astype(spec["dtype"])
         if verify and array_digest(data) != spec["sha256"]:
-            raise ShardError(p, f"array {name!r} does not match its checksum (truncated or "
-                                "altered)")
+            raise ShardError(
+                p, f"array {name!r} does not match its checksum (truncated or altered)"
+            )
         out[name] = data
     return out
 

@@ -101,12 +101,15 @@ def resolve(path: str) -> Callable[..., Any]:
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
-        raise SeededGraspError(f"task function {path} is not available ({exc}); install or "
-                               "write it, or point the recipe's tasks at another function") from None
+        raise SeededGraspError(
+            f"task function {path} is not available ({exc}); install or "
+            "write it, or point the recipe's tasks at another function"
+        ) from None
     fn = getattr(module, attr, None)
     if not callable(fn):
-        raise SeededGraspError(f"task function {path}: module {module_name} has no function "
-                               f"{attr!r}")
+        raise SeededGraspError(
+            f"task function {path}: module {module_name} has no function {attr!r}"
+        )
     return fn
 
 
@@ -134,26 +137,38 @@ def execute(task: Task, root: str, seed: int, fn_path: str, chunk_rows: int) -> 
             info = write_shard(root_path, task.output, task.kind, task.key, out, meta, chunk_rows)
             rows = info.rows
     except Exception:  # noqa: BLE001 - reported to the runner, the build goes on
-        return TaskResult(task.kind, task.key, False, 0, time.perf_counter() - start,
-                          traceback.format_exc())
+        return TaskResult(
+            task.kind, task.key, False, 0, time.perf_counter() - start, traceback.format_exc()
+        )
     return TaskResult(task.kind, task.key, True, rows, time.perf_counter() - start)
 
 
 def plan(recipe: Recipe, split: Split | None = None) -> list[list[Task]]:
     """The build's stages (scenes, mid-air, in-scene), each a list of independent tasks."""
-    split = split or make_split(recipe.train_objects, recipe.eval_objects,
-                                recipe.train_scenes, recipe.eval_scenes)
+    split = split or make_split(
+        recipe.train_objects, recipe.eval_objects, recipe.train_scenes, recipe.eval_scenes
+    )
     scenes: list[Task] = []
     for split_name in schema.SPLITS:
         set_name = split.set_name(split_name)
         for i in range(split.scenes(split_name)):
             name = schema.scene_name(i)
-            scenes.append(Task(
-                "scene", f"{split_name}/{name}", schema.scene_path(split_name, name),
-                {"split": split_name, "index": i, "scene": name, "object_set": base_set(set_name),
-                 "object_ids": list(split.objects(split_name)),
-                 "min_objects": recipe.min_objects, "max_objects": recipe.max_objects},
-            ))
+            scenes.append(
+                Task(
+                    "scene",
+                    f"{split_name}/{name}",
+                    schema.scene_path(split_name, name),
+                    {
+                        "split": split_name,
+                        "index": i,
+                        "scene": name,
+                        "object_set": base_set(set_name),
+                        "object_ids": list(split.objects(split_name)),
+                        "min_objects": recipe.min_objects,
+                        "max_objects": recipe.max_objects,
+                    },
+                )
+            )
     transfer = dataclasses.asdict(recipe.transfer)
     midair: list[Task] = []
     for gripper in recipe.grippers:
@@ -163,16 +178,30 @@ def plan(recipe: Recipe, split: Split | None = None) -> list[list[Task]]:
             set_name = base_set(split.set_name(split_name))
             synthesis = dataclasses.asdict(recipe.synthesis_for(gripper))
             # the scene-aware approach prior reads the resting poses in the split's scenes
-            files = (tuple(schema.scene_path(split_name, schema.scene_name(i))
-                           for i in range(split.scenes(split_name)))
-                     if recipe.synthesis.scene_prior > 0 else ())
+            files = (
+                tuple(
+                    schema.scene_path(split_name, schema.scene_name(i))
+                    for i in range(split.scenes(split_name))
+                )
+                if recipe.synthesis.scene_prior > 0
+                else ()
+            )
             for oid in split.objects(split_name):
-                midair.append(Task(
-                    "midair", f"{gripper}/{oid}", schema.midair_path(gripper, oid),
-                    {"gripper": gripper, "object_set": set_name, "object_id": oid,
-                     "synthesis": synthesis, "prior_scenes": list(files)},
-                    deps=files,
-                ))
+                midair.append(
+                    Task(
+                        "midair",
+                        f"{gripper}/{oid}",
+                        schema.midair_path(gripper, oid),
+                        {
+                            "gripper": gripper,
+                            "object_set": set_name,
+                            "object_id": oid,
+                            "synthesis": synthesis,
+                            "prior_scenes": list(files),
+                        },
+                        deps=files,
+                    )
+                )
     inscene: list[Task] = []
     for gripper in recipe.grippers:
         for split_name in schema.SPLITS:
@@ -181,13 +210,22 @@ def plan(recipe: Recipe, split: Split | None = None) -> list[list[Task]]:
             for i in range(split.scenes(split_name)):
                 name = schema.scene_name(i)
                 sfile = schema.scene_path(split_name, name)
-                inscene.append(Task(
-                    "inscene", f"{gripper}/{split_name}/{name}",
-                    schema.inscene_path(gripper, split_name, name),
-                    {"gripper": gripper, "split": split_name, "scene": name, "scene_file": sfile,
-                     "object_set": set_name, "transfer": transfer},
-                    deps=(sfile, *deps_objects),
-                ))
+                inscene.append(
+                    Task(
+                        "inscene",
+                        f"{gripper}/{split_name}/{name}",
+                        schema.inscene_path(gripper, split_name, name),
+                        {
+                            "gripper": gripper,
+                            "split": split_name,
+                            "scene": name,
+                            "scene_file": sfile,
+                            "object_set": set_name,
+                            "transfer": transfer,
+                        },
+                        deps=(sfile, *deps_objects),
+                    )
+                )
     return [scenes, midair, inscene]
 
 
@@ -208,11 +246,12 @@ def scene_task(task: Task, ctx: TaskContext) -> None:
     base = load_set(p["object_set"])
     ids = list(p["object_ids"])
     objects = ObjectSet(p["object_set"], ids, base.get, {i: base.entry(i) for i in ids})
-    cfg = SceneConfig(drop=DropConfig(min_objects=p["min_objects"],
-                                      max_objects=p["max_objects"]))
+    cfg = SceneConfig(drop=DropConfig(min_objects=p["min_objects"], max_objects=p["max_objects"]))
     seed = stable_hash(ctx.seed, "scenes", p["split"]) % 2**31
     made = make_scene(objects, p["object_set"], seed, int(p["index"]), cfg)
     if made.arrays is None:
-        raise SeededGraspError(f"scene {task.key} was dropped after {len(made.failures)} "
-                               f"attempts: {'; '.join(made.failures[-2:])}")
+        raise SeededGraspError(
+            f"scene {task.key} was dropped after {len(made.failures)} "
+            f"attempts: {'; '.join(made.failures[-2:])}"
+        )
     write_scene(ctx.output_path, made.arrays, made.meta)

@@ -31,7 +31,8 @@ class LiftConfig:
     (default), so a squeezing hand sinks ~1 mm as it did when the grasp was filtered instead of
     the 1-2 cm MuJoCo's soft default gives (that mismatch made filtered grasps slip here)."""
     object_solimp: tuple[float, float, float] = field(
-        default_factory=lambda: _filter().object_solimp)
+        default_factory=lambda: _filter().object_solimp
+    )
     """Contact solimp of the scene objects during the test (see ``object_solref``)."""
     pregrasp: str = "grasp"
     """Joint values the hand is placed with: ``grasp`` = the grasp's own joints as pre-shape
@@ -53,23 +54,32 @@ class LiftConfig:
     may let it slide this much (MGG's 2 cm tolerance)."""
 
     def __post_init__(self) -> None:
-        check(self.max_penetration >= 0,
-              f"max_penetration must be >= 0 m, got {self.max_penetration}")
-        check(len(self.object_solref) == 2 and self.object_solref[0] > 0,
-              f"object_solref must be (timeconst > 0, dampratio), got {self.object_solref}")
-        check(len(self.object_solimp) == 3 and 0 < self.object_solimp[0] <= self.object_solimp[1] < 1,
-              f"object_solimp must be (dmin, dmax, width) with 0 < dmin <= dmax < 1, got "
-              f"{self.object_solimp}")
-        check(self.pregrasp in PREGRASP_CHOICES,
-              f"pregrasp must be one of {', '.join(PREGRASP_CHOICES)}, got {self.pregrasp!r}")
+        check(
+            self.max_penetration >= 0, f"max_penetration must be >= 0 m, got {self.max_penetration}"
+        )
+        check(
+            len(self.object_solref) == 2 and self.object_solref[0] > 0,
+            f"object_solref must be (timeconst > 0, dampratio), got {self.object_solref}",
+        )
+        check(
+            len(self.object_solimp) == 3 and 0 < self.object_solimp[0] <= self.object_solimp[1] < 1,
+            f"object_solimp must be (dmin, dmax, width) with 0 < dmin <= dmax < 1, got "
+            f"{self.object_solimp}",
+        )
+        check(
+            self.pregrasp in PREGRASP_CHOICES,
+            f"pregrasp must be one of {', '.join(PREGRASP_CHOICES)}, got {self.pregrasp!r}",
+        )
         check(self.close_speed > 0, f"close_speed must be > 0, got {self.close_speed}")
         check(self.close_time > 0, f"close_time must be > 0 s, got {self.close_time}")
         check(self.squeeze_time >= 0, f"squeeze_time must be >= 0 s, got {self.squeeze_time}")
         check(self.lift_height > 0, f"lift_height must be > 0 m, got {self.lift_height}")
         check(self.lift_time > 0, f"lift_time must be > 0 s, got {self.lift_time}")
         check(self.hold_time >= 0, f"hold_time must be >= 0 s, got {self.hold_time}")
-        check(0 <= self.height_tolerance < self.lift_height,
-              f"height_tolerance must be in [0, lift_height), got {self.height_tolerance}")
+        check(
+            0 <= self.height_tolerance < self.lift_height,
+            f"height_tolerance must be in [0, lift_height), got {self.height_tolerance}",
+        )
 
 
 @dataclass(frozen=True)
@@ -141,20 +151,32 @@ class EvalConfig:
 
     def __post_init__(self) -> None:
         self.data, self.out = Path(self.data), Path(self.out)
-        check(self.policy in POLICY_NAMES,
-              f"--policy must be one of {', '.join(POLICY_NAMES)}, got {self.policy!r}")
-        check(self.protocol in PROTOCOL_NAMES,
-              f"--protocol must be one of {', '.join(PROTOCOL_NAMES)}, got {self.protocol!r}")
-        check(self.trials_per_scene >= 1,
-              f"--trials-per-scene must be >= 1, got {self.trials_per_scene}")
+        check(
+            self.policy in POLICY_NAMES,
+            f"--policy must be one of {', '.join(POLICY_NAMES)}, got {self.policy!r}",
+        )
+        check(
+            self.protocol in PROTOCOL_NAMES,
+            f"--protocol must be one of {', '.join(PROTOCOL_NAMES)}, got {self.protocol!r}",
+        )
+        check(
+            self.trials_per_scene >= 1,
+            f"--trials-per-scene must be >= 1, got {self.trials_per_scene}",
+        )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
         check(self.split in ("train", "eval"), f"--split must be train or eval, got {self.split!r}")
-        check(self.max_scenes is None or self.max_scenes >= 1,
-              f"--max-scenes must be >= 1, got {self.max_scenes}")
-        check(self.policy != "model" or self.checkpoint is not None,
-              "--policy model needs --checkpoint PATH (written by `seededgrasp train`)")
-        check(not (self.no_guidance and self.guidance is not None),
-              "give either --guidance W or --no-guidance, not both")
+        check(
+            self.max_scenes is None or self.max_scenes >= 1,
+            f"--max-scenes must be >= 1, got {self.max_scenes}",
+        )
+        check(
+            self.policy != "model" or self.checkpoint is not None,
+            "--policy model needs --checkpoint PATH (written by `seededgrasp train`)",
+        )
+        check(
+            not (self.no_guidance and self.guidance is not None),
+            "give either --guidance W or --no-guidance, not both",
+        )
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
 
@@ -193,16 +215,26 @@ class LanguageConfig:
 
     def __post_init__(self) -> None:
         self.prompts, self.out = Path(self.prompts), Path(self.out)
-        check(self.scenes_per_prompt >= 1,
-              f"--scenes-per-prompt must be >= 1, got {self.scenes_per_prompt}")
+        check(
+            self.scenes_per_prompt >= 1,
+            f"--scenes-per-prompt must be >= 1, got {self.scenes_per_prompt}",
+        )
         lo, hi = self.distractors
-        check(0 <= lo <= hi <= 9, f"--distractors must satisfy 0 <= low <= high <= 9, got "
-              f"{self.distractors}")
-        check(self.policy in ("model", "canonical"),
-              f"--policy must be model or canonical for the language test, got {self.policy!r}")
-        check(self.policy != "model" or self.checkpoint is not None,
-              "--policy model needs --checkpoint PATH")
+        check(
+            0 <= lo <= hi <= 9,
+            f"--distractors must satisfy 0 <= low <= high <= 9, got {self.distractors}",
+        )
+        check(
+            self.policy in ("model", "canonical"),
+            f"--policy must be model or canonical for the language test, got {self.policy!r}",
+        )
+        check(
+            self.policy != "model" or self.checkpoint is not None,
+            "--policy model needs --checkpoint PATH",
+        )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
         if self.objects_dir is not None:
-            check(Path(self.objects_dir).expanduser().is_dir(),
-                  f"--objects-dir {self.objects_dir} is not a folder")
+            check(
+                Path(self.objects_dir).expanduser().is_dir(),
+                f"--objects-dir {self.objects_dir} is not a folder",
+            )

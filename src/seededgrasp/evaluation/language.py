@@ -43,18 +43,26 @@ def read_prompts(path: str | Path, known_ids=None) -> list[dict[str, str]]:
         raise SeededGraspError(f"cannot read prompts file {path}: {exc.strerror}") from None
     except ValueError as exc:
         raise SeededGraspError(f"prompts file {path} is not valid JSON ({exc})") from None
-    check(isinstance(data, dict) and isinstance(data.get("prompts"), list),
-          f"prompts file {path} must be a JSON object with a list 'prompts'")
+    check(
+        isinstance(data, dict) and isinstance(data.get("prompts"), list),
+        f"prompts file {path} must be a JSON object with a list 'prompts'",
+    )
     out = []
     for i, p in enumerate(data["prompts"]):
-        check(isinstance(p, dict) and all(isinstance(p.get(k), str) and p.get(k)
-                                          for k in ("target", "kind", "text")),
-              f"{path}: prompt {i} needs non-empty strings 'target', 'kind' and 'text'")
-        check(p["kind"] in KINDS, f"{path}: prompt {i} has kind {p['kind']!r}; use easy or "
-              "difficult")
+        check(
+            isinstance(p, dict)
+            and all(isinstance(p.get(k), str) and p.get(k) for k in ("target", "kind", "text")),
+            f"{path}: prompt {i} needs non-empty strings 'target', 'kind' and 'text'",
+        )
+        check(
+            p["kind"] in KINDS, f"{path}: prompt {i} has kind {p['kind']!r}; use easy or difficult"
+        )
         if known_ids is not None:
-            check(p["target"] in known_ids, f"{path}: prompt {i} targets {p['target']!r}, which "
-                  "is not in the object set; check --objects / --objects-dir")
+            check(
+                p["target"] in known_ids,
+                f"{path}: prompt {i} targets {p['target']!r}, which "
+                "is not in the object set; check --objects / --objects-dir",
+            )
         out.append({"target": p["target"], "kind": p["kind"], "text": p["text"]})
     check(bool(out), f"prompts file {path} has no prompts")
     return out
@@ -74,8 +82,9 @@ def _subset(objects, ids: list[str]):
     return ObjectSet(objects.name, ids, objects.get, {i: objects.entry(i) for i in ids})
 
 
-def scene_ids(target: str, all_ids: list[str], distractors: tuple[int, int],
-              rng: np.random.Generator) -> list[str]:
+def scene_ids(
+    target: str, all_ids: list[str], distractors: tuple[int, int], rng: np.random.Generator
+) -> list[str]:
     """The target plus a seeded draw of distractors (no repeats, never the target)."""
     others = [i for i in all_ids if i != target]
     lo, hi = distractors
@@ -84,8 +93,9 @@ def scene_ids(target: str, all_ids: list[str], distractors: tuple[int, int],
     return [target, *picks]
 
 
-def make_prompt_scene(objects, set_key: str, target: str, cfg: LanguageConfig, prompt: int,
-                      j: int, out: Path):
+def make_prompt_scene(
+    objects, set_key: str, target: str, cfg: LanguageConfig, prompt: int, j: int, out: Path
+):
     """Drop, render and save scene ``j`` of prompt ``prompt``; returns the loaded Scene."""
     from seededgrasp.scenes import load
     from seededgrasp.scenes.drop import DropConfig
@@ -94,15 +104,19 @@ def make_prompt_scene(objects, set_key: str, target: str, cfg: LanguageConfig, p
 
     path = out / "scenes" / f"prompt_{prompt:04d}_{j:02d}.npz"
     if not path.is_file():
-        ids = scene_ids(target, list(objects.ids), cfg.distractors,
-                        rng_for(cfg.seed, "language-objects", prompt, j))
+        ids = scene_ids(
+            target,
+            list(objects.ids),
+            cfg.distractors,
+            rng_for(cfg.seed, "language-objects", prompt, j),
+        )
         sub = _subset(objects, ids)
         scfg = SceneConfig(drop=DropConfig(min_objects=len(ids), max_objects=len(ids)))
-        made = make_scene(sub, set_key, stable_hash(cfg.seed, "language", prompt) % 2**31, j,
-                          scfg)
+        made = make_scene(sub, set_key, stable_hash(cfg.seed, "language", prompt) % 2**31, j, scfg)
         if made.arrays is None:
-            raise SeededGraspError(f"scene {j} of prompt {prompt} could not be dropped: "
-                                   f"{'; '.join(made.failures)}")
+            raise SeededGraspError(
+                f"scene {j} of prompt {prompt} could not be dropped: {'; '.join(made.failures)}"
+            )
         write_scene(path, made.arrays, made.meta)
     return load(path)
 
@@ -114,8 +128,7 @@ def oracle_language_seed(scene, target: int) -> SeedChoice:
     check(len(on) > 0, "the target has no cloud points in this scene")
     pts = np.asarray(scene.points, np.float64)[on]
     top = np.r_[pts[:, :2].mean(0), pts[:, 2].max()]
-    return from_index(scene, int(on[int(np.argmin(np.linalg.norm(pts - top, axis=1)))]),
-                      "oracle")
+    return from_index(scene, int(on[int(np.argmin(np.linalg.norm(pts - top, axis=1)))]), "oracle")
 
 
 def shipped_prompts(name: str) -> Path:
@@ -124,8 +137,10 @@ def shipped_prompts(name: str) -> Path:
     from importlib import resources
 
     path = Path(str(resources.files("seededgrasp.evaluation") / "prompts" / f"{name}.json"))
-    check(path.is_file(), f"no shipped prompts file {name!r}; shipped: ycb-train, ycb-eval, "
-          "procedural")
+    check(
+        path.is_file(),
+        f"no shipped prompts file {name!r}; shipped: ycb-train, ycb-eval, procedural",
+    )
     return path
 
 
@@ -149,15 +164,22 @@ def _object_set(cfg: LanguageConfig):
     return key, load_set(key)  # shared per process by load_set
 
 
-def run_prompt(cfg: LanguageConfig, i: int, prompt: dict[str, str], j: int,
-               seeder=None, policy=None) -> dict[str, Any]:
+def run_prompt(
+    cfg: LanguageConfig, i: int, prompt: dict[str, str], j: int, seeder=None, policy=None
+) -> dict[str, Any]:
     """One (prompt, scene): build the scene, seed, grasp, test; write and return the record."""
     from seededgrasp.evaluation.policies import Job
     from seededgrasp.grasps.world import HandWorld
 
     t0 = time.perf_counter()
-    rec: dict[str, Any] = {"prompt": i, "scene": j, **prompt, "gripper": cfg.gripper,
-                           "seeder": cfg.seeder, "policy": cfg.policy}
+    rec: dict[str, Any] = {
+        "prompt": i,
+        "scene": j,
+        **prompt,
+        "gripper": cfg.gripper,
+        "seeder": cfg.seeder,
+        "policy": cfg.policy,
+    }
     try:
         key, objects = _object_set(cfg)
         scene = make_prompt_scene(objects, key, prompt["target"], cfg, i, j, cfg.out)
@@ -169,20 +191,24 @@ def run_prompt(cfg: LanguageConfig, i: int, prompt: dict[str, str], j: int,
         elif cfg.seeder == "oracle":
             seed = oracle_language_seed(scene, target)
         else:
-            seed = choose_seed(cfg.seeder, scene, prompt["text"], cfg.gripper,
-                               np.zeros((0, 1)), rng)
-        rec.update(seed=seed.to_json(), recognised=bool(seed.label == target),
-                   seed_object=scene.objects[seed.label].id if seed.label >= 0 else None)
+            seed = choose_seed(
+                cfg.seeder, scene, prompt["text"], cfg.gripper, np.zeros((0, 1)), rng
+            )
+        rec.update(
+            seed=seed.to_json(),
+            recognised=bool(seed.label == target),
+            seed_object=scene.objects[seed.label].id if seed.label >= 0 else None,
+        )
         rec["success"] = False
         if rec["recognised"]:
             policy = policy or _grasp_policy(cfg)
             job = Job(scene, "language", f"prompt_{i:04d}_{j:02d}", cfg.gripper, {})
             grasp = policy.propose(job, target, seed, rng_for(cfg.seed, "language-policy", i, j))
             if grasp is not None:
-                out = LiftProtocol(cfg.lift).run(HandWorld(scene, cfg.gripper, objects), grasp,
-                                                 target)
-                rec.update(success=bool(out.success), failure=out.failure,
-                           grasp=grasp.to_json())
+                out = LiftProtocol(cfg.lift).run(
+                    HandWorld(scene, cfg.gripper, objects), grasp, target
+                )
+                rec.update(success=bool(out.success), failure=out.failure, grasp=grasp.to_json())
         rec["status"] = "done"
     except SeededGraspError as exc:
         rec.update(status="error", error=str(exc))
@@ -204,9 +230,15 @@ def summarize_language(records: list[dict[str, Any]]) -> dict[str, Any]:
         rec_n = sum(r["recognised"] for r in rs)
         ok = sum(bool(r["success"]) for r in rs if r["recognised"])
         recog, succ = rate_entry(rec_n, len(rs)), rate_entry(ok, rec_n)
-        out[kind] = {"recognition": recog["rate"], "success": succ["rate"], "pairs": len(rs),
-                     "recognised": rec_n, "grasped": ok, "recognition_ci95": recog["ci95"],
-                     "success_ci95": succ["ci95"]}
+        out[kind] = {
+            "recognition": recog["rate"],
+            "success": succ["rate"],
+            "pairs": len(rs),
+            "recognised": rec_n,
+            "grasped": ok,
+            "recognition_ci95": recog["ci95"],
+            "success_ci95": succ["ci95"],
+        }
     return out
 
 
@@ -221,13 +253,16 @@ def _check_resume(cfg: LanguageConfig) -> None:
         new.pop(k, None)
     if old != new:
         changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
-        raise SeededGraspError(f"{cfg.out} holds a language test with other settings "
-                               f"({', '.join(changed)} differ); use a new --out folder or the "
-                               "same settings to resume")
+        raise SeededGraspError(
+            f"{cfg.out} holds a language test with other settings "
+            f"({', '.join(changed)} differ); use a new --out folder or the "
+            "same settings to resume"
+        )
 
 
-def evaluate_language(cfg: LanguageConfig, seeder=None, policy=None,
-                      progress: bool = True) -> dict[str, Any]:
+def evaluate_language(
+    cfg: LanguageConfig, seeder=None, policy=None, progress: bool = True
+) -> dict[str, Any]:
     """Run the missing (prompt, scene) pairs and write language.json / language.md.
 
     ``seeder`` (an object with ``seed(scene, text, gripper=, rng=)``) and ``policy`` replace
@@ -271,10 +306,18 @@ def evaluate_language(cfg: LanguageConfig, seeder=None, policy=None,
         records.append(json.loads(path.read_text()))
     summary = summarize_language(records)
     summary.update(
-        errors=[{"prompt": r["prompt"], "scene": r["scene"], "error": r["error"]}
-                for r in records if r.get("status") != "done"],
-        prompts=str(cfg.prompts), objects=key, seeder=cfg.seeder, policy=cfg.policy,
-        gripper=cfg.gripper, scenes_per_prompt=cfg.scenes_per_prompt, seed=cfg.seed,
+        errors=[
+            {"prompt": r["prompt"], "scene": r["scene"], "error": r["error"]}
+            for r in records
+            if r.get("status") != "done"
+        ],
+        prompts=str(cfg.prompts),
+        objects=key,
+        seeder=cfg.seeder,
+        policy=cfg.policy,
+        gripper=cfg.gripper,
+        scenes_per_prompt=cfg.scenes_per_prompt,
+        seed=cfg.seed,
         protocol={"name": "lift", **dataclasses.asdict(cfg.lift)},
     )
     write_json(cfg.out / LANGUAGE_JSON, summary)
@@ -283,15 +326,21 @@ def evaluate_language(cfg: LanguageConfig, seeder=None, policy=None,
 
 
 def language_markdown(summary: dict[str, Any]) -> str:
-    lines = [f"# Language test: seeder `{summary.get('seeder')}`, policy "
-             f"`{summary.get('policy')}`, gripper `{summary.get('gripper')}`", "",
-             "| kind | pairs | recognition % | grasp success % (of recognised) |",
-             "|---|---:|---:|---:|"]
+    lines = [
+        f"# Language test: seeder `{summary.get('seeder')}`, policy "
+        f"`{summary.get('policy')}`, gripper `{summary.get('gripper')}`",
+        "",
+        "| kind | pairs | recognition % | grasp success % (of recognised) |",
+        "|---|---:|---:|---:|",
+    ]
     for kind in (*KINDS, "overall"):
         e = summary[kind]
-        lines.append(f"| {kind} | {e['pairs']} | {100 * e['recognition']:.1f} "
-                     f"({e['recognised']}) | {100 * e['success']:.1f} ({e['grasped']}) |")
+        lines.append(
+            f"| {kind} | {e['pairs']} | {100 * e['recognition']:.1f} "
+            f"({e['recognised']}) | {100 * e['success']:.1f} ({e['grasped']}) |"
+        )
     if summary.get("errors"):
-        lines += ["", "Errors:"] + [f"- prompt {e['prompt']} scene {e['scene']}: {e['error']}"
-                                    for e in summary["errors"]]
+        lines += ["", "Errors:"] + [
+            f"- prompt {e['prompt']} scene {e['scene']}: {e['error']}" for e in summary["errors"]
+        ]
     return "\n".join(lines) + "\n"

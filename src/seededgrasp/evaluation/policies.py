@@ -57,8 +57,9 @@ class Policy(Protocol):
     name: str
     uses_seed: bool
 
-    def propose(self, job: Job, target: int, seed: SeedChoice | None,
-                rng: np.random.Generator) -> Grasp | None: ...
+    def propose(
+        self, job: Job, target: int, seed: SeedChoice | None, rng: np.random.Generator
+    ) -> Grasp | None: ...
 
 
 class GroundTruthPolicy:
@@ -72,9 +73,11 @@ class GroundTruthPolicy:
         if len(rows) == 0:
             return None
         r = int(rows[int(rng.integers(len(rows)))])
-        return Grasp(np.asarray(job.gt["palm_pos"][r], np.float64),
-                     np.asarray(job.gt["quat"][r], np.float64),
-                     np.asarray(job.gt["joints"][r], np.float64))
+        return Grasp(
+            np.asarray(job.gt["palm_pos"][r], np.float64),
+            np.asarray(job.gt["quat"][r], np.float64),
+            np.asarray(job.gt["joints"][r], np.float64),
+        )
 
 
 class CanonicalPolicy:
@@ -159,8 +162,9 @@ class ModelPolicy:
         self.predictor, self.k = predictor, k
 
     def propose(self, job, target, seed, rng):
-        grasps = self.predictor(job.scene, int(seed.index), job.gripper, self.k,
-                                int(rng.integers(2**31)))
+        grasps = self.predictor(
+            job.scene, int(seed.index), job.gripper, self.k, int(rng.integers(2**31))
+        )
         return grasps[0] if grasps else None
 
 
@@ -175,15 +179,32 @@ def checkpoint_predictor(checkpoint: str | Path, guidance: float | None = None) 
     sampler = load_sampler(checkpoint)
 
     def predict(scene, seed_index, gripper, k, seed):
-        out = sampler.sample(scene.points, scene.normals, scene.curvature, seed_index, gripper,
-                             k=k, seed=seed, guidance=guidance)
+        out = sampler.sample(
+            scene.points,
+            scene.normals,
+            scene.curvature,
+            seed_index,
+            gripper,
+            k=k,
+            seed=seed,
+            guidance=guidance,
+        )
         order = range(len(out.palm_position))
         if k > 1:
-            order = rank_grasps(load(gripper), out.palm_position, out.hand_rotation, out.joints,
-                                scene.points, scene.normals, scene.table_plane,
-                                scene.points[seed_index]).order
-        return [Grasp.from_rotation(out.palm_position[i], out.hand_rotation[i], out.joints[i])
-                for i in order]
+            order = rank_grasps(
+                load(gripper),
+                out.palm_position,
+                out.hand_rotation,
+                out.joints,
+                scene.points,
+                scene.normals,
+                scene.table_plane,
+                scene.points[seed_index],
+            ).order
+        return [
+            Grasp.from_rotation(out.palm_position[i], out.hand_rotation[i], out.joints[i])
+            for i in order
+        ]
 
     return predict
 
@@ -197,8 +218,10 @@ POLICIES.register("retrieval", lambda: lambda **kw: RetrievalPolicy())
 def _model(checkpoint=None, guidance=None, predictor=None, k=1, **kw) -> ModelPolicy:
     if predictor is None:
         if not checkpoint:
-            raise SeededGraspError("the model policy needs --checkpoint PATH (a file or folder "
-                                   "written by `seededgrasp train`)")
+            raise SeededGraspError(
+                "the model policy needs --checkpoint PATH (a file or folder "
+                "written by `seededgrasp train`)"
+            )
         predictor = checkpoint_predictor(checkpoint, guidance)
     return ModelPolicy(predictor, k)
 

@@ -28,8 +28,14 @@ FAILURE_KINDS = (
     "unstable",  # the simulation diverged (non-finite state)
 )
 
-DIRECTIONS = {"-x": (-1, 0, 0), "+x": (1, 0, 0), "-y": (0, -1, 0), "+y": (0, 1, 0),
-              "-z": (0, 0, -1), "+z": (0, 0, 1)}
+DIRECTIONS = {
+    "-x": (-1, 0, 0),
+    "+x": (1, 0, 0),
+    "-y": (0, -1, 0),
+    "+y": (0, 1, 0),
+    "-z": (0, 0, -1),
+    "+z": (0, 0, 1),
+}
 
 
 @dataclass
@@ -79,13 +85,24 @@ class LiftProtocol:
         if depth > cfg.max_penetration:
             return Outcome(False, "initial_penetration", info)
         start = world.object_positions()
-        res = close_fingers(m, d, world.hand, world.object_bodies.tolist(), speed=cfg.close_speed,
-                            max_time=cfg.close_time, squeeze_time=cfg.squeeze_time)
+        res = close_fingers(
+            m,
+            d,
+            world.hand,
+            world.object_bodies.tolist(),
+            speed=cfg.close_speed,
+            max_time=cfg.close_time,
+            squeeze_time=cfg.squeeze_time,
+        )
         if not _finite(d):
             return Outcome(False, "unstable", info)
         touched = world.touched_labels()
-        info.update(contact_links=len(res.touching), ready=bool(res.ready),
-                    touched_after_close=touched, closed_joints=res.joints.tolist())
+        info.update(
+            contact_links=len(res.touching),
+            ready=bool(res.ready),
+            touched_after_close=touched,
+            closed_joints=res.joints.tolist(),
+        )
         if not touched:
             return Outcome(False, "no_contact", info)
         top = d.mocap_pos[world.mocap].copy()
@@ -100,8 +117,7 @@ class LiftProtocol:
         rise = world.object_positions()[:, 2] - start[:, 2]
         touched = world.touched_labels()
         need = cfg.lift_height - cfg.height_tolerance
-        info.update(rise=float(rise[target]), touched_after_lift=touched,
-                    sim_time=float(d.time))
+        info.update(rise=float(rise[target]), touched_after_lift=touched, sim_time=float(d.time))
         if target in touched and rise[target] >= need and not world.touches_table(target):
             return Outcome(True, None, info)
         others = [k for k in touched if k != target and rise[k] >= need]
@@ -114,13 +130,14 @@ class DisturbanceProtocol:
 
     name = "disturbance"
 
-    def __init__(self, cfg: DisturbanceConfig | None = None, lift: LiftConfig | None = None) -> None:
+    def __init__(
+        self, cfg: DisturbanceConfig | None = None, lift: LiftConfig | None = None
+    ) -> None:
         self.cfg = cfg or DisturbanceConfig()
         self.lift = LiftProtocol(lift)
 
     def params(self) -> dict[str, Any]:
-        return {"name": self.name, **dataclasses.asdict(self.cfg),
-                "lift": self.lift.params()}
+        return {"name": self.name, **dataclasses.asdict(self.cfg), "lift": self.lift.params()}
 
     def run(self, world: HandWorld, grasp: Grasp, target: int) -> Outcome:
         out = self.lift.run(world, grasp, target)
@@ -155,8 +172,9 @@ class DisturbanceProtocol:
                     break
             d.xfrc_applied[body] = 0.0
             passed[name], moved[name] = ok, worst
-        out.details.update(force=cfg.force_fraction * weight, directions_passed=passed,
-                           max_displacement=moved)
+        out.details.update(
+            force=cfg.force_fraction * weight, directions_passed=passed, max_displacement=moved
+        )
         if all(passed.values()):
             return out
         return Outcome(False, "moved_under_force", out.details)
@@ -167,8 +185,9 @@ PROTOCOLS.register("lift", lambda: LiftProtocol)
 PROTOCOLS.register("disturbance", lambda: DisturbanceProtocol)
 
 
-def make_protocol(name: str, lift: LiftConfig | None = None,
-                  disturbance: DisturbanceConfig | None = None) -> GraspProtocol:
+def make_protocol(
+    name: str, lift: LiftConfig | None = None, disturbance: DisturbanceConfig | None = None
+) -> GraspProtocol:
     """The protocol ``name`` (``lift`` | ``disturbance``) with its settings."""
     cls = PROTOCOLS.get(name)
     if cls is DisturbanceProtocol:

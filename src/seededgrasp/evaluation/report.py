@@ -22,15 +22,17 @@ REPORT_MD = "report.md"
 REPORT_PNG = "report.png"
 
 
-def summarize(records: list[dict[str, Any]], grippers: list[str],
-              meta: dict[str, Any]) -> dict[str, Any]:
+def summarize(
+    records: list[dict[str, Any]], grippers: list[str], meta: dict[str, Any]
+) -> dict[str, Any]:
     """The report dict: ``per_gripper``, ``mean_rate``, ``overall``, ``failures``,
     ``per_object``, plus ``meta`` (policy, seeder, protocol and its parameters, ...)."""
     per_gripper: dict[str, dict] = {}
     per_object: dict[str, dict] = {}
     failures_all: Counter = Counter()
-    on_target = [r["seed_on_target"] for r in records
-                 if not r.get("skipped") and "seed_on_target" in r]
+    on_target = [
+        r["seed_on_target"] for r in records if not r.get("skipped") and "seed_on_target" in r
+    ]
     for g in grippers:
         rs = [r for r in records if r["gripper"] == g]
         done = [r for r in rs if not r.get("skipped")]
@@ -39,9 +41,11 @@ def summarize(records: list[dict[str, Any]], grippers: list[str],
         failures_all.update(fails)
         times = [r["timings"]["sim_s"] for r in done if "timings" in r]
         entry = rate_entry(wins, len(done))
-        entry.update(skipped=len(rs) - len(done),
-                     failures={k: fails.get(k, 0) for k in FAILURE_KINDS if fails.get(k, 0)},
-                     sim_seconds_per_trial=float(np.mean(times)) if times else None)
+        entry.update(
+            skipped=len(rs) - len(done),
+            failures={k: fails.get(k, 0) for k in FAILURE_KINDS if fails.get(k, 0)},
+            sim_seconds_per_trial=float(np.mean(times)) if times else None,
+        )
         per_gripper[g] = entry
         objs: dict[str, list[int]] = defaultdict(lambda: [0, 0])
         for r in done:
@@ -81,16 +85,26 @@ def markdown(summary: dict[str, Any]) -> str:
     ]
     for g, e in summary["per_gripper"].items():
         lo, hi = e["ci95"]
-        lines.append(f"| {g} | {e['trials']} | {e['successes']} | {_pct(e['rate'])} | "
-                     f"{_pct(lo)}-{_pct(hi)} | {e['skipped']} |")
+        lines.append(
+            f"| {g} | {e['trials']} | {e['successes']} | {_pct(e['rate'])} | "
+            f"{_pct(lo)}-{_pct(hi)} | {e['skipped']} |"
+        )
     o = summary["overall"]
-    lines += [f"| **all** | {o['trials']} | {o['successes']} | {_pct(o['rate'])} | "
-              f"{_pct(o['ci95'][0])}-{_pct(o['ci95'][1])} | {summary['skipped']} |", "",
-              f"Mean rate over grippers: **{_pct(summary['mean_rate'])}%**.", ""]
+    lines += [
+        f"| **all** | {o['trials']} | {o['successes']} | {_pct(o['rate'])} | "
+        f"{_pct(o['ci95'][0])}-{_pct(o['ci95'][1])} | {summary['skipped']} |",
+        "",
+        f"Mean rate over grippers: **{_pct(summary['mean_rate'])}%**.",
+        "",
+    ]
     if summary.get("seed_on_target") is not None:
         lines += [f"Seeds on the target object: {_pct(summary['seed_on_target'])}%.", ""]
-    lines += ["## Failures", "", "| kind | " + " | ".join(summary["per_gripper"]) + " | all |",
-              "|---|" + "---:|" * (len(summary["per_gripper"]) + 1)]
+    lines += [
+        "## Failures",
+        "",
+        "| kind | " + " | ".join(summary["per_gripper"]) + " | all |",
+        "|---|" + "---:|" * (len(summary["per_gripper"]) + 1),
+    ]
     for k in FAILURE_KINDS:
         row = [str(e["failures"].get(k, 0)) for e in summary["per_gripper"].values()]
         lines.append(f"| {k} | " + " | ".join(row) + f" | {summary['failures'][k]} |")
@@ -99,7 +113,13 @@ def markdown(summary: dict[str, Any]) -> str:
     if summary.get("errors"):
         lines += ["", "## Skipped scenes (errors)", ""]
         lines += [f"- {e['gripper']} {e['scene']}: {e['error']}" for e in summary["errors"]]
-    lines += ["", "## Per object", "", "| gripper | object | trials | rate % |", "|---|---|---:|---:|"]
+    lines += [
+        "",
+        "## Per object",
+        "",
+        "| gripper | object | trials | rate % |",
+        "|---|---|---:|---:|",
+    ]
     for g, objs in summary["per_object"].items():
         for oid, e in objs.items():
             lines.append(f"| {g} | {oid} | {e['trials']} | {_pct(e['rate'])} |")
@@ -126,8 +146,11 @@ def bar_chart(summary: dict[str, Any]) -> bytes:
     ax.bar(labels, rates, yerr=err, capsize=6, color="#4c78a8")
     ax.set_ylim(0, 100)
     ax.set_ylabel("success % (95% CI)")
-    ax.set_title(f"{summary.get('policy')} / {summary.get('seeder')} "
-                 f"({summary.get('protocol', {}).get('name')})", fontsize=9)
+    ax.set_title(
+        f"{summary.get('policy')} / {summary.get('seeder')} "
+        f"({summary.get('protocol', {}).get('name')})",
+        fontsize=9,
+    )
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
@@ -138,6 +161,8 @@ def bar_chart(summary: dict[str, Any]) -> bytes:
 def write_report(summary: dict[str, Any], out: str | Path) -> dict[str, Path]:
     """Write report.json, report.md and report.png into ``out`` (each atomically)."""
     out = Path(out)
-    return {"json": write_json(out / REPORT_JSON, summary),
-            "markdown": write_text(out / REPORT_MD, markdown(summary)),
-            "png": write_bytes(out / REPORT_PNG, bar_chart(summary))}
+    return {
+        "json": write_json(out / REPORT_JSON, summary),
+        "markdown": write_text(out / REPORT_MD, markdown(summary)),
+        "png": write_bytes(out / REPORT_PNG, bar_chart(summary)),
+    }

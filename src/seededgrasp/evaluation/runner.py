@@ -60,11 +60,14 @@ def _check_resume(cfg: EvalConfig) -> None:
     for k in _NOT_RESULTS:
         old.pop(k, None)
     if old != fingerprint(cfg):
-        changed = sorted(k for k in set(old) | set(fingerprint(cfg))
-                         if old.get(k) != fingerprint(cfg).get(k))
-        raise SeededGraspError(f"{cfg.out} holds an evaluation with other settings "
-                               f"({', '.join(changed)} differ; see its config.json); use a new "
-                               "--out folder or the same settings to resume")
+        changed = sorted(
+            k for k in set(old) | set(fingerprint(cfg)) if old.get(k) != fingerprint(cfg).get(k)
+        )
+        raise SeededGraspError(
+            f"{cfg.out} holds an evaluation with other settings "
+            f"({', '.join(changed)} differ; see its config.json); use a new "
+            "--out folder or the same settings to resume"
+        )
 
 
 # per-process caches (a worker handles many jobs) -------------------------------------------
@@ -73,13 +76,18 @@ _object_sets: dict[str, Any] = {}
 
 
 def policy_for(cfg: EvalConfig) -> Policy:
-    key = json.dumps([cfg.policy, str(cfg.checkpoint), cfg.guidance_weight, cfg.standoff,
-                      cfg.samples])
+    key = json.dumps(
+        [cfg.policy, str(cfg.checkpoint), cfg.guidance_weight, cfg.standoff, cfg.samples]
+    )
     if key not in _policies:
         extra = {"k": cfg.samples} if cfg.policy == "model" else {}
-        _policies[key] = make_policy(cfg.policy, checkpoint=cfg.checkpoint,
-                                     guidance=cfg.guidance_weight, standoff=cfg.standoff,
-                                     **extra)
+        _policies[key] = make_policy(
+            cfg.policy,
+            checkpoint=cfg.checkpoint,
+            guidance=cfg.guidance_weight,
+            standoff=cfg.standoff,
+            **extra,
+        )
     return _policies[key]
 
 
@@ -98,8 +106,9 @@ def _seen_objects(data: Path) -> frozenset[str]:
         return frozenset()
 
 
-def run_job(cfg: EvalConfig, gripper: str, split: str, scene_name: str,
-            policy: Policy | None = None) -> dict[str, Any]:
+def run_job(
+    cfg: EvalConfig, gripper: str, split: str, scene_name: str, policy: Policy | None = None
+) -> dict[str, Any]:
     """Run and record one (scene, gripper) job; errors become an error record."""
     from seededgrasp.dataset import schema
     from seededgrasp.dataset.store import read_shard
@@ -117,13 +126,21 @@ def run_job(cfg: EvalConfig, gripper: str, split: str, scene_name: str,
         protocol = make_protocol(cfg.protocol, cfg.lift, cfg.disturbance)
         plan = TrialPlan(cfg.seed, cfg.trials_per_scene, cfg.seeder)
         trials = run_trials(job, policy, protocol, plan, objects=_objects(scene))
-        rec = {**head, "status": "done", "trials": trials,
-               "note": None if trials else f"no {gripper} ground-truth grasps in this scene"}
+        rec = {
+            **head,
+            "status": "done",
+            "trials": trials,
+            "note": None if trials else f"no {gripper} ground-truth grasps in this scene",
+        }
     except SeededGraspError as exc:
         rec = {**head, "status": "error", "error": str(exc)}
     except Exception as exc:  # a damaged file or an unexpected failure: report, go on
-        rec = {**head, "status": "error", "error": f"{type(exc).__name__}: {exc}",
-               "traceback": traceback.format_exc()}
+        rec = {
+            **head,
+            "status": "error",
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(),
+        }
     rec["seconds"] = time.perf_counter() - t0
     write_json(path, rec)
     return rec
@@ -149,13 +166,17 @@ def resolve_grippers(cfg: EvalConfig) -> list[str]:
     if cfg.gripper == "all":
         check(bool(ds.grippers), f"dataset {cfg.data} lists no grippers")
         return list(ds.grippers)
-    check(cfg.gripper in ds.grippers, f"gripper {cfg.gripper!r} is not in dataset {cfg.data}; "
-          f"its grippers: {', '.join(ds.grippers)} (or --gripper all)")
+    check(
+        cfg.gripper in ds.grippers,
+        f"gripper {cfg.gripper!r} is not in dataset {cfg.data}; "
+        f"its grippers: {', '.join(ds.grippers)} (or --gripper all)",
+    )
     return [cfg.gripper]
 
 
-def evaluate(cfg: EvalConfig, policy: Policy | None = None,
-             progress: bool = True) -> dict[str, Any]:
+def evaluate(
+    cfg: EvalConfig, policy: Policy | None = None, progress: bool = True
+) -> dict[str, Any]:
     """Run the missing jobs of ``cfg`` and write the report; returns the report dict.
 
     ``policy`` replaces the one ``cfg`` names (e.g. a :class:`ModelPolicy` around any
@@ -187,12 +208,22 @@ def evaluate(cfg: EvalConfig, policy: Policy | None = None,
             for _ in pool.map(_job, [(cfg, *j) for j in todo]):
                 bar.update(1)
     bar.close()
-    return collect(cfg, grippers, jobs, seconds=time.perf_counter() - t0,
-                   policy_name=policy.name if policy is not None else cfg.policy)
+    return collect(
+        cfg,
+        grippers,
+        jobs,
+        seconds=time.perf_counter() - t0,
+        policy_name=policy.name if policy is not None else cfg.policy,
+    )
 
 
-def collect(cfg: EvalConfig, grippers: list[str], jobs: list[tuple[str, str, str]],
-            seconds: float = 0.0, policy_name: str | None = None) -> dict[str, Any]:
+def collect(
+    cfg: EvalConfig,
+    grippers: list[str],
+    jobs: list[tuple[str, str, str]],
+    seconds: float = 0.0,
+    policy_name: str | None = None,
+) -> dict[str, Any]:
     """Read every job record and write report.json / report.md / report.png."""
     records: list[dict[str, Any]] = []
     errors: list[dict[str, str]] = []
@@ -205,8 +236,9 @@ def collect(cfg: EvalConfig, grippers: list[str], jobs: list[tuple[str, str, str
             errors.append({"gripper": g, "scene": f"{split}/{name}", "error": f"no record ({exc})"})
             continue
         if rec.get("status") != "done":
-            errors.append({"gripper": g, "scene": f"{split}/{name}",
-                           "error": rec.get("error", "unknown")})
+            errors.append(
+                {"gripper": g, "scene": f"{split}/{name}", "error": rec.get("error", "unknown")}
+            )
             continue
         done += 1
         records.extend(rec["trials"])
@@ -215,12 +247,16 @@ def collect(cfg: EvalConfig, grippers: list[str], jobs: list[tuple[str, str, str
         "policy": policy_name or cfg.policy,
         "seeder": "none" if (policy_name or cfg.policy) == "ground-truth" else cfg.seeder,
         "split": cfg.split,
-        "data": str(cfg.data), "checkpoint": str(cfg.checkpoint) if cfg.checkpoint else None,
-        "guidance": cfg.guidance_weight, "trials_per_scene": cfg.trials_per_scene,
+        "data": str(cfg.data),
+        "checkpoint": str(cfg.checkpoint) if cfg.checkpoint else None,
+        "guidance": cfg.guidance_weight,
+        "trials_per_scene": cfg.trials_per_scene,
         "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
-        "seed": cfg.seed, "protocol": protocol.params(),
+        "seed": cfg.seed,
+        "protocol": protocol.params(),
         "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},
-        "errors": errors, "run_seconds": seconds,
+        "errors": errors,
+        "run_seconds": seconds,
     }
     summary = summarize(records, grippers, meta)
     write_report(summary, cfg.out)

@@ -29,15 +29,20 @@ class SeedChoice:
     raw: str | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return {"index": self.index, "point": np.asarray(self.point).tolist(),
-                "label": self.label, "seeder": self.seeder,
-                "pixel": list(self.pixel) if self.pixel is not None else None}
+        return {
+            "index": self.index,
+            "point": np.asarray(self.point).tolist(),
+            "label": self.label,
+            "seeder": self.seeder,
+            "pixel": list(self.pixel) if self.pixel is not None else None,
+        }
 
 
 def from_index(scene, index: int, seeder: str) -> SeedChoice:
     """The seed at cloud point ``index`` of ``scene``."""
-    return SeedChoice(int(index), np.asarray(scene.points[index], np.float64),
-                      int(scene.labels[index]), seeder)
+    return SeedChoice(
+        int(index), np.asarray(scene.points[index], np.float64), int(scene.labels[index]), seeder
+    )
 
 
 def oracle_seed(scene, seed_rows: np.ndarray, rng: np.random.Generator) -> SeedChoice | None:
@@ -58,14 +63,22 @@ def external_seeder(spec: str):
         try:
             seeders = importlib.import_module("seededgrasp.seeders")
         except ImportError:
-            raise SeededGraspError(f"seeder {spec!r} needs the seededgrasp.seeders package, "
-                                   "which is not installed; use --seeder oracle") from None
+            raise SeededGraspError(
+                f"seeder {spec!r} needs the seededgrasp.seeders package, "
+                "which is not installed; use --seeder oracle"
+            ) from None
         _seeders[spec] = seeders.get(spec)
     return _seeders[spec]
 
 
-def choose_seed(spec: str, scene, instruction: str, gripper: str, seed_rows: np.ndarray,
-                rng: np.random.Generator) -> SeedChoice | None:
+def choose_seed(
+    spec: str,
+    scene,
+    instruction: str,
+    gripper: str,
+    seed_rows: np.ndarray,
+    rng: np.random.Generator,
+) -> SeedChoice | None:
     """The trial's seed from seeder ``spec``; ``None`` when the oracle has no grasp rows."""
     if spec == "oracle":
         return oracle_seed(scene, seed_rows, rng)
@@ -73,7 +86,11 @@ def choose_seed(spec: str, scene, instruction: str, gripper: str, seed_rows: np.
     index = int(s.index)
     label = int(getattr(s, "label", scene.labels[index]))
     pixel = getattr(s, "pixel", None)
-    return SeedChoice(index, np.asarray(s.point, np.float64), label,
-                      str(getattr(s, "seeder", spec)),
-                      tuple(float(v) for v in pixel) if pixel is not None else None,
-                      getattr(s, "raw", None))
+    return SeedChoice(
+        index,
+        np.asarray(s.point, np.float64),
+        label,
+        str(getattr(s, "seeder", spec)),
+        tuple(float(v) for v in pixel) if pixel is not None else None,
+        getattr(s, "raw", None),
+    )

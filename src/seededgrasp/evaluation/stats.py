@@ -27,5 +27,9 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
 def rate_entry(successes: int, trials: int) -> dict:
     """``{"trials", "successes", "rate", "ci95"}`` (rate 0 when there are no trials)."""
     lo, hi = wilson_interval(successes, trials)
-    return {"trials": trials, "successes": successes,
-            "rate": successes / trials if trials else 0.0, "ci95": [lo, hi]}
+    return {
+        "trials": trials,
+        "successes": successes,
+        "rate": successes / trials if trials else 0.0,
+        "ci95": [lo, hi],
+    }

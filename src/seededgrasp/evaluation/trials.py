@@ -42,40 +42,60 @@ def _instruction(job: Job, target: int) -> str:
     return str(job.scene.objects[target].name)
 
 
-def run_trials(job: Job, policy: Policy, protocol: GraspProtocol, plan: TrialPlan,
-               world: HandWorld | None = None, objects=None) -> list[dict[str, Any]]:
+def run_trials(
+    job: Job,
+    policy: Policy,
+    protocol: GraspProtocol,
+    plan: TrialPlan,
+    world: HandWorld | None = None,
+    objects=None,
+) -> list[dict[str, Any]]:
     """Every trial of ``job``: one record (a JSON-able dict) per trial."""
     targets = targets_of(job)
     if not targets:
         return []
     order = rng_for(plan.seed, "targets", job.split, job.name, job.gripper).permutation(
-        len(targets))
+        len(targets)
+    )
     records = []
     for t in range(plan.trials_per_scene):
         target = targets[int(order[t % len(targets)])]
         obj = job.scene.objects[target]
         rec: dict[str, Any] = {
-            "trial": t, "scene": job.scene_id, "gripper": job.gripper, "target": target,
-            "object": obj.id, "policy": policy.name, "protocol": protocol.name,
-            "seeder": plan.seeder if policy.uses_seed else "none", "success": False,
-            "failure": None, "skipped": None,
+            "trial": t,
+            "scene": job.scene_id,
+            "gripper": job.gripper,
+            "target": target,
+            "object": obj.id,
+            "policy": policy.name,
+            "protocol": protocol.name,
+            "seeder": plan.seeder if policy.uses_seed else "none",
+            "success": False,
+            "failure": None,
+            "skipped": None,
         }
         t0 = time.perf_counter()
         seed: SeedChoice | None = None
         if policy.uses_seed:
             rows = job.gt_rows(target)
             seeds = np.asarray(job.gt["seeds"])[rows] if len(rows) else np.zeros((0, 1))
-            seed = choose_seed(plan.seeder, job.scene, _instruction(job, target), job.gripper,
-                               seeds, rng_for(plan.seed, "seed", job.split, job.name,
-                                              job.gripper, t))
+            seed = choose_seed(
+                plan.seeder,
+                job.scene,
+                _instruction(job, target),
+                job.gripper,
+                seeds,
+                rng_for(plan.seed, "seed", job.split, job.name, job.gripper, t),
+            )
             if seed is None:
                 rec["skipped"] = "no seed"
                 records.append(rec)
                 continue
             rec["seed"] = seed.to_json()
             rec["seed_on_target"] = seed.label == target
-        grasp = policy.propose(job, target, seed,
-                               rng_for(plan.seed, "policy", job.split, job.name, job.gripper, t))
+        grasp = policy.propose(
+            job, target, seed, rng_for(plan.seed, "policy", job.split, job.name, job.gripper, t)
+        )
         t1 = time.perf_counter()
         if grasp is None:
             rec["skipped"] = f"the {policy.name} policy has no grasp for {obj.id}"
@@ -86,8 +106,12 @@ def run_trials(job: Job, policy: Policy, protocol: GraspProtocol, plan: TrialPla
         t2 = time.perf_counter()
         out = protocol.run(world, grasp, target)
         t3 = time.perf_counter()
-        rec.update(success=bool(out.success), failure=out.failure, grasp=grasp.to_json(),
-                   details=out.details,
-                   timings={"policy_s": t1 - t0, "world_s": t2 - t1, "sim_s": t3 - t2})
+        rec.update(
+            success=bool(out.success),
+            failure=out.failure,
+            grasp=grasp.to_json(),
+            details=out.details,
+            timings={"policy_s": t1 - t0, "world_s": t2 - t1, "sim_s": t3 - t2},
+        )
         records.append(rec)
     return records

@@ -24,7 +24,9 @@ def target_velocity(x0: torch.Tensor, x1: torch.Tensor) -> torch.Tensor:
     return x1 - x0
 
 
-def sample_time(rng: np.random.Generator, n: int, alpha: float = 1.5, beta: float = 1.0) -> np.ndarray:
+def sample_time(
+    rng: np.random.Generator, n: int, alpha: float = 1.5, beta: float = 1.0
+) -> np.ndarray:
     """(n,) flow times in [0, 1] drawn from Beta(alpha, beta) with ``rng``."""
     if not (alpha > 0 and beta > 0):
         raise SeededGraspError(f"Beta time parameters must be > 0, got ({alpha}, {beta})")

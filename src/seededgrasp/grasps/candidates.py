@@ -51,16 +51,24 @@ class CandidateConfig:
 
     def __post_init__(self) -> None:
         lo, hi = self.standoff
-        check(0 <= lo <= hi, f"standoff must be (low, high) with 0 <= low <= high, got "
-              f"{self.standoff}")
+        check(
+            0 <= lo <= hi,
+            f"standoff must be (low, high) with 0 <= low <= high, got {self.standoff}",
+        )
         lo, hi = self.pad_depth
-        check(0 <= lo <= hi, f"pad_depth must be (low, high) with 0 <= low <= high, got "
-              f"{self.pad_depth}")
-        check(0 <= self.normal_jitter < np.pi / 2,
-              f"normal_jitter must be in [0, pi/2) rad, got {self.normal_jitter}")
+        check(
+            0 <= lo <= hi,
+            f"pad_depth must be (low, high) with 0 <= low <= high, got {self.pad_depth}",
+        )
+        check(
+            0 <= self.normal_jitter < np.pi / 2,
+            f"normal_jitter must be in [0, pi/2) rad, got {self.normal_jitter}",
+        )
         check(0 <= self.centre_pull <= 1, f"centre_pull must be in [0, 1], got {self.centre_pull}")
-        check(0 < self.antipodal_cone < np.pi / 2,
-              f"antipodal_cone must be in (0, pi/2) rad, got {self.antipodal_cone}")
+        check(
+            0 < self.antipodal_cone < np.pi / 2,
+            f"antipodal_cone must be in (0, pi/2) rad, got {self.antipodal_cone}",
+        )
         check(self.width_margin >= 0, f"width_margin must be >= 0 m, got {self.width_margin}")
         check(self.max_tries >= 1, f"max_tries must be >= 1, got {self.max_tries}")
         check(self.start_attempts >= 1, f"start_attempts must be >= 1, got {self.start_attempts}")
@@ -79,10 +87,6 @@ class Candidate:
 
     def backed_off(self, dist: float) -> tuple[np.ndarray, np.ndarray]:
         return self.pos - self.approach * dist, self.quat
-
-
-
-
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -117,8 +121,7 @@ def _axis_quat(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * _unit(axis)])
 
 
-def approach_rotation(hand_axis: np.ndarray, approach: np.ndarray, roll: float = 0.0
-                      ) -> np.ndarray:
+def approach_rotation(hand_axis: np.ndarray, approach: np.ndarray, roll: float = 0.0) -> np.ndarray:
     """Hand rotation taking its approach axis ``hand_axis`` (hand frame) to ``approach``
     (object or world frame), then rolled by ``roll`` about it."""
     A = _unit(np.asarray(hand_axis, np.float64))
@@ -145,8 +148,10 @@ class HandGeometry:
     def finger_axis(self) -> np.ndarray:
         """Parallel jaw: the unit direction the first moving finger opens along."""
         opened, closed = self._open_closed
-        best = max(self.gripper.body_names[1:],
-                   key=lambda b: np.linalg.norm(opened[b][:3, 3] - closed[b][:3, 3]))
+        best = max(
+            self.gripper.body_names[1:],
+            key=lambda b: np.linalg.norm(opened[b][:3, 3] - closed[b][:3, 3]),
+        )
         axis = _unit(opened[best][:3, 3] - closed[best][:3, 3])
         return _unit(axis - self.approach * (self.approach @ axis))
 
@@ -173,8 +178,13 @@ class HandGeometry:
 class CandidateSampler:
     """Draws hand poses (object frame) for one (gripper, object)."""
 
-    def __init__(self, gripper: Gripper, obj: ObjectSpec, cfg: CandidateConfig | None = None,
-                 convex: ConvexSet | None = None) -> None:
+    def __init__(
+        self,
+        gripper: Gripper,
+        obj: ObjectSpec,
+        cfg: CandidateConfig | None = None,
+        convex: ConvexSet | None = None,
+    ) -> None:
         self.hand = HandGeometry(gripper)
         self.gripper = gripper
         self.mesh: trimesh.Trimesh = obj.surface
@@ -199,8 +209,12 @@ class CandidateSampler:
         p = tri[0] + a * (tri[1] - tri[0]) + b * (tri[2] - tri[0])
         return p, np.asarray(m.face_normals[face])
 
-    def sample(self, rng: np.random.Generator, cone: tuple[np.ndarray, float] | None = None,
-               tries: int = 64) -> Candidate:
+    def sample(
+        self,
+        rng: np.random.Generator,
+        cone: tuple[np.ndarray, float] | None = None,
+        tries: int = 64,
+    ) -> Candidate:
         """One hand pose in the object frame. With ``cone = (axis, cos_max)`` the approach is
         drawn (by rejection, up to ``tries`` draws) within that cone: ``approach @ axis >=
         cos_max``; the last draw is returned when none fits."""

@@ -39,8 +39,10 @@ def export_mgg(dir: Annotated[Path, tyro.conf.Positional], out: Path) -> None:
     for path in find_shards(dir, "midair"):
         info = shard_info(path)
         gripper, object_id = info.key.split("/", 1)
-        write_mgg(out / f"{mgg_name(gripper)}-{object_id}.json",
-                  from_midair(read_shard(path), gripper, object_id))
+        write_mgg(
+            out / f"{mgg_name(gripper)}-{object_id}.json",
+            from_midair(read_shard(path), gripper, object_id),
+        )
         n += 1
     print(f"wrote {n} MGG files into {out}")
 

@@ -46,18 +46,27 @@ class SynthesisConfig:
 
     def __post_init__(self) -> None:
         check(self.per_object >= 1, f"per_object must be >= 1, got {self.per_object}")
-        check(self.axis_test_duration > 0,
-              f"axis_test_duration must be > 0 s, got {self.axis_test_duration}")
-        check(self.axis_acceleration > 0,
-              f"axis_acceleration must be > 0 m/s^2, got {self.axis_acceleration}")
+        check(
+            self.axis_test_duration > 0,
+            f"axis_test_duration must be > 0 s, got {self.axis_test_duration}",
+        )
+        check(
+            self.axis_acceleration > 0,
+            f"axis_acceleration must be > 0 m/s^2, got {self.axis_acceleration}",
+        )
         check(self.axis_tolerance > 0, f"axis_tolerance must be > 0 m, got {self.axis_tolerance}")
-        check(self.contact_settle_time > 0,
-              f"contact_settle_time must be > 0 s, got {self.contact_settle_time}")
-        check(0.0 <= self.scene_prior <= 1.0,
-              f"scene_prior must be in [0, 1], got {self.scene_prior}")
-        check(0.0 <= self.prior_min_angle + self.prior_margin < math.pi / 2,
-              f"prior_min_angle + prior_margin must be in [0, pi/2) rad, got "
-              f"{self.prior_min_angle} + {self.prior_margin}")
+        check(
+            self.contact_settle_time > 0,
+            f"contact_settle_time must be > 0 s, got {self.contact_settle_time}",
+        )
+        check(
+            0.0 <= self.scene_prior <= 1.0, f"scene_prior must be in [0, 1], got {self.scene_prior}"
+        )
+        check(
+            0.0 <= self.prior_min_angle + self.prior_margin < math.pi / 2,
+            f"prior_min_angle + prior_margin must be in [0, pi/2) rad, got "
+            f"{self.prior_min_angle} + {self.prior_margin}",
+        )
         check(self.prior_redraws >= 1, f"prior_redraws must be >= 1, got {self.prior_redraws}")
 
 
@@ -75,11 +84,16 @@ class TransferConfig:
     """Ground-truth seeds: scene-cloud points on the target object nearest the palm centre."""
 
     def __post_init__(self) -> None:
-        check(0.0 <= self.approach_min_angle <= math.pi / 2,
-              f"approach_min_angle must be in [0, pi/2] rad, got {self.approach_min_angle}")
-        check(self.table_clearance >= 0,
-              f"table_clearance must be >= 0 m, got {self.table_clearance}")
-        check(self.max_penetration >= 0,
-              f"max_penetration must be >= 0 m, got {self.max_penetration}")
-        check(self.seeds_per_grasp >= 1,
-              f"seeds_per_grasp must be >= 1, got {self.seeds_per_grasp}")
+        check(
+            0.0 <= self.approach_min_angle <= math.pi / 2,
+            f"approach_min_angle must be in [0, pi/2] rad, got {self.approach_min_angle}",
+        )
+        check(
+            self.table_clearance >= 0, f"table_clearance must be >= 0 m, got {self.table_clearance}"
+        )
+        check(
+            self.max_penetration >= 0, f"max_penetration must be >= 0 m, got {self.max_penetration}"
+        )
+        check(
+            self.seeds_per_grasp >= 1, f"seeds_per_grasp must be >= 1, got {self.seeds_per_grasp}"
+        )

@@ -64,8 +64,15 @@ def _piece(part: Part) -> Piece:
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     centre = (lo + hi) / 2
     radius = float(np.linalg.norm(verts - centre, axis=1).max())
-    return Piece(part.kind, quat_to_matrix(part.quat), np.asarray(part.pos, np.float64),
-                 np.asarray(part.size, np.float64), planes, centre, radius)
+    return Piece(
+        part.kind,
+        quat_to_matrix(part.quat),
+        np.asarray(part.pos, np.float64),
+        np.asarray(part.size, np.float64),
+        planes,
+        centre,
+        radius,
+    )
 
 
 class ConvexSet:
@@ -74,8 +81,9 @@ class ConvexSet:
     def __init__(self, obj: ObjectSpec) -> None:
         self.pieces = [_piece(p) for p in obj.collision]
         self.centre = np.mean([p.centre for p in self.pieces], axis=0)
-        self.radius = max(float(np.linalg.norm(p.centre - self.centre)) + p.radius
-                          for p in self.pieces)
+        self.radius = max(
+            float(np.linalg.norm(p.centre - self.centre)) + p.radius for p in self.pieces
+        )
 
     def depth(self, pts: np.ndarray) -> np.ndarray:
         """Penetration (N,) of object-frame points: max over pieces of the depth, >= 0."""
@@ -93,8 +101,9 @@ class ConvexSet:
         out[near] = best
         return out
 
-    def ray_exit(self, origin: np.ndarray, direction: np.ndarray, start_tol: float = 0.003
-                 ) -> tuple[float, np.ndarray] | None:
+    def ray_exit(
+        self, origin: np.ndarray, direction: np.ndarray, start_tol: float = 0.003
+    ) -> tuple[float, np.ndarray] | None:
         """Where a ray from a surface point ``origin`` along unit ``direction`` (into the
         object) leaves the union of pieces: distance and outward normal there, or None.
 

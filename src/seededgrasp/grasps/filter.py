@@ -26,8 +26,14 @@ from seededgrasp.objects import ObjectSpec, add_object
 from seededgrasp.sim import SimSettings, new_world
 
 OBJECT_BODY = "object"
-_AXIS_VECTORS = {"-x": (-1, 0, 0), "+x": (1, 0, 0), "-y": (0, -1, 0), "+y": (0, 1, 0),
-                 "-z": (0, 0, -1), "+z": (0, 0, 1)}
+_AXIS_VECTORS = {
+    "-x": (-1, 0, 0),
+    "+x": (1, 0, 0),
+    "-y": (0, -1, 0),
+    "+y": (0, 1, 0),
+    "-z": (0, 0, -1),
+    "+z": (0, 0, 1),
+}
 
 
 @dataclass(frozen=True)
@@ -58,19 +64,27 @@ class FilterConfig:
     """Seconds (gravity off) after the release before the relative pose is recorded."""
 
     def __post_init__(self) -> None:
-        check(self.rotation_tolerance > 0,
-              f"rotation_tolerance must be > 0 rad, got {self.rotation_tolerance}")
-        check(self.start_penetration >= 0,
-              f"start_penetration must be >= 0 m, got {self.start_penetration}")
+        check(
+            self.rotation_tolerance > 0,
+            f"rotation_tolerance must be > 0 rad, got {self.rotation_tolerance}",
+        )
+        check(
+            self.start_penetration >= 0,
+            f"start_penetration must be >= 0 m, got {self.start_penetration}",
+        )
         check(self.close_speed > 0, f"close_speed must be > 0, got {self.close_speed}")
         check(self.squeeze_time >= 0, f"squeeze_time must be >= 0 s, got {self.squeeze_time}")
         check(self.check_every > 0, f"check_every must be > 0 s, got {self.check_every}")
         check(self.release_time >= 0, f"release_time must be >= 0 s, got {self.release_time}")
-        check(self.object_solref[0] > 0, f"object_solref time constant must be > 0 s, got "
-              f"{self.object_solref}")
-        check(len(self.object_solimp) == 3 and 0 < self.object_solimp[0] <= self.object_solimp[1] < 1,
-              f"object_solimp must be (dmin, dmax, width) with 0 < dmin <= dmax < 1, got "
-              f"{self.object_solimp}")
+        check(
+            self.object_solref[0] > 0,
+            f"object_solref time constant must be > 0 s, got {self.object_solref}",
+        )
+        check(
+            len(self.object_solimp) == 3 and 0 < self.object_solimp[0] <= self.object_solimp[1] < 1,
+            f"object_solimp must be (dmin, dmax, width) with 0 < dmin <= dmax < 1, got "
+            f"{self.object_solimp}",
+        )
 
 
 @dataclass
@@ -108,8 +122,13 @@ def _angle(R: np.ndarray) -> float:
 class GraspSim:
     """A compiled mid-air world for one (gripper, object); runs trials on it."""
 
-    def __init__(self, gripper: Gripper, obj: ObjectSpec, synthesis: SynthesisConfig | None = None,
-                 cfg: FilterConfig | None = None) -> None:
+    def __init__(
+        self,
+        gripper: Gripper,
+        obj: ObjectSpec,
+        synthesis: SynthesisConfig | None = None,
+        cfg: FilterConfig | None = None,
+    ) -> None:
         self.gripper = gripper
         self.obj = obj
         self.synthesis = synthesis or SynthesisConfig()
@@ -122,9 +141,13 @@ class GraspSim:
             geom.solimp = [*self.cfg.object_solimp, 0.5, 2.0]
         self.hand = attach_floating(gripper, world, "hand/", pos=(0.0, 0.0, 0.5))
         if self.cfg.hold_object:
-            weld = world.add_equality(name="object_hold", type=mujoco.mjtEq.mjEQ_WELD,
-                                      objtype=mujoco.mjtObj.mjOBJ_BODY, name1=OBJECT_BODY,
-                                      name2="world")
+            weld = world.add_equality(
+                name="object_hold",
+                type=mujoco.mjtEq.mjEQ_WELD,
+                objtype=mujoco.mjtObj.mjOBJ_BODY,
+                name1=OBJECT_BODY,
+                name2="world",
+            )
             wd = np.zeros(len(weld.data))
             wd[6], wd[10] = 1.0, 1.0  # anchor 0, relative pose identity (object at origin)
             weld.data = wd
@@ -147,8 +170,8 @@ class GraspSim:
         if self._hold is not None:
             d.eq_active[self._hold] = 1
         a = self.object_qpos
-        d.qpos[a:a + 3] = 0.0
-        d.qpos[a + 3:a + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[a : a + 3] = 0.0
+        d.qpos[a + 3 : a + 7] = (1.0, 0.0, 0.0, 0.0)
         self.hand.set_pose(m, d, pos, quat)
         self.hand.set_joints(m, d, self.gripper.open_joints)
         mujoco.mj_forward(m, d)
@@ -178,10 +201,15 @@ class GraspSim:
         g = self.gripper
         if not self.starts_free(pos, quat):
             return Trial(False, False, np.concatenate([pos, quat]), g.open_joints.copy())
-        res = close_fingers(self.model, self.data, self.hand, [self.object_body],
-                            speed=self.cfg.close_speed,
-                            max_time=self.synthesis.contact_settle_time,
-                            squeeze_time=self.cfg.squeeze_time)
+        res = close_fingers(
+            self.model,
+            self.data,
+            self.hand,
+            [self.object_body],
+            speed=self.cfg.close_speed,
+            max_time=self.synthesis.contact_settle_time,
+            squeeze_time=self.cfg.squeeze_time,
+        )
         steps = res.steps
         if self._hold is not None:
             self.data.eq_active[self._hold] = 0
@@ -219,8 +247,10 @@ class GraspSim:
                     ok = False
                     break
                 T = np.linalg.inv(ref) @ _relative(m, d, self.base_body, self.object_body)
-                if (np.linalg.norm(T[:3, 3]) > s.axis_tolerance
-                        or _angle(T[:3, :3]) > self.cfg.rotation_tolerance):
+                if (
+                    np.linalg.norm(T[:3, 3]) > s.axis_tolerance
+                    or _angle(T[:3, :3]) > self.cfg.rotation_tolerance
+                ):
                     ok = False
                     break
             flags[i] = ok

@@ -32,12 +32,14 @@ from seededgrasp.errors import SeededGraspError
 from seededgrasp.grasps.config import AXES
 from seededgrasp.io import write_text
 
-MGG_NAMES = {"Allegro": "allegro", "franka_panda": "franka_panda",
-             "robotiq_3finger": "robotiq_3finger"}
+MGG_NAMES = {
+    "Allegro": "allegro",
+    "franka_panda": "franka_panda",
+    "robotiq_3finger": "robotiq_3finger",
+}
 """MGG's gripper names -> ours (others are used as they are)."""
 OURS_TO_MGG = {v: k for k, v in MGG_NAMES.items()}
-_OWN_KEYS = ("gripper", "object_id", "object_ID", "pose", "dofs", "result", "axis_results",
-             "axes")
+_OWN_KEYS = ("gripper", "object_id", "object_ID", "pose", "dofs", "result", "axis_results", "axes")
 
 
 @dataclass
@@ -89,8 +91,9 @@ def read_mgg(path: str | os.PathLike[str]) -> MggGrasps:
     except ValueError as exc:
         raise SeededGraspError(f"MGG file {p} is not valid JSON ({exc})") from None
     if not isinstance(doc, dict):
-        raise SeededGraspError(f"MGG file {p}: expected a JSON object with gripper, object_id, "
-                               "pose, dofs")
+        raise SeededGraspError(
+            f"MGG file {p}: expected a JSON object with gripper, object_id, pose, dofs"
+        )
     missing = [k for k in ("gripper", "pose", "dofs") if k not in doc]
     if "object_id" not in doc and "object_ID" not in doc:
         missing.append("object_id")
@@ -128,13 +131,15 @@ def write_mgg(path: str | os.PathLike[str], grasps: MggGrasps) -> Path:
     """Write ``grasps`` as an MGG file (atomically); :func:`read_mgg` gives them back."""
     n = len(grasps)
     doc: dict[str, Any] = dict(grasps.extra)
-    doc.update({
-        "gripper": mgg_name(grasps.gripper),
-        "object_id": grasps.object_id,
-        "pose": np.asarray(grasps.pose, np.float64).reshape(n, 7).tolist(),
-        "dofs": np.asarray(grasps.dofs, np.float64).reshape(n, -1).tolist(),
-        "result": [int(b) for b in np.asarray(grasps.passed, bool).reshape(n)],
-    })
+    doc.update(
+        {
+            "gripper": mgg_name(grasps.gripper),
+            "object_id": grasps.object_id,
+            "pose": np.asarray(grasps.pose, np.float64).reshape(n, 7).tolist(),
+            "dofs": np.asarray(grasps.dofs, np.float64).reshape(n, -1).tolist(),
+            "result": [int(b) for b in np.asarray(grasps.passed, bool).reshape(n)],
+        }
+    )
     if grasps.axis_pass is not None:
         doc["axes"] = list(AXES)
         doc["axis_results"] = np.asarray(grasps.axis_pass, bool).reshape(n, len(AXES)).tolist()
@@ -162,22 +167,34 @@ def to_midair(grasps: MggGrasps, gripper=None) -> dict[str, np.ndarray]:
     axis = grasps.axis_pass
     if axis is None:
         axis = np.repeat(grasps.passed[:, None], len(AXES), axis=1)
-    return {"pose": grasps.pose, "joints": g.from_mgg(dofs), "axis_pass": axis,
-            "passed": np.asarray(grasps.passed, bool)}
+    return {
+        "pose": grasps.pose,
+        "joints": g.from_mgg(dofs),
+        "axis_pass": axis,
+        "passed": np.asarray(grasps.passed, bool),
+    }
 
 
-def from_midair(arrays: dict[str, np.ndarray], gripper_name: str, object_id: str,
-                gripper=None) -> MggGrasps:
+def from_midair(
+    arrays: dict[str, np.ndarray], gripper_name: str, object_id: str, gripper=None
+) -> MggGrasps:
     """MGG grasps (Isaac joint order) from mid-air shard arrays."""
     g = gripper or _gripper(gripper_name)
     dofs = g.to_mgg(arrays["joints"])
-    return MggGrasps(gripper_name, object_id, np.asarray(arrays["pose"], np.float64), dofs,
-                     np.asarray(arrays["passed"], bool), np.asarray(arrays["axis_pass"], bool),
-                     {"test_type": "axes_forces", "final_dofs": dofs.tolist()})
+    return MggGrasps(
+        gripper_name,
+        object_id,
+        np.asarray(arrays["pose"], np.float64),
+        dofs,
+        np.asarray(arrays["passed"], bool),
+        np.asarray(arrays["axis_pass"], bool),
+        {"test_type": "axes_forces", "final_dofs": dofs.tolist()},
+    )
 
 
-def import_mgg(files: list[str | os.PathLike[str]], out: str | os.PathLike[str],
-               gripper=None) -> list[Path]:
+def import_mgg(
+    files: list[str | os.PathLike[str]], out: str | os.PathLike[str], gripper=None
+) -> list[Path]:
     """Store MGG files as mid-air shards of the dataset folder ``out``; return the shards."""
     from seededgrasp.dataset.schema import midair_path
     from seededgrasp.dataset.store import write_shard
@@ -187,10 +204,11 @@ def import_mgg(files: list[str | os.PathLike[str]], out: str | os.PathLike[str],
         grasps = read_mgg(f)
         arrays = to_midair(grasps, gripper)
         rel = midair_path(grasps.gripper, grasps.object_id)
-        meta = {"params": {"gripper": grasps.gripper, "object_id": grasps.object_id},
-                "source": f"mgg:{Path(f).name}",
-                "mgg_fields": sorted(grasps.extra)}
-        info = write_shard(out, rel, "midair", f"{grasps.gripper}/{grasps.object_id}", arrays,
-                           meta)
+        meta = {
+            "params": {"gripper": grasps.gripper, "object_id": grasps.object_id},
+            "source": f"mgg:{Path(f).name}",
+            "mgg_fields": sorted(grasps.extra),
+        }
+        info = write_shard(out, rel, "midair", f"{grasps.gripper}/{grasps.object_id}", arrays, meta)
         written.append(info.path)
     return written

@@ -37,8 +37,7 @@ class ScenePrior:
         return len(self.up)
 
     @classmethod
-    def from_poses(cls, rotations: np.ndarray, table_normal, vertices: np.ndarray
-                   ) -> ScenePrior:
+    def from_poses(cls, rotations: np.ndarray, table_normal, vertices: np.ndarray) -> ScenePrior:
         """From the object's world rotations (K, 3, 3) and its (collision) vertices."""
         n = np.asarray(table_normal, np.float64)
         n = n / np.linalg.norm(n)
@@ -57,8 +56,9 @@ class ScenePrior:
                 meta = json.loads(npz["meta"].tobytes().decode())
                 poses = npz["object_poses"]
             normal = meta["table"]["plane"][:3]
-            rots += [poses[i, :3, :3] for i, o in enumerate(meta["objects"])
-                     if o["id"] == object_id]
+            rots += [
+                poses[i, :3, :3] for i, o in enumerate(meta["objects"]) if o["id"] == object_id
+            ]
         return cls.from_poses(np.array(rots).reshape(-1, 3, 3), normal, vertices)
 
 
@@ -74,9 +74,15 @@ def _object(objects, object_id: str):
 class Synthesizer:
     """Sampler + simulation of one (gripper, object), reused over many grasp indices."""
 
-    def __init__(self, gripper_name: str, obj, synthesis: SynthesisConfig | None = None,
-                 candidates: CandidateConfig | None = None,
-                 physics: FilterConfig | None = None, prior: ScenePrior | None = None) -> None:
+    def __init__(
+        self,
+        gripper_name: str,
+        obj,
+        synthesis: SynthesisConfig | None = None,
+        candidates: CandidateConfig | None = None,
+        physics: FilterConfig | None = None,
+        prior: ScenePrior | None = None,
+    ) -> None:
         from seededgrasp.grippers import load
 
         self.gripper = load(gripper_name)
@@ -88,8 +94,9 @@ class Synthesizer:
         self.sampler = CandidateSampler(self.gripper, obj, self.candidates)
         self.prior = prior if prior is not None and len(prior) else None
 
-    def start_pose(self, rng: np.random.Generator, cone=None
-                   ) -> tuple[np.ndarray, np.ndarray, bool]:
+    def start_pose(
+        self, rng: np.random.Generator, cone=None
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
         """A candidate pose whose open hand does not start in penetration (or the last one
         tried, with False); approaches within ``cone`` (see ``CandidateSampler.sample``)."""
         c = self.candidates
@@ -131,8 +138,14 @@ class Synthesizer:
         else:
             pose = np.concatenate([pos, quat])
             joints, axis, closed = self.gripper.open_joints.copy(), np.zeros(len(AXES), bool), False
-        return {"pose": pose, "joints": joints, "axis_pass": axis, "passed": bool(axis.all()),
-                "started": free, "closed": closed}
+        return {
+            "pose": pose,
+            "joints": joints,
+            "axis_pass": axis,
+            "passed": bool(axis.all()),
+            "started": free,
+            "closed": closed,
+        }
 
     def clearance(self, pose: np.ndarray, joints: np.ndarray, rest: int) -> float:
         """Lowest point (m) of the hand at ``pose``/``joints`` (object frame) above the table
@@ -143,11 +156,20 @@ class Synthesizer:
         return float((pts @ self.prior.up[rest]).min() - self.prior.floor[rest])
 
 
-def synthesize_object(gripper_name: str, objects, object_id: str, n: int, seed: int,
-                      cfg: SynthesisConfig | None = None, *,
-                      candidates: CandidateConfig | None = None,
-                      physics: FilterConfig | None = None, start: int = 0,
-                      progress=None, prior: ScenePrior | None = None) -> dict[str, np.ndarray]:
+def synthesize_object(
+    gripper_name: str,
+    objects,
+    object_id: str,
+    n: int,
+    seed: int,
+    cfg: SynthesisConfig | None = None,
+    *,
+    candidates: CandidateConfig | None = None,
+    physics: FilterConfig | None = None,
+    start: int = 0,
+    progress=None,
+    prior: ScenePrior | None = None,
+) -> dict[str, np.ndarray]:
     """Synthesize and physics-filter grasps ``start .. start + n - 1`` of one object.
 
     ``objects`` is a set name, a folder or an ``ObjectSet``. Returns the mid-air arrays:
@@ -158,8 +180,14 @@ def synthesize_object(gripper_name: str, objects, object_id: str, n: int, seed: 
     """
     check(n >= 0, f"number of grasps must be >= 0, got {n}")
     cfg = cfg or SynthesisConfig()
-    synth = Synthesizer(gripper_name, _object(objects, object_id), cfg, candidates, physics,
-                        prior if cfg.scene_prior > 0 else None)
+    synth = Synthesizer(
+        gripper_name,
+        _object(objects, object_id),
+        cfg,
+        candidates,
+        physics,
+        prior if cfg.scene_prior > 0 else None,
+    )
     rows = []
     for i in range(start, start + n):
         rows.append(synth.grasp(seed, object_id, i))
@@ -167,9 +195,14 @@ def synthesize_object(gripper_name: str, objects, object_id: str, n: int, seed: 
             progress(rows[-1])
     J = synth.gripper.num_joints
     if not rows:
-        return {"pose": np.zeros((0, 7)), "joints": np.zeros((0, J)),
-                "axis_pass": np.zeros((0, len(AXES)), bool), "passed": np.zeros(0, bool),
-                "started": np.zeros(0, bool), "closed": np.zeros(0, bool)}
+        return {
+            "pose": np.zeros((0, 7)),
+            "joints": np.zeros((0, J)),
+            "axis_pass": np.zeros((0, len(AXES)), bool),
+            "passed": np.zeros(0, bool),
+            "started": np.zeros(0, bool),
+            "closed": np.zeros(0, bool),
+        }
     return {
         "pose": np.stack([r["pose"] for r in rows]).astype(np.float64),
         "joints": np.stack([r["joints"] for r in rows]).astype(np.float64),
@@ -188,15 +221,22 @@ def midair_task(task, ctx) -> tuple[dict[str, np.ndarray], dict]:
     obj = _object(p["object_set"], p["object_id"])
     prior = None
     if cfg.scene_prior > 0 and p.get("prior_scenes"):
-        prior = ScenePrior.from_scene_files([ctx.root / f for f in p["prior_scenes"]],
-                                            p["object_id"], obj.collision_mesh.vertices)
-    arrays = synthesize_object(p["gripper"], obj, p["object_id"], cfg.per_object, ctx.seed,
-                               cfg, prior=prior)
-    return arrays, {"seconds": time.perf_counter() - t0, "resting_poses": len(prior or ()),
-                    "passed": int(arrays["passed"].sum()), "synthesized": len(arrays["passed"])}
+        prior = ScenePrior.from_scene_files(
+            [ctx.root / f for f in p["prior_scenes"]], p["object_id"], obj.collision_mesh.vertices
+        )
+    arrays = synthesize_object(
+        p["gripper"], obj, p["object_id"], cfg.per_object, ctx.seed, cfg, prior=prior
+    )
+    return arrays, {
+        "seconds": time.perf_counter() - t0,
+        "resting_poses": len(prior or ()),
+        "passed": int(arrays["passed"].sum()),
+        "synthesized": len(arrays["passed"]),
+    }
 
 
 # command line ----------------------------------------------------------------------------
+
 
 @dataclass
 class SynthesizeArgs:
@@ -224,13 +264,15 @@ class SynthesizeArgs:
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
 
 
-def _one(args: tuple[str, str, str, int, SynthesisConfig, CandidateConfig, FilterConfig,
-                     str]) -> tuple[str, int, int]:
+def _one(
+    args: tuple[str, str, str, int, SynthesisConfig, CandidateConfig, FilterConfig, str],
+) -> tuple[str, int, int]:
     from seededgrasp.grasps.mgg import from_midair, write_mgg
 
     gripper, objects, oid, seed, syn, cand, phys, path = args
-    arrays = synthesize_object(gripper, objects, oid, syn.per_object, seed, syn,
-                               candidates=cand, physics=phys)
+    arrays = synthesize_object(
+        gripper, objects, oid, syn.per_object, seed, syn, candidates=cand, physics=phys
+    )
     grasps = from_midair(arrays, gripper, oid)
     grasps.extra["started"] = arrays["started"].astype(int).tolist()
     grasps.extra["closed"] = arrays["closed"].astype(int).tolist()
@@ -269,8 +311,18 @@ def synthesize_command(cfg: SynthesizeArgs) -> dict[str, tuple[int, int]]:
                     continue
             except Exception:  # noqa: BLE001 - unreadable: make it again
                 pass
-        todo.append((cfg.gripper, os.fspath(cfg.objects), oid, cfg.seed, syn, cfg.candidates,
-                     cfg.physics, os.fspath(path)))
+        todo.append(
+            (
+                cfg.gripper,
+                os.fspath(cfg.objects),
+                oid,
+                cfg.seed,
+                syn,
+                cfg.candidates,
+                cfg.physics,
+                os.fspath(path),
+            )
+        )
     bar = tqdm(total=len(ids), initial=len(done), desc=f"synthesize {cfg.gripper}", unit="obj")
     if cfg.workers == 1:
         results = map(_one, todo)

@@ -30,10 +30,9 @@ POINT_SEED = 0
 """Seed of those points (fixed, so a re-check uses the same points)."""
 
 
-
-
-def approach_angles(R_world: np.ndarray, approach_axis: np.ndarray,
-                    table_normal: np.ndarray) -> np.ndarray:
+def approach_angles(
+    R_world: np.ndarray, approach_axis: np.ndarray, table_normal: np.ndarray
+) -> np.ndarray:
     """Angle (rad) of each hand's approach below the table plane (> 0: pointing down)."""
     a = R_world @ approach_axis  # (B, 3)
     down = -(a @ table_normal)
@@ -66,18 +65,35 @@ class SceneGeometry:
         return out.reshape(B, n).max(axis=1)
 
 
-def transfer_grasps(gripper, geometry: SceneGeometry, points: np.ndarray, labels: np.ndarray,
-                    midair_by_index: dict[int, dict[str, np.ndarray]],
-                    cfg: TransferConfig | None = None, n_points: int = CHECK_POINTS,
-                    point_seed: int = POINT_SEED) -> dict[str, np.ndarray]:
+def transfer_grasps(
+    gripper,
+    geometry: SceneGeometry,
+    points: np.ndarray,
+    labels: np.ndarray,
+    midair_by_index: dict[int, dict[str, np.ndarray]],
+    cfg: TransferConfig | None = None,
+    n_points: int = CHECK_POINTS,
+    point_seed: int = POINT_SEED,
+) -> dict[str, np.ndarray]:
     """The in-scene arrays from plain inputs: ``midair_by_index[k]`` are the mid-air arrays
     of scene object ``k`` (only rows with ``passed`` are used)."""
     cfg = cfg or TransferConfig()
     g = gripper
     S = cfg.seeds_per_grasp
-    out: dict[str, list[np.ndarray]] = {k: [] for k in (
-        "object_index", "palm_pos", "quat", "joints", "approach_angle", "min_link_height",
-        "max_penetration", "seeds", "midair_index")}
+    out: dict[str, list[np.ndarray]] = {
+        k: []
+        for k in (
+            "object_index",
+            "palm_pos",
+            "quat",
+            "joints",
+            "approach_angle",
+            "min_link_height",
+            "max_penetration",
+            "seeds",
+            "midair_index",
+        )
+    }
     for k in sorted(midair_by_index):
         arrays = midair_by_index[k]
         on_obj = np.flatnonzero(np.asarray(labels) == k)
@@ -96,14 +112,16 @@ def transfer_grasps(gripper, geometry: SceneGeometry, points: np.ndarray, labels
         pts = np.einsum("bij,bnj->bni", R, local) + T[:, None, :3, 3]
         height = geometry.heights(pts).min(axis=1)
         keep = height >= cfg.table_clearance
-        rows, T, R, joints, angle, height, pts = (a[keep] for a in (rows, T, R, joints, angle,
-                                                                    height, pts))
+        rows, T, R, joints, angle, height, pts = (
+            a[keep] for a in (rows, T, R, joints, angle, height, pts)
+        )
         if len(rows) == 0:
             continue
         pen = geometry.penetration(pts)
         keep = pen <= cfg.max_penetration
-        rows, T, R, joints, angle, height, pen = (a[keep] for a in (rows, T, R, joints, angle,
-                                                                    height, pen))
+        rows, T, R, joints, angle, height, pen = (
+            a[keep] for a in (rows, T, R, joints, angle, height, pen)
+        )
         if len(rows) == 0:
             continue
         palm = np.einsum("bij,j->bi", R, g.palm_point) + T[:, :3, 3]
@@ -122,33 +140,54 @@ def transfer_grasps(gripper, geometry: SceneGeometry, points: np.ndarray, labels
         out["seeds"].append(on_obj[order].astype(np.int32))
         out["midair_index"].append(rows.astype(np.int32))
     J = g.num_joints
-    empty = {"object_index": (0,), "palm_pos": (0, 3), "quat": (0, 4), "joints": (0, J),
-             "approach_angle": (0,), "min_link_height": (0,), "max_penetration": (0,),
-             "seeds": (0, S), "midair_index": (0,)}
-    dtypes = {"object_index": np.int16, "seeds": np.int32, "midair_index": np.int32,
-              "approach_angle": np.float32, "min_link_height": np.float32,
-              "max_penetration": np.float32}
-    return {k: (np.concatenate(v) if v else np.zeros(empty[k])).astype(dtypes.get(k, np.float64))
-            for k, v in out.items()}
+    empty = {
+        "object_index": (0,),
+        "palm_pos": (0, 3),
+        "quat": (0, 4),
+        "joints": (0, J),
+        "approach_angle": (0,),
+        "min_link_height": (0,),
+        "max_penetration": (0,),
+        "seeds": (0, S),
+        "midair_index": (0,),
+    }
+    dtypes = {
+        "object_index": np.int16,
+        "seeds": np.int32,
+        "midair_index": np.int32,
+        "approach_angle": np.float32,
+        "min_link_height": np.float32,
+        "max_penetration": np.float32,
+    }
+    return {
+        k: (np.concatenate(v) if v else np.zeros(empty[k])).astype(dtypes.get(k, np.float64))
+        for k, v in out.items()
+    }
 
 
-def contact_depths(world, palm_pos: np.ndarray, quat: np.ndarray,
-                   joints: np.ndarray) -> np.ndarray:
+def contact_depths(world, palm_pos: np.ndarray, quat: np.ndarray, joints: np.ndarray) -> np.ndarray:
     """Deepest MuJoCo contact (m, >= 0) of the hand placed at each grasp in ``world`` (a
     :class:`~seededgrasp.grasps.world.HandWorld`), exactly as the lift test places it."""
     from seededgrasp.grasps.world import Grasp
 
     out = np.zeros(len(palm_pos))
     for i, (p, q, j) in enumerate(zip(palm_pos, quat, joints, strict=True)):
-        world.place(Grasp(np.asarray(p, np.float64), np.asarray(q, np.float64),
-                          np.asarray(j, np.float64)), j)
+        world.place(
+            Grasp(np.asarray(p, np.float64), np.asarray(q, np.float64), np.asarray(j, np.float64)),
+            j,
+        )
         out[i] = world.penetration()[0]
     return out
 
 
-def transfer_scene(scene, gripper_name: str, midair_by_object: dict[str, dict[str, np.ndarray]],
-                   cfg: TransferConfig | None = None, objects=None,
-                   n_points: int = CHECK_POINTS) -> dict[str, np.ndarray]:
+def transfer_scene(
+    scene,
+    gripper_name: str,
+    midair_by_object: dict[str, dict[str, np.ndarray]],
+    cfg: TransferConfig | None = None,
+    objects=None,
+    n_points: int = CHECK_POINTS,
+) -> dict[str, np.ndarray]:
     """In-scene grasps of one scene (``seededgrasp.scenes.Scene``) and gripper.
 
     ``midair_by_object`` maps object ids to their mid-air arrays; objects without an entry
@@ -165,13 +204,13 @@ def transfer_scene(scene, gripper_name: str, midair_by_object: dict[str, dict[st
     objects = objects if objects is not None else scene.object_set()
     specs = [objects.get(o.id) for o in scene.objects]
     geom = SceneGeometry(specs, np.stack([o.pose for o in scene.objects]), scene.table_plane)
-    by_index = {o.label: midair_by_object[o.id] for o in scene.objects
-                if o.id in midair_by_object}
+    by_index = {o.label: midair_by_object[o.id] for o in scene.objects if o.id in midair_by_object}
     out = transfer_grasps(g, geom, scene.points, scene.labels, by_index, cfg, n_points)
     if len(out["object_index"]) == 0:
         return out
-    depth = contact_depths(HandWorld(scene, g, objects), out["palm_pos"], out["quat"],
-                           out["joints"])
+    depth = contact_depths(
+        HandWorld(scene, g, objects), out["palm_pos"], out["quat"], out["joints"]
+    )
     keep = depth <= cfg.max_penetration
     out["max_penetration"] = np.maximum(out["max_penetration"], depth).astype(np.float32)
     return {k: v[keep] for k, v in out.items()}
@@ -205,10 +244,20 @@ class GraspCheck:
         return self.approach_ok and self.clearance_ok and self.penetration_ok
 
 
-def check_grasp(gripper, palm_pos, quat, joints, specs, poses,
-                table_plane=(0.0, 0.0, 1.0, 0.0), cfg: TransferConfig | None = None,
-                n_points: int = CHECK_POINTS, point_seed: int = POINT_SEED,
-                scene=None, objects=None) -> GraspCheck:
+def check_grasp(
+    gripper,
+    palm_pos,
+    quat,
+    joints,
+    specs,
+    poses,
+    table_plane=(0.0, 0.0, 1.0, 0.0),
+    cfg: TransferConfig | None = None,
+    n_points: int = CHECK_POINTS,
+    point_seed: int = POINT_SEED,
+    scene=None,
+    objects=None,
+) -> GraspCheck:
     """Re-check one stored in-scene grasp from scratch (no shared fast path).
 
     The hand frame is rebuilt from the palm position and quaternion; penetration is tested
@@ -240,8 +289,9 @@ def check_grasp(gripper, palm_pos, quat, joints, specs, poses,
     if scene is not None:
         from seededgrasp.grasps.world import HandWorld
 
-        contact = float(contact_depths(HandWorld(scene, g, objects), [palm_pos], [quat],
-                                       [joints])[0])
+        contact = float(
+            contact_depths(HandWorld(scene, g, objects), [palm_pos], [quat], [joints])[0]
+        )
     return GraspCheck(angle, height, max(deepest, 0.0), cfg, contact)
 
 
@@ -257,5 +307,8 @@ def inscene_task(task, ctx) -> tuple[dict[str, np.ndarray], dict]:
     midair = {oid: ctx.midair(p["gripper"], oid) for oid in sorted({o.id for o in scene.objects})}
     arrays = transfer_scene(scene, p["gripper"], midair, cfg, objects)
     candidates = sum(int(np.asarray(midair[o.id]["passed"]).sum()) for o in scene.objects)
-    return arrays, {"candidates": candidates, "kept": len(arrays["object_index"]),
-                    "transfer": dataclasses.asdict(cfg)}
+    return arrays, {
+        "candidates": candidates,
+        "kept": len(arrays["object_index"]),
+        "transfer": dataclasses.asdict(cfg),
+    }

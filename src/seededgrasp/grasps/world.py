@@ -37,8 +37,11 @@ class Grasp:
         return cls(np.asarray(palm_pos, np.float64), q, np.asarray(joints, np.float64))
 
     def to_json(self) -> dict:
-        return {"palm_pos": self.palm_pos.tolist(), "quat": self.quat.tolist(),
-                "joints": self.joints.tolist()}
+        return {
+            "palm_pos": self.palm_pos.tolist(),
+            "quat": self.quat.tolist(),
+            "joints": self.joints.tolist(),
+        }
 
 
 def quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -50,7 +53,6 @@ def quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
 class HandWorld:
     """The scene's world with a floating ``gripper``; places hands and reads contacts."""
 
-
     def __init__(self, scene, gripper: str | Gripper, objects=None) -> None:
         self.scene = scene
         self.gripper = load(gripper) if isinstance(gripper, str) else gripper
@@ -59,8 +61,9 @@ class HandWorld:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.object_bodies = np.array([m.body(body_name(i)).id
-                                       for i in range(len(scene.objects))], np.int64)
+        self.object_bodies = np.array(
+            [m.body(body_name(i)).id for i in range(len(scene.objects))], np.int64
+        )
         self.table_geom = int(m.geom("table").id)
         ids = self.hand.bind(m)
         self.hand_bodies = np.asarray(ids["bodies"], np.int64)

@@ -36,23 +36,42 @@ class ModelConfig:
     use_gripper_cloud: bool = True  # ablation: no gripper cloud (query token only)
 
     def __post_init__(self) -> None:
-        for name in ("scene_points", "gripper_points", "knn", "point_dim", "hidden", "depth",
-                     "heads", "seed_tokens", "time_freq_dim"):
+        for name in (
+            "scene_points",
+            "gripper_points",
+            "knn",
+            "point_dim",
+            "hidden",
+            "depth",
+            "heads",
+            "seed_tokens",
+            "time_freq_dim",
+        ):
             check(getattr(self, name) >= 1, f"model.{name} must be >= 1, got {getattr(self, name)}")
         check(self.fourier_freqs >= 0, "model.fourier_freqs must be >= 0")
         check(self.fourier_base > 0, "model.fourier_base must be > 0 cycles per metre")
-        check(len(self.edge_channels) >= 1 and min(self.edge_channels) >= 1,
-              "model.edge_channels needs at least one positive width")
-        check(self.hidden % self.heads == 0,
-              f"model.hidden ({self.hidden}) must be divisible by model.heads ({self.heads})")
+        check(
+            len(self.edge_channels) >= 1 and min(self.edge_channels) >= 1,
+            "model.edge_channels needs at least one positive width",
+        )
+        check(
+            self.hidden % self.heads == 0,
+            f"model.hidden ({self.hidden}) must be divisible by model.heads ({self.heads})",
+        )
         check(self.mlp_ratio > 0, "model.mlp_ratio must be > 0")
         check(self.seed_tokens <= self.scene_points, "model.seed_tokens must be <= scene_points")
-        check(self.knn <= min(self.scene_points, self.gripper_points),
-              "model.knn must be <= the number of points")
-        check(len(self.grippers) >= 1 and len(set(self.grippers)) == len(self.grippers),
-              "model.grippers must list distinct gripper names")
-        check(self.use_gripper_query or self.use_gripper_cloud,
-              "the model needs the gripper query or the gripper cloud (both are off)")
+        check(
+            self.knn <= min(self.scene_points, self.gripper_points),
+            "model.knn must be <= the number of points",
+        )
+        check(
+            len(self.grippers) >= 1 and len(set(self.grippers)) == len(self.grippers),
+            "model.grippers must list distinct gripper names",
+        )
+        check(
+            self.use_gripper_query or self.use_gripper_cloud,
+            "the model needs the gripper query or the gripper cloud (both are off)",
+        )
 
     @property
     def robot_tokens(self) -> int:
@@ -84,19 +103,24 @@ class FlowConfig:
         check(self.time_alpha > 0 and self.time_beta > 0, "flow.time_alpha/beta must be > 0")
         check(0.0 <= self.cond_drop_prob < 1.0, "flow.cond_drop_prob must be in [0, 1)")
         check(self.step > 0 and self.step <= 1, "flow.step must be in (0, 1]")
-        check(abs(round(1 / self.step) * self.step - 1) < 1e-6,
-              f"flow.step {self.step} must divide [0, 1] into whole steps")
+        check(
+            abs(round(1 / self.step) * self.step - 1) < 1e-6,
+            f"flow.step {self.step} must divide [0, 1] into whole steps",
+        )
         check(self.standoff >= 0, "flow.standoff must be >= 0 metres")
         check(self.x0_noise >= 0, "flow.x0_noise must be >= 0")
         check(self.trans_bound > 0, "flow.trans_bound must be > 0 metres")
-        check(min(self.weight_trans, self.weight_rot, self.weight_joints) >= 0,
-              "flow loss weights must be >= 0")
+        check(
+            min(self.weight_trans, self.weight_rot, self.weight_joints) >= 0,
+            "flow loss weights must be >= 0",
+        )
 
 
 PRESETS: dict[str, ModelConfig] = {
     "paper": ModelConfig(),
-    "cpu-small": ModelConfig(edge_channels=(32, 32, 64), point_dim=128, hidden=128, depth=4,
-                             heads=4, time_freq_dim=128),
+    "cpu-small": ModelConfig(
+        edge_channels=(32, 32, 64), point_dim=128, hidden=128, depth=4, heads=4, time_freq_dim=128
+    ),
 }
 
 

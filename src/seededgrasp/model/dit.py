@@ -46,14 +46,17 @@ class DiTBlock(nn.Module):
         self.cross = nn.MultiheadAttention(hidden, heads, batch_first=True)
         self.norm3 = nn.LayerNorm(hidden, elementwise_affine=False, eps=1e-6)
         width = int(hidden * mlp_ratio)
-        self.mlp = nn.Sequential(nn.Linear(hidden, width), nn.GELU(approximate="tanh"),
-                                 nn.Linear(width, hidden))
+        self.mlp = nn.Sequential(
+            nn.Linear(hidden, width), nn.GELU(approximate="tanh"), nn.Linear(width, hidden)
+        )
         self.adaLN_modulation = nn.Sequential(nn.SiLU(), nn.Linear(hidden, 9 * hidden))
         nn.init.zeros_(self.adaLN_modulation[-1].weight)
         nn.init.zeros_(self.adaLN_modulation[-1].bias)
 
     def forward(self, x: torch.Tensor, c: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
-        (sh1, sc1, g1, sh2, sc2, g2, sh3, sc3, g3) = self.adaLN_modulation(c).chunk(9, dim=-1)  # 9 x (B, H)
+        (sh1, sc1, g1, sh2, sc2, g2, sh3, sc3, g3) = self.adaLN_modulation(c).chunk(
+            9, dim=-1
+        )  # 9 x (B, H)
         h = modulate(self.norm1(x), sh1, sc1)  # (B, T, H)
         x = x + g1[:, None] * self.attn(h, h, h, need_weights=False)[0]  # (B, T, H)
         h = modulate(self.norm2(x), sh2, sc2)  # (B, T, H)

@@ -41,7 +41,9 @@ def gather_max(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     with torch.no_grad():
         flat = (idx + torch.arange(B, device=x.device)[:, None, None] * N).reshape(-1)  # (B*N*k,)
         nbr = x.reshape(B * N, C).index_select(0, flat).reshape(B, N, k, C)  # (B, N, k, C)
-        arg = nbr.max(dim=2).indices  # (B, N, C) neighbour slot of each channel's max (max() beats argmax() here)
+        arg = nbr.max(
+            dim=2
+        ).indices  # (B, N, C) neighbour slot of each channel's max (max() beats argmax() here)
         winner = idx.gather(2, arg)  # (B, N, C) point index of each channel's max
     return x.gather(1, winner)  # (B, N, C)
 
@@ -68,11 +70,19 @@ class PointEncoder(nn.Module):
         super().__init__()
         self.k = k
         widths = (c_in, *channels)
-        self.layers = nn.ModuleList(EdgeConv(a, b) for a, b in zip(widths[:-1], widths[1:], strict=True))
-        self.mix = nn.Sequential(nn.Linear(sum(channels), out_dim), nn.LayerNorm(out_dim),
-                                 nn.LeakyReLU(0.2), nn.Linear(out_dim, out_dim))
+        self.layers = nn.ModuleList(
+            EdgeConv(a, b) for a, b in zip(widths[:-1], widths[1:], strict=True)
+        )
+        self.mix = nn.Sequential(
+            nn.Linear(sum(channels), out_dim),
+            nn.LayerNorm(out_dim),
+            nn.LeakyReLU(0.2),
+            nn.Linear(out_dim, out_dim),
+        )
 
-    def forward(self, feats: torch.Tensor, xyz: torch.Tensor, idx: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, feats: torch.Tensor, xyz: torch.Tensor, idx: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Per-point features (B, N, D); ``idx`` (B, N, k) is the k-NN graph if precomputed."""
         if idx is None:
             idx = knn_indices(xyz, self.k)  # (B, N, k)
@@ -84,7 +94,11 @@ class PointEncoder(nn.Module):
 
 
 def point_inputs(
-    xyz: torch.Tensor, normals: torch.Tensor, curvature: torch.Tensor, freqs: int, base: float,
+    xyz: torch.Tensor,
+    normals: torch.Tensor,
+    curvature: torch.Tensor,
+    freqs: int,
+    base: float,
     seed_xyz: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Per-point input features: Fourier(xyz), normal, curvature [, distance to the seed]."""

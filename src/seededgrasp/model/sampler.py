@@ -38,15 +38,24 @@ class SampledGrasps:
 
 
 def start_vectors(
-    seed_points: np.ndarray, seed_normals: np.ndarray, specs: list[GripperSpec],
-    normalizer: GraspNormalizer, flow: FlowConfig, k: int, rng: np.random.Generator,
+    seed_points: np.ndarray,
+    seed_normals: np.ndarray,
+    specs: list[GripperSpec],
+    normalizer: GraspNormalizer,
+    flow: FlowConfig,
+    k: int,
+    rng: np.random.Generator,
 ) -> np.ndarray:
     """Normalised start grasps (B, K, 22): canonical grasp per seed + x0_noise Gaussian."""
     out = []
     for p, n, spec in zip(seed_points, seed_normals, specs, strict=True):
         palm, rot, joints = canonical_grasp(p, n, spec, flow.standoff)
         x0 = normalizer.normalize(pose_to_vector(palm, rot, joints, p, spec), spec.name)  # (22,)
-        noise = rng.standard_normal((k, x0.shape[0])) * flow.x0_noise * np.r_[np.ones(6), normalizer.masks[spec.name]]
+        noise = (
+            rng.standard_normal((k, x0.shape[0]))
+            * flow.x0_noise
+            * np.r_[np.ones(6), normalizer.masks[spec.name]]
+        )
         out.append(x0[None] + noise)  # (K, 22)
     return np.stack(out)  # (B, K, 22)
 
@@ -54,8 +63,13 @@ def start_vectors(
 class GraspSampler:
     """Draws grasps from a trained :class:`SeededGraspNet` (kept in eval mode)."""
 
-    def __init__(self, net: SeededGraspNet, normalizer: GraspNormalizer, flow: FlowConfig,
-                 specs: dict[str, GripperSpec]) -> None:
+    def __init__(
+        self,
+        net: SeededGraspNet,
+        normalizer: GraspNormalizer,
+        flow: FlowConfig,
+        specs: dict[str, GripperSpec],
+    ) -> None:
         self.net = net.eval()
         self.normalizer, self.flow, self.specs = normalizer, flow, specs
         self._robot: torch.Tensor | None = None
@@ -67,13 +81,21 @@ class GraspSampler:
 
     def _gripper_id(self, name: str) -> int:
         if name not in self.net.cfg.grippers or name not in self.specs:
-            raise SeededGraspError(f"the model knows grippers {', '.join(self.net.cfg.grippers)}, not {name!r}")
+            raise SeededGraspError(
+                f"the model knows grippers {', '.join(self.net.cfg.grippers)}, not {name!r}"
+            )
         return self.net.cfg.grippers.index(name)
 
     @torch.no_grad()
     def sample_batch(
-        self, scene_points: np.ndarray, scene_normals: np.ndarray, scene_curvature: np.ndarray,
-        seed_index: np.ndarray, grippers: list[str], k: int = 32, seed: int = 0,
+        self,
+        scene_points: np.ndarray,
+        scene_normals: np.ndarray,
+        scene_curvature: np.ndarray,
+        seed_index: np.ndarray,
+        grippers: list[str],
+        k: int = 32,
+        seed: int = 0,
         guidance: float | None = None,
     ) -> list[SampledGrasps]:
         """Grasps for B (scene, seed, gripper) triples: clouds (B, N, 3), (B, N) curvature."""
@@ -88,19 +110,25 @@ class GraspSampler:
         gid = torch.tensor([self._gripper_id(g) for g in grippers], device=dev)  # (B,)
         specs = [self.specs[g] for g in grippers]
         seeds, seed_n = pts[np.arange(B), idx], nrm[np.arange(B), idx]  # (B, 3)
-        x0 = start_vectors(seeds, seed_n, specs, self.normalizer, self.flow, k, np.random.default_rng(seed))
+        x0 = start_vectors(
+            seeds, seed_n, specs, self.normalizer, self.flow, k, np.random.default_rng(seed)
+        )
         if self._robot is None:
             self._robot = self.net.robot_tokens()  # (G, n_r, D)
-        f_c = self.net.scene_tokens(torch.as_tensor(pts, dtype=dt, device=dev),
-                                    torch.as_tensor(nrm, dtype=dt, device=dev),
-                                    torch.as_tensor(np.asarray(scene_curvature), dtype=dt, device=dev),
-                                    torch.as_tensor(idx, device=dev))  # (B, n_c, D)
+        f_c = self.net.scene_tokens(
+            torch.as_tensor(pts, dtype=dt, device=dev),
+            torch.as_tensor(nrm, dtype=dt, device=dev),
+            torch.as_tensor(np.asarray(scene_curvature), dtype=dt, device=dev),
+            torch.as_tensor(idx, device=dev),
+        )  # (B, n_c, D)
         mem = self.net.memory(self._robot[gid], f_c).repeat_interleave(k, dim=0)  # (B*K, M, H)
-        mask = torch.as_tensor(np.stack([self.normalizer.masks[g] for g in grippers]), dtype=dt,
-                               device=dev).repeat_interleave(k, dim=0)  # (B*K, 16)
+        mask = torch.as_tensor(
+            np.stack([self.normalizer.masks[g] for g in grippers]), dtype=dt, device=dev
+        ).repeat_interleave(k, dim=0)  # (B*K, 16)
         x = torch.as_tensor(x0.reshape(B * k, -1), dtype=dt, device=dev)  # (B*K, 22)
         n = x.shape[0]
         if w == 1.0:
+
             def velocity(xt: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
                 return self.net.velocity(xt, t, mask, mem)  # (B*K, 22)
         else:
@@ -108,7 +136,9 @@ class GraspSampler:
             drop = torch.arange(2 * n, device=dev) >= n  # second half unconditional
 
             def velocity(xt: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-                v = self.net.velocity(torch.cat([xt, xt]), torch.cat([t, t]), mask2, mem2, drop)  # (2BK, 22)
+                v = self.net.velocity(
+                    torch.cat([xt, xt]), torch.cat([t, t]), mask2, mem2, drop
+                )  # (2BK, 22)
                 return guided_velocity(v[:n], v[n:], w)  # (B*K, 22)
 
         counter = []
@@ -124,10 +154,25 @@ class GraspSampler:
             out.append(SampledGrasps(spec.name, palm, rot, joints))
         return out
 
-    def sample(self, scene_points: np.ndarray, scene_normals: np.ndarray, scene_curvature: np.ndarray,
-               seed_index: int, gripper: str, k: int = 32, seed: int = 0,
-               guidance: float | None = None) -> SampledGrasps:
+    def sample(
+        self,
+        scene_points: np.ndarray,
+        scene_normals: np.ndarray,
+        scene_curvature: np.ndarray,
+        seed_index: int,
+        gripper: str,
+        k: int = 32,
+        seed: int = 0,
+        guidance: float | None = None,
+    ) -> SampledGrasps:
         """K grasps of ``gripper`` at scene point ``seed_index`` (clouds (N, 3), (N,))."""
-        return self.sample_batch(np.asarray(scene_points)[None], np.asarray(scene_normals)[None],
-                                 np.asarray(scene_curvature)[None], np.array([seed_index]), [gripper],
-                                 k=k, seed=seed, guidance=guidance)[0]
+        return self.sample_batch(
+            np.asarray(scene_points)[None],
+            np.asarray(scene_normals)[None],
+            np.asarray(scene_curvature)[None],
+            np.array([seed_index]),
+            [gripper],
+            k=k,
+            seed=seed,
+            guidance=guidance,
+        )[0]

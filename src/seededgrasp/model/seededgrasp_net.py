@@ -25,15 +25,21 @@ class SeededGraspNet(nn.Module):
         super().__init__()
         self.cfg = cfg
         D, H, G = cfg.point_dim, cfg.hidden, len(cfg.grippers)
-        self.scene_encoder = PointEncoder(input_dim(cfg.fourier_freqs, True), cfg.edge_channels, D, cfg.knn)
+        self.scene_encoder = PointEncoder(
+            input_dim(cfg.fourier_freqs, True), cfg.edge_channels, D, cfg.knn
+        )
         if cfg.use_gripper_cloud:
-            self.robot_encoder = PointEncoder(input_dim(cfg.fourier_freqs, False), cfg.edge_channels, D, cfg.knn)
+            self.robot_encoder = PointEncoder(
+                input_dim(cfg.fourier_freqs, False), cfg.edge_channels, D, cfg.knn
+            )
         if cfg.use_gripper_query:
             self.gripper_query = nn.Parameter(torch.randn(G, D) * 0.02)  # (G, D)
         self.register_buffer("gripper_xyz", torch.zeros(G, cfg.gripper_points, 3))
         self.register_buffer("gripper_normals", torch.zeros(G, cfg.gripper_points, 3))
         self.register_buffer("gripper_curvature", torch.zeros(G, cfg.gripper_points))
-        self.register_buffer("gripper_knn", torch.zeros(G, cfg.gripper_points, cfg.knn, dtype=torch.long))
+        self.register_buffer(
+            "gripper_knn", torch.zeros(G, cfg.gripper_points, cfg.knn, dtype=torch.long)
+        )
         n_mem = cfg.robot_tokens + cfg.scene_tokens
         self.cond_proj = nn.Linear(D, H)
         self.cond_pos = nn.Parameter(torch.randn(1, n_mem, H) * 0.02)  # token type / position
@@ -51,7 +57,9 @@ class SeededGraspNet(nn.Module):
             nn.init.zeros_(head.bias)
 
     # -- conditions -------------------------------------------------------------------
-    def set_gripper_clouds(self, xyz: torch.Tensor, normals: torch.Tensor, curvature: torch.Tensor) -> None:
+    def set_gripper_clouds(
+        self, xyz: torch.Tensor, normals: torch.Tensor, curvature: torch.Tensor
+    ) -> None:
         """Store the (G, Nr, 3) gripper clouds (palm frame), normals and (G, Nr) curvature."""
         self.gripper_xyz.copy_(xyz)
         self.gripper_normals.copy_(normals)
@@ -62,8 +70,13 @@ class SeededGraspNet(nn.Module):
         """f_r for every gripper: (G, robot_tokens, D) = [max, mean, query]."""
         toks = []
         if self.cfg.use_gripper_cloud:
-            feats = point_inputs(self.gripper_xyz, self.gripper_normals, self.gripper_curvature,
-                                 self.cfg.fourier_freqs, self.cfg.fourier_base)  # (G, Nr, C_in)
+            feats = point_inputs(
+                self.gripper_xyz,
+                self.gripper_normals,
+                self.gripper_curvature,
+                self.cfg.fourier_freqs,
+                self.cfg.fourier_base,
+            )  # (G, Nr, C_in)
             h = self.robot_encoder(feats, self.gripper_xyz, self.gripper_knn)  # (G, Nr, D)
             toks += [h.amax(dim=1), h.mean(dim=1)]  # 2 x (G, D)
         if self.cfg.use_gripper_query:
@@ -71,19 +84,28 @@ class SeededGraspNet(nn.Module):
         return torch.stack(toks, dim=1)  # (G, n_r, D)
 
     def scene_tokens(
-        self, xyz: torch.Tensor, normals: torch.Tensor, curvature: torch.Tensor, seed_index: torch.Tensor,
+        self,
+        xyz: torch.Tensor,
+        normals: torch.Tensor,
+        curvature: torch.Tensor,
+        seed_index: torch.Tensor,
         knn: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """f_c: (B, 2 + seed_tokens, D) = [max, mean, features of the points nearest the seed].
 
         ``knn`` (B, N, k) is the scene's k-NN graph if the data pipeline computed it."""
         seed = xyz.gather(1, seed_index[:, None, None].expand(-1, 1, 3))[:, 0]  # (B, 3)
-        feats = point_inputs(xyz, normals, curvature, self.cfg.fourier_freqs,
-                             self.cfg.fourier_base, seed_xyz=seed)  # (B, N, C_in)
+        feats = point_inputs(
+            xyz, normals, curvature, self.cfg.fourier_freqs, self.cfg.fourier_base, seed_xyz=seed
+        )  # (B, N, C_in)
         h = self.scene_encoder(feats, xyz, knn)  # (B, N, D)
-        near = (xyz - seed[:, None]).norm(dim=-1).topk(self.cfg.seed_tokens, largest=False).indices  # (B, S)
+        near = (
+            (xyz - seed[:, None]).norm(dim=-1).topk(self.cfg.seed_tokens, largest=False).indices
+        )  # (B, S)
         local = h.gather(1, near[..., None].expand(-1, -1, h.shape[-1]))  # (B, S, D)
-        return torch.cat([h.amax(dim=1, keepdim=True), h.mean(dim=1, keepdim=True), local], dim=1)  # (B, 2+S, D)
+        return torch.cat(
+            [h.amax(dim=1, keepdim=True), h.mean(dim=1, keepdim=True), local], dim=1
+        )  # (B, 2+S, D)
 
     def memory(self, f_r: torch.Tensor, f_c: torch.Tensor) -> torch.Tensor:
         """Cross-attention memory from f_r (B, n_r, D) and f_c (B, n_c, D): (B, M, H)."""
@@ -91,15 +113,27 @@ class SeededGraspNet(nn.Module):
 
     # -- velocity ---------------------------------------------------------------------
     def velocity(
-        self, x: torch.Tensor, t: torch.Tensor, mask: torch.Tensor, memory: torch.Tensor,
+        self,
+        x: torch.Tensor,
+        t: torch.Tensor,
+        mask: torch.Tensor,
+        memory: torch.Tensor,
         drop: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """v (B, 22) at grasps x (B, 22), times t (B,), joint masks (B, 16); ``drop`` (B,)
         True replaces both conditions by the learnt null tokens (classifier-free guidance)."""
         if drop is not None:
-            memory = torch.where(drop[:, None, None], self.null_memory.to(memory.dtype), memory)  # (B, M, H)
-        tokens = torch.stack([self.embed_trans(x[:, TRANS]), self.embed_rot(x[:, ROT]),
-                              self.embed_joints(torch.cat([x[:, JOINTS], mask], dim=-1))], dim=1)  # (B, 3, H)
+            memory = torch.where(
+                drop[:, None, None], self.null_memory.to(memory.dtype), memory
+            )  # (B, M, H)
+        tokens = torch.stack(
+            [
+                self.embed_trans(x[:, TRANS]),
+                self.embed_rot(x[:, ROT]),
+                self.embed_joints(torch.cat([x[:, JOINTS], mask], dim=-1)),
+            ],
+            dim=1,
+        )  # (B, 3, H)
         tokens = tokens + self.grasp_pos  # (B, 3, H)
         c = self.t_embedder(t)  # (B, H)
         for block in self.blocks:
@@ -110,13 +144,23 @@ class SeededGraspNet(nn.Module):
         return v
 
     def forward(
-        self, x: torch.Tensor, t: torch.Tensor, mask: torch.Tensor, gripper_id: torch.Tensor,
-        scene_xyz: torch.Tensor, scene_normals: torch.Tensor, scene_curvature: torch.Tensor,
-        seed_index: torch.Tensor, drop: torch.Tensor | None = None, scene_knn: torch.Tensor | None = None,
+        self,
+        x: torch.Tensor,
+        t: torch.Tensor,
+        mask: torch.Tensor,
+        gripper_id: torch.Tensor,
+        scene_xyz: torch.Tensor,
+        scene_normals: torch.Tensor,
+        scene_curvature: torch.Tensor,
+        seed_index: torch.Tensor,
+        drop: torch.Tensor | None = None,
+        scene_knn: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """Training forward: encode both clouds and predict v (B, 22)."""
         f_r = self.robot_tokens()[gripper_id]  # (B, n_r, D)
-        f_c = self.scene_tokens(scene_xyz, scene_normals, scene_curvature, seed_index, scene_knn)  # (B, n_c, D)
+        f_c = self.scene_tokens(
+            scene_xyz, scene_normals, scene_curvature, seed_index, scene_knn
+        )  # (B, n_c, D)
         return self.velocity(x, t, mask, self.memory(f_r, f_c), drop)  # (B, 22)
 
 

@@ -16,5 +16,12 @@ from seededgrasp.models.default import (
     load_pin,
 )
 
-__all__ = ["ENV_VAR", "URL_ENV", "NoDefaultModel", "Pin", "default_checkpoint", "find_default",
-           "load_pin"]
+__all__ = [
+    "ENV_VAR",
+    "URL_ENV",
+    "NoDefaultModel",
+    "Pin",
+    "default_checkpoint",
+    "find_default",
+    "load_pin",
+]

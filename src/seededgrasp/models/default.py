@@ -24,9 +24,11 @@ HERE = Path(__file__).resolve().parent
 PIN_FILE = HERE / "default.json"
 MAX_PACKAGED_BYTES = 25 * 1024 * 1024
 TIMEOUT_S = 60.0
-HOW_TO = ("train one (`seededgrasp train --data data/default --config cpu-small --out "
-          "runs/default`) and pass --checkpoint runs/default, or set SEEDEDGRASP_MODEL to a "
-          "checkpoint")
+HOW_TO = (
+    "train one (`seededgrasp train --data data/default --config cpu-small --out "
+    "runs/default`) and pass --checkpoint runs/default, or set SEEDEDGRASP_MODEL to a "
+    "checkpoint"
+)
 
 
 class NoDefaultModel(SeededGraspError):
@@ -77,25 +79,31 @@ def _matches(path: Path, pin: Pin) -> bool:
     return pin.sha256 is None or _sha256(path) == pin.sha256
 
 
-def find_default(pin: Pin | None = None, packaged_dir: Path | None = None,
-                 cache: Path | None = None) -> tuple[str, Path] | None:
+def find_default(
+    pin: Pin | None = None, packaged_dir: Path | None = None, cache: Path | None = None
+) -> tuple[str, Path] | None:
     """``(rule, path)`` of a default checkpoint already on disk, or None (no download)."""
     env = os.environ.get(ENV_VAR)
     if env:
         path = Path(env).expanduser()
         if not path.exists():
-            raise SeededGraspError(f"{ENV_VAR}={env} does not exist; point it at a checkpoint "
-                                   "file or run folder, or unset it")
+            raise SeededGraspError(
+                f"{ENV_VAR}={env} does not exist; point it at a checkpoint "
+                "file or run folder, or unset it"
+            )
         return f"${ENV_VAR}", path
     pin = pin or load_pin()
     packaged = (packaged_dir or HERE) / pin.file
     if packaged.is_file():
         if packaged.stat().st_size > MAX_PACKAGED_BYTES:
-            raise SeededGraspError(f"packaged model {packaged} is over 25 MB; ship it as a "
-                                   "pinned download instead")
+            raise SeededGraspError(
+                f"packaged model {packaged} is over 25 MB; ship it as a pinned download instead"
+            )
         if not _matches(packaged, pin):
-            raise SeededGraspError(f"packaged model {packaged} does not match the SHA-256/size "
-                                   f"in {PIN_FILE.name}; reinstall the package")
+            raise SeededGraspError(
+                f"packaged model {packaged} does not match the SHA-256/size "
+                f"in {PIN_FILE.name}; reinstall the package"
+            )
         return "packaged", packaged
     cached = (cache or cache_dir()) / pin.file
     if pin.sha256 and _matches(cached, pin):
@@ -103,8 +111,9 @@ def find_default(pin: Pin | None = None, packaged_dir: Path | None = None,
     return None
 
 
-def download_default(pin: Pin | None = None, cache: Path | None = None,
-                     timeout: float = TIMEOUT_S) -> Path:
+def download_default(
+    pin: Pin | None = None, cache: Path | None = None, timeout: float = TIMEOUT_S
+) -> Path:
     """Fetch the pinned model into the cache (SHA-256 checked; nothing kept on a mismatch)."""
     import pooch
     import requests.exceptions
@@ -117,23 +126,36 @@ def download_default(pin: Pin | None = None, cache: Path | None = None,
     dest.mkdir(parents=True, exist_ok=True)
     pooch.get_logger().setLevel("WARNING")
     try:
-        path = pooch.retrieve(url, f"sha256:{pin.sha256}", fname=pin.file, path=dest,
-                              downloader=pooch.HTTPDownloader(progressbar=False, timeout=timeout))
+        path = pooch.retrieve(
+            url,
+            f"sha256:{pin.sha256}",
+            fname=pin.file,
+            path=dest,
+            downloader=pooch.HTTPDownloader(progressbar=False, timeout=timeout),
+        )
     except ValueError as exc:
         if "hash" not in str(exc).lower():
             raise
-        raise SeededGraspError(f"the model at {url} does not match its pinned SHA-256 "
-                               f"{pin.sha256[:12]}...; nothing was kept; use another mirror "
-                               f"(${URL_ENV}) or {HOW_TO}") from None
+        raise SeededGraspError(
+            f"the model at {url} does not match its pinned SHA-256 "
+            f"{pin.sha256[:12]}...; nothing was kept; use another mirror "
+            f"(${URL_ENV}) or {HOW_TO}"
+        ) from None
     except requests.exceptions.RequestException as exc:
-        raise SeededGraspError(f"download of the default model from {url} failed "
-                               f"({type(exc).__name__}); nothing partial was kept; check the "
-                               f"connection or set ${URL_ENV} to a mirror, or {HOW_TO}") from None
+        raise SeededGraspError(
+            f"download of the default model from {url} failed "
+            f"({type(exc).__name__}); nothing partial was kept; check the "
+            f"connection or set ${URL_ENV} to a mirror, or {HOW_TO}"
+        ) from None
     return Path(path)
 
 
-def default_checkpoint(download: bool = True, pin: Pin | None = None,
-                       packaged_dir: Path | None = None, cache: Path | None = None) -> Path:
+def default_checkpoint(
+    download: bool = True,
+    pin: Pin | None = None,
+    packaged_dir: Path | None = None,
+    cache: Path | None = None,
+) -> Path:
     """The default checkpoint's path: env var > packaged > cache > pinned download."""
     pin = pin or load_pin()
     found = find_default(pin, packaged_dir, cache)
@@ -142,5 +164,7 @@ def default_checkpoint(download: bool = True, pin: Pin | None = None,
     if download and pin.download_url() and pin.sha256:
         return download_default(pin, cache)
     where = [str((packaged_dir or HERE) / pin.file), str((cache or cache_dir()) / pin.file)]
-    raise NoDefaultModel(f"no default model found (looked at ${ENV_VAR}, {where[0]}, "
-                         f"{where[1]}; none pinned for download yet); {HOW_TO}")
+    raise NoDefaultModel(
+        f"no default model found (looked at ${ENV_VAR}, {where[0]}, "
+        f"{where[1]}; none pinned for download yet); {HOW_TO}"
+    )

@@ -26,20 +26,35 @@ def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> d
     weights = sampling_weights(ckpt)
     if half:  # float16 storage; loaded back as float32 (load_state_dict casts)
         weights = {k: v.half() if v.is_floating_point() else v for k, v in weights.items()}
-    payload = {**ckpt, "model": weights, "ema": None, "optimizer": None, "rng": None,
-               "extra": {**ckpt.get("extra", {}), "exported_from": str(src),
-                         "weights": "ema" if ckpt.get("ema") else "raw",
-                         "weights_dtype": "float16" if half else "float32"}}
+    payload = {
+        **ckpt,
+        "model": weights,
+        "ema": None,
+        "optimizer": None,
+        "rng": None,
+        "extra": {
+            **ckpt.get("extra", {}),
+            "exported_from": str(src),
+            "weights": "ema" if ckpt.get("ema") else "raw",
+            "weights_dtype": "float16" if half else "float32",
+        },
+    }
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(dst) as tmp:
         torch.save(payload, tmp)
-    return {"file": str(dst), "size": dst.stat().st_size, "sha256": sha256_file(dst),
-            "step": int(ckpt["step"]), "preset": ckpt["config"].get("preset")}
+    return {
+        "file": str(dst),
+        "size": dst.stat().st_size,
+        "sha256": sha256_file(dst),
+        "step": int(ckpt["step"]),
+        "preset": ckpt["config"].get("preset"),
+    }
 
 
-def main(checkpoint: Path, out: Path, pin: Path | None = None, url: str | None = None,
-         half: bool = False) -> None:
+def main(
+    checkpoint: Path, out: Path, pin: Path | None = None, url: str | None = None, half: bool = False
+) -> None:
     """Export a checkpoint for shipping (no optimizer state) and optionally pin it.
 
     Args:
@@ -50,19 +65,28 @@ def main(checkpoint: Path, out: Path, pin: Path | None = None, url: str | None =
         half: store the weights as float16 (half the size; sampling runs in float32).
     """
     if pin is not None and not Path(pin).is_file():  # before anything is written
-        raise SeededGraspError(f"no pin file at {pin}; pass the package's "
-                               "seededgrasp/models/default.json or leave --pin out")
+        raise SeededGraspError(
+            f"no pin file at {pin}; pass the package's "
+            "seededgrasp/models/default.json or leave --pin out"
+        )
     facts = export_checkpoint(checkpoint, out, half)
     if pin is not None:
         pin = Path(pin)
         d = json.loads(pin.read_text())
-        d.update(file=Path(out).name, size=facts["size"], sha256=facts["sha256"],
-                 step=facts["step"], preset=facts["preset"])
+        d.update(
+            file=Path(out).name,
+            size=facts["size"],
+            sha256=facts["sha256"],
+            step=facts["step"],
+            preset=facts["preset"],
+        )
         if url is not None:
             d["url"] = url
         write_json(pin, d)
-    print(f"wrote {out}: {facts['size'] / 1e6:.1f} MB, sha256 {facts['sha256']}, "
-          f"step {facts['step']}" + (f"; pinned in {pin}" if pin else ""))
+    print(
+        f"wrote {out}: {facts['size'] / 1e6:.1f} MB, sha256 {facts['sha256']}, "
+        f"step {facts['step']}" + (f"; pinned in {pin}" if pin else "")
+    )
 
 
 if __name__ == "__main__":

@@ -23,8 +23,12 @@ _GEOM_TYPES = {
 def _add_part(
     spec: mujoco.MjSpec, body: mujoco.MjsBody, part: Part, name: str, collide: bool
 ) -> mujoco.MjsGeom:
-    kwargs: dict = {"name": name, "type": _GEOM_TYPES[part.kind], "pos": list(part.pos),
-                    "quat": list(part.quat)}
+    kwargs: dict = {
+        "name": name,
+        "type": _GEOM_TYPES[part.kind],
+        "pos": list(part.pos),
+        "quat": list(part.quat),
+    }
     if part.kind == "mesh":
         spec.add_mesh(
             name=f"{name}_mesh",

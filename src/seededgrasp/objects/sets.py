@@ -108,8 +108,9 @@ def _shared_folder_set(name: str, folder: Path, split: str | None = None) -> Obj
 @cache
 def _procedural_set() -> ObjectSet:
     objs = procedural_objects()
-    entries = {o.id: {"name": o.name, "description": o.description, "rgb": list(o.rgb)}
-               for o in objs}
+    entries = {
+        o.id: {"name": o.name, "description": o.description, "rgb": list(o.rgb)} for o in objs
+    }
     by_id = {o.id: o for o in objs}
     return ObjectSet("procedural", [o.id for o in objs], by_id.__getitem__, entries)
 

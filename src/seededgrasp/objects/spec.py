@@ -42,9 +42,13 @@ class Part:
         elif self.kind == "sphere":
             mesh = trimesh.creation.icosphere(subdivisions=3, radius=self.size[0])
         elif self.kind == "cylinder":
-            mesh = trimesh.creation.cylinder(radius=self.size[0], height=2 * self.size[1], sections=32)
+            mesh = trimesh.creation.cylinder(
+                radius=self.size[0], height=2 * self.size[1], sections=32
+            )
         else:  # capsule
-            mesh = trimesh.creation.capsule(radius=self.size[0], height=2 * self.size[1], count=[16, 16])
+            mesh = trimesh.creation.capsule(
+                radius=self.size[0], height=2 * self.size[1], count=[16, 16]
+            )
         T = np.eye(4)
         T[:3, :3] = trimesh.transformations.quaternion_matrix(self.quat)[:3, :3]
         T[:3, 3] = self.pos

@@ -44,13 +44,25 @@ class CameraLayout:
     bev_size: int = 512
 
     def __post_init__(self) -> None:
-        check(self.side_distance > 0 and self.side_height > 0,
-              "camera side_distance and side_height must be positive")
-        check(5.0 <= self.side_fovy <= 120.0, f"side_fovy must be in [5, 120] deg, got {self.side_fovy}")
-        check(16 <= self.side_width <= 1280 and 16 <= self.side_height_px <= 960,
-              "side camera size must be within 16..1280 x 16..960 pixels")
-        check(16 <= self.bev_size <= 960, f"bev_size must be in 16..960 pixels, got {self.bev_size}")
-        check(self.bev_height > 0.1 and self.bev_span > 0, "bev_height must be > 0.1 m and bev_span > 0")
+        check(
+            self.side_distance > 0 and self.side_height > 0,
+            "camera side_distance and side_height must be positive",
+        )
+        check(
+            5.0 <= self.side_fovy <= 120.0,
+            f"side_fovy must be in [5, 120] deg, got {self.side_fovy}",
+        )
+        check(
+            16 <= self.side_width <= 1280 and 16 <= self.side_height_px <= 960,
+            "side camera size must be within 16..1280 x 16..960 pixels",
+        )
+        check(
+            16 <= self.bev_size <= 960, f"bev_size must be in 16..960 pixels, got {self.bev_size}"
+        )
+        check(
+            self.bev_height > 0.1 and self.bev_span > 0,
+            "bev_height must be > 0.1 m and bev_span > 0",
+        )
 
     @property
     def bev_fovy(self) -> float:
@@ -107,7 +119,9 @@ def _look_at_xyaxes(pos: np.ndarray, target: np.ndarray) -> list[float]:
     return [*right.tolist(), *up.tolist()]
 
 
-def camera_specs(layout: CameraLayout) -> list[tuple[str, np.ndarray, list[float], float, int, int]]:
+def camera_specs(
+    layout: CameraLayout,
+) -> list[tuple[str, np.ndarray, list[float], float, int, int]]:
     """(name, pos, xyaxes, fovy, width, height) for the four side cameras and the BEV camera.
 
     North looks from +y towards the centre, east from +x, south from -y, west from -x.
@@ -117,11 +131,27 @@ def camera_specs(layout: CameraLayout) -> list[tuple[str, np.ndarray, list[float
     d, h = layout.side_distance, layout.side_height
     for name, (dx, dy) in zip(VIEW_NAMES, [(0, 1), (1, 0), (0, -1), (-1, 0)], strict=True):
         pos = np.array([dx * d, dy * d, h])
-        out.append((name, pos, _look_at_xyaxes(pos, target), layout.side_fovy,
-                    layout.side_width, layout.side_height_px))
+        out.append(
+            (
+                name,
+                pos,
+                _look_at_xyaxes(pos, target),
+                layout.side_fovy,
+                layout.side_width,
+                layout.side_height_px,
+            )
+        )
     bev_pos = np.array([target[0], target[1], layout.bev_height])
-    out.append((BEV_NAME, bev_pos, [1.0, 0.0, 0.0, 0.0, 1.0, 0.0], layout.bev_fovy,
-                layout.bev_size, layout.bev_size))
+    out.append(
+        (
+            BEV_NAME,
+            bev_pos,
+            [1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+            layout.bev_fovy,
+            layout.bev_size,
+            layout.bev_size,
+        )
+    )
     return out
 
 
@@ -149,5 +179,7 @@ def cameras_from_model(model: mujoco.MjModel, data: mujoco.MjData) -> list[Camer
         T = np.eye(4)
         T[:3, :3] = data.cam_xmat[cid].reshape(3, 3) @ _MJ_TO_CV
         T[:3, 3] = data.cam_xpos[cid]
-        cams.append(Camera(name, width, height, intrinsics(width, height, float(model.cam_fovy[cid])), T))
+        cams.append(
+            Camera(name, width, height, intrinsics(width, height, float(model.cam_fovy[cid])), T)
+        )
     return cams

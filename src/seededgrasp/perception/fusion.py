@@ -42,8 +42,10 @@ class CloudConfig:
 
     def __post_init__(self) -> None:
         check(self.num_points >= 16, f"num_points must be >= 16, got {self.num_points}")
-        check(0.0 <= self.table_fraction <= 1.0,
-              f"table_fraction must be in [0, 1], got {self.table_fraction}")
+        check(
+            0.0 <= self.table_fraction <= 1.0,
+            f"table_fraction must be in [0, 1], got {self.table_fraction}",
+        )
         check(self.table_margin >= 0, f"table_margin must be >= 0 m, got {self.table_margin}")
         check(0 < self.voxel <= 0.05, f"voxel must be in (0, 0.05] m, got {self.voxel}")
         check(3 <= self.normal_k <= 128, f"normal_k must be in 3..128, got {self.normal_k}")
@@ -68,8 +70,9 @@ def label_image(frame: Frame, geom_labels: np.ndarray) -> np.ndarray:
     return lut[np.where(frame.geom >= 0, frame.geom, len(geom_labels))]
 
 
-def fuse(frames: list[Frame], cameras: list[Camera], geom_labels: np.ndarray,
-         below_table: float = 0.002) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def fuse(
+    frames: list[Frame], cameras: list[Camera], geom_labels: np.ndarray, below_table: float = 0.002
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World points (N, 3), labels (N,) and camera index (N,) of every labelled pixel."""
     pts, labs, views = [], [], []
     for v, (frame, cam) in enumerate(zip(frames, cameras, strict=True)):
@@ -102,8 +105,9 @@ def thin(points: np.ndarray, labels: np.ndarray, voxel: float, table_margin: flo
     return np.sort(np.concatenate([obj, tab]))
 
 
-def normals_by_label(points: np.ndarray, labels: np.ndarray, viewpoints: np.ndarray,
-                     k: int) -> tuple[np.ndarray, np.ndarray]:
+def normals_by_label(
+    points: np.ndarray, labels: np.ndarray, viewpoints: np.ndarray, k: int
+) -> tuple[np.ndarray, np.ndarray]:
     """PCA normals and curvature with neighbourhoods that never cross labels.
 
     Each label's points are shifted 1000 m apart along x, so one k-d tree serves all and no
@@ -114,8 +118,9 @@ def normals_by_label(points: np.ndarray, labels: np.ndarray, viewpoints: np.ndar
     return pca_normals_curvature(points + shift, k=k, viewpoints=viewpoints + shift)
 
 
-def biased_sample(points: np.ndarray, labels: np.ndarray, n: int, table_fraction: float,
-                  seed: int) -> np.ndarray:
+def biased_sample(
+    points: np.ndarray, labels: np.ndarray, n: int, table_fraction: float, seed: int
+) -> np.ndarray:
     """``n`` indices: FPS over object points and, for ``table_fraction`` of them, over table
     points (either side tops up when the other has too few points)."""
     obj = np.flatnonzero(labels != TABLE)
@@ -132,8 +137,13 @@ def biased_sample(points: np.ndarray, labels: np.ndarray, n: int, table_fraction
     return np.concatenate(picked) if picked else np.zeros(0, np.int64)
 
 
-def scene_cloud(frames: list[Frame], cameras: list[Camera], geom_labels: np.ndarray,
-                cfg: CloudConfig, seed: int = 0) -> SceneCloud:
+def scene_cloud(
+    frames: list[Frame],
+    cameras: list[Camera],
+    geom_labels: np.ndarray,
+    cfg: CloudConfig,
+    seed: int = 0,
+) -> SceneCloud:
     """The full pipeline (module docstring) from side-camera frames to the sampled cloud."""
     points, labels, view = fuse(frames, cameras, geom_labels, cfg.below_table)
     check(int((labels != TABLE).sum()) > 0, "no object is visible from the side cameras")
@@ -146,17 +156,25 @@ def scene_cloud(frames: list[Frame], cameras: list[Camera], geom_labels: np.ndar
     points, labels, view = points[keep], labels[keep], view[keep]
     cam_pos = np.stack([c.position for c in cameras])
     idx = biased_sample(points, labels, cfg.num_points, cfg.table_fraction, seed)
-    check(len(idx) == cfg.num_points,
-          f"only {len(idx)} points seen, {cfg.num_points} needed; raise the camera resolution")
+    check(
+        len(idx) == cfg.num_points,
+        f"only {len(idx)} points seen, {cfg.num_points} needed; raise the camera resolution",
+    )
     # Normals need the neighbours in the thinned cloud, not only the sampled points.
     normals, curvature = _normals_at(points, labels, cam_pos[view], idx, cfg.normal_k)
-    return SceneCloud(points[idx].astype(np.float32), normals.astype(np.float32),
-                      curvature.astype(np.float32), labels[idx].astype(np.int16),
-                      view[idx].astype(np.int8), dense_count=len(points))
+    return SceneCloud(
+        points[idx].astype(np.float32),
+        normals.astype(np.float32),
+        curvature.astype(np.float32),
+        labels[idx].astype(np.int16),
+        view[idx].astype(np.int8),
+        dense_count=len(points),
+    )
 
 
-def _normals_at(points: np.ndarray, labels: np.ndarray, viewpoints: np.ndarray,
-                idx: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+def _normals_at(
+    points: np.ndarray, labels: np.ndarray, viewpoints: np.ndarray, idx: np.ndarray, k: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Normals/curvature of ``points[idx]`` from neighbourhoods in the whole thinned cloud.
 
     Only the points in a sampled point's neighbourhood go into the PCA (their k nearest

@@ -36,7 +36,8 @@ def _check_yx(y: float, x: float) -> None:
     for name, v in (("y", y), ("x", x)):
         if not (np.isfinite(v) and 0.0 <= v <= NORM):
             raise SeededGraspError(
-                f"pixel {name} = {v} is outside 0..1000; give (y, x) normalised to 0..1000")
+                f"pixel {name} = {v} is outside 0..1000; give (y, x) normalised to 0..1000"
+            )
 
 
 def pixel_index(y: float, x: float, height: int, width: int) -> tuple[int, int]:
@@ -62,9 +63,16 @@ def unproject_pixel(y: float, x: float, camera: Camera, depth: np.ndarray) -> np
     return camera.unproject([row_c], [col_c], [d])[0]
 
 
-def pixel_to_point(y: float, x: float, camera: Camera, depth: np.ndarray,
-                   pixel_labels: np.ndarray, points: np.ndarray, labels: np.ndarray,
-                   tree: cKDTree | None = None) -> SeedPoint:
+def pixel_to_point(
+    y: float,
+    x: float,
+    camera: Camera,
+    depth: np.ndarray,
+    pixel_labels: np.ndarray,
+    points: np.ndarray,
+    labels: np.ndarray,
+    tree: cKDTree | None = None,
+) -> SeedPoint:
     """Snap normalised BEV pixel (y, x) onto the cloud (see the module docstring)."""
     surface = unproject_pixel(y, x, camera, depth)
     row, col = pixel_index(y, x, camera.height, camera.width)
@@ -87,6 +95,7 @@ def point_to_pixel(points: np.ndarray, camera: Camera) -> np.ndarray:
     rc, z = camera.project(p.reshape(-1, 3))
     if (z <= 0).any():
         raise SeededGraspError("a point behind the BEV camera has no pixel")
-    yx = np.stack([(rc[:, 0] + 0.5) / camera.height * NORM,
-                   (rc[:, 1] + 0.5) / camera.width * NORM], axis=1)
+    yx = np.stack(
+        [(rc[:, 0] + 0.5) / camera.height * NORM, (rc[:, 1] + 0.5) / camera.width * NORM], axis=1
+    )
     return yx[0] if single else yx

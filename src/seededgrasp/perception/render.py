@@ -93,8 +93,9 @@ class SceneRenderer:
         rect = mujoco.MjrRect(0, 0, width, height)
         self._cam.fixedcamid = cid
         gl_context()
-        mujoco.mjv_updateScene(self.model, data, self._opt, None, self._cam,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        mujoco.mjv_updateScene(
+            self.model, data, self._opt, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
         rgb = np.empty((height, width, 3), np.uint8)
         raw = np.empty((height, width), np.float32)
         mujoco.mjr_render(rect, self._scene, self._ctx)

@@ -9,5 +9,14 @@ from seededgrasp.predict.cloud import CloudConfig, CloudScene, load_cloud, prepa
 from seededgrasp.predict.pipeline import Prediction, SeededGrasp
 from seededgrasp.predict.rank import RankConfig, Ranking, rank_grasps
 
-__all__ = ["CloudConfig", "CloudScene", "Prediction", "RankConfig", "Ranking", "SeededGrasp",
-           "load_cloud", "prepare_cloud", "rank_grasps"]
+__all__ = [
+    "CloudConfig",
+    "CloudScene",
+    "Prediction",
+    "RankConfig",
+    "Ranking",
+    "SeededGrasp",
+    "load_cloud",
+    "prepare_cloud",
+    "rank_grasps",
+]

@@ -1,7 +1,7 @@
 """``seededgrasp predict``: ranked grasps for an instruction on a scene or your own cloud.
 
-    seededgrasp predict --scene FILE --prompt TEXT --gripper G --seeder S [--checkpoint C]
-                        [--k 32] [--json]
+seededgrasp predict --scene FILE --prompt TEXT --gripper G --seeder S [--checkpoint C]
+                    [--k 32] [--json]
 """
 
 from __future__ import annotations
@@ -63,29 +63,45 @@ def run(args: PredictArgs) -> dict:
         raise SeededGraspError(f"--top must be >= 1, got {args.top}")
     options = {}
     if args.seeder.strip().startswith("vlm"):
-        options = {k: v for k, v in (("base_url", args.base_url), ("api_key", args.api_key))
-                   if v is not None}
+        options = {
+            k: v
+            for k, v in (("base_url", args.base_url), ("api_key", args.api_key))
+            if v is not None
+        }
     model = SeededGrasp.load(args.checkpoint, args.device, cloud=CloudConfig(table_z=args.table_z))
-    pred = model.predict(args.scene, args.prompt, args.gripper, k=args.k, seeder=args.seeder,
-                         top=min(args.top, args.k), seed=args.seed, seeder_options=options,
-                         bev_image=args.bev_image, camera=args.camera)
+    pred = model.predict(
+        args.scene,
+        args.prompt,
+        args.gripper,
+        k=args.k,
+        seeder=args.seeder,
+        top=min(args.top, args.k),
+        seed=args.seed,
+        seeder_options=options,
+        bev_image=args.bev_image,
+        camera=args.camera,
+    )
     return pred.to_json()
 
 
 def format_table(out: dict) -> str:
     """A short human-readable summary of a prediction."""
     s = out["seed"]
-    lines = [f"gripper {out['gripper']}; seed {s['seeder']} on {s['object_name'] or s['object']}"
-             f" at ({', '.join(f'{v:.3f}' for v in s['point'])}) m"
-             + (f", pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else ""),
-             f"{'rank':>4}  {'score':>7}  {'free':>4}  {'pen mm':>6}  {'table mm':>8}  "
-             f"position (m)              quaternion (w x y z)"]
+    lines = [
+        f"gripper {out['gripper']}; seed {s['seeder']} on {s['object_name'] or s['object']}"
+        f" at ({', '.join(f'{v:.3f}' for v in s['point'])}) m"
+        + (f", pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else ""),
+        f"{'rank':>4}  {'score':>7}  {'free':>4}  {'pen mm':>6}  {'table mm':>8}  "
+        f"position (m)              quaternion (w x y z)",
+    ]
     for g in out["grasps"]:
         pos = " ".join(f"{v:+.3f}" for v in g["position"])
         quat = " ".join(f"{v:+.3f}" for v in g["quaternion"])
-        lines.append(f"{g['rank']:>4}  {g['score']:>7.3f}  {'yes' if g['collision_free'] else 'no':>4}"
-                     f"  {1e3 * g['penetration_m']:>6.1f}  {1e3 * g['table_height_m']:>8.1f}  "
-                     f"{pos}  {quat}")
+        lines.append(
+            f"{g['rank']:>4}  {g['score']:>7.3f}  {'yes' if g['collision_free'] else 'no':>4}"
+            f"  {1e3 * g['penetration_m']:>6.1f}  {1e3 * g['table_height_m']:>8.1f}  "
+            f"{pos}  {quat}"
+        )
     t = out["timings_ms"]
     lines.append("timings (ms): " + ", ".join(f"{k} {v:.0f}" for k, v in t.items()))
     return "\n".join(lines)

@@ -75,16 +75,18 @@ def read_points(path: str | Path) -> np.ndarray:
         try:
             return np.load(path, allow_pickle=False)
         except Exception as exc:  # truncated, pickled or not an .npy
-            raise SeededGraspError(f"{path} is not a readable .npy array ({type(exc).__name__})"
-                                   ) from None
+            raise SeededGraspError(
+                f"{path} is not a readable .npy array ({type(exc).__name__})"
+            ) from None
     if suffix == ".ply":
         import trimesh
 
         try:
             geom = trimesh.load(path, force=None)
         except Exception as exc:
-            raise SeededGraspError(f"{path} is not a readable .ply file ({type(exc).__name__})"
-                                   ) from None
+            raise SeededGraspError(
+                f"{path} is not a readable .ply file ({type(exc).__name__})"
+            ) from None
         verts = getattr(geom, "vertices", None)
         if verts is None:
             raise SeededGraspError(f"{path} holds no points (expected a point cloud or mesh)")
@@ -103,10 +105,14 @@ def read_camera(path: str | Path, width: int, height: int) -> Camera:
     except FileNotFoundError:
         raise SeededGraspError(f"no camera file at {path}") from None
     except (ValueError, KeyError, TypeError):
-        raise SeededGraspError(f"{path} must be JSON with 'K' (3x3) and 'T_world_cam' (4x4, "
-                               "camera to world, OpenCV axes)") from None
-    check(K.shape == (3, 3) and T.shape == (4, 4) and np.isfinite(K).all()
-          and np.isfinite(T).all(), f"{path}: 'K' must be 3x3 and 'T_world_cam' 4x4, finite")
+        raise SeededGraspError(
+            f"{path} must be JSON with 'K' (3x3) and 'T_world_cam' (4x4, "
+            "camera to world, OpenCV axes)"
+        ) from None
+    check(
+        K.shape == (3, 3) and T.shape == (4, 4) and np.isfinite(K).all() and np.isfinite(T).all(),
+        f"{path}: 'K' must be 3x3 and 'T_world_cam' 4x4, finite",
+    )
     return Camera("bev", int(width), int(height), K, T)
 
 
@@ -124,10 +130,13 @@ def read_image(path: str | Path) -> np.ndarray:
             with Image.open(path) as im:
                 img = np.asarray(im.convert("RGB"))
         except Exception as exc:
-            raise SeededGraspError(f"{path} is not a readable image ({type(exc).__name__})"
-                                   ) from None
-    check(img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8,
-          f"{path}: the BEV image must be RGB uint8 (H, W, 3), got {img.dtype} {img.shape}")
+            raise SeededGraspError(
+                f"{path} is not a readable image ({type(exc).__name__})"
+            ) from None
+    check(
+        img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8,
+        f"{path}: the BEV image must be RGB uint8 (H, W, 3), got {img.dtype} {img.shape}",
+    )
     return img
 
 
@@ -153,8 +162,9 @@ def object_labels(points: np.ndarray, on_table: np.ndarray, radius: float) -> np
     if not len(idx):
         return labels
     pairs = cKDTree(points[idx]).query_pairs(radius, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
-                       shape=(len(idx), len(idx)))
+    graph = coo_matrix(
+        (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(idx), len(idx))
+    )
     _, comp = connected_components(graph, directed=False)
     sizes = np.bincount(comp)
     order = np.argsort(-sizes, kind="stable")  # largest object = label 0
@@ -169,9 +179,17 @@ class CloudScene:
     ``curvature``, ``labels`` (-1 table), ``objects``, ``table_plane``; with a BEV image and
     camera also ``bev_rgb``, ``bev_depth``, ``bev_labels``, ``pixel_to_point``."""
 
-    def __init__(self, points: np.ndarray, normals: np.ndarray, curvature: np.ndarray,
-                 labels: np.ndarray, table_z: float, bev_rgb: np.ndarray | None = None,
-                 camera: Camera | None = None, path: Path | None = None) -> None:
+    def __init__(
+        self,
+        points: np.ndarray,
+        normals: np.ndarray,
+        curvature: np.ndarray,
+        labels: np.ndarray,
+        table_z: float,
+        bev_rgb: np.ndarray | None = None,
+        camera: Camera | None = None,
+        path: Path | None = None,
+    ) -> None:
         self.points, self.normals, self.curvature, self.labels = points, normals, curvature, labels
         self.table_plane = np.array([0.0, 0.0, 1.0, -table_z])
         self.bev_rgb, self.camera, self.path = bev_rgb, camera, path
@@ -180,8 +198,18 @@ class CloudScene:
             centre = points[labels == k].mean(axis=0)
             pose = np.eye(4)
             pose[:3, 3] = centre
-            self.objects.append(SceneObject(k, f"cluster{k}", f"object {k}", "", (0.5, 0.5, 0.5),
-                                            centre, np.array([1.0, 0, 0, 0]), pose))
+            self.objects.append(
+                SceneObject(
+                    k,
+                    f"cluster{k}",
+                    f"object {k}",
+                    "",
+                    (0.5, 0.5, 0.5),
+                    centre,
+                    np.array([1.0, 0, 0, 0]),
+                    pose,
+                )
+            )
 
     def __repr__(self) -> str:
         return f"CloudScene({len(self.points)} points, {len(self.objects)} objects)"
@@ -195,9 +223,11 @@ class CloudScene:
 
     def _need_bev(self) -> None:
         if not self.has_bev:
-            raise SeededGraspError("this point cloud has no BEV image: pixel and VLM seeders "
-                                   "need --bev-image and --camera; without them use "
-                                   "--seeder point:X,Y,Z")
+            raise SeededGraspError(
+                "this point cloud has no BEV image: pixel and VLM seeders "
+                "need --bev-image and --camera; without them use "
+                "--seeder point:X,Y,Z"
+            )
 
     @cached_property
     def _bev_maps(self) -> tuple[np.ndarray, np.ndarray]:
@@ -213,7 +243,7 @@ class CloudScene:
         # splat radius: the median pixel spacing of neighbouring projected points
         d, _ = cKDTree(rc[ok]).query(rc[ok], k=min(2, len(ok)))
         r = int(np.clip(np.ceil(np.median(d[:, -1])), 1, 16))
-        dy, dx = np.mgrid[-r:r + 1, -r:r + 1]
+        dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
         disc = dy.ravel() ** 2 + dx.ravel() ** 2 <= r * r
         dy, dx = dy.ravel()[disc], dx.ravel()[disc]
         centre = np.floor(rc[ok] + 0.5).astype(np.int64)  # pixel centres are at integers
@@ -245,8 +275,9 @@ class CloudScene:
 
     def pixel_to_point(self, y: float, x: float) -> pixels.SeedPoint:
         """BEV pixel (y, x) in 0..1000 -> the cloud point it lands on (as for scenes)."""
-        return pixels.pixel_to_point(y, x, self.bev_camera, self.bev_depth, self.bev_labels,
-                                     self.points, self.labels)
+        return pixels.pixel_to_point(
+            y, x, self.bev_camera, self.bev_depth, self.bev_labels, self.points, self.labels
+        )
 
     def point_to_pixel(self, p: np.ndarray) -> np.ndarray:
         return pixels.point_to_pixel(p, self.bev_camera)
@@ -259,22 +290,31 @@ def _normals(pts: np.ndarray, view: np.ndarray, k: int) -> tuple[np.ndarray, np.
     return pca_normals_curvature(pts, k=min(k, len(pts)), viewpoints=view)
 
 
-def _split_sample(on_table: np.ndarray, pts: np.ndarray, n: int, table_fraction: float,
-                  seed: int) -> np.ndarray:
+def _split_sample(
+    on_table: np.ndarray, pts: np.ndarray, n: int, table_fraction: float, seed: int
+) -> np.ndarray:
     """FPS indices: ``round(table_fraction * n)`` among table points, the rest among the
     others; a side with too few points is topped up by the other (as for generated scenes)."""
     tab, obj = np.flatnonzero(on_table), np.flatnonzero(~on_table)
     n_tab = min(len(tab), int(round(table_fraction * n)))
     n_obj = min(len(obj), n - n_tab)
     n_tab = min(len(tab), n - n_obj)
-    picks = [s[farthest_point_sample(pts[s], m, seed=seed)] for s, m in ((tab, n_tab), (obj, n_obj))
-             if m > 0]
+    picks = [
+        s[farthest_point_sample(pts[s], m, seed=seed)]
+        for s, m in ((tab, n_tab), (obj, n_obj))
+        if m > 0
+    ]
     return np.sort(np.concatenate(picks))
 
 
-def prepare_cloud(points: np.ndarray, cfg: CloudConfig | None = None,
-                  bev_rgb: np.ndarray | None = None, camera: Camera | None = None,
-                  path: Path | None = None, name: str = "cloud") -> CloudScene:
+def prepare_cloud(
+    points: np.ndarray,
+    cfg: CloudConfig | None = None,
+    bev_rgb: np.ndarray | None = None,
+    camera: Camera | None = None,
+    path: Path | None = None,
+    name: str = "cloud",
+) -> CloudScene:
     """Check the cloud; find the table; PCA normals/curvature per side (table, objects) on
     the dense cloud, oriented toward the camera (else upward); FPS to ``num_points`` with the
     table share of generated scenes; object labels (see the module docstring)."""
@@ -284,11 +324,15 @@ def prepare_cloud(points: np.ndarray, cfg: CloudConfig | None = None,
         raise SeededGraspError(f"{name} must hold numbers, got dtype {arr.dtype}")
     pts = check_points(arr, name, min_points=MIN_POINTS)
     if (bev_rgb is None) != (camera is None):
-        raise SeededGraspError("a BEV image needs its camera and vice versa: pass both "
-                               "--bev-image and --camera, or neither")
+        raise SeededGraspError(
+            "a BEV image needs its camera and vice versa: pass both "
+            "--bev-image and --camera, or neither"
+        )
     if camera is not None:
-        check(bev_rgb.shape[:2] == (camera.height, camera.width),
-              "the camera's width/height must match the BEV image")
+        check(
+            bev_rgb.shape[:2] == (camera.height, camera.width),
+            "the camera's width/height must match the BEV image",
+        )
     if len(pts) > cfg.dense_points:
         pts = pts[farthest_point_sample(pts, cfg.dense_points, seed=cfg.seed)]
     table_z = estimate_table_z(pts) if cfg.table_z is None else float(cfg.table_z)
@@ -307,9 +351,12 @@ def prepare_cloud(points: np.ndarray, cfg: CloudConfig | None = None,
     return CloudScene(pts, normals, curvature, labels, table_z, bev_rgb, camera, path)
 
 
-def load_cloud(path: str | Path, cfg: CloudConfig | None = None,
-               bev_image: str | Path | None = None,
-               camera: str | Path | None = None) -> CloudScene:
+def load_cloud(
+    path: str | Path,
+    cfg: CloudConfig | None = None,
+    bev_image: str | Path | None = None,
+    camera: str | Path | None = None,
+) -> CloudScene:
     """:func:`prepare_cloud` on a ``.ply`` / ``.npy`` file, with an optional BEV image +
     camera JSON (see :func:`read_camera`)."""
     path = Path(path)

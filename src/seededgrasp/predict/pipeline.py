@@ -46,16 +46,19 @@ def resolve_scene(scene, cloud: CloudConfig | None = None, bev_image=None, camer
         if path.suffix.lower() in CLOUD_SUFFIXES:
             return load_cloud(path, cloud, bev_image, camera)
         if bev_image is not None or camera is not None:
-            raise SeededGraspError("--bev-image/--camera are for a .ply/.npy cloud; a scene file "
-                                   "has its own")
+            raise SeededGraspError(
+                "--bev-image/--camera are for a .ply/.npy cloud; a scene file has its own"
+            )
         import seededgrasp.scenes as scenes
 
         return scenes.load(path)
     if isinstance(scene, np.ndarray):
         return prepare_cloud(scene, cloud)
     if not all(hasattr(scene, a) for a in ("points", "normals", "curvature", "labels")):
-        raise SeededGraspError(f"scene must be a scene/cloud file, an (N, 3) array or a Scene, "
-                               f"got {type(scene).__name__}")
+        raise SeededGraspError(
+            f"scene must be a scene/cloud file, an (N, 3) array or a Scene, "
+            f"got {type(scene).__name__}"
+        )
     return scene
 
 
@@ -65,12 +68,16 @@ def check_seeder_fits(scene, seeder) -> None:
         return
     kind = seeder_kind(seeder)
     if kind in NEEDS_NAMED_OBJECTS:
-        raise SeededGraspError(f"the {kind} seeder needs a generated scene's known objects; for "
-                               "your own cloud use point:X,Y,Z (or pixel:Y,X / vlm:... with "
-                               "--bev-image and --camera)")
+        raise SeededGraspError(
+            f"the {kind} seeder needs a generated scene's known objects; for "
+            "your own cloud use point:X,Y,Z (or pixel:Y,X / vlm:... with "
+            "--bev-image and --camera)"
+        )
     if kind in NEEDS_BEV and not scene.has_bev:
-        raise SeededGraspError(f"the {kind} seeder needs a BEV image: pass --bev-image and "
-                               "--camera with the cloud, or use --seeder point:X,Y,Z")
+        raise SeededGraspError(
+            f"the {kind} seeder needs a BEV image: pass --bev-image and "
+            "--camera with the cloud, or use --seeder point:X,Y,Z"
+        )
 
 
 @dataclass
@@ -90,23 +97,41 @@ class Prediction:
 
     def to_json(self) -> dict[str, Any]:
         """The documented output (docs/predict.md)."""
-        return {"gripper": self.gripper, "joint_names": list(self.joint_names),
-                "instruction": self.instruction, "scene": self.scene,
-                "checkpoint": self.checkpoint, "k": self.k, "seed": self.seed.to_json(),
-                "grasps": self.grasps, "timings_ms": dict(self.timings_ms), **self.extra}
+        return {
+            "gripper": self.gripper,
+            "joint_names": list(self.joint_names),
+            "instruction": self.instruction,
+            "scene": self.scene,
+            "checkpoint": self.checkpoint,
+            "k": self.k,
+            "seed": self.seed.to_json(),
+            "grasps": self.grasps,
+            "timings_ms": dict(self.timings_ms),
+            **self.extra,
+        }
 
 
 class SeededGrasp:
     """A loaded grasp generator plus the ranking; ``predict`` runs the whole job."""
 
-    def __init__(self, sampler, checkpoint: str | None = None, rank: RankConfig | None = None,
-                 cloud: CloudConfig | None = None) -> None:
+    def __init__(
+        self,
+        sampler,
+        checkpoint: str | None = None,
+        rank: RankConfig | None = None,
+        cloud: CloudConfig | None = None,
+    ) -> None:
         self.sampler, self.checkpoint = sampler, checkpoint
         self.rank_cfg, self.cloud_cfg = rank or RankConfig(), cloud or CloudConfig()
 
     @classmethod
-    def load(cls, checkpoint: str | os.PathLike | None = None, device: str = "cpu",
-             rank: RankConfig | None = None, cloud: CloudConfig | None = None) -> SeededGrasp:
+    def load(
+        cls,
+        checkpoint: str | os.PathLike | None = None,
+        device: str = "cpu",
+        rank: RankConfig | None = None,
+        cloud: CloudConfig | None = None,
+    ) -> SeededGrasp:
         """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model."""
         if checkpoint is None:  # the shipped default (env var > packaged > cache > download)
             from seededgrasp.models import default_checkpoint
@@ -127,18 +152,32 @@ class SeededGrasp:
 
         g = grippers.load(name)  # unknown name -> one-line error listing the valid ones
         if g.name not in self.grippers or g.name not in self.sampler.specs:
-            raise SeededGraspError(f"the model knows grippers {', '.join(self.grippers)}, "
-                                   f"not {g.name!r}; pick one of them or another --checkpoint")
+            raise SeededGraspError(
+                f"the model knows grippers {', '.join(self.grippers)}, "
+                f"not {g.name!r}; pick one of them or another --checkpoint"
+            )
         joints = len(self.sampler.specs[g.name].joint_limits)
         if joints != g.num_joints:
-            raise SeededGraspError(f"the model's {g.name} has {joints} joints but the gripper "
-                                   f"asset has {g.num_joints}; retrain with the current assets")
+            raise SeededGraspError(
+                f"the model's {g.name} has {joints} joints but the gripper "
+                f"asset has {g.num_joints}; retrain with the current assets"
+            )
         return g
 
-    def predict(self, scene, instruction: str, gripper: str, k: int = 32,
-                seeder="label", *, top: int | None = None, seed: int = 0,
-                seeder_options: dict[str, Any] | None = None, bev_image=None,
-                camera=None) -> Prediction:
+    def predict(
+        self,
+        scene,
+        instruction: str,
+        gripper: str,
+        k: int = 32,
+        seeder="label",
+        *,
+        top: int | None = None,
+        seed: int = 0,
+        seeder_options: dict[str, Any] | None = None,
+        bev_image=None,
+        camera=None,
+    ) -> Prediction:
         """Seed, sample ``k`` grasps in one batch, rank them; the ``top`` best (all if None).
 
         ``scene``: a scene file, a user's cloud (.ply/.npy path or (N, 3) array, optionally
@@ -161,22 +200,46 @@ class SeededGrasp:
         t_scene = time.perf_counter()
         s = seeder.seed(scene, instruction, hand.name, np.random.default_rng(seed))
         if int(s.label) == TABLE:
-            raise SeededGraspError(f"{OFF_OBJECT}: {s.seeder} chose a table point; name or "
-                                   "point at an object")
+            raise SeededGraspError(
+                f"{OFF_OBJECT}: {s.seeder} chose a table point; name or point at an object"
+            )
         t_seed = time.perf_counter()
-        g = self.sampler.sample(scene.points, scene.normals, scene.curvature, int(s.index),
-                                hand.name, k=k, seed=seed)
+        g = self.sampler.sample(
+            scene.points, scene.normals, scene.curvature, int(s.index), hand.name, k=k, seed=seed
+        )
         t_sample = time.perf_counter()
-        ranking = rank_grasps(hand, g.palm_position, g.hand_rotation, g.joints, scene.points,
-                              scene.normals, scene_table_plane(scene), s.point, self.rank_cfg)
+        ranking = rank_grasps(
+            hand,
+            g.palm_position,
+            g.hand_rotation,
+            g.joints,
+            scene.points,
+            scene.normals,
+            scene_table_plane(scene),
+            s.point,
+            self.rank_cfg,
+        )
         order = ranking.order[:top] if top is not None else ranking.order
         grasps = [grasp_json(hand, g, ranking, int(i), r) for r, i in enumerate(order)]
         t_end = time.perf_counter()
-        timings = {"scene": 1e3 * (t_scene - t_start), "seed": 1e3 * (t_seed - t_scene),
-                   "encode_sample": 1e3 * (t_sample - t_seed), "rank": 1e3 * (t_end - t_sample),
-                   "total": 1e3 * (t_end - t_start)}
-        return Prediction(hand.name, list(hand.joint_names), s, grasps, timings, instruction, k,
-                          scene_label, self.checkpoint)
+        timings = {
+            "scene": 1e3 * (t_scene - t_start),
+            "seed": 1e3 * (t_seed - t_scene),
+            "encode_sample": 1e3 * (t_sample - t_seed),
+            "rank": 1e3 * (t_end - t_sample),
+            "total": 1e3 * (t_end - t_start),
+        }
+        return Prediction(
+            hand.name,
+            list(hand.joint_names),
+            s,
+            grasps,
+            timings,
+            instruction,
+            k,
+            scene_label,
+            self.checkpoint,
+        )
 
 
 def scene_table_plane(scene) -> np.ndarray:
@@ -190,8 +253,12 @@ def grasp_json(hand, g, ranking, i: int, rank: int) -> dict[str, Any]:
     from hand), ``joints`` by name, ``score`` and the ranking's checks."""
     from seededgrasp.geometry import matrix_to_quat
 
-    return {"rank": rank, "sample": i,
-            "position": [float(v) for v in g.palm_position[i]],
-            "quaternion": [float(v) for v in matrix_to_quat(g.hand_rotation[i])],
-            "joints": {n: float(v) for n, v in zip(hand.joint_names, g.joints[i], strict=True)},
-            "score": float(ranking.score[i]), **ranking.checks(i)}
+    return {
+        "rank": rank,
+        "sample": i,
+        "position": [float(v) for v in g.palm_position[i]],
+        "quaternion": [float(v) for v in matrix_to_quat(g.hand_rotation[i])],
+        "joints": {n: float(v) for n, v in zip(hand.joint_names, g.joints[i], strict=True)},
+        "score": float(ranking.score[i]),
+        **ranking.checks(i),
+    }

@@ -62,8 +62,16 @@ class RankConfig:
 
     def __post_init__(self) -> None:
         check(self.points >= 1, f"rank points must be >= 1, got {self.points}")
-        for name in ("lateral_band", "pen_tolerance", "max_penetration", "table_clearance",
-                     "w_pen", "w_table", "w_seed", "w_approach"):
+        for name in (
+            "lateral_band",
+            "pen_tolerance",
+            "max_penetration",
+            "table_clearance",
+            "w_pen",
+            "w_table",
+            "w_seed",
+            "w_approach",
+        ):
             v = getattr(self, name)
             check(np.isfinite(v) and v >= 0, f"rank {name} must be finite and >= 0, got {v}")
 
@@ -82,15 +90,18 @@ class Ranking:
 
     def checks(self, i: int) -> dict[str, float | bool]:
         """The checks of grasp ``i`` as plain numbers."""
-        return {"penetration_m": float(self.penetration[i]),
-                "table_height_m": float(self.table_height[i]),
-                "seed_distance_m": float(self.seed_distance[i]),
-                "approach_cos": float(self.approach_cos[i]),
-                "collision_free": bool(self.collision_free[i])}
+        return {
+            "penetration_m": float(self.penetration[i]),
+            "table_height_m": float(self.table_height[i]),
+            "seed_distance_m": float(self.seed_distance[i]),
+            "approach_cos": float(self.approach_cos[i]),
+            "collision_free": bool(self.collision_free[i]),
+        }
 
 
-def world_surface(gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray,
-                  n: int, seed: int) -> np.ndarray:
+def world_surface(
+    gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray, n: int, seed: int
+) -> np.ndarray:
     """Gripper surface points (K, n, 3) in the world: palm position (K, 3), world-from-hand
     rotation (K, 3, 3), joints (K, J)."""
     local = gripper.surface_points(np.asarray(joints, np.float64), n, seed)  # (K, n, 3) hand
@@ -98,8 +109,13 @@ def world_surface(gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray
     return np.einsum("kij,knj->kni", rot, local) + origin[:, None]
 
 
-def cloud_penetration(pts: np.ndarray, cloud: np.ndarray, normals: np.ndarray,
-                      lateral_band: float, tree: cKDTree | None = None) -> np.ndarray:
+def cloud_penetration(
+    pts: np.ndarray,
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    lateral_band: float,
+    tree: cKDTree | None = None,
+) -> np.ndarray:
     """Deepest penetration (m) of each point set (K, n, 3) behind the cloud surface -> (K,)."""
     K, n, _ = pts.shape
     flat = pts.reshape(-1, 3)
@@ -113,10 +129,18 @@ def cloud_penetration(pts: np.ndarray, cloud: np.ndarray, normals: np.ndarray,
     return np.where(inside, depth, 0.0).reshape(K, n).max(axis=1)
 
 
-def rank_grasps(gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray,
-                cloud: np.ndarray, normals: np.ndarray, table_plane: np.ndarray,
-                seed_point: np.ndarray, cfg: RankConfig | None = None,
-                tree: cKDTree | None = None) -> Ranking:
+def rank_grasps(
+    gripper,
+    palm: np.ndarray,
+    rot: np.ndarray,
+    joints: np.ndarray,
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    table_plane: np.ndarray,
+    seed_point: np.ndarray,
+    cfg: RankConfig | None = None,
+    tree: cKDTree | None = None,
+) -> Ranking:
     """Score K grasps (palm (K, 3), rotations (K, 3, 3), joints (K, J)) on a cloud with
     normals and a table plane [a, b, c, d]; see the module docstring for the score."""
     cfg = cfg or RankConfig()
@@ -124,8 +148,9 @@ def rank_grasps(gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray,
     rot = np.asarray(rot, np.float64).reshape(-1, 3, 3)
     joints = np.asarray(joints, np.float64).reshape(len(palm), -1)
     pts = world_surface(gripper, palm, rot, joints, cfg.points, cfg.point_seed)
-    pen = cloud_penetration(pts, np.asarray(cloud, np.float64), np.asarray(normals, np.float64),
-                            cfg.lateral_band, tree)
+    pen = cloud_penetration(
+        pts, np.asarray(cloud, np.float64), np.asarray(normals, np.float64), cfg.lateral_band, tree
+    )
     plane = np.asarray(table_plane, np.float64)
     scale = np.linalg.norm(plane[:3])
     height = (pts @ (plane[:3] / scale) + plane[3] / scale).min(axis=1)
@@ -134,9 +159,12 @@ def rank_grasps(gripper, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray,
     approach = rot @ np.asarray(gripper.approach_axis, np.float64)  # (K, 3)
     with np.errstate(invalid="ignore", divide="ignore"):
         cos = np.where(dist > 1e-6, np.einsum("ki,ki->k", approach, to_seed) / dist, 1.0)
-    cost = (cfg.w_pen * np.maximum(0.0, pen - cfg.pen_tolerance)
-            + cfg.w_table * np.maximum(0.0, cfg.table_clearance - height)
-            + cfg.w_seed * dist + cfg.w_approach * (1.0 - cos))
+    cost = (
+        cfg.w_pen * np.maximum(0.0, pen - cfg.pen_tolerance)
+        + cfg.w_table * np.maximum(0.0, cfg.table_clearance - height)
+        + cfg.w_seed * dist
+        + cfg.w_approach * (1.0 - cos)
+    )
     score = -cost
     free = (pen <= cfg.max_penetration) & (height >= cfg.table_clearance)
     order = np.argsort(-score, kind="stable")

@@ -19,9 +19,11 @@ def generate(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
 
     summary = run(cfg)
     dropped = len(summary["dropped"])
-    print(f"{summary['written']} scene(s) written, {summary['existing']} already there, "
-          f"{summary['resampled_attempts']} drop(s) resampled, {dropped} scene(s) dropped "
-          f"-> {cfg.out}")
+    print(
+        f"{summary['written']} scene(s) written, {summary['existing']} already there, "
+        f"{summary['resampled_attempts']} drop(s) resampled, {dropped} scene(s) dropped "
+        f"-> {cfg.out}"
+    )
 
 
 def show(scene: tyro.conf.Positional[Path], out: Path = Path("scene.png")) -> None:

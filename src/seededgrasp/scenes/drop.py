@@ -38,14 +38,21 @@ class DropConfig:
     rolling_friction: float = 0.002
 
     def __post_init__(self) -> None:
-        check(1 <= self.min_objects <= MAX_OBJECTS,
-              f"min_objects must be in 1..{MAX_OBJECTS}, got {self.min_objects}")
-        check(self.min_objects <= self.max_objects <= MAX_OBJECTS,
-              f"max_objects must be in min_objects..{MAX_OBJECTS} ({self.min_objects}..{MAX_OBJECTS}),"
-              f" got {self.max_objects}")
+        check(
+            1 <= self.min_objects <= MAX_OBJECTS,
+            f"min_objects must be in 1..{MAX_OBJECTS}, got {self.min_objects}",
+        )
+        check(
+            self.min_objects <= self.max_objects <= MAX_OBJECTS,
+            f"max_objects must be in min_objects..{MAX_OBJECTS} ({self.min_objects}..{MAX_OBJECTS}),"
+            f" got {self.max_objects}",
+        )
         check(self.spawn_half_size > 0, "spawn_half_size must be positive")
         lo, hi = self.spawn_height
-        check(0 <= lo <= hi, f"spawn_height must be (low, high) with 0 <= low <= high, got {self.spawn_height}")
+        check(
+            0 <= lo <= hi,
+            f"spawn_height must be (low, high) with 0 <= low <= high, got {self.spawn_height}",
+        )
         check(self.settle_time > 0, "settle_time must be positive")
         check(self.max_attempts >= 1, "max_attempts must be >= 1")
         check(self.rolling_friction >= 0, "rolling_friction must be >= 0")
@@ -117,9 +124,14 @@ def sample_drop(objects: ObjectSet, cfg: DropConfig, rng: np.random.Generator) -
     return Drop(ids, np.array(positions), np.array(quats))
 
 
-def build_world(objects: ObjectSet, ids: list[str], pos: np.ndarray, quat: np.ndarray,
-                settings: SimSettings | None = None, rolling_friction: float = 0.002
-                ) -> mujoco.MjSpec:
+def build_world(
+    objects: ObjectSet,
+    ids: list[str],
+    pos: np.ndarray,
+    quat: np.ndarray,
+    settings: SimSettings | None = None,
+    rolling_friction: float = 0.002,
+) -> mujoco.MjSpec:
     """A world with the table and objects ``ids`` (bodies ``obj0..``) at the given poses.
 
     Object contacts get ``rolling_friction`` (condim 6) so round objects stop rolling.
@@ -128,9 +140,15 @@ def build_world(objects: ObjectSet, ids: list[str], pos: np.ndarray, quat: np.nd
     spec = new_world(settings)
     slide, torsion, _ = settings.friction
     for i, oid in enumerate(ids):
-        add_object(spec, objects.get(oid), body_name(i), pos=pos[i], quat=quat[i],
-                   friction=(slide, torsion, rolling_friction),
-                   condim=6 if rolling_friction > 0 else 4)
+        add_object(
+            spec,
+            objects.get(oid),
+            body_name(i),
+            pos=pos[i],
+            quat=quat[i],
+            friction=(slide, torsion, rolling_friction),
+            condim=6 if rolling_friction > 0 else 4,
+        )
     return spec
 
 
@@ -138,15 +156,21 @@ def _body_ids(model: mujoco.MjModel, count: int) -> list[int]:
     return [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name(i)) for i in range(count)]
 
 
-def run_drop(drop: Drop, model: mujoco.MjModel, data: mujoco.MjData, cfg: DropConfig,
-             table_half_size: tuple[float, float]) -> Drop:
+def run_drop(
+    drop: Drop,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    cfg: DropConfig,
+    table_half_size: tuple[float, float],
+) -> Drop:
     """Settle ``model`` (built by :func:`build_world` from ``drop``) and fill in the result."""
     bids = _body_ids(model, len(drop.ids))
     rested, t = False, 0.0
     while not rested and t < cfg.settle_time:  # in chunks, to stop early once one falls off
         t = min(t + 0.5, cfg.settle_time)
-        rested = settle(model, data, max_time=t, lin_tol=cfg.settle_lin_tol,
-                        ang_tol=cfg.settle_ang_tol)
+        rested = settle(
+            model, data, max_time=t, lin_tol=cfg.settle_lin_tol, ang_tol=cfg.settle_ang_tol
+        )
         if (data.xipos[bids, 2] < -0.05).any():
             break
     drop.sim_time = float(data.time)

@@ -38,8 +38,17 @@ ARRAYS: dict[str, tuple[str, tuple[str | int, ...]]] = {
     "cam_T": ("float64", (5, 4, 4)),
     "object_poses": ("float64", ("K", 4, 4)),
 }
-META_KEYS = ("schema_version", "format", "seed", "index", "object_set", "objects", "table",
-             "cameras", "num_points")
+META_KEYS = (
+    "schema_version",
+    "format",
+    "seed",
+    "index",
+    "object_set",
+    "objects",
+    "table",
+    "cameras",
+    "num_points",
+)
 
 
 def scene_name(index: int) -> str:
@@ -69,14 +78,17 @@ def read_scene(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
     """Arrays and metadata of a scene file, validated (one-line error on anything wrong)."""
     path = Path(path)
     if not path.is_file():
-        raise SeededGraspError(f"scene file {path} does not exist; list a folder with "
-                               "seededgrasp.scenes.list_dir or `seededgrasp scenes generate` first")
+        raise SeededGraspError(
+            f"scene file {path} does not exist; list a folder with "
+            "seededgrasp.scenes.list_dir or `seededgrasp scenes generate` first"
+        )
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the user's to fix
-        raise _fail(path, f"is not a readable .npz ({type(exc).__name__}: {exc}); "
-                          "regenerate it") from None
+        raise _fail(
+            path, f"is not a readable .npz ({type(exc).__name__}: {exc}); regenerate it"
+        ) from None
     if "meta" not in arrays:
         raise _fail(path, "has no 'meta' entry; it is not a SeededGrasp scene")
     try:
@@ -85,8 +97,11 @@ def read_scene(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
         raise _fail(path, f"has unreadable metadata ({exc}); regenerate it") from None
     version = meta.get("schema_version")
     if version != SCHEMA_VERSION:
-        raise _fail(path, f"has schema_version {version!r}, this SeededGrasp reads version "
-                          f"{SCHEMA_VERSION}; regenerate the scene or use a matching release")
+        raise _fail(
+            path,
+            f"has schema_version {version!r}, this SeededGrasp reads version "
+            f"{SCHEMA_VERSION}; regenerate the scene or use a matching release",
+        )
     missing = [k for k in META_KEYS if k not in meta]
     if missing:
         raise _fail(path, f"metadata lacks {', '.join(missing)}; regenerate it")
@@ -110,17 +125,22 @@ def validate_arrays(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> No
             if isinstance(want, str):
                 want = sizes.setdefault(want, dim)
             if dim != want:
-                raise _fail(path, f"array {name} has shape {arr.shape}; sizes do not match "
-                                  f"the other arrays")
+                raise _fail(
+                    path, f"array {name} has shape {arr.shape}; sizes do not match the other arrays"
+                )
         if arr.dtype.kind == "f" and not np.isfinite(arr).all():
-            raise _fail(path, f"array {name} has {int((~np.isfinite(arr)).sum())} NaN/inf "
-                              "values; regenerate it")
+            raise _fail(
+                path,
+                f"array {name} has {int((~np.isfinite(arr)).sum())} NaN/inf values; regenerate it",
+            )
     norms = np.linalg.norm(arrays["normals"], axis=1)
     if np.abs(norms - 1).max() > 1e-3:
         raise _fail(path, "normals are not unit length; regenerate it")
     labels = arrays["labels"]
     if labels.min() < -1 or labels.max() >= sizes["K"]:
-        raise _fail(path, f"labels span {labels.min()}..{labels.max()}, expected -1..{sizes['K'] - 1}")
+        raise _fail(
+            path, f"labels span {labels.min()}..{labels.max()}, expected -1..{sizes['K'] - 1}"
+        )
 
 
 def list_dir(folder: str | os.PathLike[str]) -> list[Path]:

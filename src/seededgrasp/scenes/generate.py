@@ -66,8 +66,9 @@ def set_key(objects: str, objects_dir: Path | None) -> str:
 def geom_labels(model: mujoco.MjModel, count: int) -> np.ndarray:
     """Label per geom id: object index for the geoms of ``obj<i>``, ``TABLE``, else ``IGNORE``."""
     labels = np.full(model.ngeom, IGNORE, np.int16)
-    bodies = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name(i)): i
-              for i in range(count)}
+    bodies = {
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name(i)): i for i in range(count)
+    }
     for g in range(model.ngeom):
         if bodies.get(int(model.geom_bodyid[g])) is not None:
             labels[g] = bodies[int(model.geom_bodyid[g])]
@@ -78,8 +79,9 @@ def geom_labels(model: mujoco.MjModel, count: int) -> np.ndarray:
 
 
 def _compile(objects: ObjectSet, drop: Drop, cfg: SceneConfig) -> mujoco.MjModel:
-    spec = build_world(objects, drop.ids, drop.start_pos, drop.start_quat, cfg.sim,
-                       cfg.drop.rolling_friction)
+    spec = build_world(
+        objects, drop.ids, drop.start_pos, drop.start_quat, cfg.sim, cfg.drop.rolling_friction
+    )
     add_cameras(spec, cfg.cameras)
     # Soft light for the cameras: a downward light's highlight washes out the BEV table.
     spec.visual.headlight.diffuse = [cfg.headlight] * 3
@@ -90,8 +92,7 @@ def _compile(objects: ObjectSet, drop: Drop, cfg: SceneConfig) -> mujoco.MjModel
     return spec.compile()
 
 
-def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int,
-               cfg: SceneConfig) -> Made:
+def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: SceneConfig) -> Made:
     """Drop (with resampling), render, fuse and sample scene ``index`` of run ``seed``."""
     timings = {"drop": 0.0, "render": 0.0, "cloud": 0.0}
     failures: list[str] = []
@@ -118,8 +119,13 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int,
 
     t0 = time.perf_counter()
     labels_of_geom = geom_labels(model, len(drop.ids))
-    cloud = scene_cloud(frames[:4], cams[:4], labels_of_geom, cfg.cloud,
-                        seed=stable_hash("cloud", seed, index) % (2**31))
+    cloud = scene_cloud(
+        frames[:4],
+        cams[:4],
+        labels_of_geom,
+        cfg.cloud,
+        seed=stable_hash("cloud", seed, index) % (2**31),
+    )
     bev = frames[4]
     timings["cloud"] = time.perf_counter() - t0
 
@@ -130,30 +136,47 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int,
         poses[i, :3, 3] = data.xpos[b]
         poses[i, 3, 3] = 1.0
     arrays = {
-        "points": cloud.points, "normals": cloud.normals, "curvature": cloud.curvature,
-        "labels": cloud.labels, "point_view": cloud.view,
-        "bev_rgb": bev.rgb, "bev_depth": bev.depth.astype(np.float32),
+        "points": cloud.points,
+        "normals": cloud.normals,
+        "curvature": cloud.curvature,
+        "labels": cloud.labels,
+        "point_view": cloud.view,
+        "bev_rgb": bev.rgb,
+        "bev_depth": bev.depth.astype(np.float32),
         "bev_labels": label_image(bev, labels_of_geom).astype(np.int16),
         "view_rgb": np.stack([f.rgb for f in frames[:4]]),
-        "cam_K": np.stack([c.K for c in cams]), "cam_T": np.stack([c.T_world_cam for c in cams]),
+        "cam_K": np.stack([c.K for c in cams]),
+        "cam_T": np.stack([c.T_world_cam for c in cams]),
         "object_poses": poses,
     }
     meta = {
-        "seed": seed, "index": index, "attempt": attempt, "failed_attempts": failures,
+        "seed": seed,
+        "index": index,
+        "attempt": attempt,
+        "failed_attempts": failures,
         "object_set": set_name,
         "objects": [
-            {"label": i, "id": oid, **{k: objects.entry(oid)[k] for k in ("name", "description")},
-             "rgb": [float(c) for c in objects.entry(oid)["rgb"]],
-             "pos": drop.pos[i].tolist(), "quat": drop.quat[i].tolist()}
+            {
+                "label": i,
+                "id": oid,
+                **{k: objects.entry(oid)[k] for k in ("name", "description")},
+                "rgb": [float(c) for c in objects.entry(oid)["rgb"]],
+                "pos": drop.pos[i].tolist(),
+                "quat": drop.quat[i].tolist(),
+            }
             for i, oid in enumerate(drop.ids)
         ],
-        "table": {"plane": [0.0, 0.0, 1.0, 0.0], "half_size": list(cfg.sim.table_half_size),
-                  "thickness": cfg.sim.table_thickness},
+        "table": {
+            "plane": [0.0, 0.0, 1.0, 0.0],
+            "half_size": list(cfg.sim.table_half_size),
+            "thickness": cfg.sim.table_thickness,
+        },
         "cameras": [{"name": c.name, "width": c.width, "height": c.height} for c in cams],
         "camera_convention": "cam_T is camera-to-world with OpenCV axes (x right, y down, "
-                             "z forward); cam_K maps camera xyz to pixel (col, row), centres at integers",
+        "z forward); cam_K maps camera xyz to pixel (col, row), centres at integers",
         "labels": {"table": TABLE, "background": IGNORE},
-        "num_points": int(len(cloud.points)), "dense_points": int(cloud.dense_count),
+        "num_points": int(len(cloud.points)),
+        "dense_points": int(cloud.dense_count),
         "sim_time": drop.sim_time,
         "config": dataclasses.asdict(cfg),
         "versions": {"seededgrasp": seededgrasp.__version__, "mujoco": mujoco.__version__},
@@ -178,10 +201,10 @@ class GenerateConfig:
         check(self.count >= 1, f"--count must be >= 1, got {self.count}")
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
         if self.objects_dir is not None:
-            check(Path(self.objects_dir).expanduser().is_dir(),
-                  f"--objects-dir {self.objects_dir} is not a folder")
-
-
+            check(
+                Path(self.objects_dir).expanduser().is_dir(),
+                f"--objects-dir {self.objects_dir} is not a folder",
+            )
 
 
 def _work(args: tuple[str, int, int, SceneConfig, Path]) -> tuple[int, list[str], dict, bool]:
@@ -204,7 +227,8 @@ def _check_resume(cfg: GenerateConfig, key: str) -> None:
     if old != new:
         raise SeededGraspError(
             f"{cfg.out} holds scenes made with other settings (see its config.json); "
-            "use a new --out folder or the same settings to resume")
+            "use a new --out folder or the same settings to resume"
+        )
 
 
 def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
@@ -218,8 +242,14 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     _check_resume(cfg, key)
     save_config(cfg, cfg.out)
     todo = [i for i in range(cfg.count) if not (cfg.out / scene_name(i)).is_file()]
-    summary = {"requested": cfg.count, "existing": cfg.count - len(todo), "written": 0,
-               "resampled_attempts": 0, "dropped": {}, "seconds": {}}
+    summary = {
+        "requested": cfg.count,
+        "existing": cfg.count - len(todo),
+        "written": 0,
+        "resampled_attempts": 0,
+        "dropped": {},
+        "seconds": {},
+    }
     jobs = [(key, cfg.seed, i, cfg.scene, cfg.out) for i in todo]
     t0 = time.perf_counter()
     bar = tqdm(total=len(jobs), desc="scenes", unit="scene", disable=not progress)

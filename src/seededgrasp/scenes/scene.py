@@ -57,13 +57,23 @@ class Scene:
         self.index: int = int(meta["index"])
         self.table_plane = np.asarray(meta["table"]["plane"], np.float64)  # n . p + d = 0
         self.cameras: list[Camera] = [
-            Camera(c["name"], int(c["width"]), int(c["height"]), arrays["cam_K"][i],
-                   arrays["cam_T"][i]) for i, c in enumerate(meta["cameras"])
+            Camera(
+                c["name"], int(c["width"]), int(c["height"]), arrays["cam_K"][i], arrays["cam_T"][i]
+            )
+            for i, c in enumerate(meta["cameras"])
         ]
         self.objects: list[SceneObject] = [
-            SceneObject(i, o["id"], o["name"], o["description"], tuple(o["rgb"]),
-                        np.asarray(o["pos"], np.float64), np.asarray(o["quat"], np.float64),
-                        arrays["object_poses"][i]) for i, o in enumerate(meta["objects"])
+            SceneObject(
+                i,
+                o["id"],
+                o["name"],
+                o["description"],
+                tuple(o["rgb"]),
+                np.asarray(o["pos"], np.float64),
+                np.asarray(o["quat"], np.float64),
+                arrays["object_poses"][i],
+            )
+            for i, o in enumerate(meta["objects"])
         ]
 
     def __repr__(self) -> str:
@@ -88,8 +98,16 @@ class Scene:
 
     def pixel_to_point(self, y: float, x: float) -> pixels.SeedPoint:
         """BEV pixel (y, x) in 0..1000 -> the cloud point it lands on and its label."""
-        return pixels.pixel_to_point(y, x, self.bev_camera, self.bev_depth, self.bev_labels,
-                                     self.points, self.labels, self._tree)
+        return pixels.pixel_to_point(
+            y,
+            x,
+            self.bev_camera,
+            self.bev_depth,
+            self.bev_labels,
+            self.points,
+            self.labels,
+            self._tree,
+        )
 
     def point_to_pixel(self, p: np.ndarray) -> np.ndarray:
         """World point(s) (3,) or (N, 3) -> BEV pixel (y, x) in 0..1000."""
@@ -101,8 +119,9 @@ class Scene:
 
         return load_set(self.meta["object_set"])
 
-    def build_world(self, settings: SimSettings | None = None, cameras: bool = False,
-                    objects=None) -> mujoco.MjSpec:
+    def build_world(
+        self, settings: SimSettings | None = None, cameras: bool = False, objects=None
+    ) -> mujoco.MjSpec:
         """The scene's MuJoCo world: table plus every object at its final pose (bodies
         ``obj0..``), with the contact settings it settled in; ``cameras`` adds the five."""
         from seededgrasp.perception.cameras import CameraLayout, add_cameras
@@ -116,11 +135,17 @@ class Scene:
         if missing:
             raise SeededGraspError(
                 f"object set {self.meta['object_set']!r} lacks {', '.join(missing)}; "
-                "pass the set the scene was made from")
+                "pass the set the scene was made from"
+            )
         rolling = float(cfg.get("drop", {}).get("rolling_friction", 0.0))
-        spec = build_world(objects, [o.id for o in self.objects],
-                           np.stack([o.pos for o in self.objects]),
-                           np.stack([o.quat for o in self.objects]), settings, rolling)
+        spec = build_world(
+            objects,
+            [o.id for o in self.objects],
+            np.stack([o.pos for o in self.objects]),
+            np.stack([o.quat for o in self.objects]),
+            settings,
+            rolling,
+        )
         if cameras:
             add_cameras(spec, CameraLayout(**_tuples(cfg.get("cameras", {}))))
         return spec

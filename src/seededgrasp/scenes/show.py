@@ -36,16 +36,28 @@ def render_figure(scene: Scene, out: str | os.PathLike[str], dpi: int = 110) -> 
             rows, cols = np.nonzero(mask)
             y = (rows.mean() + 0.5) / mask.shape[0] * 1000
             x = (cols.mean() + 0.5) / mask.shape[1] * 1000
-            ax.text(x, y, f"{o.label}: {o.name}", fontsize=7, ha="center",
-                    bbox={"facecolor": "white", "alpha": 0.7, "pad": 1, "lw": 0})
+            ax.text(
+                x,
+                y,
+                f"{o.label}: {o.name}",
+                fontsize=7,
+                ha="center",
+                bbox={"facecolor": "white", "alpha": 0.7, "pad": 1, "lw": 0},
+            )
     ax.set_title(f"bird's-eye view (y, x in 0..1000) - scene {scene.index}, seed {scene.seed}")
     ax3 = fig.add_subplot(grid[0, 2:4], projection="3d")
     p = scene.points
     ax3.scatter(p[:, 0], p[:, 1], p[:, 2], c=point_colours(scene), s=3, depthshade=False)
     span = float(np.ptp(p, axis=0).max()) / 2
     mid = (p.max(axis=0) + p.min(axis=0)) / 2
-    ax3.set(xlim=(mid[0] - span, mid[0] + span), ylim=(mid[1] - span, mid[1] + span),
-            zlim=(0, 2 * span), xlabel="x", ylabel="y", zlabel="z")
+    ax3.set(
+        xlim=(mid[0] - span, mid[0] + span),
+        ylim=(mid[1] - span, mid[1] + span),
+        zlim=(0, 2 * span),
+        xlabel="x",
+        ylabel="y",
+        zlabel="z",
+    )
     ax3.view_init(elev=35, azim=-60)
     on_table = float((scene.labels < 0).mean())
     ax3.set_title(f"cloud: {len(p)} points, {on_table:.0%} on the table")

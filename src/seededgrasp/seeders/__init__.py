@@ -14,8 +14,17 @@ from seededgrasp.seeders.base import OFF_OBJECT, Seed, Seeder
 
 __all__ = ["OFF_OBJECT", "Seed", "Seeder", "SPECS", "VLMAnswerError", "get", "names"]
 
-SPECS = ("pixel:Y,X", "point:X,Y,Z", "label", "oracle", "vlm:gemini", "vlm:openai", "vlm:qwen",
-         "vlm:vllm", "vlm:ollama")
+SPECS = (
+    "pixel:Y,X",
+    "point:X,Y,Z",
+    "label",
+    "oracle",
+    "vlm:gemini",
+    "vlm:openai",
+    "vlm:qwen",
+    "vlm:vllm",
+    "vlm:ollama",
+)
 
 
 def _pixel(arg, **o):
@@ -56,8 +65,13 @@ def _vlm(arg, **o):
 
 
 KINDS: Registry = Registry("seeder")
-for _name, _make in (("pixel", _pixel), ("point", _point), ("label", _label),
-                     ("oracle", _oracle), ("vlm", _vlm)):
+for _name, _make in (
+    ("pixel", _pixel),
+    ("point", _point),
+    ("label", _label),
+    ("oracle", _oracle),
+    ("vlm", _vlm),
+):
     KINDS.register(_name, lambda m=_make: m)
 
 

@@ -50,8 +50,9 @@ class Entry:
     raw_coords: tuple[float, float]
 
 
-def read_entry(answer: dict, number: int, n_scenes: int, convention: Convention,
-               image: Image) -> Entry:
+def read_entry(
+    answer: dict, number: int, n_scenes: int, convention: Convention, image: Image
+) -> Entry:
     """Scene ``number``'s entry, coordinates checked and mapped to 0..1000."""
     key = str(number)
     if key in answer:
@@ -61,22 +62,33 @@ def read_entry(answer: dict, number: int, n_scenes: int, convention: Convention,
     else:
         raise AnswerProblem(f"scene {number} has no entry (keys must be scene numbers)")
     if not isinstance(item, dict):
-        raise AnswerProblem(f"scene {number}: the entry must be an object with object, coords, "
-                            "explanation")
+        raise AnswerProblem(
+            f"scene {number}: the entry must be an object with object, coords, explanation"
+        )
     coords = item.get("coords")
     if isinstance(coords, dict) and {"y", "x"} <= set(coords):
         coords = [coords["y"], coords["x"]]
-    if (not isinstance(coords, list | tuple) or len(coords) != 2
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in coords)):
+    if (
+        not isinstance(coords, list | tuple)
+        or len(coords) != 2
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in coords)
+    ):
         raise AnswerProblem(f"scene {number}: coords must be two numbers [y, x], got {coords!r}")
     y, x = float(coords[0]), float(coords[1])
     ymax, xmax = convention.limits(image)
     if not (0.0 <= y <= ymax and 0.0 <= x <= xmax):
-        raise AnswerProblem(f"scene {number}: coords [{y:g}, {x:g}] are outside the image "
-                            f"(y in 0..{ymax:g}, x in 0..{xmax:g})")
+        raise AnswerProblem(
+            f"scene {number}: coords [{y:g}, {x:g}] are outside the image "
+            f"(y in 0..{ymax:g}, x in 0..{xmax:g})"
+        )
     ny, nx = convention.to_norm(y, x, image)
-    return Entry(min(ny, 1000.0), min(nx, 1000.0), str(item.get("object", "")),
-                 str(item.get("explanation", "")), (y, x))
+    return Entry(
+        min(ny, 1000.0),
+        min(nx, 1000.0),
+        str(item.get("object", "")),
+        str(item.get("explanation", "")),
+        (y, x),
+    )
 
 
 def project_entry(scene, entry: Entry, number: int, max_snap: float):
@@ -87,11 +99,14 @@ def project_entry(scene, entry: Entry, number: int, max_snap: float):
     at = f"scene {number}: pixel [{entry.raw_coords[0]:g}, {entry.raw_coords[1]:g}]"
     if seen < 0 or hit.label == TABLE:
         where = "the table" if seen == TABLE else "empty space"
-        raise AnswerProblem(f"{at} is off every object (it shows {where}); choose a pixel on "
-                            "the described object")
+        raise AnswerProblem(
+            f"{at} is off every object (it shows {where}); choose a pixel on the described object"
+        )
     if hit.distance > max_snap:
         name = scene.object_of(hit.label).name
-        raise AnswerProblem(f"{at} is not on the surface of the {name} ({hit.distance * 100:.1f} "
-                            "cm from its nearest visible point; e.g. inside a hollow object); "
-                            "choose a point on its rim or outer surface")
+        raise AnswerProblem(
+            f"{at} is not on the surface of the {name} ({hit.distance * 100:.1f} "
+            "cm from its nearest visible point; e.g. inside a hollow object); "
+            "choose a point on its rim or outer surface"
+        )
     return hit

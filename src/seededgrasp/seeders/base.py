@@ -60,13 +60,22 @@ class Seeder(ABC):
     name: str = "seeder"
 
     @abstractmethod
-    def seed(self, scene, instruction: str, gripper: str | None = None,
-             rng: np.random.Generator | None = None) -> Seed:
+    def seed(
+        self,
+        scene,
+        instruction: str,
+        gripper: str | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> Seed:
         """The seed for ``instruction`` on ``scene`` (``gripper`` and ``rng`` if it uses them)."""
 
-    def seed_many(self, scenes: Sequence, instructions: Sequence[str],
-                  gripper: str | None = None,
-                  rng: np.random.Generator | None = None) -> list[Seed]:
+    def seed_many(
+        self,
+        scenes: Sequence,
+        instructions: Sequence[str],
+        gripper: str | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> list[Seed]:
         """One seed per (scene, instruction); VLM seeders send them in one request."""
         _check_batch(scenes, instructions)
         return [self.seed(s, t, gripper, rng) for s, t in zip(scenes, instructions, strict=True)]
@@ -77,22 +86,42 @@ class Seeder(ABC):
 
 def _check_batch(scenes: Sequence, instructions: Sequence[str]) -> None:
     if len(scenes) != len(instructions):
-        raise SeededGraspError(f"seed_many got {len(scenes)} scene(s) but {len(instructions)} "
-                               "instruction(s); give one instruction per scene")
+        raise SeededGraspError(
+            f"seed_many got {len(scenes)} scene(s) but {len(instructions)} "
+            "instruction(s); give one instruction per scene"
+        )
     if not scenes:
         raise SeededGraspError("seed_many needs at least one scene")
 
 
-def make_seed(scene, index: int, seeder: str, *, pixel: tuple[float, float] | None = None,
-              raw: str | None = None, explanation: str = "", distance: float = 0.0) -> Seed:
+def make_seed(
+    scene,
+    index: int,
+    seeder: str,
+    *,
+    pixel: tuple[float, float] | None = None,
+    raw: str | None = None,
+    explanation: str = "",
+    distance: float = 0.0,
+) -> Seed:
     """A Seed on cloud point ``index`` of ``scene``; ``pixel`` defaults to its BEV projection."""
     point = np.asarray(scene.points[index], np.float64)
     label = int(scene.labels[index])
     if pixel is None:
         pixel = bev_pixel(scene, point)
     obj = scene.object_of(label) if label != TABLE else None
-    return Seed(pixel, point, int(index), label, obj.id if obj else None,
-                obj.name if obj else None, seeder, raw, explanation, float(distance))
+    return Seed(
+        pixel,
+        point,
+        int(index),
+        label,
+        obj.id if obj else None,
+        obj.name if obj else None,
+        seeder,
+        raw,
+        explanation,
+        float(distance),
+    )
 
 
 def bev_pixel(scene, point: np.ndarray) -> tuple[float, float] | None:

@@ -19,8 +19,11 @@ def list_() -> None:
     print("label          the instruction matched to the scene's object names (MiniLM)")
     print("oracle         a dataset grasp's ground-truth seed (--dataset, --sample)")
     for p in PROVIDERS.values():
-        url = f", {p.url_env} (default {p.default_url})" if p.default_url else (
-            f", {p.url_env}" if p.url_env else "")
+        url = (
+            f", {p.url_env} (default {p.default_url})"
+            if p.default_url
+            else (f", {p.url_env}" if p.url_env else "")
+        )
         print(f"vlm:{p.name:<10} {p.model} [{p.coords}]; key {' or '.join(p.key_envs)}{url}")
 
 
@@ -76,8 +79,10 @@ def run(args: RunArgs) -> None:
         print(json.dumps(seed.to_json(), indent=2))
         return
     px = "none" if seed.pixel is None else f"({seed.pixel[0]:.1f}, {seed.pixel[1]:.1f})"
-    print(f"seed by {seed.seeder}: object {seed.object_name or 'table'} ({seed.object}), "
-          f"pixel {px}, point {np.round(seed.point, 4).tolist()} (cloud index {seed.index})")
+    print(
+        f"seed by {seed.seeder}: object {seed.object_name or 'table'} ({seed.object}), "
+        f"pixel {px}, point {np.round(seed.point, 4).tolist()} (cloud index {seed.index})"
+    )
     if seed.explanation:
         print(f"  {seed.explanation}")
 

@@ -64,8 +64,9 @@ class Convention:
 
     def __post_init__(self) -> None:
         if self.name not in ("norm1000", "qwen"):
-            raise SeededGraspError(f"unknown coordinate convention {self.name!r}; valid: "
-                                   "norm1000, qwen")
+            raise SeededGraspError(
+                f"unknown coordinate convention {self.name!r}; valid: norm1000, qwen"
+            )
 
     @property
     def rule(self) -> str:
@@ -89,8 +90,13 @@ class Convention:
         return y / ymax * NORM, x / xmax * NORM
 
 
-def smart_resize(height: int, width: int, factor: int = 28, min_pixels: int = 56 * 56,
-                 max_pixels: int = 28 * 28 * 1280) -> tuple[int, int]:
+def smart_resize(
+    height: int,
+    width: int,
+    factor: int = 28,
+    min_pixels: int = 56 * 56,
+    max_pixels: int = 28 * 28 * 1280,
+) -> tuple[int, int]:
     """Qwen2.5-VL's image resize rule (qwen-vl-utils / its image processor): both sides
     rounded to multiples of ``factor``, the area brought inside ``min_pixels..max_pixels``
     keeping the aspect ratio."""
@@ -109,14 +115,15 @@ def smart_resize(height: int, width: int, factor: int = 28, min_pixels: int = 56
     return h, w
 
 
-def encode_image(rgb: np.ndarray, size: tuple[int, int] | None = None,
-                 fmt: str = "png") -> Image:
+def encode_image(rgb: np.ndarray, size: tuple[int, int] | None = None, fmt: str = "png") -> Image:
     """An (H, W, 3) uint8 image -> PNG/JPEG bytes, resized to ``size`` (h, w) if given."""
     from PIL import Image as PILImage
 
     arr = np.asarray(rgb)
     if arr.ndim != 3 or arr.shape[2] != 3 or arr.dtype != np.uint8:
-        raise SeededGraspError(f"the BEV image must be (H, W, 3) uint8, got {arr.shape} {arr.dtype}")
+        raise SeededGraspError(
+            f"the BEV image must be (H, W, 3) uint8, got {arr.shape} {arr.dtype}"
+        )
     img = PILImage.fromarray(arr, "RGB")
     if size is not None and (size[0], size[1]) != arr.shape[:2]:
         img = img.resize((size[1], size[0]), PILImage.Resampling.BICUBIC)
@@ -139,8 +146,12 @@ class Request:
     images: list[Image] = field(default_factory=list)
 
 
-def build_request(bev_images: list[np.ndarray], instructions: list[str],
-                  convention: Convention, image_format: str | None = None) -> Request:
+def build_request(
+    bev_images: list[np.ndarray],
+    instructions: list[str],
+    convention: Convention,
+    image_format: str | None = None,
+) -> Request:
     """The method's request for several scenes (numbered from 1) in one user message."""
     data = prompt_data()
     fmt = image_format or data.get("image_format", "png")
@@ -163,8 +174,7 @@ def answer_schema(n_scenes: int) -> dict:
         "type": "object",
         "properties": {
             "object": {"type": "string"},
-            "coords": {"type": "array", "items": {"type": "number"},
-                       "minItems": 2, "maxItems": 2},
+            "coords": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
             "explanation": {"type": "string"},
         },
         "required": ["object", "coords", "explanation"],

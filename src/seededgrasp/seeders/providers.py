@@ -42,25 +42,52 @@ class ProviderInfo:
 
 
 PROVIDERS: dict[str, ProviderInfo] = {
-    "gemini": ProviderInfo("gemini", "gemini", "gemini-2.5-flash",
-                           ("GEMINI_API_KEY", "GOOGLE_API_KEY"), "GEMINI_BASE_URL"),
+    "gemini": ProviderInfo(
+        "gemini",
+        "gemini",
+        "gemini-2.5-flash",
+        ("GEMINI_API_KEY", "GOOGLE_API_KEY"),
+        "GEMINI_BASE_URL",
+    ),
     "openai": ProviderInfo("openai", "openai", "gpt-4o", ("OPENAI_API_KEY",), "OPENAI_BASE_URL"),
-    "qwen": ProviderInfo("qwen", "openai", "qwen2.5-vl-72b-instruct", ("DASHSCOPE_API_KEY",),
-                         "DASHSCOPE_BASE_URL",
-                         "https://dashscope-intl.aliyuncs.com/compatible-mode/v1",
-                         coords="qwen", structured="none"),
-    "vllm": ProviderInfo("vllm", "openai", "Qwen/Qwen2.5-VL-7B-Instruct", ("VLLM_API_KEY",),
-                         "VLLM_BASE_URL", "http://localhost:8000/v1", "EMPTY", coords="qwen"),
-    "ollama": ProviderInfo("ollama", "openai", "qwen2.5vl:7b", ("OLLAMA_API_KEY",),
-                           "OLLAMA_BASE_URL", "http://localhost:11434/v1", "ollama",
-                           coords="qwen"),
+    "qwen": ProviderInfo(
+        "qwen",
+        "openai",
+        "qwen2.5-vl-72b-instruct",
+        ("DASHSCOPE_API_KEY",),
+        "DASHSCOPE_BASE_URL",
+        "https://dashscope-intl.aliyuncs.com/compatible-mode/v1",
+        coords="qwen",
+        structured="none",
+    ),
+    "vllm": ProviderInfo(
+        "vllm",
+        "openai",
+        "Qwen/Qwen2.5-VL-7B-Instruct",
+        ("VLLM_API_KEY",),
+        "VLLM_BASE_URL",
+        "http://localhost:8000/v1",
+        "EMPTY",
+        coords="qwen",
+    ),
+    "ollama": ProviderInfo(
+        "ollama",
+        "openai",
+        "qwen2.5vl:7b",
+        ("OLLAMA_API_KEY",),
+        "OLLAMA_BASE_URL",
+        "http://localhost:11434/v1",
+        "ollama",
+        coords="qwen",
+    ),
 }
 
 
 def provider_info(name: str) -> ProviderInfo:
     if name not in PROVIDERS:
-        raise SeededGraspError(f"unknown VLM provider {name!r}; valid: "
-                               + ", ".join(f"vlm:{n}" for n in PROVIDERS))
+        raise SeededGraspError(
+            f"unknown VLM provider {name!r}; valid: " + ", ".join(f"vlm:{n}" for n in PROVIDERS)
+        )
     return PROVIDERS[name]
 
 
@@ -87,12 +114,20 @@ class Settings:
 class ProviderClient:
     """Sends a :class:`Request`, returns the answer text; subclasses speak one SDK."""
 
-    def __init__(self, info: ProviderInfo, model: str, api_key: str, base_url: str | None,
-                 settings: Settings, structured: str,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
+    def __init__(
+        self,
+        info: ProviderInfo,
+        model: str,
+        api_key: str,
+        base_url: str | None,
+        settings: Settings,
+        structured: str,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
         if structured not in ("schema", "json_object", "none"):
-            raise SeededGraspError(f"structured must be schema, json_object or none, "
-                                   f"got {structured!r}")
+            raise SeededGraspError(
+                f"structured must be schema, json_object or none, got {structured!r}"
+            )
         self.info, self.model, self.base_url = info, model, base_url
         self._key = api_key
         self.settings, self.structured, self._sleep = settings, structured, sleep
@@ -108,8 +143,14 @@ class ProviderClient:
         s = self.settings
         tries = s.retries + 1
         for attempt in range(1, tries + 1):
-            log.info("vlm:%s/%s: asking about %d scene(s), attempt %d/%d", self.info.name,
-                     self.model, len(request.images), attempt, tries)
+            log.info(
+                "vlm:%s/%s: asking about %d scene(s), attempt %d/%d",
+                self.info.name,
+                self.model,
+                len(request.images),
+                attempt,
+                tries,
+            )
             try:
                 text = self._call(request)
                 return self.scrub(text or "")
@@ -122,17 +163,25 @@ class ProviderClient:
                 if kind == "auth":
                     raise SeededGraspError(
                         f"{where}: the API key was refused (HTTP {status}); set a valid key in "
-                        f"{' or '.join(self.info.key_envs)} or pass api_key") from None
+                        f"{' or '.join(self.info.key_envs)} or pass api_key"
+                    ) from None
                 if kind == "fatal":
-                    raise SeededGraspError(f"{where}: the server refused the request (HTTP "
-                                           f"{status}): {msg}") from None
-                log.warning("%s: attempt %d/%d failed (%s)", where, attempt, tries,
-                            f"HTTP {status}" if status else kind)
+                    raise SeededGraspError(
+                        f"{where}: the server refused the request (HTTP {status}): {msg}"
+                    ) from None
+                log.warning(
+                    "%s: attempt %d/%d failed (%s)",
+                    where,
+                    attempt,
+                    tries,
+                    f"HTTP {status}" if status else kind,
+                )
                 if attempt == tries:
                     if kind == "timeout":
                         raise SeededGraspError(
                             f"{where}: no answer within timeout_s={s.timeout_s:g} s in {tries} "
-                            "attempt(s); raise timeout_s or check the server") from None
+                            "attempt(s); raise timeout_s or check the server"
+                        ) from None
                     what = f"HTTP {status}: {msg}" if status else f"{kind}: {msg}"
                     raise SeededGraspError(
                         f"{where}: the request failed {tries} time(s) ({what}); try again later "
@@ -161,8 +210,10 @@ def _transport_kind(exc: Exception) -> str | None:
     names = {c.__name__ for c in type(exc).__mro__}
     if any("Timeout" in n for n in names) or isinstance(exc, TimeoutError):
         return "timeout"
-    if any(n in ("ConnectError", "NetworkError", "RemoteProtocolError", "ReadError",
-                 "ConnectionError") for n in names):
+    if any(
+        n in ("ConnectError", "NetworkError", "RemoteProtocolError", "ReadError", "ConnectionError")
+        for n in names
+    ):
         return "retry"
     return None
 
@@ -182,8 +233,9 @@ class GeminiClient(ProviderClient):
                 opts["base_url"] = self.base_url
             if "retry_options" in types.HttpOptions.model_fields:
                 opts["retry_options"] = types.HttpRetryOptions(attempts=1)
-            self._client = genai.Client(api_key=self._key, vertexai=False,
-                                        http_options=types.HttpOptions(**opts))
+            self._client = genai.Client(
+                api_key=self._key, vertexai=False, http_options=types.HttpOptions(**opts)
+            )
         return self._client
 
     def _call(self, request: Request) -> str | None:
@@ -192,17 +244,21 @@ class GeminiClient(ProviderClient):
         client = self._client_()
         contents = []
         for role, parts in request.turns:
-            ps = [types.Part.from_text(text=p) if isinstance(p, str)
-                  else types.Part.from_bytes(data=p.data, mime_type=p.mime) for p in parts]
+            ps = [
+                types.Part.from_text(text=p)
+                if isinstance(p, str)
+                else types.Part.from_bytes(data=p.data, mime_type=p.mime)
+                for p in parts
+            ]
             contents.append(types.Content(role="user" if role == "user" else "model", parts=ps))
-        cfg: dict = {"system_instruction": request.system,
-                     "temperature": self.settings.temperature}
+        cfg: dict = {"system_instruction": request.system, "temperature": self.settings.temperature}
         if self.structured != "none":
             cfg["response_mime_type"] = "application/json"
         if self.structured == "schema":
             cfg["response_schema"] = gemini_schema(request.schema)
-        resp = client.models.generate_content(model=self.model, contents=contents,
-                                              config=types.GenerateContentConfig(**cfg))
+        resp = client.models.generate_content(
+            model=self.model, contents=contents, config=types.GenerateContentConfig(**cfg)
+        )
         return resp.text
 
     def _classify(self, exc: Exception) -> tuple[str, int | None, str]:
@@ -245,9 +301,14 @@ class OpenAIClient(ProviderClient):
                 import openai
             except ImportError as exc:
                 raise SeededGraspError(
-                    f"vlm:{self.info.name} needs the openai SDK: {INSTALL}") from exc
-            self._client = openai.OpenAI(api_key=self._key, base_url=self.base_url,
-                                         timeout=self.settings.timeout_s, max_retries=0)
+                    f"vlm:{self.info.name} needs the openai SDK: {INSTALL}"
+                ) from exc
+            self._client = openai.OpenAI(
+                api_key=self._key,
+                base_url=self.base_url,
+                timeout=self.settings.timeout_s,
+                max_retries=0,
+            )
         return self._client
 
     def _call(self, request: Request) -> str | None:
@@ -257,14 +318,19 @@ class OpenAIClient(ProviderClient):
             if role == "assistant":
                 messages.append({"role": "assistant", "content": "".join(parts)})
                 continue
-            content = [{"type": "text", "text": p} if isinstance(p, str)
-                       else {"type": "image_url", "image_url": {"url": p.data_url()}}
-                       for p in parts]
+            content = [
+                {"type": "text", "text": p}
+                if isinstance(p, str)
+                else {"type": "image_url", "image_url": {"url": p.data_url()}}
+                for p in parts
+            ]
             messages.append({"role": "user", "content": content})
         kw: dict = {}
         if self.structured == "schema":
-            kw["response_format"] = {"type": "json_schema", "json_schema": {
-                "name": "seed_points", "schema": request.schema}}
+            kw["response_format"] = {
+                "type": "json_schema",
+                "json_schema": {"name": "seed_points", "schema": request.schema},
+            }
         elif self.structured == "json_object":
             kw["response_format"] = {"type": "json_object"}
         if self.settings.temperature is not None:
@@ -286,19 +352,32 @@ class OpenAIClient(ProviderClient):
         return _transport_kind(exc) or "fatal", None, f"{type(exc).__name__}: {exc}"
 
 
-def make_client(provider: str, model: str | None = None, api_key: str | None = None,
-                base_url: str | None = None, structured: str | None = None,
-                settings: Settings | None = None,
-                sleep: Callable[[float], None] = time.sleep) -> ProviderClient:
+def make_client(
+    provider: str,
+    model: str | None = None,
+    api_key: str | None = None,
+    base_url: str | None = None,
+    structured: str | None = None,
+    settings: Settings | None = None,
+    sleep: Callable[[float], None] = time.sleep,
+) -> ProviderClient:
     """A client for ``provider``; the key from ``api_key`` or the provider's env variables
     (SeededGraspError naming them when there is none)."""
     info = provider_info(provider)
     key = api_key or next((os.environ[e] for e in info.key_envs if os.environ.get(e)), None)
     key = key or info.default_key
     if not key:
-        raise SeededGraspError(f"vlm:{provider} needs an API key: set "
-                               f"{' or '.join(info.key_envs)} (or pass api_key)")
+        raise SeededGraspError(
+            f"vlm:{provider} needs an API key: set {' or '.join(info.key_envs)} (or pass api_key)"
+        )
     url = base_url or (os.environ.get(info.url_env) if info.url_env else None) or info.default_url
     cls = GeminiClient if info.sdk == "gemini" else OpenAIClient
-    return cls(info, model or info.model, key, url, settings or Settings(),
-               structured or info.structured, sleep)
+    return cls(
+        info,
+        model or info.model,
+        key,
+        url,
+        settings or Settings(),
+        structured or info.structured,
+        sleep,
+    )

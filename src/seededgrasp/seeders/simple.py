@@ -21,8 +21,9 @@ def parse_numbers(arg: str, count: int, spec: str) -> tuple[float, ...]:
     except ValueError:
         vals = ()
     if len(vals) != count or not all(np.isfinite(vals)):
-        raise SeededGraspError(f"seeder {spec!r} needs {count} comma-separated numbers, "
-                               f"got {arg!r}")
+        raise SeededGraspError(
+            f"seeder {spec!r} needs {count} comma-separated numbers, got {arg!r}"
+        )
     return vals
 
 
@@ -32,8 +33,10 @@ class PixelSeeder(Seeder):
     def __init__(self, y: float, x: float, require_object: bool = True) -> None:
         for n, v in (("y", y), ("x", x)):
             if not 0.0 <= v <= 1000.0:
-                raise SeededGraspError(f"pixel {n} = {v} is outside 0..1000; give pixel:Y,X "
-                                       "normalised to 0..1000 (y down the rows, x along columns)")
+                raise SeededGraspError(
+                    f"pixel {n} = {v} is outside 0..1000; give pixel:Y,X "
+                    "normalised to 0..1000 (y down the rows, x along columns)"
+                )
         self.y, self.x, self.require_object = float(y), float(x), require_object
         self.name = f"pixel:{self.y:g},{self.x:g}"
 
@@ -42,16 +45,29 @@ class PixelSeeder(Seeder):
         y, x = parse_numbers(arg or "", 2, "pixel:Y,X")
         return cls(y, x, require_object)
 
-    def seed(self, scene, instruction: str = "", gripper: str | None = None,
-             rng: np.random.Generator | None = None) -> Seed:
+    def seed(
+        self,
+        scene,
+        instruction: str = "",
+        gripper: str | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> Seed:
         hit = scene.pixel_to_point(self.y, self.x)
         seen = object_at_pixel(scene, self.y, self.x)
         if self.require_object and (hit.label == TABLE or seen < 0):
             where = "the table" if seen == TABLE else "empty space"
-            raise SeededGraspError(f"{OFF_OBJECT}: pixel ({self.y:g}, {self.x:g}) shows {where}; "
-                                   "choose a pixel on an object of the BEV image")
-        return make_seed(scene, hit.index, self.name, pixel=(self.y, self.x),
-                         explanation="pixel given by the user", distance=hit.distance)
+            raise SeededGraspError(
+                f"{OFF_OBJECT}: pixel ({self.y:g}, {self.x:g}) shows {where}; "
+                "choose a pixel on an object of the BEV image"
+            )
+        return make_seed(
+            scene,
+            hit.index,
+            self.name,
+            pixel=(self.y, self.x),
+            explanation="pixel given by the user",
+            distance=hit.distance,
+        )
 
 
 class PointSeeder(Seeder):
@@ -63,22 +79,32 @@ class PointSeeder(Seeder):
         self.name = "point:" + ",".join(f"{v:g}" for v in self.target)
 
     @classmethod
-    def from_spec(cls, arg: str | None, require_object: bool = True,
-                  max_distance: float = 0.05) -> PointSeeder:
+    def from_spec(
+        cls, arg: str | None, require_object: bool = True, max_distance: float = 0.05
+    ) -> PointSeeder:
         return cls(parse_numbers(arg or "", 3, "point:X,Y,Z"), require_object, max_distance)
 
-    def seed(self, scene, instruction: str = "", gripper: str | None = None,
-             rng: np.random.Generator | None = None) -> Seed:
+    def seed(
+        self,
+        scene,
+        instruction: str = "",
+        gripper: str | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> Seed:
         dist, i = cKDTree(scene.points).query(self.target)
         if dist > self.max_distance:
             raise SeededGraspError(
                 f"point {self.name[6:]} is {dist:.3f} m from the nearest cloud point (more than "
-                f"{self.max_distance} m); give a point on the scene (world frame, metres)")
+                f"{self.max_distance} m); give a point on the scene (world frame, metres)"
+            )
         if self.require_object and int(scene.labels[i]) == TABLE:
-            raise SeededGraspError(f"{OFF_OBJECT}: point {self.name[6:]} is nearest a table "
-                                   "point; give a point on an object")
-        return make_seed(scene, int(i), self.name, explanation="point given by the user",
-                         distance=float(dist))
+            raise SeededGraspError(
+                f"{OFF_OBJECT}: point {self.name[6:]} is nearest a table "
+                "point; give a point on an object"
+            )
+        return make_seed(
+            scene, int(i), self.name, explanation="point given by the user", distance=float(dist)
+        )
 
 
 class OracleSeeder(Seeder):
@@ -88,21 +114,33 @@ class OracleSeeder(Seeder):
 
     name = "oracle"
 
-    def __init__(self, seed_indices=None, dataset=None, sample: int | None = None,
-                 split: str = "eval", pick: str = "random") -> None:
+    def __init__(
+        self,
+        seed_indices=None,
+        dataset=None,
+        sample: int | None = None,
+        split: str = "eval",
+        pick: str = "random",
+    ) -> None:
         if pick not in ("random", "first"):
             raise SeededGraspError(f"oracle pick must be 'random' or 'first', got {pick!r}")
         if seed_indices is None and (dataset is None or sample is None):
-            raise SeededGraspError("the oracle seeder needs seed_indices=[...] or dataset=DIR "
-                                   "and sample=N (a grasp of the dataset split)")
+            raise SeededGraspError(
+                "the oracle seeder needs seed_indices=[...] or dataset=DIR "
+                "and sample=N (a grasp of the dataset split)"
+            )
         self.pick, self.source = pick, None
         if seed_indices is None:
             from seededgrasp.dataset import open_dataset
 
             s = open_dataset(dataset).split(split).sample(int(sample))
             seed_indices = s["seeds"]
-            self.source = {"scene": s["scene"], "points": s["points"],
-                           "gripper": s["gripper"], "object_id": s["object_id"]}
+            self.source = {
+                "scene": s["scene"],
+                "points": s["points"],
+                "gripper": s["gripper"],
+                "object_id": s["object_id"],
+            }
             self.name = f"oracle:{split}#{int(sample)}"
         self.seed_indices = np.asarray(seed_indices, np.int64).reshape(-1)
         if not len(self.seed_indices):
@@ -114,21 +152,30 @@ class OracleSeeder(Seeder):
             options.setdefault("sample", int(parse_numbers(arg, 1, "oracle:N")[0]))
         return cls(**options)
 
-    def seed(self, scene, instruction: str = "", gripper: str | None = None,
-             rng: np.random.Generator | None = None) -> Seed:
+    def seed(
+        self,
+        scene,
+        instruction: str = "",
+        gripper: str | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> Seed:
         n = len(scene.points)
         if (self.seed_indices < 0).any() or (self.seed_indices >= n).any():
             raise SeededGraspError(f"oracle seed indices must be in 0..{n - 1} (the scene cloud)")
         if self.source is not None and not np.array_equal(
-                np.asarray(self.source["points"]), np.asarray(scene.points)):
-            raise SeededGraspError(f"the oracle's grasp belongs to scene {self.source['scene']}; "
-                                   "pass that scene")
+            np.asarray(self.source["points"]), np.asarray(scene.points)
+        ):
+            raise SeededGraspError(
+                f"the oracle's grasp belongs to scene {self.source['scene']}; pass that scene"
+            )
         if self.pick == "first":
             k = 0
         else:
             if rng is None:
-                raise SeededGraspError("the oracle seeder with pick='random' needs rng "
-                                       "(every random step takes a seed)")
+                raise SeededGraspError(
+                    "the oracle seeder with pick='random' needs rng "
+                    "(every random step takes a seed)"
+                )
             k = int(rng.integers(len(self.seed_indices)))
         i = int(self.seed_indices[k])
         what = f"ground-truth seed {k + 1} of {len(self.seed_indices)}"

@@ -23,9 +23,15 @@ from seededgrasp.train.data import GraspSample
 
 
 def make_batch(
-    samples: list[GraspSample], specs: dict[str, GripperSpec], grippers: tuple[str, ...],
-    normalizer: GraspNormalizer, flow: FlowConfig, aug: AugmentConfig | None,
-    rng: np.random.Generator, cond_drop: bool = True, knn: int | None = None,
+    samples: list[GraspSample],
+    specs: dict[str, GripperSpec],
+    grippers: tuple[str, ...],
+    normalizer: GraspNormalizer,
+    flow: FlowConfig,
+    aug: AugmentConfig | None,
+    rng: np.random.Generator,
+    cond_drop: bool = True,
+    knn: int | None = None,
 ) -> dict[str, torch.Tensor]:
     """Tensors x0, x1 (B, 22), t (B,), drop (B,), mask (B, 16), gripper_id (B,), clouds;
     with ``knn`` also each scene's k-NN graph (B, N, k) (a k-d tree beats a dense top-k)."""
@@ -36,7 +42,8 @@ def make_batch(
         p, n = s.scene_points[s.seed_index], s.scene_normals[s.seed_index]
         x0 = start_vectors(p[None], n[None], [spec], normalizer, flow, 1, rng)[0, 0]  # (22,)
         x1 = normalizer.normalize(
-            pose_to_vector(s.palm_position, s.hand_rotation, s.joints, p, spec), spec.name)  # (22,)
+            pose_to_vector(s.palm_position, s.hand_rotation, s.joints, p, spec), spec.name
+        )  # (22,)
         x0s.append(x0)
         x1s.append(flow_target(x0, x1, normalizer.angle_period(spec.name)))
         pts.append(s.scene_points)

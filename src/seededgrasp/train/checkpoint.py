@@ -22,14 +22,25 @@ FORMAT = "seededgrasp-checkpoint/1"
 
 
 def _spec_dict(spec: GripperSpec) -> dict:
-    return {"joint_limits": spec.joint_limits.tolist(), "open_joints": spec.open_joints.tolist(),
-            "palm_point": spec.palm_point.tolist(), "approach_axis": spec.approach_axis.tolist()}
+    return {
+        "joint_limits": spec.joint_limits.tolist(),
+        "open_joints": spec.open_joints.tolist(),
+        "palm_point": spec.palm_point.tolist(),
+        "approach_axis": spec.approach_axis.tolist(),
+    }
 
 
 def save_checkpoint(
-    path: str | Path, net: SeededGraspNet, optimizer: torch.optim.Optimizer | None,
-    cfg: TrainConfig, normalizer: GraspNormalizer, specs: dict[str, GripperSpec], step: int,
-    data: str = "", extra: dict[str, Any] | None = None, ema: dict[str, Any] | None = None,
+    path: str | Path,
+    net: SeededGraspNet,
+    optimizer: torch.optim.Optimizer | None,
+    cfg: TrainConfig,
+    normalizer: GraspNormalizer,
+    specs: dict[str, GripperSpec],
+    step: int,
+    data: str = "",
+    extra: dict[str, Any] | None = None,
+    ema: dict[str, Any] | None = None,
 ) -> Path:
     """Write everything needed to resume or sample to ``path`` (temp file + rename);
     ``ema`` is :func:`seededgrasp.train.ema.ema_state`."""
@@ -61,7 +72,9 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated or foreign file
-        raise SeededGraspError(f"{path} is not a readable checkpoint ({type(exc).__name__})") from None
+        raise SeededGraspError(
+            f"{path} is not a readable checkpoint ({type(exc).__name__})"
+        ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise SeededGraspError(f"{path} is not a SeededGrasp checkpoint ({FORMAT})")
     return ckpt
@@ -75,10 +88,17 @@ def checkpoint_specs(ckpt: dict[str, Any]) -> dict[str, GripperSpec]:
     """Gripper facts as trained, with the clouds taken from the model buffers."""
     cfg = checkpoint_config(ckpt)
     clouds = ckpt["model"]["gripper_xyz"].double().numpy()
-    return {name: GripperSpec(name, np.asarray(d["joint_limits"]), np.asarray(d["open_joints"]),
-                              np.asarray(d["palm_point"]), np.asarray(d["approach_axis"]),
-                              clouds[cfg.model.grippers.index(name)])
-            for name, d in ckpt["grippers"].items()}
+    return {
+        name: GripperSpec(
+            name,
+            np.asarray(d["joint_limits"]),
+            np.asarray(d["open_joints"]),
+            np.asarray(d["palm_point"]),
+            np.asarray(d["approach_axis"]),
+            clouds[cfg.model.grippers.index(name)],
+        )
+        for name, d in ckpt["grippers"].items()
+    }
 
 
 def sampling_weights(ckpt: dict[str, Any]) -> dict[str, torch.Tensor]:
@@ -98,5 +118,9 @@ def load_sampler(path: str | Path, device: str | torch.device = "cpu") -> GraspS
     """A ready :class:`GraspSampler` from a checkpoint file or run folder."""
     ckpt = load_checkpoint(path)
     net = build_net(ckpt).to(device)
-    return GraspSampler(net, GraspNormalizer.from_state_dict(ckpt["normalizer"]),
-                        checkpoint_config(ckpt).flow, checkpoint_specs(ckpt))
+    return GraspSampler(
+        net,
+        GraspNormalizer.from_state_dict(ckpt["normalizer"]),
+        checkpoint_config(ckpt).flow,
+        checkpoint_specs(ckpt),
+    )

@@ -48,13 +48,21 @@ def main(
     from seededgrasp.model.config import model_preset
     from seededgrasp.train.loop import train
 
-    overrides = {k: v for k, v in dict(steps=steps, batch_size=batch_size,
-                                       checkpoint_every=checkpoint_every,
-                                       val_every=val_every, ema_decay=ema_decay).items()
-                 if v is not None}
+    overrides = {
+        k: v
+        for k, v in dict(
+            steps=steps,
+            batch_size=batch_size,
+            checkpoint_every=checkpoint_every,
+            val_every=val_every,
+            ema_decay=ema_decay,
+        ).items()
+        if v is not None
+    }
     if not (gripper_query and gripper_cloud):
-        overrides["model"] = model_preset(config, use_gripper_query=gripper_query,
-                                          use_gripper_cloud=gripper_cloud)
+        overrides["model"] = model_preset(
+            config, use_gripper_query=gripper_query, use_gripper_cloud=gripper_cloud
+        )
     cfg = train_preset(config, seed=seed, **overrides)
     info = distributed.setup()
     try:
@@ -63,8 +71,10 @@ def main(
         distributed.teardown(info)
     if info.is_main:
         last = f"{result.losses[-1]:.4f}" if result.losses else "n/a"
-        print(f"trained steps {result.start_step}..{result.end_step}, last loss {last}; "
-              f"checkpoint {Path(out) / 'checkpoint.pt'}")
+        print(
+            f"trained steps {result.start_step}..{result.end_step}, last loss {last}; "
+            f"checkpoint {Path(out) / 'checkpoint.pt'}"
+        )
         if result.validation:
             print(json.dumps(result.validation, indent=2))
 

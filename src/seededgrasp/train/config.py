@@ -18,8 +18,10 @@ class AugmentConfig:
     point_noise: float = 0.002  # std of Gaussian noise on cloud points, metres
 
     def __post_init__(self) -> None:
-        check(self.z_rotation >= 0 and self.xy_shift >= 0 and self.point_noise >= 0,
-              "augment values must be >= 0")
+        check(
+            self.z_rotation >= 0 and self.xy_shift >= 0 and self.point_noise >= 0,
+            "augment values must be >= 0",
+        )
 
 
 @dataclass(frozen=True)
@@ -48,19 +50,31 @@ class TrainConfig:
         for name in ("batch_size", "steps", "checkpoint_every", "log_every", "val_groups", "val_k"):
             check(getattr(self, name) >= 1, f"train.{name} must be >= 1, got {getattr(self, name)}")
         check(self.lr > 0, "train.lr must be > 0")
-        check(self.weight_decay >= 0 and self.warmup_steps >= 0 and self.val_every >= 0,
-              "train.weight_decay, warmup_steps and val_every must be >= 0")
+        check(
+            self.weight_decay >= 0 and self.warmup_steps >= 0 and self.val_every >= 0,
+            "train.weight_decay, warmup_steps and val_every must be >= 0",
+        )
         check(self.grad_clip > 0, "train.grad_clip must be > 0")
         check(0 <= self.ema_decay < 1, f"train.ema_decay must be in [0, 1), got {self.ema_decay}")
 
 
 TRAIN_PRESETS: dict[str, dict] = {
     # The method's network; batch per GPU, two GPUs in the method (48 h on two A100s).
-    "paper": dict(batch_size=64, lr=1e-4, warmup_steps=2000, steps=400_000, ema_decay=0.9999,
-                  checkpoint_every=2000, val_every=10_000, val_groups=32, val_k=32),
+    "paper": dict(
+        batch_size=64,
+        lr=1e-4,
+        warmup_steps=2000,
+        steps=400_000,
+        ema_decay=0.9999,
+        checkpoint_every=2000,
+        val_every=10_000,
+        val_groups=32,
+        val_k=32,
+    ),
     # Narrow model for 2 CPU cores: about two hours (see docs/model.md for the rate).
-    "cpu-small": dict(batch_size=16, lr=3e-4, warmup_steps=500, steps=10_000,
-                      checkpoint_every=500, val_every=2000),
+    "cpu-small": dict(
+        batch_size=16, lr=3e-4, warmup_steps=500, steps=10_000, checkpoint_every=500, val_every=2000
+    ),
 }
 
 
@@ -83,5 +97,9 @@ def config_from_dict(d: dict) -> TrainConfig:
     model["edge_channels"] = tuple(model["edge_channels"])
     model["grippers"] = tuple(model["grippers"])
     rest = {k: v for k, v in d.items() if k not in ("model", "flow", "augment")}
-    return TrainConfig(model=ModelConfig(**model), flow=FlowConfig(**d["flow"]),
-                       augment=AugmentConfig(**d["augment"]), **rest)
+    return TrainConfig(
+        model=ModelConfig(**model),
+        flow=FlowConfig(**d["flow"]),
+        augment=AugmentConfig(**d["augment"]),
+        **rest,
+    )

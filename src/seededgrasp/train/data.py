@@ -65,11 +65,17 @@ class SceneGrasps:
         }
         for name, (got, want) in shapes.items():
             if tuple(got) != want:
-                raise SeededGraspError(f"SceneGrasps.{name} has shape {tuple(got)}, expected {want}")
+                raise SeededGraspError(
+                    f"SceneGrasps.{name} has shape {tuple(got)}, expected {want}"
+                )
         if self.joints.ndim != 2 or len(self.joints) != m:
-            raise SeededGraspError(f"SceneGrasps.joints must be (M={m}, J), got {self.joints.shape}")
+            raise SeededGraspError(
+                f"SceneGrasps.joints must be (M={m}, J), got {self.joints.shape}"
+            )
         if m == 0:
-            raise SeededGraspError(f"an object with no {self.gripper} grasps was listed by the source")
+            raise SeededGraspError(
+                f"an object with no {self.gripper} grasps was listed by the source"
+            )
         if self.seed_indices.min() < 0 or self.seed_indices.max() >= n:
             raise SeededGraspError("SceneGrasps.seed_indices point outside the scene cloud")
 
@@ -79,9 +85,15 @@ class SceneGrasps:
     def sample(self, i: int, seed_choice: int) -> GraspSample:
         """Grasp ``i`` with its seed number ``seed_choice`` (0..7)."""
         return GraspSample(
-            self.gripper, self.scene_points, self.scene_normals, self.scene_curvature,
-            self.seed_indices[i], int(self.seed_indices[i, seed_choice]),
-            self.palm_positions[i], self.hand_rotations[i], self.joints[i],
+            self.gripper,
+            self.scene_points,
+            self.scene_normals,
+            self.scene_curvature,
+            self.seed_indices[i],
+            int(self.seed_indices[i, seed_choice]),
+            self.palm_positions[i],
+            self.hand_rotations[i],
+            self.joints[i],
         )
 
 

@@ -55,14 +55,19 @@ def gripper_inputs(specs: list[GripperSpec], n: int) -> tuple[torch.Tensor, ...]
     for spec in specs:
         cloud = spec.cloud
         if len(cloud) != n:
-            raise SeededGraspError(f"{spec.name} cloud has {len(cloud)} points, the model wants {n}")
+            raise SeededGraspError(
+                f"{spec.name} cloud has {len(cloud)} points, the model wants {n}"
+            )
         normals, curvature = pca_normals_curvature(cloud, k=16)
         xyz.append(cloud)
         nrm.append(normals)
         cur.append(curvature)
     f = torch.float32
-    return (torch.as_tensor(np.stack(xyz), dtype=f), torch.as_tensor(np.stack(nrm), dtype=f),
-            torch.as_tensor(np.stack(cur), dtype=f))
+    return (
+        torch.as_tensor(np.stack(xyz), dtype=f),
+        torch.as_tensor(np.stack(nrm), dtype=f),
+        torch.as_tensor(np.stack(cur), dtype=f),
+    )
 
 
 def build(cfg: TrainConfig) -> tuple[SeededGraspNet, dict[str, GripperSpec], GraspNormalizer]:
@@ -85,11 +90,26 @@ def lr_at(cfg: TrainConfig, step: int) -> float:
 def train_step(net, batch: dict[str, torch.Tensor], cfg: TrainConfig, num_grippers: int):
     """Loss terms of one batch on the straight path x0 -> x1 (gradients not yet applied)."""
     xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B, 22)
-    v = net(xt, batch["t"], batch["mask"], batch["gripper_id"], batch["scene_xyz"],
-            batch["scene_normals"], batch["scene_curvature"], batch["seed_index"], batch["drop"],
-            batch.get("scene_knn"))
-    return flow_loss(v, target_velocity(batch["x0"], batch["x1"]), batch["mask"],
-                     batch["gripper_id"], cfg.flow, num_grippers)
+    v = net(
+        xt,
+        batch["t"],
+        batch["mask"],
+        batch["gripper_id"],
+        batch["scene_xyz"],
+        batch["scene_normals"],
+        batch["scene_curvature"],
+        batch["seed_index"],
+        batch["drop"],
+        batch.get("scene_knn"),
+    )
+    return flow_loss(
+        v,
+        target_velocity(batch["x0"], batch["x1"]),
+        batch["mask"],
+        batch["gripper_id"],
+        cfg.flow,
+        num_grippers,
+    )
 
 
 class _Logger:
@@ -129,8 +149,14 @@ def _sigterm_as_interrupt() -> Callable[[], None]:
     return lambda: signal.signal(signal.SIGTERM, old)
 
 
-def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bool = False,
-          progress: bool = True, eval_data: str | GraspSource | None = None) -> TrainResult:
+def train(
+    cfg: TrainConfig,
+    data: str | GraspSource,
+    out: str | Path,
+    resume: bool = False,
+    progress: bool = True,
+    eval_data: str | GraspSource | None = None,
+) -> TrainResult:
     """Train to ``cfg.steps`` steps in ``out`` (checkpoint ``out/checkpoint.pt``)."""
     out = Path(out)
     info = distributed.setup()
@@ -145,10 +171,14 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         ckpt = load_checkpoint(ckpt_path)
         saved = ckpt["config"]
         if saved["model"] != config_to_dict(cfg)["model"]:
-            raise SeededGraspError(f"{ckpt_path} was trained with another model config; use a new --out")
+            raise SeededGraspError(
+                f"{ckpt_path} was trained with another model config; use a new --out"
+            )
         if ckpt.get("optimizer") is None:
-            raise SeededGraspError(f"{ckpt_path} is an exported model without optimizer "
-                                   "state; resume from the run's own checkpoint.pt")
+            raise SeededGraspError(
+                f"{ckpt_path} is an exported model without optimizer "
+                "state; resume from the run's own checkpoint.pt"
+            )
         net.load_state_dict(ckpt["model"])
         opt.load_state_dict(ckpt["optimizer"])
         normalizer = GraspNormalizer.from_state_dict(ckpt["normalizer"])
@@ -162,7 +192,8 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
     model = net
     if info.enabled:
         model = torch.nn.parallel.DistributedDataParallel(
-            net, device_ids=[info.local_rank] if info.device.type == "cuda" else None)
+            net, device_ids=[info.local_rank] if info.device.type == "cuda" else None
+        )
     source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
     data_name = data if isinstance(data, str) else type(data).__name__
     if info.is_main:
@@ -175,14 +206,18 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
 
     def checkpoint(step: int) -> None:
         if info.is_main:
-            save_checkpoint(ckpt_path, net, opt, cfg, normalizer, specs, step, data_name,
-                            ema=ema_state(ema))
+            save_checkpoint(
+                ckpt_path, net, opt, cfg, normalizer, specs, step, data_name, ema=ema_state(ema)
+            )
 
     def run_validation(step: int) -> None:
         if not info.is_main:
             return
-        src = eval_data if eval_data is not None else (
-            open_source(data, "eval", cfg.seed) if isinstance(data, str) else None)
+        src = (
+            eval_data
+            if eval_data is not None
+            else (open_source(data, "eval", cfg.seed) if isinstance(data, str) else None)
+        )
         if isinstance(src, str):
             src = open_source(src, "eval", cfg.seed)
         if src is None:
@@ -204,8 +239,16 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
         while step < cfg.steps:
             rng = rng_for("train-batch", cfg.seed, info.rank, step)
             samples = [draw_sample(source, rng) for _ in range(cfg.batch_size)]
-            batch = make_batch(samples, specs, cfg.model.grippers, normalizer, cfg.flow,
-                               cfg.augment, rng, knn=cfg.model.knn)
+            batch = make_batch(
+                samples,
+                specs,
+                cfg.model.grippers,
+                normalizer,
+                cfg.flow,
+                cfg.augment,
+                rng,
+                knn=cfg.model.knn,
+            )
             batch = {k: v.to(info.device) for k, v in batch.items()}
             lr = lr_at(cfg, step)
             for group in opt.param_groups:
@@ -229,13 +272,17 @@ def train(cfg: TrainConfig, data: str | GraspSource, out: str | Path, resume: bo
             if step % cfg.log_every == 0 or step == cfg.steps:
                 now = time.perf_counter()
                 n = min(cfg.log_every, step - start)
-                scalars = {f"loss/{k}": terms[k].item() for k in ("total", "trans", "rot", "joints")}
+                scalars = {
+                    f"loss/{k}": terms[k].item() for k in ("total", "trans", "rot", "joints")
+                }
                 for g, name in enumerate(cfg.model.grippers):
                     value = terms["per_gripper"][g].item()
                     if np.isfinite(value):
                         scalars[f"loss_gripper/{name}"] = value
                 scalars["lr"] = lr
-                scalars["samples_per_s"] = n * cfg.batch_size * info.world_size / max(now - tick, 1e-9)
+                scalars["samples_per_s"] = (
+                    n * cfg.batch_size * info.world_size / max(now - tick, 1e-9)
+                )
                 logger.log(step, scalars)
                 tick = now
             if step % cfg.checkpoint_every == 0:

@@ -15,8 +15,12 @@ from seededgrasp.model.config import FlowConfig
 
 
 def flow_loss(
-    v_pred: torch.Tensor, u: torch.Tensor, mask: torch.Tensor, gripper_id: torch.Tensor,
-    flow: FlowConfig, num_grippers: int,
+    v_pred: torch.Tensor,
+    u: torch.Tensor,
+    mask: torch.Tensor,
+    gripper_id: torch.Tensor,
+    flow: FlowConfig,
+    num_grippers: int,
 ) -> dict[str, torch.Tensor]:
     """Loss terms from predicted and target velocities (B, 22), masks (B, 16), ids (B,).
 
@@ -28,7 +32,8 @@ def flow_loss(
     rot = err[:, ROT].mean(dim=-1)  # (B,)
     joints = (err[:, JOINTS] * mask).sum(dim=-1) / mask.sum(dim=-1).clamp(min=1.0)  # (B,)
     count = torch.zeros(num_grippers, dtype=err.dtype, device=err.device).index_add_(
-        0, gripper_id, torch.ones_like(joints))  # (G,)
+        0, gripper_id, torch.ones_like(joints)
+    )  # (G,)
     present = count > 0
 
     def per_gripper(x: torch.Tensor) -> torch.Tensor:
@@ -39,7 +44,16 @@ def flow_loss(
     l_trans, l_rot, l_joints = trans.mean(), rot.mean(), joints_g[present].mean()
     total = flow.weight_trans * l_trans + flow.weight_rot * l_rot + flow.weight_joints * l_joints
     with torch.no_grad():
-        g_total = (flow.weight_trans * per_gripper(trans) + flow.weight_rot * per_gripper(rot)
-                   + flow.weight_joints * joints_g)
+        g_total = (
+            flow.weight_trans * per_gripper(trans)
+            + flow.weight_rot * per_gripper(rot)
+            + flow.weight_joints * joints_g
+        )
         g_total = torch.where(present, g_total, torch.full_like(g_total, float("nan")))
-    return {"total": total, "trans": l_trans, "rot": l_rot, "joints": l_joints, "per_gripper": g_total}
+    return {
+        "total": total,
+        "trans": l_trans,
+        "rot": l_rot,
+        "joints": l_joints,
+        "per_gripper": g_total,
+    }

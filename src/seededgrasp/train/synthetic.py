@@ -64,8 +64,9 @@ def _cylinder_surface(rng, radius, height, n):
     r = np.where(on_top, radius * np.sqrt(rng.uniform(size=n)), radius)
     z = np.where(on_top, height / 2, rng.uniform(-height / 2, height / 2, n))
     pts = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-    normals = np.where(on_top[:, None], [0.0, 0.0, 1.0],
-                       np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], axis=1))
+    normals = np.where(
+        on_top[:, None], [0.0, 0.0, 1.0], np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], axis=1)
+    )
     return pts, normals
 
 
@@ -89,8 +90,13 @@ def _joints(spec: GripperSpec, width: float) -> np.ndarray:
 class SyntheticSource:
     """A :class:`~seededgrasp.train.data.GraspSource` over procedural scenes."""
 
-    def __init__(self, split: str = "train", seed: int = 0, cfg: SyntheticConfig | None = None,
-                 grippers: tuple[str, ...] = GRIPPER_NAMES) -> None:
+    def __init__(
+        self,
+        split: str = "train",
+        seed: int = 0,
+        cfg: SyntheticConfig | None = None,
+        grippers: tuple[str, ...] = GRIPPER_NAMES,
+    ) -> None:
         self.split, self.seed, self.cfg = split, seed, cfg or SyntheticConfig()
         self._grippers = list(grippers)
         n = self.cfg.train_scenes if split == "train" else self.cfg.eval_scenes
@@ -122,8 +128,12 @@ class SyntheticSource:
                 continue
             yaw = rng.uniform(0, np.pi)
             if rng.uniform() < 0.5:
-                size = np.array([rng.uniform(0.03, 0.08), rng.uniform(0.03, 0.09), rng.uniform(0.04, 0.15)])
-                objects.append({"kind": "box", "xy": xy, "yaw": yaw, "size": size, "height": size[2]})
+                size = np.array(
+                    [rng.uniform(0.03, 0.08), rng.uniform(0.03, 0.09), rng.uniform(0.04, 0.15)]
+                )
+                objects.append(
+                    {"kind": "box", "xy": xy, "yaw": yaw, "size": size, "height": size[2]}
+                )
             else:
                 r, h = rng.uniform(0.02, 0.045), rng.uniform(0.05, 0.18)
                 objects.append({"kind": "cyl", "xy": xy, "yaw": yaw, "radius": r, "height": h})
@@ -146,8 +156,13 @@ class SyntheticSource:
             label.append(np.full(n, i))
         pts, nrm = np.concatenate(pts), np.concatenate(nrm)
         normals, curvature = pca_normals_curvature(pts, k=16, viewpoints=pts + nrm)
-        return {"objects": objects, "points": pts, "normals": normals, "curvature": curvature,
-                "label": np.concatenate(label)}
+        return {
+            "objects": objects,
+            "points": pts,
+            "normals": normals,
+            "curvature": curvature,
+            "label": np.concatenate(label),
+        }
 
     @functools.lru_cache(maxsize=2048)  # noqa: B019
     def _grasps(self, gripper: str, scene: str, index: int) -> SceneGrasps:
@@ -185,5 +200,13 @@ class SyntheticSource:
         obj_idx = np.flatnonzero(sc["label"] == index)
         d = np.linalg.norm(sc["points"][obj_idx][None] - palms[:, None], axis=-1)  # (M, n_obj)
         seeds = obj_idx[np.argsort(d, axis=1)[:, :NUM_SEEDS]]
-        return SceneGrasps(gripper, sc["points"], sc["normals"], sc["curvature"], palms,
-                           np.asarray(rots), np.asarray(joints), seeds)
+        return SceneGrasps(
+            gripper,
+            sc["points"],
+            sc["normals"],
+            sc["curvature"],
+            palms,
+            np.asarray(rots),
+            np.asarray(joints),
+            seeds,
+        )

@@ -34,8 +34,13 @@ def _groups(source: GraspSource, gripper: str, n: int) -> list[SceneGrasps]:
 
 
 @torch.no_grad()
-def validate(net: SeededGraspNet, source: GraspSource, specs: dict[str, GripperSpec],
-             normalizer: GraspNormalizer, cfg: TrainConfig) -> dict[str, dict[str, float]]:
+def validate(
+    net: SeededGraspNet,
+    source: GraspSource,
+    specs: dict[str, GripperSpec],
+    normalizer: GraspNormalizer,
+    cfg: TrainConfig,
+) -> dict[str, dict[str, float]]:
     """Per gripper: ``loss``, ``trans_err`` (m), ``joint_err``; deterministic given cfg.seed."""
     was_training = net.training
     net.eval()
@@ -48,25 +53,48 @@ def validate(net: SeededGraspNet, source: GraspSource, specs: dict[str, GripperS
         blocks = _groups(source, gripper, cfg.val_groups)
         rng = rng_for("validate", cfg.seed, gripper)
         samples = [b.sample(0, 0) for b in blocks]
-        batch = make_batch(samples, specs, net.cfg.grippers, normalizer, cfg.flow, None, rng,
-                           cond_drop=False)
+        batch = make_batch(
+            samples, specs, net.cfg.grippers, normalizer, cfg.flow, None, rng, cond_drop=False
+        )
         batch = {k: v.to(dev) for k, v in batch.items()}
         xt = batch["x0"] + batch["t"][:, None] * (batch["x1"] - batch["x0"])
-        v = net(xt, batch["t"], batch["mask"], batch["gripper_id"], batch["scene_xyz"],
-                batch["scene_normals"], batch["scene_curvature"], batch["seed_index"])
-        loss = flow_loss(v, batch["x1"] - batch["x0"], batch["mask"], batch["gripper_id"],
-                         cfg.flow, len(net.cfg.grippers))["total"].item()
+        v = net(
+            xt,
+            batch["t"],
+            batch["mask"],
+            batch["gripper_id"],
+            batch["scene_xyz"],
+            batch["scene_normals"],
+            batch["scene_curvature"],
+            batch["seed_index"],
+        )
+        loss = flow_loss(
+            v,
+            batch["x1"] - batch["x0"],
+            batch["mask"],
+            batch["gripper_id"],
+            cfg.flow,
+            len(net.cfg.grippers),
+        )["total"].item()
         grasps = sampler.sample_batch(
-            np.stack([b.scene_points for b in blocks]), np.stack([b.scene_normals for b in blocks]),
-            np.stack([b.scene_curvature for b in blocks]), np.array([s.seed_index for s in samples]),
-            [gripper] * len(blocks), k=cfg.val_k, seed=cfg.seed)
+            np.stack([b.scene_points for b in blocks]),
+            np.stack([b.scene_normals for b in blocks]),
+            np.stack([b.scene_curvature for b in blocks]),
+            np.array([s.seed_index for s in samples]),
+            [gripper] * len(blocks),
+            k=cfg.val_k,
+            seed=cfg.seed,
+        )
         t_err, j_err = [], []
         for b, g in zip(blocks, grasps, strict=True):
             d = np.linalg.norm(g.palm_position[:, None] - b.palm_positions[None], axis=-1)  # (K, M)
             nearest = d.argmin(axis=1)
             t_err.append(d.min(axis=1).mean())
             j_err.append(np.abs(g.joints - b.joints[nearest]).mean())
-        results[gripper] = {"loss": loss, "trans_err": float(np.mean(t_err)),
-                            "joint_err": float(np.mean(j_err))}
+        results[gripper] = {
+            "loss": loss,
+            "trans_err": float(np.mean(t_err)),
+            "joint_err": float(np.mean(j_err)),
+        }
     net.train(was_training)
     return results

@@ -28,8 +28,9 @@ def _to_px(yx: np.ndarray, h: int, w: int, scale: int) -> tuple[float, float]:
     return x / 1000.0 * w * scale, y / 1000.0 * h * scale
 
 
-def mark_bev(rgb: np.ndarray, seed_pixel=None, grasp_pixels=(), caption: str | None = None,
-             scale: int = 2) -> np.ndarray:
+def mark_bev(
+    rgb: np.ndarray, seed_pixel=None, grasp_pixels=(), caption: str | None = None, scale: int = 2
+) -> np.ndarray:
     """``rgb`` (H, W, 3) upscaled ``scale`` x, with a magenta ring + cross at ``seed_pixel``
     (y, x in 0..1000), numbered yellow dots at ``grasp_pixels`` and an optional caption band."""
     check(scale >= 1, f"scale must be >= 1, got {scale}")
@@ -43,8 +44,9 @@ def mark_bev(rgb: np.ndarray, seed_pixel=None, grasp_pixels=(), caption: str | N
         if yx is None:
             continue
         x, y = _to_px(np.asarray(yx), h, w, scale)
-        draw.ellipse((x - r / 2, y - r / 2, x + r / 2, y + r / 2), fill=GRASP_RGB,
-                     outline=(0, 0, 0))
+        draw.ellipse(
+            (x - r / 2, y - r / 2, x + r / 2, y + r / 2), fill=GRASP_RGB, outline=(0, 0, 0)
+        )
         draw.text((x + r, y - r), str(i), fill=GRASP_RGB, stroke_width=1, stroke_fill=(0, 0, 0))
     if seed_pixel is not None:
         x, y = _to_px(np.asarray(seed_pixel), h, w, scale)
@@ -68,8 +70,14 @@ def mark_bev(rgb: np.ndarray, seed_pixel=None, grasp_pixels=(), caption: str | N
     return out
 
 
-def write_bev_png(path: str | os.PathLike[str], scene, seed=None, grasps=(),
-                  caption: str | None = None, scale: int = 2) -> Path:
+def write_bev_png(
+    path: str | os.PathLike[str],
+    scene,
+    seed=None,
+    grasps=(),
+    caption: str | None = None,
+    scale: int = 2,
+) -> Path:
     """Write ``scene``'s BEV image with ``seed`` (a Seed or (y, x) in 0..1000) and the palm
     points of ``grasps`` (predict JSON dicts or evaluation Grasps) marked; atomic."""
     seed_px = getattr(seed, "pixel", seed)

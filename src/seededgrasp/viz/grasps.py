@@ -41,8 +41,9 @@ def _joints(joints, gripper) -> np.ndarray:
         return np.array([float(joints[n]) for n in gripper.joint_names])
     j = np.asarray(joints, np.float64).reshape(-1)
     if len(j) != gripper.num_joints:
-        raise SeededGraspError(f"a {gripper.name} grasp needs {gripper.num_joints} joint "
-                               f"values, got {len(j)}")
+        raise SeededGraspError(
+            f"a {gripper.name} grasp needs {gripper.num_joints} joint values, got {len(j)}"
+        )
     return j
 
 
@@ -55,11 +56,15 @@ def as_pose(grasp, gripper) -> GraspPose:
     elif all(hasattr(grasp, a) for a in ("palm_pos", "quat", "joints")):
         palm, quat, joints = grasp.palm_pos, grasp.quat, grasp.joints
     else:
-        raise SeededGraspError(f"cannot read a grasp from {type(grasp).__name__}: give predict's "
-                               "JSON dict, an evaluation Grasp or a GraspPose")
+        raise SeededGraspError(
+            f"cannot read a grasp from {type(grasp).__name__}: give predict's "
+            "JSON dict, an evaluation Grasp or a GraspPose"
+        )
     q = np.asarray(quat, np.float64)
     q = q / np.linalg.norm(q)
-    return GraspPose(np.asarray(palm, np.float64).reshape(3), quat_to_matrix(q), _joints(joints, gripper))
+    return GraspPose(
+        np.asarray(palm, np.float64).reshape(3), quat_to_matrix(q), _joints(joints, gripper)
+    )
 
 
 @lru_cache(maxsize=16)

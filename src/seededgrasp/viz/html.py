@@ -32,10 +32,23 @@ def _mesh_trace(mesh, name: str, colour: str, opacity: float, group: str, visibl
     import plotly.graph_objects as go
 
     v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-    return go.Mesh3d(x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2],
-                     color=colour, opacity=opacity, name=name, legendgroup=group,
-                     showlegend=True, flatshading=True, hoverinfo="name", visible=visible,
-                     lighting={"ambient": 0.55, "diffuse": 0.8, "specular": 0.1})
+    return go.Mesh3d(
+        x=v[:, 0],
+        y=v[:, 1],
+        z=v[:, 2],
+        i=f[:, 0],
+        j=f[:, 1],
+        k=f[:, 2],
+        color=colour,
+        opacity=opacity,
+        name=name,
+        legendgroup=group,
+        showlegend=True,
+        flatshading=True,
+        hoverinfo="name",
+        visible=visible,
+        lighting={"ambient": 0.55, "diffuse": 0.8, "specular": 0.1},
+    )
 
 
 def object_traces(scene, objects=None, max_faces: int = 1500) -> list:
@@ -59,13 +72,30 @@ def cloud_trace(scene, size: float = 2.0):
     cols = [_rgb(c) for c in point_colours(scene)] if hasattr(scene, "objects") else "grey"
     names = {o.label: o.name for o in getattr(scene, "objects", [])}
     text = [names.get(int(lab), "table") for lab in scene.labels]
-    return go.Scatter3d(x=p[:, 0], y=p[:, 1], z=p[:, 2], mode="markers", name="cloud",
-                        marker={"size": size, "color": cols}, text=text, hoverinfo="text")
+    return go.Scatter3d(
+        x=p[:, 0],
+        y=p[:, 1],
+        z=p[:, 2],
+        mode="markers",
+        name="cloud",
+        marker={"size": size, "color": cols},
+        text=text,
+        hoverinfo="text",
+    )
 
 
-def scene_figure(scene, grasps=(), gripper=None, seed=None, title: str | None = None,
-                 objects=None, show_objects: bool = True, max_object_faces: int = 1500,
-                 max_gripper_faces: int = 3000, labels=None):
+def scene_figure(
+    scene,
+    grasps=(),
+    gripper=None,
+    seed=None,
+    title: str | None = None,
+    objects=None,
+    show_objects: bool = True,
+    max_object_faces: int = 1500,
+    max_gripper_faces: int = 3000,
+    labels=None,
+):
     """The plotly Figure: cloud, object meshes, seed, and ``gripper`` at each of ``grasps``
     (best first; the first is opaque, the others translucent). ``labels`` names each grasp."""
     import plotly.graph_objects as go
@@ -76,9 +106,21 @@ def scene_figure(scene, grasps=(), gripper=None, seed=None, title: str | None = 
     if seed is not None:
         p = np.asarray(getattr(seed, "point", seed), np.float64).reshape(3)
         name = f"seed ({getattr(seed, 'seeder', 'point')})"
-        traces.append(go.Scatter3d(x=[p[0]], y=[p[1]], z=[p[2]], mode="markers", name=name,
-                                   marker={"size": 8, "color": SEED_COLOUR, "symbol": "diamond",
-                                           "line": {"color": "black", "width": 1}}))
+        traces.append(
+            go.Scatter3d(
+                x=[p[0]],
+                y=[p[1]],
+                z=[p[2]],
+                mode="markers",
+                name=name,
+                marker={
+                    "size": 8,
+                    "color": SEED_COLOUR,
+                    "symbol": "diamond",
+                    "line": {"color": "black", "width": 1},
+                },
+            )
+        )
     grasps = list(grasps)
     if grasps:
         check(gripper is not None, "grasps need the gripper they are for (gripper=...)")
@@ -89,27 +131,61 @@ def scene_figure(scene, grasps=(), gripper=None, seed=None, title: str | None = 
         for r, g in enumerate(grasps):
             mesh = gripper_mesh(gripper, g, max_gripper_faces)
             label = labels[r] if labels is not None else f"grasp {r}"
-            traces.append(_mesh_trace(mesh, f"{gripper.name} {label}",
-                                      GRASP_COLOURS[r % len(GRASP_COLOURS)],
-                                      1.0 if r == 0 else 0.45, f"grasp{r}"))
+            traces.append(
+                _mesh_trace(
+                    mesh,
+                    f"{gripper.name} {label}",
+                    GRASP_COLOURS[r % len(GRASP_COLOURS)],
+                    1.0 if r == 0 else 0.45,
+                    f"grasp{r}",
+                )
+            )
             palm = as_pose(g, gripper).palm
-            traces.append(go.Scatter3d(x=[palm[0]], y=[palm[1]], z=[palm[2]], mode="markers",
-                                       name=f"palm {r}", legendgroup=f"grasp{r}",
-                                       showlegend=False, marker={"size": 3, "color": "black"}))
+            traces.append(
+                go.Scatter3d(
+                    x=[palm[0]],
+                    y=[palm[1]],
+                    z=[palm[2]],
+                    mode="markers",
+                    name=f"palm {r}",
+                    legendgroup=f"grasp{r}",
+                    showlegend=False,
+                    marker={"size": 3, "color": "black"},
+                )
+            )
     fig = go.Figure(traces)
-    fig.update_layout(title={"text": title, "font": {"size": 14}}, margin={"l": 0, "r": 0, "t": 40 if title else 0, "b": 0},
-                      scene={"aspectmode": "data", "xaxis_title": "x (m)",
-                             "yaxis_title": "y (m)", "zaxis_title": "z (m)",
-                             "camera": {"eye": {"x": 1.1, "y": -1.1, "z": 0.9}}},
-                      legend={"itemsizing": "constant"})
+    fig.update_layout(
+        title={"text": title, "font": {"size": 14}},
+        margin={"l": 0, "r": 0, "t": 40 if title else 0, "b": 0},
+        scene={
+            "aspectmode": "data",
+            "xaxis_title": "x (m)",
+            "yaxis_title": "y (m)",
+            "zaxis_title": "z (m)",
+            "camera": {"eye": {"x": 1.1, "y": -1.1, "z": 0.9}},
+        },
+        legend={"itemsizing": "constant"},
+    )
     return fig
 
 
-def write_scene_html(path: str | os.PathLike[str], scene, grasps=(), gripper=None, seed=None,
-                     title: str | None = None, **options) -> Path:
+def write_scene_html(
+    path: str | os.PathLike[str],
+    scene,
+    grasps=(),
+    gripper=None,
+    seed=None,
+    title: str | None = None,
+    **options,
+) -> Path:
     """Write the interactive 3D view as one self-contained HTML file (plotly.js inlined, no
     CDN; opens offline); atomic. ``options`` go to :func:`scene_figure`."""
     fig = scene_figure(scene, grasps, gripper, seed, title, **options)
-    html = fig.to_html(include_plotlyjs=True, full_html=True, div_id=PLOT_DIV_ID,
-                       default_height="96vh", config={"displaylogo": False, "responsive": True})
+    html = fig.to_html(
+        include_plotlyjs=True,
+        full_html=True,
+        div_id=PLOT_DIV_ID,
+        default_height="96vh",
+        config={"displaylogo": False, "responsive": True},
+    )
     return write_text(Path(path), html)
