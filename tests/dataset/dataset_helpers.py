@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seededgrasp.dataset import schema
 from seededgrasp.dataset.recipes import Recipe, TaskFunctions
 from seededgrasp.io import atomic_path
 
@@ -92,19 +93,7 @@ def standin_inscene(task, ctx) -> dict[str, np.ndarray]:
     p = task.params
     scene = load_standin_scene(ctx.scene_file())
     rng = ctx.rng
-    cols: dict[str, list] = {
-        k: []
-        for k in (
-            "object_index",
-            "palm_pos",
-            "quat",
-            "joints",
-            "approach_angle",
-            "min_link_height",
-            "max_penetration",
-            "seeds",
-        )
-    }
+    cols: dict[str, list] = {k: [] for k in schema.INSCENE_FIELDS}
     for k, oid in enumerate(scene["object_ids"]):
         m = ctx.midair(p["gripper"], str(oid))
         keep = m["passed"] & (rng.random(len(m["passed"])) < 0.5)

@@ -32,19 +32,7 @@ def _mat(quat) -> np.ndarray:
 def scene_grasps(scene: Scene) -> dict[str, np.ndarray]:
     """Two top-down grasps per object (yaw 0 and 90 deg), palm 3 cm above its top point."""
     g = load(GRIPPER)
-    cols: dict[str, list] = {
-        k: []
-        for k in (
-            "object_index",
-            "palm_pos",
-            "quat",
-            "joints",
-            "approach_angle",
-            "min_link_height",
-            "max_penetration",
-            "seeds",
-        )
-    }
+    cols: dict[str, list] = {k: [] for k in schema.INSCENE_FIELDS}
     for obj in scene.objects:
         on = np.flatnonzero(scene.labels == obj.label)
         if len(on) < 8:
