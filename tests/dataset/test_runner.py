@@ -95,11 +95,14 @@ def test_corrupt_shard_is_reported_by_stats_and_verify(built_copy):
     s = dataset_stats(built_copy)
     assert s["corrupt"] == [{"path": str(shard), "reason": s["corrupt"][0]["reason"]}]
     assert "palm_pos" in s["corrupt"][0]["reason"]
-    assert f"CORRUPT {shard}" in format_table(s)
+    assert f"CORRUPT {shard}" in format_table(
+        s
+    ) and "rerun `seededgrasp dataset build`" in format_table(s)
     out = io.StringIO()
     with redirect_stdout(out), pytest.raises(SystemExit) as exit_:
         tyro.extras.subcommand_cli_from_dict(COMMANDS, args=["verify", str(built_copy)])
     assert exit_.value.code == 1 and f"CORRUPT {shard}" in out.getvalue()
+    assert "delete them and rerun" in out.getvalue()
     # the quick pass (metadata only) does not read the arrays
     assert dataset_stats(built_copy, verify=False)["corrupt"] == []
 

@@ -84,11 +84,13 @@ def verify(dir: Annotated[Path, tyro.conf.Positional]) -> None:
     Args:
         dir: Dataset folder.
     """
-    from seededgrasp.dataset.stats import dataset_stats
+    from seededgrasp.dataset.stats import REMAKE_CORRUPT, dataset_stats
 
     s = dataset_stats(dir, verify=True)
     for c in s["corrupt"]:
         print(f"CORRUPT {c['path']}: {c['reason']}")
+    if s["corrupt"]:
+        print(REMAKE_CORRUPT)
     for f in s["failed"]:
         print(f"FAILED {f['kind']} {f['key']}: {f['error']}")
     for u in s["unfinished"]:

@@ -117,6 +117,12 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
     }
 
 
+REMAKE_CORRUPT = (
+    "to remake the CORRUPT shards, delete them and rerun `seededgrasp dataset build` "
+    "with the same settings"
+)
+
+
 def format_table(stats: dict[str, Any]) -> str:
     """Table 1 as text, then scenes and any problems."""
     heads = ("gripper", *COLUMNS)
@@ -136,6 +142,8 @@ def format_table(stats: dict[str, Any]) -> str:
     out.append("scenes: " + ", ".join(f"{s} {sc[s]}/{pl.get(s, 0)}" for s in schema.SPLITS))
     for c in stats["corrupt"]:
         out.append(f"CORRUPT {c['path']}: {c['reason']}")
+    if stats["corrupt"]:
+        out.append(REMAKE_CORRUPT)
     for f in stats["failed"]:
         out.append(f"FAILED {f['kind']} {f['key']}: {f['error']}")
     if stats["unfinished"]:
