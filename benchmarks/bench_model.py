@@ -1,7 +1,9 @@
 """Benchmark of the grasp generator: training samples/s and inference latency.
 
 Measures, for the ``cpu-small`` preset (and ``paper`` with --paper): training throughput
-(synthetic data, augmentation and batch building included, and the network alone), and the
+(synthetic data, augmentation and batch building included, and the network alone) of the
+old per-sample path (one grasp per scene encoding) and of the tensor path the loop uses
+(the split in memory, M grasps per scene encoding), and the
 latency of one seed -> K grasps (scene encoder + 5 guided Euler steps, robot tokens cached
 as in deployment; also "cold" with the gripper encoder). Writes JSON with machine info to
 benchmarks/results/bench_model.json.
@@ -29,6 +31,8 @@ from seededgrasp.train.config import train_preset
 from seededgrasp.train.data import draw_sample
 from seededgrasp.train.loop import build, lr_at, train_step
 from seededgrasp.train.synthetic import SyntheticSource
+from seededgrasp.train.tensor_batch import BatchMaker
+from seededgrasp.train.tensors import load_split
 
 
 def machine_info(threads: int) -> dict:
@@ -74,13 +78,61 @@ def bench_training(preset: str, steps: int, batch_size: int | None) -> dict:
     total = sum(data_t) + sum(model_t)
     return {
         "preset": preset,
+        "path": "per-sample (train/batch.py make_batch)",
         "batch_size": cfg.batch_size,
+        "grasps_per_scene": 1,
         "steps_timed": steps,
         "samples_per_s": steps * cfg.batch_size / total,
         "samples_per_s_network_only": steps * cfg.batch_size / sum(model_t),
         "data_s_per_step": statistics.median(data_t),
         "network_s_per_step": statistics.median(model_t),
         "parameters": count_parameters(net),
+    }
+
+
+def bench_training_tensor(preset: str, steps: int, batch_size: int | None, m: int | None) -> dict:
+    """The training path of the loop: the split in memory, B scenes x M grasps per step."""
+    over = {} if batch_size is None else {"batch_size": batch_size}
+    if m is not None:
+        over["grasps_per_scene"] = m
+    cfg = train_preset(preset, **over)
+    net, specs, norm = build(cfg)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr)
+    source = SyntheticSource("train", cfg.seed)
+    t0 = time.perf_counter()
+    data = load_split(source, specs, cfg.model.grippers, cfg.model.knn)
+    load_s = time.perf_counter() - t0
+    maker = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, cfg.seed_radius)
+    data_t, model_t = [], []
+    for step in range(steps + 2):
+        t0 = time.perf_counter()
+        batch = maker.draw(cfg.batch_size, cfg.grasps_per_scene, rng_for("bench", step))
+        t1 = time.perf_counter()
+        for g in opt.param_groups:
+            g["lr"] = lr_at(cfg, step)
+        loss = train_step(net, batch, cfg, len(cfg.model.grippers))["total"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        t2 = time.perf_counter()
+        if step >= 2:
+            data_t.append(t1 - t0)
+            model_t.append(t2 - t1)
+    total = sum(data_t) + sum(model_t)
+    n = cfg.samples_per_step
+    return {
+        "preset": preset,
+        "path": "tensor (train/tensor_batch.py)",
+        "batch_size": cfg.batch_size,
+        "grasps_per_scene": cfg.grasps_per_scene,
+        "steps_timed": steps,
+        "samples_per_s": steps * n / total,
+        "scene_encodings_per_s": steps * cfg.batch_size / total,
+        "samples_per_s_network_only": steps * n / sum(model_t),
+        "data_s_per_step": statistics.median(data_t),
+        "network_s_per_step": statistics.median(model_t),
+        "split_load_s": load_s,
+        "split_rows": data.rows,
     }
 
 
@@ -142,12 +194,17 @@ def main() -> None:
         "parameters": {
             p: count_parameters(SeededGraspNet(model_preset(p))) for p in ("paper", "cpu-small")
         },
-        "training": [bench_training("cpu-small", a.train_steps, a.batch_size)],
+        "training": [
+            bench_training("cpu-small", a.train_steps, a.batch_size),
+            bench_training_tensor("cpu-small", a.train_steps, 16, 1),
+            bench_training_tensor("cpu-small", a.train_steps, None, None),
+        ],
         "inference": [bench_inference("cpu-small", [1, 32], a.repeats)],
         "targets_cpu_small_ms": {"k1": 50, "k32": 150},
     }
     if a.paper:
         result["training"].append(bench_training("paper", 2, 4))
+        result["training"].append(bench_training_tensor("paper", 2, 4, 8))
         result["inference"].append(bench_inference("paper", [1, 32], 3))
     result["machine"]["load_average_after"] = list(os.getloadavg())
     out = a.out if a.out.suffix == ".json" else a.out / "bench_model.json"
@@ -155,8 +212,9 @@ def main() -> None:
     print(f"wrote {out}")
     for r in result["training"]:
         print(
-            f"train {r['preset']}: {r['samples_per_s']:.1f} samples/s (network alone "
-            f"{r['samples_per_s_network_only']:.1f}), batch {r['batch_size']}"
+            f"train {r['preset']} {r['path']}: {r['samples_per_s']:.1f} samples/s (network "
+            f"alone {r['samples_per_s_network_only']:.1f}), {r['batch_size']} scenes x "
+            f"{r['grasps_per_scene']} grasps"
         )
     for r in result["inference"]:
         print(

@@ -30,9 +30,16 @@ ROOT = Path(__file__).resolve().parents[1]
 GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
 GOAL_MEAN = 0.72  # issue 8: mean oracle-seed success over the grippers
 GOAL_MARGIN = 0.20  # issue 8: every gripper this far above the canonical baseline
-ROW_ORDER = ("model, oracle seeds", "model, oracle seeds, best of 32 ranked", "model, label seeds",
-             "model, label seeds, best of 32 ranked", "ground truth", "canonical baseline",
-             "no guidance", "no guidance, best of 32 ranked")
+ROW_ORDER = (
+    "model, oracle seeds",
+    "model, oracle seeds, best of 32 ranked",
+    "model, label seeds",
+    "model, label seeds, best of 32 ranked",
+    "ground truth",
+    "canonical baseline",
+    "no guidance",
+    "no guidance, best of 32 ranked",
+)
 NOT_YET = "_Not measured yet._ Make it with:"
 
 
@@ -76,25 +83,47 @@ def dataset_stats(dataset: Path | None, stats_file: Path | None) -> tuple[dict |
 def dataset_section(stats: dict | None, source: str) -> list[str]:
     lines = ["## Dataset", ""]
     if stats is None:
-        return lines + [f"{NOT_YET} `seededgrasp dataset build --recipe default --out "
-                        "data/default`, then `make results` (reason: " + source + ").", ""]
-    lines += [f"Recipe `{stats.get('recipe')}`, from {source}. Grasps per gripper: synthesized "
-              "mid-air, passing the physics filter, kept in scenes (train / eval).", "",
-              "| gripper | synthesized | filtered | in-scene train | in-scene eval |",
-              "|---|---:|---:|---:|---:|"]
+        return lines + [
+            f"{NOT_YET} `seededgrasp dataset build --recipe default --out "
+            "data/default`, then `make results` (reason: " + source + ").",
+            "",
+        ]
+    lines += [
+        f"Recipe `{stats.get('recipe')}`, from {source}. Grasps per gripper: synthesized "
+        "mid-air, passing the physics filter, kept in scenes (train / eval).",
+        "",
+        "| gripper | synthesized | filtered | in-scene train | in-scene eval |",
+        "|---|---:|---:|---:|---:|",
+    ]
     rows = list(stats.get("grippers", {}).items()) + [("**total**", stats.get("totals", {}))]
     for g, e in rows:
-        lines.append(f"| {g} | " + " | ".join(str(e.get(k, "-")) for k in
-                     ("synthesized", "filtered", "in_scene_train", "in_scene_eval")) + " |")
+        lines.append(
+            f"| {g} | "
+            + " | ".join(
+                str(e.get(k, "-"))
+                for k in ("synthesized", "filtered", "in_scene_train", "in_scene_eval")
+            )
+            + " |"
+        )
     sc, planned = stats.get("scenes", {}), stats.get("planned_scenes", {})
     cand = stats.get("candidates_per_object") or {}
     if cand:
-        lines += ["", "Mid-air candidates per (object, gripper) this folder was built with: "
-                  + ", ".join(f"{g} {n}" for g, n in cand.items()) + "."]
-    lines += ["", "Scenes (made / planned): " + ", ".join(
-        f"{s} {sc.get(s, 0)} / {planned.get(s, '?')}" for s in sorted(set(sc) | set(planned)))
+        lines += [
+            "",
+            "Mid-air candidates per (object, gripper) this folder was built with: "
+            + ", ".join(f"{g} {n}" for g, n in cand.items())
+            + ".",
+        ]
+    lines += [
+        "",
+        "Scenes (made / planned): "
+        + ", ".join(
+            f"{s} {sc.get(s, 0)} / {planned.get(s, '?')}" for s in sorted(set(sc) | set(planned))
+        )
         + f". Corrupt shards: {len(stats.get('corrupt', []))}; failed tasks: "
-        f"{len(stats.get('failed', []))}; unfinished: {len(stats.get('unfinished', []))}.", ""]
+        f"{len(stats.get('failed', []))}; unfinished: {len(stats.get('unfinished', []))}.",
+        "",
+    ]
     return lines
 
 
@@ -149,12 +178,16 @@ def plot_curves(rows: list[dict], png: Path) -> Path:
     return png
 
 
-def training_section(run: Path | None, rows: list[dict] | None, png: Path | None,
-                     out_md: Path) -> list[str]:
+def training_section(
+    run: Path | None, rows: list[dict] | None, png: Path | None, out_md: Path
+) -> list[str]:
     lines = ["## Training", ""]
     if rows is None:
-        return lines + [f"{NOT_YET} `seededgrasp train --data data/default --config cpu-small "
-                        "--out runs/default`, then `make results RUN=runs/default`.", ""]
+        return lines + [
+            f"{NOT_YET} `seededgrasp train --data data/default --config cpu-small "
+            "--out runs/default`, then `make results RUN=runs/default`.",
+            "",
+        ]
     train = [r for r in rows if "loss/total" in r]
     rel = os.path.relpath(png, out_md.parent) if png else None
     lines += [f"From `{_show(run)}/metrics.jsonl` ({len(rows)} logged points).", ""]
@@ -164,9 +197,14 @@ def training_section(run: Path | None, rows: list[dict] | None, png: Path | None
         first, last = train[0], train[-1]
         lines += ["| | step | total | trans | rot | joints |", "|---|---:|---:|---:|---:|---:|"]
         for name, r in (("first", first), ("last", last)):
-            lines.append(f"| {name} | {r['step']} | " + " | ".join(
-                f"{r[k]:.4f}" if k in r else "-" for k in
-                ("loss/total", "loss/trans", "loss/rot", "loss/joints")) + " |")
+            lines.append(
+                f"| {name} | {r['step']} | "
+                + " | ".join(
+                    f"{r[k]:.4f}" if k in r else "-"
+                    for k in ("loss/total", "loss/trans", "loss/rot", "loss/joints")
+                )
+                + " |"
+            )
         lines.append("")
     return lines
 
@@ -230,16 +268,22 @@ def _goal(rows: list, row: str) -> list[str]:
     by = {name: rep for name, rep, _, abl in rows if not abl}
     model, floor = by.get(row), by.get("canonical baseline")
     if model is None:
-        return ["Goal (mean oracle-seed success >= 72 %, every gripper 20 points above the "
-                "canonical baseline): not measured yet (needs an `--seeder oracle` model run)."]
+        return [
+            "Goal (mean oracle-seed success >= 72 %, every gripper 20 points above the "
+            "canonical baseline): not measured yet (needs an `--seeder oracle` model run)."
+        ]
     rated = {g: e["rate"] for g, e in model["per_gripper"].items() if e.get("trials")}
     mean = sum(rated.values()) / len(rated) if rated else 0.0
     verdict = "met" if mean >= GOAL_MEAN else f"missed by {_pct(GOAL_MEAN - mean)} points"
-    out = [f"Goal 1, mean oracle-seed success over {len(rated)} gripper(s) >= "
-           f"{_pct(GOAL_MEAN)} %: {_pct(mean)} % - **{verdict}**."]
+    out = [
+        f"Goal 1, mean oracle-seed success over {len(rated)} gripper(s) >= "
+        f"{_pct(GOAL_MEAN)} %: {_pct(mean)} % - **{verdict}**."
+    ]
     if floor is None:
-        return out + ["Goal 2 (20 points above the canonical baseline): not measured yet "
-                      "(needs a `--policy canonical` run)."]
+        return out + [
+            "Goal 2 (20 points above the canonical baseline): not measured yet "
+            "(needs a `--policy canonical` run)."
+        ]
     parts = []
     for g, r in rated.items():
         base = floor["per_gripper"].get(g, {})
@@ -249,32 +293,41 @@ def _goal(rows: list, row: str) -> list[str]:
         gap = r - base["rate"]
         ok = "met" if gap >= GOAL_MARGIN else f"short by {_pct(GOAL_MARGIN - gap)}"
         parts.append(f"{g} {_pct(gap):s} points ({ok})")
-    return out + [f"Goal 2, every gripper >= {_pct(GOAL_MARGIN)} points above the canonical "
-                  "baseline: " + "; ".join(parts) + "."]
+    return out + [
+        f"Goal 2, every gripper >= {_pct(GOAL_MARGIN)} points above the canonical "
+        "baseline: " + "; ".join(parts) + "."
+    ]
 
 
 def eval_section(rows: list, missing: list[str]) -> list[str]:
     lines = ["## Evaluation (lift test)", ""]
     if not rows:
-        return lines + [f"{NOT_YET} `seededgrasp eval --data data/default --policy model "
-                        "--checkpoint runs/default --seeder oracle --out runs/eval_oracle` (and "
-                        "`--seeder label`, `--policy ground-truth`, `--policy canonical`, "
-                        "`--no-guidance`), then `make results EVALS=\"runs/eval_oracle ...\"`."
-                        + (f" Folders without report.json: {', '.join(missing)}." if missing
-                           else ""), ""]
+        return lines + [
+            f"{NOT_YET} `seededgrasp eval --data data/default --policy model "
+            "--checkpoint runs/default --seeder oracle --out runs/eval_oracle` (and "
+            "`--seeder label`, `--policy ground-truth`, `--policy canonical`, "
+            '`--no-guidance`), then `make results EVALS="runs/eval_oracle ..."`.'
+            + (f" Folders without report.json: {', '.join(missing)}." if missing else ""),
+            "",
+        ]
     grippers = [g for g in GRIPPERS if any(g in r[1]["per_gripper"] for r in rows)]
     grippers += sorted({g for r in rows for g in r[1]["per_gripper"]} - set(grippers))
     splits = sorted({str(r[1].get("split")) for r in rows})
     protos = sorted({str(r[1].get("protocol", {}).get("name")) for r in rows})
-    lines += [f"Success rate % (95 % Wilson interval, trials) on split {', '.join(splits)}, "
-              f"protocol {', '.join(protos)}; one row per `seededgrasp eval` run.", "",
-              "| run | " + " | ".join(grippers) + " | mean | source |",
-              "|---|" + "---|" * len(grippers) + "---:|---|"]
+    lines += [
+        f"Success rate % (95 % Wilson interval, trials) on split {', '.join(splits)}, "
+        f"protocol {', '.join(protos)}; one row per `seededgrasp eval` run.",
+        "",
+        "| run | " + " | ".join(grippers) + " | mean | source |",
+        "|---|" + "---|" * len(grippers) + "---:|---|",
+    ]
     for name, rep, d, abl in rows:
         label = f"ablation: {name}" if abl else name
-        lines.append(f"| {label} | " + " | ".join(_cell(rep["per_gripper"].get(g))
-                                                   for g in grippers)
-                     + f" | {_pct(rep.get('mean_rate', 0.0))} | `{_show(d)}` |")
+        lines.append(
+            f"| {label} | "
+            + " | ".join(_cell(rep["per_gripper"].get(g)) for g in grippers)
+            + f" | {_pct(rep.get('mean_rate', 0.0))} | `{_show(d)}` |"
+        )
     lines += [""] + goal_lines(rows) + [""]
     if missing:
         lines += [f"Folders without report.json (not included): {', '.join(missing)}.", ""]
@@ -288,35 +341,45 @@ def shipped_section(pin: Path) -> list[str]:
     d = json.loads(pin.read_text())
     if not d.get("sha256"):
         return ["## Shipped model", "", "None yet (the pin has no SHA-256).", ""]
-    return ["## Shipped model", "",
-            f"`{d['file']}` ({d.get('preset', '?')}, step {d.get('step', '?')}, "
-            f"{d['size'] / 1e6:.1f} MB, sha256 `{d['sha256'][:16]}...`), from `{_show(pin)}`.",
-            ""]
+    return [
+        "## Shipped model",
+        "",
+        f"`{d['file']}` ({d.get('preset', '?')}, step {d.get('step', '?')}, "
+        f"{d['size'] / 1e6:.1f} MB, sha256 `{d['sha256'][:16]}...`), from `{_show(pin)}`.",
+        "",
+    ]
 
 
 # latency --------------------------------------------------------------------------------
 def latency_section(bench: Path) -> list[str]:
     lines = ["## Predict latency", ""]
     if not bench.is_file():
-        return lines + [f"{NOT_YET} `python benchmarks/bench_predict.py --out "
-                        f"{_show(bench.parent)}`.", ""]
+        return lines + [
+            f"{NOT_YET} `python benchmarks/bench_predict.py --out {_show(bench.parent)}`.",
+            "",
+        ]
     d = json.loads(bench.read_text())
     fig, m = d.get("figures", {}), d.get("machine", {})
     targets = fig.get("targets_ms", {})
-    lines += [f"From `{_show(bench)}` (measured {d.get('measured_at')}; {m.get('cpu_model', '?')}, "
-              f"{m.get('cpu_count', '?')} cores, torch {m.get('torch', '?')}, "
-              f"{fig.get('torch_threads', '?')} threads; model {fig.get('model', '?')}, gripper "
-              f"{fig.get('gripper', '?')}; median of {fig.get('repeats', '?')} warm calls).", "",
-              "| case | seed ms | encode + sample ms | rank ms | total ms (min) | target ms |",
-              "|---|---:|---:|---:|---:|---:|"]
+    lines += [
+        f"From `{_show(bench)}` (measured {d.get('measured_at')}; {m.get('cpu_model', '?')}, "
+        f"{m.get('cpu_count', '?')} cores, torch {m.get('torch', '?')}, "
+        f"{fig.get('torch_threads', '?')} threads; model {fig.get('model', '?')}, gripper "
+        f"{fig.get('gripper', '?')}; median of {fig.get('repeats', '?')} warm calls).",
+        "",
+        "| case | seed ms | encode + sample ms | rank ms | total ms (min) | target ms |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
     for case, e in fig.items():
         if not isinstance(e, dict) or "total_ms" not in e:
             continue
         k = case.rsplit("_k", 1)[-1] if "meets_target" in e else ""  # only targeted cases
-        lines.append(f"| {case} | {e.get('seed_ms', 0):.1f} | {e.get('encode_sample_ms', 0):.1f}"
-                     f" | {e.get('rank_ms', 0):.1f} | {e['total_ms']:.1f} "
-                     f"({e.get('total_ms_min', e['total_ms']):.1f}) | "
-                     f"{targets.get(k, '-')} |")
+        lines.append(
+            f"| {case} | {e.get('seed_ms', 0):.1f} | {e.get('encode_sample_ms', 0):.1f}"
+            f" | {e.get('rank_ms', 0):.1f} | {e['total_ms']:.1f} "
+            f"({e.get('total_ms_min', e['total_ms']):.1f}) | "
+            f"{targets.get(k, '-')} |"
+        )
     return lines + [""]
 
 
@@ -327,10 +390,14 @@ def build(args: argparse.Namespace) -> str:
     metrics = read_metrics(args.run)
     png = plot_curves(metrics, args.figures / "training_curves.png") if metrics else None
     evals, missing = read_evals(args.eval, args.ablation)
-    lines = ["# Results", "",
-             "Generated by `make results` (`scripts/results.py`) from the files and commands "
-             "named in each section; no number here is written by hand. Rerun it after a new "
-             "build, training, evaluation or benchmark.", ""]
+    lines = [
+        "# Results",
+        "",
+        "Generated by `make results` (`scripts/results.py`) from the files and commands "
+        "named in each section; no number here is written by hand. Rerun it after a new "
+        "build, training, evaluation or benchmark.",
+        "",
+    ]
     lines += dataset_section(stats, source)
     lines += training_section(args.run, metrics, png, out)
     lines += shipped_section(args.pin)
@@ -348,27 +415,61 @@ def _ablation(text: str) -> tuple[str, Path]:
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--dataset", type=Path, default=Path("data/default"),
-                   help="dataset folder (runs `seededgrasp dataset stats DIR --json`)")
+    p.add_argument(
+        "--dataset",
+        type=Path,
+        default=Path("data/default"),
+        help="dataset folder (runs `seededgrasp dataset stats DIR --json`)",
+    )
     p.add_argument("--dataset-stats", type=Path, help="a saved `dataset stats --json` output")
-    p.add_argument("--run", type=Path, default=Path("runs/default"),
-                   help="training run folder with metrics.jsonl")
-    p.add_argument("--eval", type=Path, nargs="*", default=[],
-                   help="`seededgrasp eval --out` folders (report.json)")
-    p.add_argument("--ablation", type=_ablation, nargs="*", default=[],
-                   help="NAME=DIR eval folders listed as ablation rows")
-    p.add_argument("--predict-bench", type=Path,
-                   default=ROOT / "benchmarks" / "results" / "predict.json")
+    p.add_argument(
+        "--run",
+        type=Path,
+        default=Path("runs/default"),
+        help="training run folder with metrics.jsonl",
+    )
+    p.add_argument(
+        "--eval",
+        type=Path,
+        nargs="*",
+        default=[],
+        help="`seededgrasp eval --out` folders (report.json)",
+    )
+    p.add_argument(
+        "--ablation",
+        type=_ablation,
+        nargs="*",
+        default=[],
+        help="NAME=DIR eval folders listed as ablation rows",
+    )
+    p.add_argument(
+        "--predict-bench", type=Path, default=ROOT / "benchmarks" / "results" / "predict.json"
+    )
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "RESULTS.md")
-    p.add_argument("--pin", type=Path,
-                   default=ROOT / "src" / "seededgrasp" / "models" / "default.json",
-                   help="the default model's pin (which checkpoint ships)")
-    p.add_argument("--figures", type=Path, default=None,
-                   help="where the PNGs go (default: results/ beside --out)")
-    p.add_argument("--save-inputs", type=Path, default=None,
-                   help="copy the inputs (stats, metrics, reports) here, with a manifest")
-    p.add_argument("--inputs", type=Path, default=None,
-                   help="read every input from a folder written by --save-inputs")
+    p.add_argument(
+        "--pin",
+        type=Path,
+        default=ROOT / "src" / "seededgrasp" / "models" / "default.json",
+        help="the default model's pin (which checkpoint ships)",
+    )
+    p.add_argument(
+        "--figures",
+        type=Path,
+        default=None,
+        help="where the PNGs go (default: results/ beside --out)",
+    )
+    p.add_argument(
+        "--save-inputs",
+        type=Path,
+        default=None,
+        help="copy the inputs (stats, metrics, reports) here, with a manifest",
+    )
+    p.add_argument(
+        "--inputs",
+        type=Path,
+        default=None,
+        help="read every input from a folder written by --save-inputs",
+    )
     args = p.parse_args(argv)
     if args.figures is None:
         args.figures = args.out.parent / "results"
@@ -382,9 +483,13 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
     """Copy the inputs of this page into ``dest`` (replacing what was there) + a manifest."""
     stats, _ = dataset_stats(args.dataset, args.dataset_stats)
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".tmp-{dest.name}"))
-    man: dict = {"dataset": None, "run": None, "evals": [], "ablations": [],
-                 "sources": {"dataset": str(args.dataset_stats or args.dataset),
-                             "run": str(args.run)}}
+    man: dict = {
+        "dataset": None,
+        "run": None,
+        "evals": [],
+        "ablations": [],
+        "sources": {"dataset": str(args.dataset_stats or args.dataset), "run": str(args.run)},
+    }
     if stats is not None:
         (tmp / "dataset_stats.json").write_text(json.dumps(stats, indent=1))
         man["dataset"] = "dataset_stats.json"
@@ -417,8 +522,10 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     """Point every input of ``args`` at a folder written by :func:`save_inputs`."""
     f = src / MANIFEST
     if not f.is_file():
-        raise SystemExit(f"error: {f} does not exist; make it with --save-inputs {src} "
-                         "(with --dataset/--run/--eval), or give those inputs directly")
+        raise SystemExit(
+            f"error: {f} does not exist; make it with --save-inputs {src} "
+            "(with --dataset/--run/--eval), or give those inputs directly"
+        )
     man = json.loads(f.read_text())
     args.dataset = None
     args.dataset_stats = src / man["dataset"] if man.get("dataset") else None

@@ -212,7 +212,10 @@ def test_guidance_one_sampler_follows_the_conditional_field():
 
     def velocity(x, t, mask, memory, drop=None):
         v = orig(x, t, mask, memory, drop)
-        return v if drop is None else torch.where(drop[:, None], v + 100.0, v)
+        if drop is None:
+            return v
+        per_row = drop.repeat_interleave(x.shape[0] // drop.shape[0])  # (B*K,)
+        return torch.where(per_row[:, None], v + 100.0, v)
 
     net.velocity = velocity
     s2 = _sampler(net, guidance=1.0).sample(*args, k=3, seed=5)

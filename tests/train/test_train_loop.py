@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from train_tiny_setup import TINY_DATA, tiny_config
+from train_tiny_setup import tiny_config
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.model.config import FlowConfig
@@ -14,7 +14,7 @@ from seededgrasp.train.batch import make_batch
 from seededgrasp.train.checkpoint import build_net, load_checkpoint, load_sampler, save_checkpoint
 from seededgrasp.train.data import draw_sample
 from seededgrasp.train.loop import build, train, train_step
-from seededgrasp.train.synthetic import SyntheticSource
+from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.validate import validate
 
 
@@ -115,24 +115,20 @@ def test_resume_continues_the_same_curve(tmp_path, tiny_source):
     )
 
 
-class _Interrupting(SyntheticSource):
-    """Raises KeyboardInterrupt on the n-th draw (as Ctrl-C would mid-run)."""
-
-    def __init__(self, after: int) -> None:
-        super().__init__("train", 0, TINY_DATA)
-        self.left = after
-
-    def grippers(self):
-        self.left -= 1
-        if self.left < 0:
-            raise KeyboardInterrupt
-        return super().grippers()
-
-
-def test_ctrl_c_writes_a_checkpoint(tmp_path):
+def test_ctrl_c_writes_a_checkpoint(tmp_path, tiny_source, monkeypatch):
     cfg = tiny_config(steps=100, checkpoint_every=50, batch_size=2)
+    draws = []
+    real_draw = BatchMaker.draw
+
+    def draw(self, *args, **kwargs):  # Ctrl-C while the 4th batch is drawn
+        draws.append(1)
+        if len(draws) == 4:
+            raise KeyboardInterrupt
+        return real_draw(self, *args, **kwargs)
+
+    monkeypatch.setattr(BatchMaker, "draw", draw)
     with pytest.raises(KeyboardInterrupt):
-        train(cfg, _Interrupting(after=2 * 3 + 1), tmp_path, progress=False)  # dies in step 4
+        train(cfg, tiny_source, tmp_path, progress=False)
     assert load_checkpoint(tmp_path)["step"] == 3
 
 

@@ -23,6 +23,7 @@ def build(
     per_object: int | None = None,
     grippers: tuple[str, ...] | None = None,
     quiet: bool = False,
+    pinned: bool = True,
 ) -> None:
     """Build (or finish building) a dataset: scenes, mid-air grasps, in-scene grasps.
 
@@ -38,6 +39,8 @@ def build(
         per_object: Override the mid-air candidates per (object, gripper).
         grippers: Override the grippers.
         quiet: No progress bars.
+        pinned: Take the mid-air grasps from the pin shipped for this exact recipe
+            (`--no-pinned`: synthesize them; docs/dataset.md).
     """
     from seededgrasp.dataset.recipes import get_recipe
     from seededgrasp.dataset.runner import build as run_build
@@ -52,7 +55,13 @@ def build(
     )
     start = time.perf_counter()
     report = run_build(
-        chosen, out, workers=workers, backend=backend, address=ray_address, progress=not quiet
+        chosen,
+        out,
+        workers=workers,
+        backend=backend,
+        address=ray_address,
+        progress=not quiet,
+        pinned=pinned,
     )
     print(report.summary())
     print(f"wall time {time.perf_counter() - start:.1f} s; dataset in {out}")

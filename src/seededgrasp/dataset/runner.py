@@ -39,6 +39,7 @@ class BuildReport:
     blocked: list[tuple[str, str]] = field(default_factory=list)
     interrupted: list[tuple[str, str]] = field(default_factory=list)
     redone_corrupt: list[str] = field(default_factory=list)
+    restored: int = 0  # mid-air shards written from the recipe's pin (dataset/pinned.py)
 
     @property
     def complete(self) -> bool:
@@ -46,6 +47,8 @@ class BuildReport:
 
     def summary(self) -> str:
         lines = [f"{self.done} tasks done, {self.skipped} already finished"]
+        if self.restored:
+            lines.append(f"{self.restored} mid-air shards restored from the recipe's pin")
         if self.redone_corrupt:
             lines.append(
                 f"{len(self.redone_corrupt)} corrupt shards were remade: "
@@ -158,8 +161,10 @@ def build(
     backend: str = "local",
     address: str | None = None,
     progress: bool = True,
+    pinned: bool = True,
 ) -> BuildReport:
-    """Build (or finish building) the dataset of ``recipe`` in ``out``."""
+    """Build (or finish building) the dataset of ``recipe`` in ``out``; with ``pinned``,
+    mid-air shards come from the pin made with the same recipe when one ships."""
     root = Path(out).resolve()
     runner = make_backend(backend, workers, address)
     for kind in ("scene", "midair", "inscene"):
@@ -168,6 +173,10 @@ def build(
     with _lock(root):
         stages = prepare(recipe, root)
         clean_tmp(root)
+        if pinned:
+            from seededgrasp.dataset.pinned import restore_midair
+
+            report.restored = restore_midair(recipe, root)
         with runner:
             for stage in stages:
                 _run_stage(root, recipe, stage, runner, report, progress)

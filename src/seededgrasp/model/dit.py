@@ -53,14 +53,25 @@ class DiTBlock(nn.Module):
         nn.init.zeros_(self.adaLN_modulation[-1].weight)
         nn.init.zeros_(self.adaLN_modulation[-1].bias)
 
+    def cross_attend(self, h: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
+        """Cross-attention of h (B*M, T, H) to memory (B, n_mem, H); rows b*M .. b*M + M-1
+        share memory b, so their M*T queries attend together (the same values as repeating
+        the memory M times, with its keys and values projected once)."""
+        n, T, H = h.shape
+        m = n // memory.shape[0]
+        q = h.reshape(memory.shape[0], m * T, H)  # (B, M*T, H)
+        out = self.cross(q, memory, memory, need_weights=False)[0]  # (B, M*T, H)
+        return out.reshape(n, T, H)  # (B*M, T, H)
+
     def forward(self, x: torch.Tensor, c: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
+        """x (B*M, T, H) grasp tokens, c (B*M, H) time embedding, memory (B, n_mem, H)."""
         (sh1, sc1, g1, sh2, sc2, g2, sh3, sc3, g3) = self.adaLN_modulation(c).chunk(
             9, dim=-1
         )  # 9 x (B, H)
         h = modulate(self.norm1(x), sh1, sc1)  # (B, T, H)
         x = x + g1[:, None] * self.attn(h, h, h, need_weights=False)[0]  # (B, T, H)
         h = modulate(self.norm2(x), sh2, sc2)  # (B, T, H)
-        x = x + g2[:, None] * self.cross(h, memory, memory, need_weights=False)[0]  # (B, T, H)
+        x = x + g2[:, None] * self.cross_attend(h, memory)  # (B, T, H)
         h = modulate(self.norm3(x), sh3, sc3)  # (B, T, H)
         return x + g3[:, None] * self.mlp(h)  # (B, T, H)
 

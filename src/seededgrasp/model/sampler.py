@@ -121,7 +121,7 @@ class GraspSampler:
             torch.as_tensor(np.asarray(scene_curvature), dtype=dt, device=dev),
             torch.as_tensor(idx, device=dev),
         )  # (B, n_c, D)
-        mem = self.net.memory(self._robot[gid], f_c).repeat_interleave(k, dim=0)  # (B*K, M, H)
+        mem = self.net.memory(self._robot[gid], f_c)  # (B, n_mem, H), shared by K samples
         mask = torch.as_tensor(
             np.stack([self.normalizer.masks[g] for g in grippers]), dtype=dt, device=dev
         ).repeat_interleave(k, dim=0)  # (B*K, 16)
@@ -132,8 +132,11 @@ class GraspSampler:
             def velocity(xt: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
                 return self.net.velocity(xt, t, mask, mem)  # (B*K, 22)
         else:
-            mem2, mask2 = torch.cat([mem, mem]), torch.cat([mask, mask])  # (2BK, M, H), (2BK, 16)
-            drop = torch.arange(2 * n, device=dev) >= n  # second half unconditional
+            mem2, mask2 = (
+                torch.cat([mem, mem]),
+                torch.cat([mask, mask]),
+            )  # (2B, n_mem, H), (2BK, 16)
+            drop = torch.arange(2 * B, device=dev) >= B  # second half unconditional
 
             def velocity(xt: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
                 v = self.net.velocity(

@@ -120,8 +120,12 @@ class SeededGraspNet(nn.Module):
         memory: torch.Tensor,
         drop: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """v (B, 22) at grasps x (B, 22), times t (B,), joint masks (B, 16); ``drop`` (B,)
-        True replaces both conditions by the learnt null tokens (classifier-free guidance)."""
+        """v (B*M, 22) at grasps x (B*M, 22), times t (B*M,), joint masks (B*M, 16), with
+        memory (B, n_mem, H) shared by the M rows of each condition (M = 1: one each);
+        ``drop`` (B,) True replaces a condition by the learnt null tokens (classifier-free
+        guidance)."""
+        if x.shape[0] % memory.shape[0]:
+            raise ValueError(f"{x.shape[0]} grasps do not divide over {memory.shape[0]} conditions")
         if drop is not None:
             memory = torch.where(
                 drop[:, None, None], self.null_memory.to(memory.dtype), memory
@@ -156,12 +160,19 @@ class SeededGraspNet(nn.Module):
         drop: torch.Tensor | None = None,
         scene_knn: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """Training forward: encode both clouds and predict v (B, 22)."""
+        """Training forward: encode both clouds once per condition, predict v (B*M, 22).
+
+        The conditions (``gripper_id``, clouds, ``seed_index``, ``drop``) have B rows; ``x``,
+        ``t`` and ``mask`` have B*M rows, rows b*M .. b*M + M-1 sharing condition b (M = 1:
+        one grasp per scene encoding)."""
+        B = scene_xyz.shape[0]
+        if x.shape[0] % B:
+            raise ValueError(f"{x.shape[0]} grasps do not divide over {B} conditions")
         f_r = self.robot_tokens()[gripper_id]  # (B, n_r, D)
         f_c = self.scene_tokens(
             scene_xyz, scene_normals, scene_curvature, seed_index, scene_knn
         )  # (B, n_c, D)
-        return self.velocity(x, t, mask, self.memory(f_r, f_c), drop)  # (B, 22)
+        return self.velocity(x, t, mask, self.memory(f_r, f_c), drop)  # (B*M, 22)
 
 
 def count_parameters(model: nn.Module) -> int:

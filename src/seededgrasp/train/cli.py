@@ -6,20 +6,28 @@ import json
 from pathlib import Path
 from typing import Literal
 
+from seededgrasp.errors import SeededGraspError
 from seededgrasp.train import distributed
 from seededgrasp.train.config import train_preset
 
 
 def main(
     data: str,
-    out: Path,
+    out: Path | None = None,
     config: Literal["cpu-small", "paper"] = "cpu-small",
     steps: int | None = None,
     resume: bool = False,
     batch_size: int | None = None,
     checkpoint_every: int | None = None,
+    snapshot_every: int | None = None,
     val_every: int | None = None,
     ema_decay: float | None = None,
+    grasps_per_scene: int | None = None,
+    lr: float | None = None,
+    lr_schedule: Literal["cosine", "constant"] | None = None,
+    warmup_steps: int | None = None,
+    time_limit_s: float | None = None,
+    pack: Path | None = None,
     seed: int = 0,
     gripper_query: bool = True,
     gripper_cloud: bool = True,
@@ -29,15 +37,27 @@ def main(
 
     Args:
         data: `synthetic` (procedural boxes and cylinders) or a dataset folder.
-        out: run folder: checkpoint.pt, config.json, tb/ (TensorBoard), metrics.jsonl.
+        out: run folder: checkpoint.pt, config.json, tb/ (TensorBoard), metrics.jsonl
+            (required unless --pack).
         config: preset: `cpu-small` (2 CPU cores) or `paper` (the method's network).
         steps: total optimiser steps to reach (default: the preset's).
         resume: continue from OUT/checkpoint.pt exactly where it stopped.
         batch_size: grasps per process and step (default: the preset's).
         checkpoint_every: steps between checkpoints (also written on Ctrl-C and at the end).
+        snapshot_every: keep a copy of the checkpoint every this many steps in
+            OUT/snapshots/ (for a learning curve; 0: none).
         val_every: steps between validations on the eval split, also run at the end (0: none).
         ema_decay: decay of the EMA weights that validation and sampling use (default: the
             preset's; 0: sample with the raw weights).
+        grasps_per_scene: flow-matching targets per scene encoding (default: the preset's;
+            1: one grasp per encoding, as in the method).
+        lr: peak learning rate (default: the preset's).
+        lr_schedule: `cosine` decay to 1 % of the peak at STEPS, or `constant`.
+        warmup_steps: linear warm-up steps (default: the preset's).
+        time_limit_s: stop with a checkpoint after this many seconds (0: none); `--resume`
+            continues on the same schedule.
+        pack: write the training split of DATA as one .npz to PACK (train later with
+            `--data PACK.npz`, e.g. on a GPU machine) and exit.
         seed: seed of every random draw (data, augmentation, noise, initial weights).
         gripper_query: the learnable query per gripper (`--no-gripper-query`: the method's
             ablation without it).
@@ -54,8 +74,14 @@ def main(
             steps=steps,
             batch_size=batch_size,
             checkpoint_every=checkpoint_every,
+            snapshot_every=snapshot_every,
             val_every=val_every,
             ema_decay=ema_decay,
+            grasps_per_scene=grasps_per_scene,
+            lr=lr,
+            lr_schedule=lr_schedule,
+            warmup_steps=warmup_steps,
+            time_limit_s=time_limit_s,
         ).items()
         if v is not None
     }
@@ -64,6 +90,17 @@ def main(
             config, use_gripper_query=gripper_query, use_gripper_cloud=gripper_cloud
         )
     cfg = train_preset(config, seed=seed, **overrides)
+    if pack is not None:
+        from seededgrasp.train.loop import build, open_split
+
+        _, specs, _ = build(cfg)
+        path = open_split(data, cfg, specs, progress).save(pack)
+        print(
+            f"packed the training split of {data} into {path} ({path.stat().st_size / 1e6:.1f} MB)"
+        )
+        return
+    if out is None:
+        raise SeededGraspError("train needs --out RUN_FOLDER (or --pack FILE to pack the data)")
     info = distributed.setup()
     try:
         result = train(cfg, data, out, resume=resume, progress=progress)
@@ -81,8 +118,6 @@ def main(
 
 if __name__ == "__main__":
     import tyro
-
-    from seededgrasp.errors import SeededGraspError
 
     try:
         tyro.cli(main)

@@ -8,6 +8,7 @@ and with the restored optimiser state it follows the same loss curve.
 from __future__ import annotations
 
 import json
+import math
 import signal
 import threading
 import time
@@ -27,12 +28,13 @@ from seededgrasp.io import save_config, write_text
 from seededgrasp.model.seededgrasp_net import SeededGraspNet, count_parameters
 from seededgrasp.rng import rng_for
 from seededgrasp.train import distributed
-from seededgrasp.train.batch import make_batch
 from seededgrasp.train.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from seededgrasp.train.config import TrainConfig, config_to_dict
-from seededgrasp.train.data import GraspSource, draw_sample, open_source
+from seededgrasp.train.data import GraspSource, open_source
 from seededgrasp.train.ema import ema_of, ema_state, load_ema_state
 from seededgrasp.train.loss import flow_loss
+from seededgrasp.train.tensor_batch import BatchMaker
+from seededgrasp.train.tensors import PACKED_SUFFIX, TensorData, load_packed, load_split
 from seededgrasp.train.validate import validate
 
 
@@ -80,16 +82,42 @@ def build(cfg: TrainConfig) -> tuple[SeededGraspNet, dict[str, GripperSpec], Gra
     return net, specs, normalizer
 
 
+def open_split(
+    data: str | GraspSource, cfg: TrainConfig, specs: dict[str, GripperSpec], progress: bool
+) -> TensorData:
+    """The training split in memory: from a packed ``.npz``, a dataset folder, ``synthetic``
+    or a :class:`GraspSource`."""
+    if isinstance(data, str) and data.endswith(PACKED_SUFFIX):
+        split = load_packed(data, cfg.model.knn)
+        if split.grippers != tuple(cfg.model.grippers):
+            raise SeededGraspError(
+                f"{data} was packed for grippers {list(split.grippers)}, the model has "
+                f"{list(cfg.model.grippers)}"
+            )
+        return split
+    source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
+    return load_split(source, specs, cfg.model.grippers, cfg.model.knn, progress=progress)
+
+
 def lr_at(cfg: TrainConfig, step: int) -> float:
-    """Linear warm-up over ``warmup_steps``, then constant."""
-    if cfg.warmup_steps == 0:
+    """Linear warm-up over ``warmup_steps``, then constant or cosine decay to
+    ``min_lr_ratio * lr`` at ``steps``."""
+    if step < cfg.warmup_steps:
+        return cfg.lr * (step + 1) / cfg.warmup_steps
+    if cfg.lr_schedule == "constant":
         return cfg.lr
-    return cfg.lr * min(1.0, (step + 1) / cfg.warmup_steps)
+    span = max(cfg.steps - cfg.warmup_steps, 1)
+    p = min(1.0, (step - cfg.warmup_steps) / span)
+    low = cfg.lr * cfg.min_lr_ratio
+    return low + (cfg.lr - low) * 0.5 * (1.0 + math.cos(math.pi * p))
 
 
 def train_step(net, batch: dict[str, torch.Tensor], cfg: TrainConfig, num_grippers: int):
-    """Loss terms of one batch on the straight path x0 -> x1 (gradients not yet applied)."""
-    xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B, 22)
+    """Loss terms of one batch on the straight path x0 -> x1 (gradients not yet applied).
+
+    The batch has B conditions and B*M targets (:mod:`seededgrasp.train.tensor_batch`) or
+    one target per condition (:func:`seededgrasp.train.batch.make_batch`)."""
+    xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B*M, 22)
     v = net(
         xt,
         batch["t"],
@@ -106,7 +134,7 @@ def train_step(net, batch: dict[str, torch.Tensor], cfg: TrainConfig, num_grippe
         v,
         target_velocity(batch["x0"], batch["x1"]),
         batch["mask"],
-        batch["gripper_id"],
+        batch.get("target_gripper_id", batch["gripper_id"]),
         cfg.flow,
         num_grippers,
     )
@@ -194,8 +222,9 @@ def train(
         model = torch.nn.parallel.DistributedDataParallel(
             net, device_ids=[info.local_rank] if info.device.type == "cuda" else None
         )
-    source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
+    split = open_split(data, cfg, specs, progress and info.is_main).to(info.device)
     data_name = data if isinstance(data, str) else type(data).__name__
+    maker = BatchMaker(split, specs, normalizer, cfg.flow, cfg.augment, cfg.seed_radius)
     if info.is_main:
         out.mkdir(parents=True, exist_ok=True)
         save_config(cfg, out)
@@ -204,10 +233,10 @@ def train(
     result = TrainResult(out, start, start, net=net, sampling_net=sampling_net)
     G = len(cfg.model.grippers)
 
-    def checkpoint(step: int) -> None:
+    def checkpoint(step: int, path: Path = ckpt_path) -> None:
         if info.is_main:
             save_checkpoint(
-                ckpt_path, net, opt, cfg, normalizer, specs, step, data_name, ema=ema_state(ema)
+                path, net, opt, cfg, normalizer, specs, step, data_name, ema=ema_state(ema)
             )
 
     def run_validation(step: int) -> None:
@@ -232,24 +261,13 @@ def train(
 
         bar = tqdm(total=cfg.steps, initial=start, desc="train", unit="step", dynamic_ncols=True)
     step = start
-    tick = time.perf_counter()
+    tick = began = time.perf_counter()
     restore_sigterm = _sigterm_as_interrupt()
     try:
         model.train()
         while step < cfg.steps:
             rng = rng_for("train-batch", cfg.seed, info.rank, step)
-            samples = [draw_sample(source, rng) for _ in range(cfg.batch_size)]
-            batch = make_batch(
-                samples,
-                specs,
-                cfg.model.grippers,
-                normalizer,
-                cfg.flow,
-                cfg.augment,
-                rng,
-                knn=cfg.model.knn,
-            )
-            batch = {k: v.to(info.device) for k, v in batch.items()}
+            batch = maker.draw(cfg.batch_size, cfg.grasps_per_scene, rng)
             lr = lr_at(cfg, step)
             for group in opt.param_groups:
                 group["lr"] = lr
@@ -281,14 +299,18 @@ def train(
                         scalars[f"loss_gripper/{name}"] = value
                 scalars["lr"] = lr
                 scalars["samples_per_s"] = (
-                    n * cfg.batch_size * info.world_size / max(now - tick, 1e-9)
+                    n * cfg.samples_per_step * info.world_size / max(now - tick, 1e-9)
                 )
                 logger.log(step, scalars)
                 tick = now
             if step % cfg.checkpoint_every == 0:
                 checkpoint(step)
+            if cfg.snapshot_every and step % cfg.snapshot_every == 0:
+                checkpoint(step, out / "snapshots" / f"step_{step:07d}.pt")
             if cfg.val_every and step % cfg.val_every == 0:
                 run_validation(step)
+            if cfg.time_limit_s and time.perf_counter() - began > cfg.time_limit_s:
+                break  # checkpointed and validated below; --resume continues
     except KeyboardInterrupt:
         checkpoint(step)
         raise

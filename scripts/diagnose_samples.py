@@ -1,0 +1,136 @@
+"""Is a generator's error imprecision or a bias? Sampled grasps against the ground truth.
+
+For the first ``--groups`` (scene, object) groups of each gripper in a split, K grasps are
+sampled at the first ground-truth seed of the group's first grasp (as validation does) and
+compared with the nearest ground-truth grasp of that object (by palm distance):
+
+- ``palm_err_mm``: palm distance; ``depth_mm``: palm offset along the ground truth's
+  approach axis (> 0: deeper into the object than the ground truth);
+- ``closure``: where the sampled joints lie on the line from the open joints (0) to the
+  ground truth's (1), a least-squares projection; a bias toward the open start shows as a
+  median well below 1, imprecision as a spread around 1;
+- ``min_z_mm``: the lowest hand surface point above the table (z = 0) for the sample, for
+  the sample's pose with the ground truth's joints, and for the ground truth's pose with
+  the sample's joints: which of the two (pose or joints) puts links under the table.
+
+    python scripts/diagnose_samples.py --data DIR --checkpoint FILE [--k 32] [--groups 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from seededgrasp import grippers as grippers_pkg
+from seededgrasp.dataset import grasp_source
+from seededgrasp.train.checkpoint import load_sampler
+
+
+def lowest_z(hand, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """(K,) lowest surface point height of K hands (palm (K, 3), rot (K, 3, 3), joints)."""
+    pts = hand.surface_points(joints, 256) - hand.palm_point  # (K, n, 3) palm frame
+    world = np.einsum("kij,knj->kni", rot, pts) + palm[:, None]
+    return world[..., 2].min(axis=1)
+
+
+def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> dict:
+    source = grasp_source(data, split)
+    sampler = load_sampler(checkpoint)
+    out: dict[str, dict] = {}
+    for g in source.grippers():
+        hand = grippers_pkg.load(g)
+        spec = sampler.specs[g]
+        rows: dict[str, list] = {
+            k_: []
+            for k_ in (
+                "palm_err_mm",
+                "depth_mm",
+                "closure",
+                "z",
+                "z_gt_joints",
+                "z_gt_pose",
+                "z_gt",
+            )
+        }
+        n = 0
+        for scene in source.scenes(g):
+            for obj in source.objects(g, scene):
+                if n == groups:
+                    break
+                n += 1
+                b = source.grasps(g, scene, obj)
+                s = sampler.sample(
+                    b.scene_points,
+                    b.scene_normals,
+                    b.scene_curvature,
+                    int(b.seed_indices[0, 0]),
+                    g,
+                    k=k,
+                    seed=n,
+                )
+                d = np.linalg.norm(s.palm_position[:, None] - b.palm_positions[None], axis=-1)
+                near = d.argmin(axis=1)  # (K,)
+                gt_palm, gt_rot, gt_q = (
+                    b.palm_positions[near],
+                    b.hand_rotations[near],
+                    b.joints[near],
+                )
+                approach = np.einsum("kij,j->ki", gt_rot, spec.approach_axis)  # (K, 3)
+                rows["palm_err_mm"] += list(1000 * d.min(axis=1))
+                rows["depth_mm"] += list(1000 * ((s.palm_position - gt_palm) * approach).sum(-1))
+                span = gt_q - spec.open_joints
+                c = ((s.joints - spec.open_joints) * span).sum(-1) / np.maximum(
+                    (span * span).sum(-1), 1e-12
+                )
+                rows["closure"] += list(c)
+                rows["z"] += list(1000 * lowest_z(hand, s.palm_position, s.hand_rotation, s.joints))
+                rows["z_gt_joints"] += list(
+                    1000 * lowest_z(hand, s.palm_position, s.hand_rotation, gt_q)
+                )
+                rows["z_gt_pose"] += list(1000 * lowest_z(hand, gt_palm, gt_rot, s.joints))
+                rows["z_gt"] += list(1000 * lowest_z(hand, gt_palm, gt_rot, gt_q))
+            if n == groups:
+                break
+        summary = {"groups": n, "samples": len(rows["closure"])}
+        for key, v in rows.items():
+            a = np.asarray(v)
+            summary[key] = {
+                "median": float(np.median(a)),
+                "p10": float(np.percentile(a, 10)),
+                "p90": float(np.percentile(a, 90)),
+            }
+        for key in ("z", "z_gt_joints", "z_gt_pose", "z_gt"):
+            summary[f"below_table_{key}"] = float(np.mean(np.asarray(rows[key]) < 0))
+        out[g] = summary
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, required=True)
+    ap.add_argument("--checkpoint", type=Path, required=True)
+    ap.add_argument("--split", default="eval")
+    ap.add_argument("--k", type=int, default=32)
+    ap.add_argument("--groups", type=int, default=40)
+    ap.add_argument("--out", type=Path, default=None)
+    a = ap.parse_args()
+    res = diagnose(a.data, a.checkpoint, a.split, a.k, a.groups)
+    text = json.dumps(res, indent=1)
+    if a.out:
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        a.out.write_text(text + "\n")
+    for g, r in res.items():
+        print(
+            f"{g}: palm err {r['palm_err_mm']['median']:.1f} mm, depth {r['depth_mm']['median']:+.1f} mm, "
+            f"closure {r['closure']['median']:.2f} (p10 {r['closure']['p10']:.2f}, p90 "
+            f"{r['closure']['p90']:.2f}); below table: sample {r['below_table_z']:.0%}, "
+            f"sample pose + GT joints {r['below_table_z_gt_joints']:.0%}, GT pose + sample "
+            f"joints {r['below_table_z_gt_pose']:.0%}, GT {r['below_table_z_gt']:.0%}"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,233 @@
+"""A training split held in memory as tensors: scenes, k-NN graphs, grasps and groups.
+
+:func:`load_split` reads a :class:`~seededgrasp.train.data.GraspSource` once (scene-major,
+so each scene file is read once) into flat arrays, so that drawing a batch is tensor
+indexing with no per-sample Python (:mod:`seededgrasp.train.tensor_batch`). The arrays
+can live on any device; a CUDA run keeps the whole split on the GPU.
+
+Layout. Scenes ``(S, N, ...)``; grasp rows ``(R, ...)`` sorted by *group* = one (gripper,
+scene, object); groups sorted by gripper then scene, so the (gripper, scene) *cells* and
+each gripper's cells are contiguous ranges. That is what the uniform draw over grippers,
+then scenes, then objects, then grasps (the old :func:`~seededgrasp.train.data.draw_sample`)
+needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.grasp.representation import pose_to_vector
+from seededgrasp.grasp.spec import MAX_JOINTS, GripperSpec
+from seededgrasp.io import atomic_path
+from seededgrasp.train.data import NUM_SEEDS, GraspSource
+
+
+def _ranges(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:
+    """Start and length of each key's run in a sorted key array (empty runs have length 0)."""
+    start = np.searchsorted(keys, np.arange(n_keys), side="left")
+    end = np.searchsorted(keys, np.arange(n_keys), side="right")
+    return start.astype(np.int64), (end - start).astype(np.int64)
+
+
+@dataclass
+class TensorData:
+    """One split in memory (see the module docstring for the layout)."""
+
+    grippers: tuple[str, ...]
+    """Gripper names in model order; ``*_gripper`` arrays index this tuple."""
+    scene_ids: list[str]
+    xyz: torch.Tensor  # (S, N, 3) float32, world (table) frame
+    normals: torch.Tensor  # (S, N, 3) float32
+    curvature: torch.Tensor  # (S, N) float32
+    knn: torch.Tensor  # (S, N, k) int32, xyz k-NN graph (itself included)
+    palm: torch.Tensor  # (R, 3) float32 palm point, world
+    euler: torch.Tensor  # (R, 3) float32 approach-frame Euler angles ("xyz"), world
+    joints: torch.Tensor  # (R, 16) float32, zero-padded
+    seeds: torch.Tensor  # (R, 8) int64 ground-truth seed indices into the scene cloud
+    group_start: torch.Tensor  # (Q,) first row of each group
+    group_len: torch.Tensor  # (Q,) rows of each group (>= 1)
+    group_scene: torch.Tensor  # (Q,) scene index
+    group_gripper: torch.Tensor  # (Q,) gripper id
+    cell_start: torch.Tensor  # (C,) first group of each (gripper, scene) cell
+    cell_len: torch.Tensor  # (C,) groups per cell
+    gripper_cell_start: torch.Tensor  # (G,) first cell of each gripper
+    gripper_cell_len: torch.Tensor  # (G,) cells per gripper (0: gripper absent)
+
+    @property
+    def rows(self) -> int:
+        return int(self.palm.shape[0])
+
+    @property
+    def present(self) -> torch.Tensor:
+        """Ids of the grippers with at least one grasp (long)."""
+        return torch.nonzero(self.gripper_cell_len > 0).flatten()
+
+    def counts(self) -> dict[str, int]:
+        """Grasp rows per gripper."""
+        per = torch.zeros(len(self.grippers), dtype=torch.long)
+        per.index_add_(0, self.group_gripper.cpu(), self.group_len.cpu())
+        return {g: int(n) for g, n in zip(self.grippers, per.tolist(), strict=True) if n}
+
+    def to(self, device: torch.device | str) -> TensorData:
+        """The same split with every tensor on ``device``."""
+        values = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            values[f.name] = v.to(device) if isinstance(v, torch.Tensor) else v
+        return TensorData(**values)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the split as one ``.npz`` (no pickle; normals and curvature in float16, no
+        k-NN graph: :func:`load_packed` rebuilds it), atomically. About 50 MB for the
+        ``default`` train split: small enough to carry to a GPU machine."""
+        path = Path(path)
+        arrays = {"grippers": np.array(self.grippers), "scene_ids": np.array(self.scene_ids)}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, torch.Tensor) and f.name != "knn":
+                a = v.cpu().numpy()
+                arrays[f.name] = a.astype(np.float16) if f.name in _HALF else a
+        arrays["knn_k"] = np.array(self.knn.shape[-1])
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        return path
+
+    def nbytes(self) -> int:
+        return sum(
+            getattr(self, f.name).numel() * getattr(self, f.name).element_size()
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), torch.Tensor)
+        )
+
+
+_HALF = ("normals", "curvature")
+PACKED_SUFFIX = ".npz"
+
+
+def load_packed(path: str | Path, knn: int | None = None) -> TensorData:
+    """A split written by :meth:`TensorData.save` (k-NN graph rebuilt, ``knn`` neighbours)."""
+    path = Path(path)
+    try:
+        z = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise SeededGraspError(f"{path} is not a packed training split ({exc})") from None
+    with z:
+        names = {f.name for f in fields(TensorData)} - {"grippers", "scene_ids", "knn"}
+        missing = sorted(names - set(z.files))
+        if missing:
+            raise SeededGraspError(
+                f"{path} lacks arrays {missing}; write it with `seededgrasp train --data DIR --pack FILE`"
+            )
+        values: dict = {n: torch.as_tensor(z[n]) for n in names}
+        for n in _HALF:
+            values[n] = values[n].float()
+        k = int(z["knn_k"]) if knn is None else knn
+        pts = z["xyz"]
+        values["knn"] = torch.as_tensor(
+            np.stack([cKDTree(p).query(p, k=k)[1] for p in pts]).astype(np.int32)
+        )
+        return TensorData(
+            grippers=tuple(str(g) for g in z["grippers"]),
+            scene_ids=[str(s) for s in z["scene_ids"]],
+            **values,
+        )
+
+
+def load_split(
+    source: GraspSource,
+    specs: dict[str, GripperSpec],
+    grippers: tuple[str, ...],
+    knn: int,
+    progress: bool = False,
+) -> TensorData:
+    """Every grasp of ``source`` whose gripper is in ``grippers`` (model order), as tensors."""
+    used = [g for g in source.grippers() if g in grippers]
+    if not used:
+        raise SeededGraspError(
+            f"the training data has grasps of {', '.join(source.grippers()) or 'no gripper'}, "
+            f"none of which the model knows ({', '.join(grippers)})"
+        )
+    scenes_of = {g: set(source.scenes(g)) for g in used}
+    order: list[str] = []
+    for g in used:
+        order += [s for s in source.scenes(g) if s not in order]
+    scene_index: dict[str, int] = {}
+    xyz, nrm, cur = [], [], []
+    recs: list[tuple[int, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    it = order
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(order, desc="load train split", unit="scene", dynamic_ncols=True)
+    for scene in it:
+        for g in used:
+            if scene not in scenes_of[g]:
+                continue
+            for k, obj in enumerate(source.objects(g, scene)):
+                block = source.grasps(g, scene, obj)
+                if scene not in scene_index:
+                    scene_index[scene] = len(xyz)
+                    xyz.append(np.asarray(block.scene_points, np.float32))
+                    nrm.append(np.asarray(block.scene_normals, np.float32))
+                    cur.append(np.asarray(block.scene_curvature, np.float32))
+                spec = specs[g]
+                vec = pose_to_vector(
+                    block.palm_positions, block.hand_rotations, block.joints, np.zeros(3), spec
+                )  # (M, 22) with the palm in world coordinates
+                recs.append(
+                    (
+                        grippers.index(g),
+                        scene_index[scene],
+                        k,
+                        vec[:, :3],
+                        vec[:, 3:6],
+                        vec[:, 6:],
+                        np.asarray(block.seed_indices, np.int64),
+                    )
+                )
+    n_points = {len(p) for p in xyz}
+    if len(n_points) != 1:
+        raise SeededGraspError(f"training scenes have different point counts: {sorted(n_points)}")
+    recs.sort(key=lambda r: (r[0], r[1], r[2]))
+    group_gripper = np.array([r[0] for r in recs], np.int64)
+    group_scene = np.array([r[1] for r in recs], np.int64)
+    group_len = np.array([len(r[3]) for r in recs], np.int64)
+    group_start = np.concatenate([[0], np.cumsum(group_len)[:-1]]).astype(np.int64)
+    # cells: runs of equal (gripper, scene) among the sorted groups
+    key = group_gripper * (len(xyz) + 1) + group_scene
+    new_cell = np.r_[True, key[1:] != key[:-1]]
+    cell_of_group = np.cumsum(new_cell) - 1
+    n_cells = int(cell_of_group[-1]) + 1
+    cell_start, cell_len = _ranges(cell_of_group, n_cells)
+    cell_gripper = group_gripper[cell_start]
+    gripper_cell_start, gripper_cell_len = _ranges(cell_gripper, len(grippers))
+    pts = np.stack(xyz)
+    graphs = np.stack([cKDTree(p).query(p, k=knn)[1] for p in pts]).astype(np.int32)
+    f32 = torch.float32
+    cat = np.concatenate
+    return TensorData(
+        grippers=tuple(grippers),
+        scene_ids=list(scene_index),
+        xyz=torch.as_tensor(pts, dtype=f32),
+        normals=torch.as_tensor(np.stack(nrm), dtype=f32),
+        curvature=torch.as_tensor(np.stack(cur), dtype=f32),
+        knn=torch.as_tensor(graphs),
+        palm=torch.as_tensor(cat([r[3] for r in recs]), dtype=f32),
+        euler=torch.as_tensor(cat([r[4] for r in recs]), dtype=f32),
+        joints=torch.as_tensor(cat([r[5] for r in recs]), dtype=f32).reshape(-1, MAX_JOINTS),
+        seeds=torch.as_tensor(cat([r[6] for r in recs])).reshape(-1, NUM_SEEDS),
+        group_start=torch.as_tensor(group_start),
+        group_len=torch.as_tensor(group_len),
+        group_scene=torch.as_tensor(group_scene),
+        group_gripper=torch.as_tensor(group_gripper),
+        cell_start=torch.as_tensor(cell_start),
+        cell_len=torch.as_tensor(cell_len),
+        gripper_cell_start=torch.as_tensor(gripper_cell_start),
+        gripper_cell_len=torch.as_tensor(gripper_cell_len),
+    )

@@ -1,0 +1,208 @@
+"""The in-memory split and its batches: against the source, the numpy path and geometry."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+from scipy.spatial.transform import Rotation
+from train_tiny_setup import TINY_DATA, tiny_config
+
+from seededgrasp.grasp.representation import (
+    canonical_grasp,
+    pose_to_vector,
+    vector_to_pose,
+)
+from seededgrasp.train.config import AugmentConfig
+from seededgrasp.train.loop import build, train, train_step
+from seededgrasp.train.synthetic import SyntheticSource
+from seededgrasp.train.tensor_batch import BatchMaker, canonical_frame, euler_xyz
+from seededgrasp.train.tensors import load_split
+
+
+@pytest.fixture(scope="module")
+def setup():
+    cfg = tiny_config()
+    net, specs, norm = build(cfg)
+    source = SyntheticSource("train", seed=0, cfg=TINY_DATA)
+    data = load_split(source, specs, cfg.model.grippers, cfg.model.knn)
+    return cfg, net, specs, norm, source, data
+
+
+def _decode(batch, norm, data, specs, b, m, M):
+    """Raw (palm, rotation, joints) of target m of condition b, in the batch's frame."""
+    g = data.grippers[int(batch["gripper_id"][b])]
+    x1 = batch["x1"][b * M + m].double().numpy()
+    raw = norm.denormalize(x1, g)
+    seed = batch["scene_xyz"][b, batch["seed_index"][b]].double().numpy()
+    return vector_to_pose(raw, seed, specs[g])
+
+
+def test_split_holds_every_grasp_of_the_source(setup):
+    cfg, _, specs, _, source, data = setup
+    total = sum(
+        len(source.grasps(g, s, o))
+        for g in source.grippers()
+        for s in source.scenes(g)
+        for o in source.objects(g, s)
+    )
+    assert data.rows == total
+    assert sum(data.counts().values()) == total
+    assert data.knn.shape == (len(data.scene_ids), TINY_DATA.points, cfg.model.knn)
+    # the k-NN graph: each point is its own nearest neighbour, and the k-th is no closer
+    # than any point left out
+    xyz = data.xyz[0]
+    d = torch.cdist(xyz, xyz)
+    nbr = data.knn[0].long()
+    assert (d.gather(1, nbr).amax(1) <= d.sort(1).values[:, cfg.model.knn - 1] + 1e-6).all()
+    # a group's rows are that (gripper, scene, object)'s grasps, in order
+    q = 5
+    g = data.grippers[int(data.group_gripper[q])]
+    scene = data.scene_ids[int(data.group_scene[q])]
+    groups = [
+        k
+        for k in range(len(data.group_start))
+        if int(data.group_gripper[k]) == int(data.group_gripper[q])
+        and int(data.group_scene[k]) == int(data.group_scene[q])
+    ]
+    obj = source.objects(g, scene)[groups.index(q)]
+    block = source.grasps(g, scene, obj)
+    a, n = int(data.group_start[q]), int(data.group_len[q])
+    np.testing.assert_allclose(data.palm[a : a + n].numpy(), block.palm_positions, atol=1e-6)
+    np.testing.assert_array_equal(data.seeds[a : a + n].numpy(), block.seed_indices)
+    palm, rot, joints = vector_to_pose(
+        np.c_[data.palm[a : a + n], data.euler[a : a + n], data.joints[a : a + n]].astype(float),
+        np.zeros(3),
+        specs[g],
+    )
+    np.testing.assert_allclose(rot, block.hand_rotations, atol=1e-5)
+    np.testing.assert_allclose(joints, block.joints, atol=1e-6)
+
+
+def test_torch_canonical_start_equals_the_numpy_one(setup):
+    spec = setup[2]["allegro"]
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=(200, 3))
+    n[:4] = [[1, 0, 0.01], [-1, 0.05, 0], [0, 0, 1], [0.95, 0.3, 0.1]]  # near world x: y ref
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    ref = np.stack(
+        [pose_to_vector(*canonical_grasp(np.zeros(3), v, spec, 0.06), np.zeros(3), spec) for v in n]
+    )
+    got = euler_xyz(canonical_frame(torch.tensor(n))).numpy()
+    np.testing.assert_allclose(got, ref[:, 3:6], atol=1e-9)
+    mats = Rotation.random(50, random_state=2).as_matrix()
+    np.testing.assert_allclose(
+        euler_xyz(torch.tensor(mats)).numpy(), Rotation.from_matrix(mats).as_euler("xyz"), atol=1e-9
+    )
+
+
+def test_targets_are_ground_truth_grasps_near_the_seed(setup):
+    cfg, _, specs, norm, _, data = setup
+    B, M, radius = 6, 5, 0.004
+    maker = BatchMaker(data, specs, norm, cfg.flow, None, radius)
+    batch = maker.draw(B, M, np.random.default_rng(3))
+    rows = batch["target_rows"].reshape(B, M)
+    for b in range(B):
+        seed = batch["scene_xyz"][b, batch["seed_index"][b]]
+        for m in range(M):
+            r = int(rows[b, m])
+            # unaugmented: the decoded target is exactly that stored grasp ...
+            palm, rot, joints = _decode(batch, norm, data, specs, b, m, M)
+            np.testing.assert_allclose(palm, data.palm[r].numpy(), atol=1e-5)
+            g = data.grippers[int(batch["gripper_id"][b])]
+            assert int(batch["target_gripper_id"][b * M + m]) == int(batch["gripper_id"][b])
+            ref = vector_to_pose(
+                np.r_[data.palm[r], data.euler[r], data.joints[r]].astype(float),
+                np.zeros(3),
+                specs[g],
+            )
+            np.testing.assert_allclose(rot, ref[1], atol=1e-5)
+            np.testing.assert_allclose(joints, ref[2], atol=1e-6)
+            # ... of the same scene, with a ground-truth seed within the radius
+            seeds = batch["scene_xyz"][b, data.seeds[r]]  # (8, 3)
+            assert (seeds - seed).norm(dim=-1).min() <= radius + 1e-6
+    # the start is the canonical grasp at the seed (no noise)
+    nz = BatchMaker(data, specs, norm, dataclasses.replace(cfg.flow, x0_noise=0.0), None, radius)
+    batch = nz.draw(2, 3, np.random.default_rng(3))
+    g = data.grippers[int(batch["gripper_id"][0])]
+    seed_i = int(batch["seed_index"][0])
+    p = batch["scene_xyz"][0, seed_i].double().numpy()
+    n = batch["scene_normals"][0, seed_i].double().numpy()
+    want = norm.normalize(
+        pose_to_vector(*canonical_grasp(p, n, specs[g], cfg.flow.standoff), p, specs[g]), g
+    )
+    for m in range(3):
+        np.testing.assert_allclose(batch["x0"][m].numpy(), want, atol=1e-5)
+
+
+def test_augmentation_moves_grasps_with_the_cloud(setup):
+    cfg, _, specs, norm, _, data = setup
+    aug = AugmentConfig(point_noise=0.0)
+    B, M = 5, 4
+    plain = BatchMaker(data, specs, norm, cfg.flow, None, 0.005)
+    moved = BatchMaker(data, specs, norm, cfg.flow, aug, 0.005)
+    a = plain.draw(B, M, np.random.default_rng(7))
+    b = moved.draw(B, M, np.random.default_rng(7))  # same conditions and targets
+    torch.testing.assert_close(a["target_rows"], b["target_rows"])
+    for i in range(B):
+        # one rigid motion of the plane: find it from the clouds, apply it to the grasps
+        p, q = a["scene_xyz"][i].double().numpy(), b["scene_xyz"][i].double().numpy()
+        rot, _ = Rotation.align_vectors(q - q.mean(0), p - p.mean(0))
+        r = rot.as_matrix()
+        assert abs(r[2, 2] - 1) < 1e-6  # a yaw
+        for m in range(M):
+            pa, ra, ja = _decode(a, norm, data, specs, i, m, M)
+            pb, rb, jb = _decode(b, norm, data, specs, i, m, M)
+            np.testing.assert_allclose(pb - q.mean(0), r @ (pa - p.mean(0)), atol=1e-4)
+            np.testing.assert_allclose(rb, r @ ra, atol=1e-4)
+            np.testing.assert_allclose(jb, ja, atol=1e-6)
+
+
+def test_batches_are_a_function_of_the_rng(setup):
+    cfg, _, specs, norm, _, data = setup
+    maker = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005)
+    a = maker.draw(4, 3, np.random.default_rng(11))
+    b = maker.draw(4, 3, np.random.default_rng(11))
+    c = maker.draw(4, 3, np.random.default_rng(12))
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
+    assert not torch.equal(a["scene_xyz"], c["scene_xyz"])
+
+
+def test_many_grasps_per_encoding_equal_repeated_conditions(setup):
+    """B conditions x M targets give the same velocities as B*M copies of the conditions."""
+    cfg, net, specs, norm, _, data = setup
+    torch.manual_seed(0)
+    for head in net.heads:
+        torch.nn.init.normal_(head.weight, std=0.1)
+    maker = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005)
+    B, M = 3, 4
+    batch = maker.draw(B, M, np.random.default_rng(5), cond_drop=False)
+    grouped = train_step(net, batch, cfg, 3)
+    rep = {
+        k: batch[k].repeat_interleave(M, dim=0)
+        for k in ("gripper_id", "scene_xyz", "scene_normals", "scene_curvature", "scene_knn")
+    }
+    rep["seed_index"] = batch["seed_index"].repeat_interleave(M)
+    rep["drop"] = batch["drop"].repeat_interleave(M)
+    flat = train_step(net, {**batch, **rep}, cfg, 3)
+    for k in ("total", "trans", "rot", "joints"):
+        torch.testing.assert_close(grouped[k], flat[k], rtol=1e-5, atol=1e-6)
+
+
+def test_cosine_schedule_and_grouped_training(tmp_path, setup):
+    from seededgrasp.train.loop import lr_at
+
+    cfg = tiny_config(steps=100, warmup_steps=10, lr=1e-3, min_lr_ratio=0.01)
+    assert lr_at(cfg, 0) == pytest.approx(1e-4)
+    assert lr_at(cfg, 9) == pytest.approx(1e-3)
+    assert lr_at(cfg, 55) == pytest.approx(0.505e-3, rel=1e-3)  # half way down
+    assert lr_at(cfg, 100) == pytest.approx(1e-5)
+    assert lr_at(dataclasses.replace(cfg, lr_schedule="constant"), 90) == 1e-3
+    run = train(
+        tiny_config(steps=3, batch_size=2, grasps_per_scene=4),
+        setup[4],
+        tmp_path,
+        progress=False,
+    )
+    assert len(run.losses) == 3 and np.isfinite(run.losses).all()
