@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
 GOAL_MEAN = 0.72  # issue 8: mean oracle-seed success over the grippers
 GOAL_MARGIN = 0.20  # issue 8: every gripper this far above the canonical baseline
+GOAL_RAW = 0.50  # issue 13: mean success of one raw sample at oracle seeds
 ROW_ORDER = (
     "model, oracle seeds",
     "model, oracle seeds, best of 32 ranked",
@@ -206,7 +207,38 @@ def training_section(
                 + " |"
             )
         lines.append("")
+    lines += _val_gap(rows)
     return lines
+
+
+def _val_gap(rows: list[dict]) -> list[str]:
+    """Validation on eval scenes against the same measures on train scenes, per gripper."""
+    out = []
+    val = [r for r in rows if any(k.startswith("val/") for k in r)]
+    both = [r for r in val if any(k.startswith("train_val/") for k in r)]
+    if not val:
+        return out
+    out += [
+        "Validation (sampled palms' distance to the nearest ground-truth palm, and the flow "
+        "loss; eval = unseen objects, train = the same measure on train scenes):",
+        "",
+        "| step | gripper | eval palm err mm | train palm err mm | eval loss | train loss |",
+        "|---:|---|---:|---:|---:|---:|",
+    ]
+    for r in (both or val)[-4:]:
+        for g in GRIPPERS:
+            if f"val/trans_err/{g}" not in r:
+                continue
+            tr = r.get(f"train_val/trans_err/{g}")
+            tl = r.get(f"train_val/loss/{g}")
+            out.append(
+                f"| {r['step']} | {g} | {1000 * r[f'val/trans_err/{g}']:.1f} | "
+                + (f"{1000 * tr:.1f}" if tr is not None else "-")
+                + f" | {r[f'val/loss/{g}']:.4f} | "
+                + (f"{tl:.4f}" if tl is not None else "-")
+                + " |"
+            )
+    return out + [""]
 
 
 # evaluation -----------------------------------------------------------------------------
@@ -220,6 +252,8 @@ def row_name(report: dict) -> str:
     if policy == "model":
         k = report.get("samples") or 1
         best = f", best of {k} ranked" if k > 1 else ""
+        if report.get("refine"):
+            best += ", refined"
         if report.get("guidance") == 1.0:
             return "no guidance" + best
         if seeder == "oracle":
@@ -258,13 +292,14 @@ def goal_lines(rows: list) -> list[str]:
     by = {name: rep for name, rep, _, abl in rows if not abl}
     if "model, oracle seeds" not in by:
         return _goal(rows, "model, oracle seeds")
-    out = _goal(rows, "model, oracle seeds")
+    out = _goal(rows, "model, oracle seeds", GOAL_RAW, "issue 13, one raw sample") + [""]
+    out += _goal(rows, "model, oracle seeds")
     for name in sorted(n for n in by if n.startswith("model, oracle seeds, best of")):
         out += [""] + [f"{line} (row `{name}`)" for line in _goal(rows, name)]
     return out
 
 
-def _goal(rows: list, row: str) -> list[str]:
+def _goal(rows: list, row: str, goal: float = GOAL_MEAN, label: str = "") -> list[str]:
     by = {name: rep for name, rep, _, abl in rows if not abl}
     model, floor = by.get(row), by.get("canonical baseline")
     if model is None:
@@ -274,10 +309,11 @@ def _goal(rows: list, row: str) -> list[str]:
         ]
     rated = {g: e["rate"] for g, e in model["per_gripper"].items() if e.get("trials")}
     mean = sum(rated.values()) / len(rated) if rated else 0.0
-    verdict = "met" if mean >= GOAL_MEAN else f"missed by {_pct(GOAL_MEAN - mean)} points"
+    verdict = "met" if mean >= goal else f"missed by {_pct(goal - mean)} points"
+    tag = f" ({label})" if label else ""
     out = [
-        f"Goal 1, mean oracle-seed success over {len(rated)} gripper(s) >= "
-        f"{_pct(GOAL_MEAN)} %: {_pct(mean)} % - **{verdict}**."
+        f"Goal 1{tag}, mean oracle-seed success over {len(rated)} gripper(s) >= "
+        f"{_pct(goal)} %: {_pct(mean)} % - **{verdict}**."
     ]
     if floor is None:
         return out + [
@@ -383,6 +419,47 @@ def latency_section(bench: Path) -> list[str]:
     return lines + [""]
 
 
+def throughput_section(bench: Path, profile_md: Path) -> list[str]:
+    """Training samples/s of the old per-sample path and the tensor path, one bench run."""
+    lines = ["## Training throughput", ""]
+    if not bench.is_file():
+        return lines + [f"{NOT_YET} `python benchmarks/bench_model.py`.", ""]
+    d = json.loads(bench.read_text())
+    rows = [r for r in d.get("training", []) if "path" in r]
+    if not rows:
+        return lines + [
+            f"{NOT_YET} `python benchmarks/bench_model.py` (this file predates it).",
+            "",
+        ]
+    m = d.get("machine", {})
+    lines += [
+        f"From `{_show(bench)}` (one run; {m.get('cpu_count', '?')} cores, "
+        f"{m.get('torch_threads', '?')} threads, torch {m.get('torch', '?')}, load average "
+        f"before {m.get('load_average_1_5_15', ['?'])[0]}); synthetic scenes of 2048 points, "
+        "data building included.",
+        "",
+        "| preset | path | scenes x grasps per step | samples/s | network alone | vs first row |",
+        "|---|---|---|---:|---:|---:|",
+    ]
+    base = rows[0]["samples_per_s"]
+    for r in rows:
+        lines.append(
+            f"| {r['preset']} | {r['path']} | {r['batch_size']} x {r['grasps_per_scene']} | "
+            f"{r['samples_per_s']:.1f} | {r['samples_per_s_network_only']:.1f} | "
+            f"{r['samples_per_s'] / base:.1f}x |"
+        )
+    lines.append("")
+    if profile_md.is_file():
+        lines += [
+            f"Where a step's time goes (`{_show(profile_md)}`, torch.profiler, "
+            "`benchmarks/profile_train.py`):",
+            "",
+            profile_md.read_text().strip(),
+            "",
+        ]
+    return lines
+
+
 # main -----------------------------------------------------------------------------------
 def build(args: argparse.Namespace) -> str:
     out: Path = args.out
@@ -400,6 +477,10 @@ def build(args: argparse.Namespace) -> str:
     ]
     lines += dataset_section(stats, source)
     lines += training_section(args.run, metrics, png, out)
+    lines += throughput_section(
+        args.predict_bench.parent / "bench_model.json",
+        args.predict_bench.parent / "profile_train.md",
+    )
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
     lines += latency_section(args.predict_bench)

@@ -127,6 +127,15 @@ def inputs(tmp_path):
         },
     }
     (tmp_path / "predict.json").write_text(json.dumps(bench))
+    train_row = dict(preset="cpu-small", samples_per_s_network_only=30.0, batch_size=16)
+    model_bench = {
+        "machine": {"cpu_count": 2, "torch_threads": 2, "torch": "2.13.0"},
+        "training": [
+            dict(train_row, path="per-sample", grasps_per_scene=1, samples_per_s=20.0),
+            dict(train_row, path="tensor", grasps_per_scene=32, samples_per_s=250.0),
+        ],
+    }
+    (tmp_path / "bench_model.json").write_text(json.dumps(model_bench))
     return tmp_path, run, evals, abl
 
 
@@ -172,6 +181,9 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert "franka_panda 75.0 points (met)" in md and "allegro 18.3 points (short by 1.7)" in md
     assert "| pixel_seeder_k1 | 0.3 | 38.2 | 1.7 | 41.1 (38.1) | 100.0 |" in md
     assert "| label_seeder_k32 | 18.6 | 78.4 | 15.2 | 113.2 (113.2) | - |" in md
+    assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
+    # issue 13's goal on the raw sample row: 62.5 % >= 50 %
+    assert "Goal 1 (issue 13, one raw sample), mean oracle-seed success over 2 gripper(s)" in md
     assert "not measured yet" not in md.lower()
 
 
@@ -192,8 +204,9 @@ def test_missing_inputs_say_how_to_make_them(tmp_path):
         ]
     )
     md = out.read_text()
-    assert md.count("Not measured yet") == 4
+    assert md.count("Not measured yet") == 5
     for cmd in (
+        "benchmarks/bench_model.py",
         "seededgrasp dataset build",
         "seededgrasp train",
         "seededgrasp eval",

@@ -206,3 +206,30 @@ def test_cosine_schedule_and_grouped_training(tmp_path, setup):
         progress=False,
     )
     assert len(run.losses) == 3 and np.isfinite(run.losses).all()
+
+
+def test_packed_split_round_trip_trains_without_assets(tmp_path, setup, monkeypatch):
+    from seededgrasp.grasp import spec as spec_module
+    from seededgrasp.train.tensors import load_packed
+
+    cfg, _, specs, _, _, data = setup
+    path = data.save(tmp_path / "train.npz", specs)
+    back, back_specs = load_packed(path)
+    for name in ("xyz", "palm", "euler", "joints", "seeds", "knn", "group_start", "cell_len"):
+        torch.testing.assert_close(getattr(back, name), getattr(data, name), rtol=0, atol=0)
+    torch.testing.assert_close(back.normals, data.normals, rtol=0, atol=1e-3)  # float16
+    assert back.grippers == data.grippers and back.scene_ids == data.scene_ids
+    for g, s in specs.items():
+        np.testing.assert_array_equal(back_specs[g].cloud, s.cloud)
+        np.testing.assert_array_equal(back_specs[g].joint_limits, s.joint_limits)
+
+    def no_assets(*a, **k):
+        raise AssertionError("training from a pack must not load gripper assets")
+
+    monkeypatch.setattr(spec_module, "gripper_spec", no_assets)
+    monkeypatch.setattr("seededgrasp.train.loop.gripper_spec", no_assets)
+    run = train(tiny_config(steps=2, batch_size=2, grasps_per_scene=3), str(path), tmp_path / "r")
+    assert len(run.losses) == 2
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(Exception, match="not a packed training split"):
+        load_packed(tmp_path / "bad.npz")

@@ -142,6 +142,10 @@ class EvalConfig:
     """Model only: grasps sampled per trial. 1 tests the raw sample (the method's number);
     K > 1 tests the best of K by the predict ranking (cloud penetration, table clearance,
     seed distance: what `seededgrasp predict` returns first)."""
+    refine: bool = False
+    """Model only: refine every sample against the scene cloud and the table before
+    ranking (open the pre-shape a little, back off along the approach until free;
+    seededgrasp.predict.refine)."""
     standoff: float | None = None
     """Canonical only: palm distance from the seed (default: the model's FlowConfig, 0.06 m)."""
     json: bool = False

@@ -168,12 +168,17 @@ class ModelPolicy:
         return grasps[0] if grasps else None
 
 
-def checkpoint_predictor(checkpoint: str | Path, guidance: float | None = None) -> Predictor:
+def checkpoint_predictor(
+    checkpoint: str | Path, guidance: float | None = None, refine: bool = False
+) -> Predictor:
     """A :data:`Predictor` from a training checkpoint (``seededgrasp.train.checkpoint``);
     ``guidance`` overrides the checkpoint's weight (1.0 = no classifier-free guidance).
-    With ``k > 1`` the samples come back in the predict ranking's order (best first)."""
+    With ``refine`` each sample is first refined against the scene cloud and the table
+    (:mod:`seededgrasp.predict.refine`). With ``k > 1`` the samples come back in the
+    predict ranking's order (best first)."""
     from seededgrasp.grippers import load
     from seededgrasp.predict.rank import rank_grasps
+    from seededgrasp.predict.refine import refine_grasps
     from seededgrasp.train.checkpoint import load_sampler
 
     sampler = load_sampler(checkpoint)
@@ -189,22 +194,25 @@ def checkpoint_predictor(checkpoint: str | Path, guidance: float | None = None) 
             seed=seed,
             guidance=guidance,
         )
-        order = range(len(out.palm_position))
+        palm, rot, joints = out.palm_position, out.hand_rotation, out.joints
+        if refine:
+            r = refine_grasps(
+                load(gripper), palm, rot, joints, scene.points, scene.normals, scene.table_plane
+            )
+            palm, rot, joints = r.palm, r.rot, r.joints
+        order = range(len(palm))
         if k > 1:
             order = rank_grasps(
                 load(gripper),
-                out.palm_position,
-                out.hand_rotation,
-                out.joints,
+                palm,
+                rot,
+                joints,
                 scene.points,
                 scene.normals,
                 scene.table_plane,
                 scene.points[seed_index],
             ).order
-        return [
-            Grasp.from_rotation(out.palm_position[i], out.hand_rotation[i], out.joints[i])
-            for i in order
-        ]
+        return [Grasp.from_rotation(palm[i], rot[i], joints[i]) for i in order]
 
     return predict
 
@@ -215,14 +223,14 @@ POLICIES.register("canonical", lambda: lambda standoff=None, **kw: CanonicalPoli
 POLICIES.register("retrieval", lambda: lambda **kw: RetrievalPolicy())
 
 
-def _model(checkpoint=None, guidance=None, predictor=None, k=1, **kw) -> ModelPolicy:
+def _model(checkpoint=None, guidance=None, predictor=None, k=1, refine=False, **kw) -> ModelPolicy:
     if predictor is None:
         if not checkpoint:
             raise SeededGraspError(
                 "the model policy needs --checkpoint PATH (a file or folder "
                 "written by `seededgrasp train`)"
             )
-        predictor = checkpoint_predictor(checkpoint, guidance)
+        predictor = checkpoint_predictor(checkpoint, guidance, refine)
     return ModelPolicy(predictor, k)
 
 

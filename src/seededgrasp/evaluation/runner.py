@@ -77,10 +77,17 @@ _object_sets: dict[str, Any] = {}
 
 def policy_for(cfg: EvalConfig) -> Policy:
     key = json.dumps(
-        [cfg.policy, str(cfg.checkpoint), cfg.guidance_weight, cfg.standoff, cfg.samples]
+        [
+            cfg.policy,
+            str(cfg.checkpoint),
+            cfg.guidance_weight,
+            cfg.standoff,
+            cfg.samples,
+            cfg.refine,
+        ]
     )
     if key not in _policies:
-        extra = {"k": cfg.samples} if cfg.policy == "model" else {}
+        extra = {"k": cfg.samples, "refine": cfg.refine} if cfg.policy == "model" else {}
         _policies[key] = make_policy(
             cfg.policy,
             checkpoint=cfg.checkpoint,
@@ -252,6 +259,7 @@ def collect(
         "guidance": cfg.guidance_weight,
         "trials_per_scene": cfg.trials_per_scene,
         "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
+        "refine": cfg.refine if (policy_name or cfg.policy) == "model" else None,
         "seed": cfg.seed,
         "protocol": protocol.params(),
         "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},

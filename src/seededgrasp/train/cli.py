@@ -94,7 +94,7 @@ def main(
         from seededgrasp.train.loop import build, open_split
 
         _, specs, _ = build(cfg)
-        path = open_split(data, cfg, specs, progress).save(pack)
+        path = open_split(data, cfg, specs, progress).save(pack, specs)
         print(
             f"packed the training split of {data} into {path} ({path.stat().st_size / 1e6:.1f} MB)"
         )

@@ -105,15 +105,16 @@ TRAIN_PRESETS: dict[str, dict] = {
         val_groups=32,
         val_k=32,
     ),
-    # Narrow model for 2 CPU cores: about two hours (see docs/model.md for the rate).
+    # Narrow model for 2 CPU cores: 8 scenes x 32 grasps per step (about 1 s), so the
+    # 8000 steps (2 M samples) take about two hours (docs/model.md).
     "cpu-small": dict(
         batch_size=8,
         grasps_per_scene=32,
-        lr=3e-4,
-        warmup_steps=500,
-        steps=10_000,
-        checkpoint_every=500,
-        val_every=2000,
+        lr=5e-4,
+        warmup_steps=200,
+        steps=8000,
+        checkpoint_every=250,
+        val_every=1000,
     ),
 }
 

@@ -72,29 +72,29 @@ def gripper_inputs(specs: list[GripperSpec], n: int) -> tuple[torch.Tensor, ...]
     )
 
 
-def build(cfg: TrainConfig) -> tuple[SeededGraspNet, dict[str, GripperSpec], GraspNormalizer]:
-    """A fresh network with its gripper clouds, the gripper specs and the normaliser."""
+def build(
+    cfg: TrainConfig, specs: dict[str, GripperSpec] | None = None
+) -> tuple[SeededGraspNet, dict[str, GripperSpec], GraspNormalizer]:
+    """A fresh network with its gripper clouds, the gripper specs (loaded from the gripper
+    assets unless given) and the normaliser."""
     torch.manual_seed(cfg.seed)
-    specs = {g: gripper_spec(g, cfg.model.gripper_points) for g in cfg.model.grippers}
+    if specs is None:
+        specs = {g: gripper_spec(g, cfg.model.gripper_points) for g in cfg.model.grippers}
     net = SeededGraspNet(cfg.model)
     net.set_gripper_clouds(*gripper_inputs(list(specs.values()), cfg.model.gripper_points))
     normalizer = GraspNormalizer.for_grippers(list(specs.values()), cfg.flow.trans_bound)
     return net, specs, normalizer
 
 
+def is_packed(data: str | GraspSource) -> bool:
+    return isinstance(data, str) and data.endswith(PACKED_SUFFIX)
+
+
 def open_split(
     data: str | GraspSource, cfg: TrainConfig, specs: dict[str, GripperSpec], progress: bool
 ) -> TensorData:
-    """The training split in memory: from a packed ``.npz``, a dataset folder, ``synthetic``
-    or a :class:`GraspSource`."""
-    if isinstance(data, str) and data.endswith(PACKED_SUFFIX):
-        split = load_packed(data, cfg.model.knn)
-        if split.grippers != tuple(cfg.model.grippers):
-            raise SeededGraspError(
-                f"{data} was packed for grippers {list(split.grippers)}, the model has "
-                f"{list(cfg.model.grippers)}"
-            )
-        return split
+    """The training split in memory from a dataset folder, ``synthetic`` or a source
+    (a packed ``.npz`` is read by :func:`load_packed`, with its own gripper specs)."""
     source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
     return load_split(source, specs, cfg.model.grippers, cfg.model.knn, progress=progress)
 
@@ -191,7 +191,15 @@ def train(
     ckpt_path = out / CHECKPOINT_NAME
     if ckpt_path.exists() and not resume:
         raise SeededGraspError(f"{ckpt_path} exists; pass --resume to continue or pick a new --out")
-    net, specs, normalizer = build(cfg)
+    split = pack_specs = None
+    if is_packed(data):
+        split, pack_specs = load_packed(data, cfg.model.knn)
+        if split.grippers != tuple(cfg.model.grippers):
+            raise SeededGraspError(
+                f"{data} was packed for grippers {list(split.grippers)}, the model has "
+                f"{list(cfg.model.grippers)}"
+            )
+    net, specs, normalizer = build(cfg, pack_specs)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     start = 0
     saved_ema = None
@@ -222,7 +230,9 @@ def train(
         model = torch.nn.parallel.DistributedDataParallel(
             net, device_ids=[info.local_rank] if info.device.type == "cuda" else None
         )
-    split = open_split(data, cfg, specs, progress and info.is_main).to(info.device)
+    if split is None:
+        split = open_split(data, cfg, specs, progress and info.is_main)
+    split = split.to(info.device)
     data_name = data if isinstance(data, str) else type(data).__name__
     maker = BatchMaker(split, specs, normalizer, cfg.flow, cfg.augment, cfg.seed_radius)
     if info.is_main:
@@ -239,21 +249,30 @@ def train(
                 path, net, opt, cfg, normalizer, specs, step, data_name, ema=ema_state(ema)
             )
 
+    def split_source(split: str) -> GraspSource | None:
+        if split == "eval" and eval_data is not None:
+            return (
+                open_source(eval_data, "eval", cfg.seed)
+                if isinstance(eval_data, str)
+                else eval_data
+            )
+        if isinstance(data, str):
+            return None if is_packed(data) else open_source(data, split, cfg.seed)
+        return data if split == "train" else None
+
     def run_validation(step: int) -> None:
+        """Validation on eval scenes (``val/``) and the same measures on train scenes
+        (``train_val/``): their gap says whether training is data- or compute-bound."""
         if not info.is_main:
             return
-        src = (
-            eval_data
-            if eval_data is not None
-            else (open_source(data, "eval", cfg.seed) if isinstance(data, str) else None)
-        )
-        if isinstance(src, str):
-            src = open_source(src, "eval", cfg.seed)
-        if src is None:
-            return
-        res = validate(sampling_net, src, specs, normalizer, cfg)
-        result.validation = res
-        logger.log(step, {f"val/{k}/{g}": v for g, r in res.items() for k, v in r.items()})
+        for split, prefix in (("eval", "val"), ("train", "train_val")):
+            src = split_source(split)
+            if src is None:
+                continue
+            res = validate(sampling_net, src, specs, normalizer, cfg)
+            if split == "eval":
+                result.validation = res
+            logger.log(step, {f"{prefix}/{k}/{g}": v for g, r in res.items() for k, v in r.items()})
 
     bar = None
     if info.is_main and progress:

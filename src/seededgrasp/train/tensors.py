@@ -82,12 +82,16 @@ class TensorData:
             values[f.name] = v.to(device) if isinstance(v, torch.Tensor) else v
         return TensorData(**values)
 
-    def save(self, path: str | Path) -> Path:
-        """Write the split as one ``.npz`` (no pickle; normals and curvature in float16, no
-        k-NN graph: :func:`load_packed` rebuilds it), atomically. About 50 MB for the
-        ``default`` train split: small enough to carry to a GPU machine."""
+    def save(self, path: str | Path, specs: dict[str, GripperSpec]) -> Path:
+        """Write the split and the gripper specs as one ``.npz`` (no pickle; normals and
+        curvature in float16, no k-NN graph: :func:`load_packed` rebuilds it), atomically.
+        About 50 MB for the ``default`` train split, and training from it needs no gripper
+        assets or simulator: small enough to carry to a GPU machine."""
         path = Path(path)
         arrays = {"grippers": np.array(self.grippers), "scene_ids": np.array(self.scene_ids)}
+        for g in self.grippers:
+            for name in SPEC_ARRAYS:
+                arrays[f"spec.{g}.{name}"] = np.asarray(getattr(specs[g], name))
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, torch.Tensor) and f.name != "knn":
@@ -107,11 +111,15 @@ class TensorData:
 
 
 _HALF = ("normals", "curvature")
+SPEC_ARRAYS = ("joint_limits", "open_joints", "palm_point", "approach_axis", "cloud")
 PACKED_SUFFIX = ".npz"
 
 
-def load_packed(path: str | Path, knn: int | None = None) -> TensorData:
-    """A split written by :meth:`TensorData.save` (k-NN graph rebuilt, ``knn`` neighbours)."""
+def load_packed(
+    path: str | Path, knn: int | None = None
+) -> tuple[TensorData, dict[str, GripperSpec]]:
+    """A split and the gripper specs written by :meth:`TensorData.save` (k-NN graph
+    rebuilt with ``knn`` neighbours)."""
     path = Path(path)
     try:
         z = np.load(path, allow_pickle=False)
@@ -132,11 +140,12 @@ def load_packed(path: str | Path, knn: int | None = None) -> TensorData:
         values["knn"] = torch.as_tensor(
             np.stack([cKDTree(p).query(p, k=k)[1] for p in pts]).astype(np.int32)
         )
-        return TensorData(
-            grippers=tuple(str(g) for g in z["grippers"]),
-            scene_ids=[str(s) for s in z["scene_ids"]],
-            **values,
-        )
+        grippers = tuple(str(g) for g in z["grippers"])
+        specs = {
+            g: GripperSpec(name=g, **{n: z[f"spec.{g}.{n}"] for n in SPEC_ARRAYS}) for g in grippers
+        }
+        data = TensorData(grippers=grippers, scene_ids=[str(s) for s in z["scene_ids"]], **values)
+        return data, specs
 
 
 def load_split(

@@ -1,0 +1,104 @@
+"""Refining sampled grasps against the observed cloud and the table (no learning).
+
+A generated grasp is contact-tight, so millimetres of error put a link inside the object
+or the table and the lift test fails before it closes. For each grasp: open the pre-shape
+part way toward the gripper's open joints, then move the hand back along its approach
+axis, in ``step`` increments up to ``max_backoff``, and keep the *first* offset at which
+it is free of the cloud (:func:`~seededgrasp.predict.rank.cloud_penetration`) and clear of
+the table plane: the pose closest to the predicted one, that is, the hand moved back in to
+just short of its first contact. A grasp that is free nowhere on that line keeps its
+original pose and is marked unrefined. Only what a robot has is used: the cloud, its
+normals and the table plane.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from seededgrasp.errors import check
+from seededgrasp.predict.rank import RankConfig, cloud_penetration, world_surface
+
+
+@dataclass(frozen=True)
+class RefineConfig:
+    """Pre-shape and back-off of :func:`refine_grasps` (docs/predict.md)."""
+
+    open_fraction: float = 0.2
+    """Joints moved this far from the predicted toward the open joints (0: as predicted)."""
+    step: float = 0.0025
+    """Back-off increment along the approach axis (m)."""
+    max_backoff: float = 0.04
+    """Largest back-off tried (m)."""
+    points: int = 128
+    """Gripper surface points per pose for the checks."""
+    max_penetration: float = 0.004
+    """A pose is free when no gripper point lies deeper than this behind the cloud (m)."""
+    table_clearance: float = 0.005
+    """... and every gripper point is this high above the table (m; the dataset's)."""
+
+    def __post_init__(self) -> None:
+        check(0.0 <= self.open_fraction <= 1.0, "refine open_fraction must be in [0, 1]")
+        check(self.step > 0 and self.max_backoff >= 0, "refine step must be > 0, max_backoff >= 0")
+        check(self.points >= 1, "refine points must be >= 1")
+        check(self.max_penetration >= 0 and self.table_clearance >= 0, "refine bounds must be >= 0")
+
+
+@dataclass
+class Refined:
+    """Refined poses (K, ...) and, per grasp, the back-off used (m) and whether one was free."""
+
+    palm: np.ndarray
+    rot: np.ndarray
+    joints: np.ndarray
+    backoff: np.ndarray
+    refined: np.ndarray
+
+
+def refine_grasps(
+    gripper,
+    palm: np.ndarray,
+    rot: np.ndarray,
+    joints: np.ndarray,
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    table_plane: np.ndarray,
+    cfg: RefineConfig | None = None,
+    tree: cKDTree | None = None,
+) -> Refined:
+    """Refine K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3), joints (K, J))."""
+    cfg = cfg or RefineConfig()
+    palm = np.asarray(palm, np.float64).reshape(-1, 3)
+    rot = np.asarray(rot, np.float64).reshape(-1, 3, 3)
+    K = len(palm)
+    q = np.asarray(joints, np.float64).reshape(K, -1)
+    q = q + cfg.open_fraction * (np.asarray(gripper.open_joints, np.float64) - q)
+    lo, hi = np.asarray(gripper.joint_limits, np.float64).T
+    q = np.clip(q, lo, hi)
+    offsets = np.arange(0.0, cfg.max_backoff + 1e-9, cfg.step)  # (D,)
+    D = len(offsets)
+    approach = rot @ np.asarray(gripper.approach_axis, np.float64)  # (K, 3) into the object
+    cand = palm[:, None] - offsets[None, :, None] * approach[:, None]  # (K, D, 3)
+    pts = world_surface(
+        gripper,
+        cand.reshape(-1, 3),
+        np.repeat(rot, D, axis=0),
+        np.repeat(q, D, axis=0),
+        cfg.points,
+        RankConfig().point_seed,
+    )  # (K*D, n, 3)
+    cloud = np.asarray(cloud, np.float64)
+    pen = cloud_penetration(
+        pts, cloud, np.asarray(normals, np.float64), RankConfig().lateral_band, tree
+    ).reshape(K, D)
+    plane = np.asarray(table_plane, np.float64)
+    scale = np.linalg.norm(plane[:3])
+    height = (pts @ (plane[:3] / scale) + plane[3] / scale).min(axis=1).reshape(K, D)
+    free = (pen <= cfg.max_penetration) & (height >= cfg.table_clearance)  # (K, D)
+    ok = free.any(axis=1)
+    first = np.where(ok, free.argmax(axis=1), 0)  # (K,) smallest free offset
+    out_palm = np.where(ok[:, None], cand[np.arange(K), first], palm)
+    out_q = np.where(ok[:, None], q, np.asarray(joints, np.float64).reshape(K, -1))
+    return Refined(out_palm, rot.copy(), out_q, np.where(ok, offsets[first], 0.0), ok)

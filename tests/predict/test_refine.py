@@ -1,0 +1,71 @@
+"""Refinement against the cloud and the table: analytic cases with a flat box top."""
+
+import numpy as np
+import pytest
+
+import seededgrasp.grippers as grippers
+from seededgrasp.grasp.representation import align_rotation
+from seededgrasp.predict.rank import cloud_penetration, world_surface
+from seededgrasp.predict.refine import RefineConfig, refine_grasps
+
+
+def _top_down(hand):
+    """World-from-hand rotation with the approach axis pointing down (-z)."""
+    frame = np.diag([1.0, -1.0, -1.0])  # approach frame: z down
+    return frame @ align_rotation(hand.approach_axis).T
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return grippers.load("franka_panda")
+
+
+def _box_top(h: float, n: int = 40):
+    """A dense square of cloud points at height h (normals up) plus the table."""
+    u = np.linspace(-0.15, 0.15, n)
+    xx, yy = np.meshgrid(u, u)
+    top = np.c_[xx.ravel(), yy.ravel(), np.full(xx.size, h)]
+    return top, np.tile([0.0, 0.0, 1.0], (len(top), 1))
+
+
+def test_a_hand_inside_the_cloud_is_backed_off_to_just_free(panda):
+    cloud, normals = _box_top(0.10)
+    rot = _top_down(panda)[None]
+    q = panda.open_joints[None]
+    # the lowest hand point sits `sink` below the box top
+    low = world_surface(panda, np.zeros((1, 3)), rot, q, 128, 0)[0, :, 2].min()
+    sink = 0.012
+    palm = np.array([[0.0, 0.0, 0.10 - low - sink]])
+    cfg = RefineConfig(open_fraction=0.0, step=0.001, max_backoff=0.04)
+    r = refine_grasps(panda, palm, rot, q, cloud, normals, [0, 0, 1, 0], cfg)
+    assert r.refined[0]
+    # free needs the lowest point within max_penetration (4 mm) of the top: >= 8 mm back
+    assert 0.008 - 1e-9 <= r.backoff[0] <= 0.008 + cfg.step + 1e-9
+    np.testing.assert_allclose(r.palm[0, :2], 0.0, atol=1e-9)  # straight up the approach
+    pts = world_surface(panda, r.palm, r.rot, r.joints, 128, 0)
+    assert cloud_penetration(pts, cloud, normals, 0.01)[0] <= cfg.max_penetration + 1e-9
+
+
+def test_a_free_grasp_is_kept_and_a_hopeless_one_is_flagged(panda):
+    cloud, normals = _box_top(0.10)
+    rot = np.repeat(_top_down(panda)[None], 2, axis=0)
+    q = np.repeat(panda.open_joints[None], 2, axis=0)
+    low = world_surface(panda, np.zeros((1, 3)), rot[:1], q[:1], 128, 0)[0, :, 2].min()
+    palm = np.array([[0.0, 0.0, 0.11 - low], [0.0, 0.0, 0.10 - low - 0.2]])  # free; 20 cm deep
+    r = refine_grasps(
+        panda, palm, rot, q, cloud, normals, [0, 0, 1, 0], RefineConfig(open_fraction=0.0)
+    )
+    assert r.refined.tolist() == [True, False]
+    assert r.backoff[0] == 0.0
+    np.testing.assert_allclose(r.palm, palm)  # both unchanged
+
+
+def test_the_pre_shape_opens_toward_the_open_joints(panda):
+    cloud, normals = _box_top(0.0, 4)  # far below: every pose is free
+    q = np.asarray(panda.joint_limits)[:, 0][None]  # fully closed
+    rot = _top_down(panda)[None]
+    palm = np.array([[0.0, 0.0, 0.5]])
+    r = refine_grasps(
+        panda, palm, rot, q, cloud, normals, [0, 0, 1, 0], RefineConfig(open_fraction=0.5)
+    )
+    np.testing.assert_allclose(r.joints[0], q[0] + 0.5 * (panda.open_joints - q[0]))
