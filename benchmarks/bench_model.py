@@ -35,6 +35,9 @@ from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.tensors import load_split
 
 
+OLD_BATCH = 16  # the cpu-small batch of the per-sample path before the tensor path
+
+
 def machine_info(threads: int) -> dict:
     return {
         "platform": platform.platform(),
@@ -195,7 +198,7 @@ def main() -> None:
             p: count_parameters(SeededGraspNet(model_preset(p))) for p in ("paper", "cpu-small")
         },
         "training": [
-            bench_training("cpu-small", a.train_steps, a.batch_size),
+            bench_training("cpu-small", a.train_steps, a.batch_size or OLD_BATCH),
             bench_training_tensor("cpu-small", a.train_steps, 16, 1),
             bench_training_tensor("cpu-small", a.train_steps, None, None),
         ],

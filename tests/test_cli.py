@@ -49,3 +49,37 @@ def test_registry_lists_valid_names():
     assert reg.get("oracle") == 2
     with pytest.raises(SeededGraspError, match="unknown seeder 'vlm'; valid names: label, oracle"):
         reg.get("vlm")
+
+
+@pytest.mark.parametrize(
+    "make, reason",
+    [
+        (lambda t: t / "a_folder", "give a file path, not a folder"),
+        (lambda t: t / "a_file" / "x.png", "a part of the path is a file"),
+    ],
+)
+def test_an_os_error_at_the_output_is_one_line_exit_2(tmp_path, make, reason):
+    (tmp_path / "a_folder").mkdir()
+    (tmp_path / "a_file").write_text("x")
+    out = make(tmp_path)
+    r = _run("grippers", "show", "franka_panda", "--out", str(out))
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and reason in lines[0]
+
+
+@pytest.mark.parametrize(
+    "exc",
+    [
+        IsADirectoryError(21, "Is a directory", "/x"),
+        PermissionError(13, "Permission denied", "/root/y"),
+        OSError(28, "No space left on device", "/z"),
+        OSError("no filename"),
+    ],
+)
+def test_os_error_lines_name_path_and_fix(exc):
+    line = cli.os_error_line(exc)
+    assert "\n" not in line and ";" in line
+    if exc.filename:
+        assert line.startswith(exc.filename)

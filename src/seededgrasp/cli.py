@@ -123,7 +123,24 @@ def main(argv: Sequence[str] | None = None) -> None:
         code = 130
     except BrokenPipeError:  # e.g. `seededgrasp ... | head`
         code = 0
+    except OSError as exc:  # an output or input path the system refuses: name it
+        print(f"error: {os_error_line(exc)}", file=sys.stderr)
+        code = 2
     sys.exit(code)
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an operating-system error: the path, the reason and what to check."""
+    path = exc.filename if exc.filename is not None else "a file"
+    reason = exc.strerror or type(exc).__name__
+    hint = {
+        IsADirectoryError: "give a file path, not a folder",
+        NotADirectoryError: "a part of the path is a file, not a folder",
+        FileExistsError: "a part of the path is a file, not a folder",
+        PermissionError: "pick a path you may write to (or read)",
+        FileNotFoundError: "check the path",
+    }.get(type(exc), "check the path and free disk space")
+    return f"{path}: {reason}; {hint}"
 
 
 if __name__ == "__main__":
