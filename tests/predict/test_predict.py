@@ -103,3 +103,31 @@ def test_bad_k_and_gripper(model, scene):
         model.predict(scene, "", "allegro", k=0, seeder=_object_point(scene))
     with pytest.raises(SeededGraspError, match="franka_panda"):
         model.predict(scene, "", "shadow_hand", k=1, seeder=_object_point(scene))
+
+
+def test_one_seam_for_predict_and_eval_with_and_without_refinement(model, scene, checkpoint):
+    from seededgrasp.evaluation.policies import checkpoint_predictor
+    from seededgrasp.predict.pipeline import SeededGrasp
+    from seededgrasp.predict.refine import RefineConfig
+
+    i = top_centre_index(scene, 0)
+    b = model.grasps_at(scene, i, "allegro", k=6, seed=3)
+    assert b.stage == "sampled" and len(b) == 6 and not b.refined.any()
+    assert np.all(np.diff(b.ranking.score) <= 0)  # best first
+    assert sorted(b.sample.tolist()) == list(range(6))
+    # eval's predictor returns exactly the seam's grasps, in its order
+    evald = checkpoint_predictor(checkpoint)(scene, i, "allegro", 6, 3)
+    np.testing.assert_allclose([g.palm_pos for g in evald], b.palm)
+    refined = SeededGrasp(model.sampler, refine=RefineConfig()).grasps_at(
+        scene, i, "allegro", k=6, seed=3
+    )
+    assert refined.stage == "refined"
+    hand = grippers.load("allegro")
+    # a refined grasp sits on its sample's approach line, backed off by its offset
+    for r in range(6):
+        if not refined.refined[r]:
+            continue
+        s = int(refined.sample[r])
+        raw = b.palm[list(b.sample).index(s)]
+        approach = refined.rot[r] @ hand.approach_axis
+        np.testing.assert_allclose(raw - refined.backoff[r] * approach, refined.palm[r], atol=1e-9)

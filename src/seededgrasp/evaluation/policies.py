@@ -171,48 +171,19 @@ class ModelPolicy:
 def checkpoint_predictor(
     checkpoint: str | Path, guidance: float | None = None, refine: bool = False
 ) -> Predictor:
-    """A :data:`Predictor` from a training checkpoint (``seededgrasp.train.checkpoint``);
-    ``guidance`` overrides the checkpoint's weight (1.0 = no classifier-free guidance).
-    With ``refine`` each sample is first refined against the scene cloud and the table
-    (:mod:`seededgrasp.predict.refine`). With ``k > 1`` the samples come back in the
-    predict ranking's order (best first)."""
-    from seededgrasp.grippers import load
-    from seededgrasp.predict.rank import rank_grasps
-    from seededgrasp.predict.refine import refine_grasps
-    from seededgrasp.train.checkpoint import load_sampler
+    """A :data:`Predictor` from a training checkpoint through the same seam as ``predict``
+    (:meth:`seededgrasp.predict.SeededGrasp.grasps_at`): K samples, refined against the
+    scene cloud and table with ``refine``, returned in the predict ranking's order (best
+    first; K = 1 is the raw sample). ``guidance`` overrides the checkpoint's weight (1.0 =
+    no classifier-free guidance)."""
+    from seededgrasp.predict.pipeline import SeededGrasp
+    from seededgrasp.predict.refine import RefineConfig
 
-    sampler = load_sampler(checkpoint)
+    model = SeededGrasp.load(checkpoint, refine=RefineConfig() if refine else None)
 
     def predict(scene, seed_index, gripper, k, seed):
-        out = sampler.sample(
-            scene.points,
-            scene.normals,
-            scene.curvature,
-            seed_index,
-            gripper,
-            k=k,
-            seed=seed,
-            guidance=guidance,
-        )
-        palm, rot, joints = out.palm_position, out.hand_rotation, out.joints
-        if refine:
-            r = refine_grasps(
-                load(gripper), palm, rot, joints, scene.points, scene.normals, scene.table_plane
-            )
-            palm, rot, joints = r.palm, r.rot, r.joints
-        order = range(len(palm))
-        if k > 1:
-            order = rank_grasps(
-                load(gripper),
-                palm,
-                rot,
-                joints,
-                scene.points,
-                scene.normals,
-                scene.table_plane,
-                scene.points[seed_index],
-            ).order
-        return [Grasp.from_rotation(palm[i], rot[i], joints[i]) for i in order]
+        b = model.grasps_at(scene, seed_index, gripper, k=k, seed=seed, guidance=guidance)
+        return [Grasp.from_rotation(b.palm[i], b.rot[i], b.joints[i]) for i in range(len(b))]
 
     return predict
 

@@ -52,6 +52,9 @@ class PredictArgs:
     """VLM key; prefer the provider's environment variable (never logged)."""
     device: str = "cpu"
     """Torch device of the model (cpu, cuda)."""
+    refine: bool = False
+    """Refine every sample against the cloud and the table before ranking (open the
+    pre-shape a little, back off along the approach until free; docs/predict.md)."""
 
 
 def run(args: PredictArgs) -> dict:
@@ -68,7 +71,14 @@ def run(args: PredictArgs) -> dict:
             for k, v in (("base_url", args.base_url), ("api_key", args.api_key))
             if v is not None
         }
-    model = SeededGrasp.load(args.checkpoint, args.device, cloud=CloudConfig(table_z=args.table_z))
+    from seededgrasp.predict.refine import RefineConfig
+
+    model = SeededGrasp.load(
+        args.checkpoint,
+        args.device,
+        cloud=CloudConfig(table_z=args.table_z),
+        refine=RefineConfig() if args.refine else None,
+    )
     pred = model.predict(
         args.scene,
         args.prompt,

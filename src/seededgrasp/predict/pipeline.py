@@ -24,7 +24,8 @@ from seededgrasp.predict.cloud import (
     load_cloud,
     prepare_cloud,
 )
-from seededgrasp.predict.rank import RankConfig, rank_grasps
+from seededgrasp.predict.rank import RankConfig, Ranking, rank_grasps
+from seededgrasp.predict.refine import RefineConfig, refine_grasps
 
 TABLE = -1
 OFF_OBJECT = "seed off every object"
@@ -111,8 +112,31 @@ class Prediction:
         }
 
 
+@dataclass
+class GraspBatch:
+    """K grasps at one seed, best first: palm (K, 3), world-from-hand rotation (K, 3, 3),
+    joints (K, J); ``sample`` the index of each in the sampler's draw, ``stage`` what made
+    them (``sampled`` or ``refined``), ``refined`` / ``backoff`` (m) per grasp, and the
+    ranking's checks in the same (ranked) order."""
+
+    gripper: str
+    palm: np.ndarray
+    rot: np.ndarray
+    joints: np.ndarray
+    sample: np.ndarray
+    stage: str
+    refined: np.ndarray
+    backoff: np.ndarray
+    ranking: Ranking
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.palm)
+
+
 class SeededGrasp:
-    """A loaded grasp generator plus the ranking; ``predict`` runs the whole job."""
+    """A loaded grasp generator plus refinement and ranking; :meth:`grasps_at` is the one
+    seed -> grasps seam (predict, eval and the demo use it), :meth:`predict` the whole job."""
 
     def __init__(
         self,
@@ -120,9 +144,81 @@ class SeededGrasp:
         checkpoint: str | None = None,
         rank: RankConfig | None = None,
         cloud: CloudConfig | None = None,
+        refine: RefineConfig | None = None,
     ) -> None:
         self.sampler, self.checkpoint = sampler, checkpoint
         self.rank_cfg, self.cloud_cfg = rank or RankConfig(), cloud or CloudConfig()
+        self.refine_cfg = refine
+
+    def grasps_at(
+        self,
+        scene,
+        seed_index: int,
+        gripper: str,
+        k: int = 32,
+        seed: int = 0,
+        guidance: float | None = None,
+        hand=None,
+    ) -> GraspBatch:
+        """K grasps at scene point ``seed_index``: sampled in one batch, refined against the
+        cloud and table when the model has a refine config, ranked best first."""
+        hand = hand if hand is not None else self.gripper(gripper)
+        t0 = time.perf_counter()
+        g = self.sampler.sample(
+            scene.points,
+            scene.normals,
+            scene.curvature,
+            int(seed_index),
+            hand.name,
+            k=k,
+            seed=seed,
+            guidance=guidance,
+        )
+        palm, rot, joints = g.palm_position, g.hand_rotation, g.joints
+        t1 = time.perf_counter()
+        plane = scene_table_plane(scene)
+        refined, backoff, stage = np.zeros(len(palm), bool), np.zeros(len(palm)), "sampled"
+        if self.refine_cfg is not None:
+            r = refine_grasps(
+                hand, palm, rot, joints, scene.points, scene.normals, plane, self.refine_cfg
+            )
+            palm, rot, joints, refined, backoff, stage = (
+                r.palm,
+                r.rot,
+                r.joints,
+                r.refined,
+                r.backoff,
+                "refined",
+            )
+        t2 = time.perf_counter()
+        ranking = rank_grasps(
+            hand,
+            palm,
+            rot,
+            joints,
+            scene.points,
+            scene.normals,
+            plane,
+            scene.points[int(seed_index)],
+            self.rank_cfg,
+        )
+        o = ranking.order
+        ranked = Ranking(
+            ranking.score[o],
+            ranking.penetration[o],
+            ranking.table_height[o],
+            ranking.seed_distance[o],
+            ranking.approach_cos[o],
+            ranking.collision_free[o],
+            np.arange(len(o)),
+        )
+        t3 = time.perf_counter()
+        timings = {"encode_sample": 1e3 * (t1 - t0), "rank": 1e3 * (t3 - t2)}
+        if self.refine_cfg is not None:
+            timings["refine"] = 1e3 * (t2 - t1)
+        return GraspBatch(
+            hand.name, palm[o], rot[o], joints[o], o, stage, refined[o], backoff[o], ranked, timings
+        )
 
     @classmethod
     def load(
@@ -131,15 +227,17 @@ class SeededGrasp:
         device: str = "cpu",
         rank: RankConfig | None = None,
         cloud: CloudConfig | None = None,
+        refine: RefineConfig | None = None,
     ) -> SeededGrasp:
-        """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model."""
+        """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model.
+        ``refine`` turns on refinement (:mod:`seededgrasp.predict.refine`)."""
         if checkpoint is None:  # the shipped default (env var > packaged > cache > download)
             from seededgrasp.models import default_checkpoint
 
             checkpoint = default_checkpoint()
         from seededgrasp.train.checkpoint import load_sampler
 
-        return cls(load_sampler(checkpoint, device), str(checkpoint), rank, cloud)
+        return cls(load_sampler(checkpoint, device), str(checkpoint), rank, cloud, refine)
 
     @property
     def grippers(self) -> list[str]:
@@ -204,29 +302,14 @@ class SeededGrasp:
                 f"{OFF_OBJECT}: {s.seeder} chose a table point; name or point at an object"
             )
         t_seed = time.perf_counter()
-        g = self.sampler.sample(
-            scene.points, scene.normals, scene.curvature, int(s.index), hand.name, k=k, seed=seed
-        )
-        t_sample = time.perf_counter()
-        ranking = rank_grasps(
-            hand,
-            g.palm_position,
-            g.hand_rotation,
-            g.joints,
-            scene.points,
-            scene.normals,
-            scene_table_plane(scene),
-            s.point,
-            self.rank_cfg,
-        )
-        order = ranking.order[:top] if top is not None else ranking.order
-        grasps = [grasp_json(hand, g, ranking, int(i), r) for r, i in enumerate(order)]
+        batch = self.grasps_at(scene, int(s.index), hand.name, k=k, seed=seed, hand=hand)
+        n = len(batch) if top is None else min(top, len(batch))
+        grasps = [grasp_json(hand, batch, r) for r in range(n)]
         t_end = time.perf_counter()
         timings = {
             "scene": 1e3 * (t_scene - t_start),
             "seed": 1e3 * (t_seed - t_scene),
-            "encode_sample": 1e3 * (t_sample - t_seed),
-            "rank": 1e3 * (t_end - t_sample),
+            **batch.timings_ms,
             "total": 1e3 * (t_end - t_start),
         }
         return Prediction(
@@ -248,17 +331,21 @@ def scene_table_plane(scene) -> np.ndarray:
     return np.array([0.0, 0.0, 1.0, 0.0]) if plane is None else np.asarray(plane, np.float64)
 
 
-def grasp_json(hand, g, ranking, i: int, rank: int) -> dict[str, Any]:
-    """One ranked grasp: palm ``position`` (world), hand ``quaternion`` [w, x, y, z] (world
-    from hand), ``joints`` by name, ``score`` and the ranking's checks."""
+def grasp_json(hand, batch: GraspBatch, rank: int) -> dict[str, Any]:
+    """Grasp ``rank`` of a batch: palm ``position`` (world), hand ``quaternion`` [w, x, y, z]
+    (world from hand), ``joints`` by name, ``score``, the ``stage`` that made it and the
+    ranking's checks. The project's one JSON form of a grasp."""
     from seededgrasp.geometry import matrix_to_quat
 
+    i = rank
     return {
         "rank": rank,
-        "sample": i,
-        "position": [float(v) for v in g.palm_position[i]],
-        "quaternion": [float(v) for v in matrix_to_quat(g.hand_rotation[i])],
-        "joints": {n: float(v) for n, v in zip(hand.joint_names, g.joints[i], strict=True)},
-        "score": float(ranking.score[i]),
-        **ranking.checks(i),
+        "sample": int(batch.sample[i]),
+        "stage": batch.stage,
+        "position": [float(v) for v in batch.palm[i]],
+        "quaternion": [float(v) for v in matrix_to_quat(batch.rot[i])],
+        "joints": {n: float(v) for n, v in zip(hand.joint_names, batch.joints[i], strict=True)},
+        "score": float(batch.ranking.score[i]),
+        **({"backoff_m": float(batch.backoff[i])} if batch.stage == "refined" else {}),
+        **batch.ranking.checks(i),
     }
