@@ -3,8 +3,9 @@
 Synthesizing and physics-filtering the mid-air grasps is most of a build (about 80 of
 100 minutes for ``default`` on 2 cores); scenes and the in-scene transfer are cheap and
 deterministic. A *pin* is an ``.npz`` of every mid-air shard's arrays (no pickle) with a
-JSON sidecar holding the exact recipe it was built with, each shard's key and metadata,
-and the archive's SHA-256. :func:`restore_midair` writes the shards of a pin whose recipe
+JSON sidecar holding the exact recipe it was built with, each shard's key and rows, and the
+archive's SHA-256 (the shards' metadata travel inside the archive). A pin may hold only some
+of a recipe's shards (a build stopped part way); the rest are synthesized. :func:`restore_midair` writes the shards of a pin whose recipe
 equals the one being built (through the store, atomically) before the stages run, so a
 fresh machine rebuilds the ``default`` dataset from scenes and transfer alone.
 """
@@ -23,6 +24,8 @@ from seededgrasp.dataset.store import find_shards, read_shard, shard_info, write
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.io import write_json
 
+META_KEY = "__shard_meta__"
+"""The npz entry holding every shard's metadata as UTF-8 JSON (compressed with the rest)."""
 PIN_DIR = Path(__file__).parent / "pinned"
 """Pins shipped in the package: ``<recipe>-midair.npz`` + ``<recipe>-midair.json``."""
 
@@ -50,17 +53,20 @@ def pack_midair(root: str | Path, folder: str | Path | None = None) -> tuple[Pat
     recipe = Recipe.from_dict(desc["recipe_config"])
     arrays: dict[str, np.ndarray] = {}
     shards: dict[str, dict] = {}
+    metas: dict[str, dict] = {}
     for path in find_shards(root, "midair"):
         rel = path.relative_to(root).as_posix()
         info = shard_info(path)
         for name, a in read_shard(path).items():
             arrays[f"{rel}/{name}"] = a
-        shards[rel] = {"key": info.key, "rows": info.rows, "meta": info.meta}
+        shards[rel] = {"key": info.key, "rows": info.rows}
+        metas[rel] = info.meta
     if not shards:
         raise SeededGraspError(f"{root} has no mid-air shards to pin; build it first")
     npz, side = pin_paths(recipe.name, folder)
     npz.parent.mkdir(parents=True, exist_ok=True)
     tmp = npz.with_name(f"{schema.TMP_PREFIX}{npz.name}")
+    arrays[META_KEY] = np.frombuffer(json.dumps(metas, sort_keys=True).encode(), np.uint8)
     with open(tmp, "wb") as fh:
         np.savez_compressed(fh, **arrays)
     tmp.replace(npz)
@@ -104,9 +110,10 @@ def restore_midair(recipe: Recipe, root: Path, folder: Path | None = None) -> in
             "reinstall seededgrasp (or delete the pin to synthesize the grasps instead)"
         )
     with np.load(npz, allow_pickle=False) as z:
+        metas = json.loads(z[META_KEY].tobytes().decode())
         for rel in todo:
             shard = doc["shards"][rel]
             names = [k for k in z.files if k.rsplit("/", 1)[0] == rel]
             arrays = {k.rsplit("/", 1)[1]: z[k] for k in names}
-            write_shard(root, rel, "midair", shard["key"], arrays, shard["meta"], recipe.chunk_rows)
+            write_shard(root, rel, "midair", shard["key"], arrays, metas[rel], recipe.chunk_rows)
     return len(todo)

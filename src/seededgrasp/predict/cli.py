@@ -10,6 +10,7 @@ import json as _json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from seededgrasp.errors import SeededGraspError
 
@@ -18,13 +19,29 @@ from seededgrasp.errors import SeededGraspError
 class PredictArgs:
     """Ranked grasps for an instruction on a scene file or your own point cloud."""
 
-    scene: Path
-    """A scene file (.npz from `seededgrasp scenes generate`) or your cloud (.ply, or .npy
-    (N, 3)) in a world frame with z up, metres."""
-    prompt: str
-    """The instruction, e.g. "the red mug"."""
     gripper: str
     """franka_panda, robotiq_3finger, allegro (or a user gripper the model knows)."""
+    scene: Path | None = None
+    """A scene file (.npz from `seededgrasp scenes generate`) or your cloud (.ply, or .npy
+    (N, 3)) in a world frame with z up, metres. Or give --depth and --intrinsics."""
+    prompt: str = ""
+    """The instruction, e.g. "the red mug" (not needed with point:/pixel: seeds or --mask)."""
+    depth: Path | None = None
+    """A camera's depth image instead of --scene: 16-bit PNG in millimetres or float .npy in
+    metres (docs/predict.md, "Camera input")."""
+    intrinsics: Path | None = None
+    """With --depth: fx, fy, cx, cy as JSON, or a ROS camera_info / calibration YAML/JSON."""
+    extrinsics: Path | None = None
+    """With --depth: the camera's pose in the robot base frame (4x4 base-from-camera JSON or
+    .npy); the output is then in the base frame. Without it: the RANSAC table frame."""
+    rgb: Path | None = None
+    """With --depth: the colour image registered to it, for pixel and VLM seeders."""
+    mask: Path | None = None
+    """With --depth: a segmentation image; the seed is the top centre of the target segment."""
+    mask_id: int | None = None
+    """The target's id in --mask (default: every non-zero pixel)."""
+    frame: Literal["world", "camera"] = "world"
+    """Frame of the output poses with --depth: world (base or table frame) or camera."""
     seeder: str = "label"
     """label, point:X,Y,Z, pixel:Y,X, oracle, vlm:gemini, vlm:openai, vlm:qwen, vlm:vllm,
     vlm:ollama (vlm:PROVIDER/MODEL picks a model)."""
@@ -79,19 +96,52 @@ def run(args: PredictArgs) -> dict:
         cloud=CloudConfig(table_z=args.table_z),
         refine=RefineConfig() if args.refine else None,
     )
+    scene, seeder, depth = args.scene, args.seeder, None
+    if (args.scene is None) == (args.depth is None):
+        raise SeededGraspError("give either --scene FILE or --depth FILE --intrinsics FILE")
+    if args.depth is None:
+        extra = [f for f in ("intrinsics", "extrinsics", "rgb", "mask") if getattr(args, f)]
+        if extra or args.frame != "world":
+            raise SeededGraspError(f"--{extra[0] if extra else 'frame'} goes with --depth")
+    else:
+        from seededgrasp.predict.depth_input import load_depth_scene
+
+        if args.intrinsics is None:
+            raise SeededGraspError("--depth needs --intrinsics FILE (fx, fy, cx, cy)")
+        depth = load_depth_scene(
+            args.depth,
+            args.intrinsics,
+            args.extrinsics,
+            args.rgb,
+            args.mask,
+            args.mask_id,
+            CloudConfig(table_z=args.table_z),
+        )
+        scene = depth.scene
+        if depth.mask_seed is not None:
+            seeder = "point:" + ",".join(f"{v:.6f}" for v in depth.mask_seed)
     pred = model.predict(
-        args.scene,
+        scene,
         args.prompt,
         args.gripper,
         k=args.k,
-        seeder=args.seeder,
+        seeder=seeder,
         top=min(args.top, args.k),
         seed=args.seed,
         seeder_options=options,
         bev_image=args.bev_image,
         camera=args.camera,
     )
-    return pred.to_json()
+    out = pred.to_json()
+    if depth is not None:
+        from seededgrasp.predict.depth_input import to_camera_frame
+
+        out["scene"] = str(args.depth)
+        out["frame"] = "camera" if args.frame == "camera" else depth.cloud.frame
+        out["T_world_cam"] = depth.cloud.T_world_cam.tolist()
+        if args.frame == "camera":
+            out["grasps"] = to_camera_frame(out["grasps"], depth.cloud.T_world_cam)
+    return out
 
 
 def format_table(out: dict) -> str:

@@ -307,6 +307,18 @@ def _split_sample(
     return np.sort(np.concatenate(picks))
 
 
+def voxel_thin(points: np.ndarray, max_points: int, size: float = 0.002) -> np.ndarray:
+    """Indices of one point per voxel (the first), the voxel grown by 1.5x from ``size`` (m)
+    until at most ``max_points`` remain: linear time, where farthest-point sampling of a
+    depth image's 10^5-10^6 points would take minutes."""
+    while True:
+        keys = np.floor(points / size).astype(np.int64)
+        _, first = np.unique(keys, axis=0, return_index=True)
+        if len(first) <= max_points:
+            return np.sort(first)
+        size *= 1.5
+
+
 def prepare_cloud(
     points: np.ndarray,
     cfg: CloudConfig | None = None,
@@ -333,6 +345,8 @@ def prepare_cloud(
             bev_rgb.shape[:2] == (camera.height, camera.width),
             "the camera's width/height must match the BEV image",
         )
+    if len(pts) > 2 * cfg.dense_points:  # a depth image: O(N) voxel thinning first
+        pts = pts[voxel_thin(pts, cfg.dense_points)]
     if len(pts) > cfg.dense_points:
         pts = pts[farthest_point_sample(pts, cfg.dense_points, seed=cfg.seed)]
     table_z = estimate_table_z(pts) if cfg.table_z is None else float(cfg.table_z)

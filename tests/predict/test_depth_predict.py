@@ -1,0 +1,91 @@
+"""predict from a depth image rendered from one of our scenes: the answer is checked against
+the scene's own frame (extrinsics = the camera's true pose; without them, the table frame)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from seededgrasp.perception.depth import depth_cloud, read_depth, read_intrinsics
+from seededgrasp.predict.cli import PredictArgs, run
+
+
+@pytest.fixture(scope="module")
+def camera_files(scene, tmp_path_factory):
+    d = tmp_path_factory.mktemp("depth_input")
+    cam = scene.bev_camera
+    mm = np.round(np.nan_to_num(scene.bev_depth, nan=0.0) * 1000).astype(np.uint16)
+    Image.fromarray(mm).save(d / "depth.png")
+    K = cam.K
+    (d / "camera_info.json").write_text(
+        json.dumps({"width": cam.width, "height": cam.height, "K": K.ravel().tolist()})
+    )
+    (d / "extrinsics.json").write_text(json.dumps({"T_base_cam": cam.T_world_cam.tolist()}))
+    Image.fromarray(scene.bev_rgb).save(d / "rgb.png")
+    Image.fromarray((scene.bev_labels + 1).astype(np.uint8)).save(d / "seg.png")  # 0 = table
+    return d
+
+
+def test_depth_with_extrinsics_lands_on_the_scene_cloud(scene, camera_files):
+    cloud = depth_cloud(
+        read_depth(camera_files / "depth.png"),
+        read_intrinsics(camera_files / "camera_info.json"),
+        scene.bev_camera.T_world_cam,
+    )
+    # the objects' depth points lie on the scene's own (fused) cloud, the rest on the table
+    # plane z = 0 of the scene frame (the image sees more table than the cloud keeps)
+    from scipy.spatial import cKDTree
+
+    up = cloud.points[:, 2] > 0.005
+    assert up.any()
+    dist = cKDTree(scene.points).query(cloud.points[up])[0]
+    assert np.median(dist) < 0.01
+    assert np.mean(np.abs(cloud.points[~up, 2]) < 1e-3) > 0.99  # (object bottoms aside)
+
+
+def test_predict_from_depth_in_base_table_and_camera_frames(scene, checkpoint, camera_files):
+    obj = np.flatnonzero(scene.labels == 0)
+    target = scene.points[obj[np.argmax(scene.points[obj, 2])]]
+    base = dict(
+        gripper="franka_panda",
+        depth=camera_files / "depth.png",
+        intrinsics=camera_files / "camera_info.json",
+        checkpoint=checkpoint,
+        k=4,
+        top=4,
+    )
+    seeder = "point:" + ",".join(f"{v:.6f}" for v in target)
+    out = run(PredictArgs(**base, extrinsics=camera_files / "extrinsics.json", seeder=seeder))
+    assert out["frame"] == "base"
+    assert np.linalg.norm(np.asarray(out["seed"]["point"]) - target) < 0.01
+    for g in out["grasps"]:
+        assert np.linalg.norm(np.asarray(g["position"]) - target) < 0.15
+    # the same grasps in the camera frame: mapped back by the camera pose
+    cam = run(
+        PredictArgs(
+            **base, extrinsics=camera_files / "extrinsics.json", seeder=seeder, frame="camera"
+        )
+    )
+    T = np.asarray(cam["T_world_cam"])
+    for a, b in zip(out["grasps"], cam["grasps"], strict=True):
+        np.testing.assert_allclose(T[:3, :3] @ b["position"] + T[:3, 3], a["position"], atol=1e-9)
+    # without extrinsics: the RANSAC table frame, z up from the table: the object's top
+    # point keeps its height above the table
+    masked = run(PredictArgs(**base, mask=camera_files / "seg.png", mask_id=1, seeder="label"))
+    assert masked["frame"] == "table"
+    assert masked["seed"]["seeder"].startswith("point:")
+    height = masked["seed"]["point"][2]
+    top = scene.points[obj, 2].max()
+    assert 0.0 < height <= top + 0.01
+
+
+def test_depth_flags_need_each_other(checkpoint, camera_files):
+    from seededgrasp.errors import SeededGraspError
+
+    with pytest.raises(SeededGraspError, match="--intrinsics"):
+        run(PredictArgs(gripper="allegro", depth=camera_files / "depth.png", checkpoint=checkpoint))
+    with pytest.raises(SeededGraspError, match="either --scene"):
+        run(PredictArgs(gripper="allegro", checkpoint=checkpoint))
