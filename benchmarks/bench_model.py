@@ -34,7 +34,6 @@ from seededgrasp.train.synthetic import SyntheticSource
 from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.tensors import load_split
 
-
 OLD_BATCH = 16  # the cpu-small batch of the per-sample path before the tensor path
 
 
