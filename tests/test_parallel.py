@@ -32,3 +32,85 @@ def test_a_users_thread_setting_wins(monkeypatch):
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
     with process_pool(1) as pool:
         assert list(pool.map(_threads, [0])) == [("1", 1)]
+
+
+def _pid_after_sleep(seconds: float) -> int:
+    import time
+
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def _worker_pids(pool, n: int) -> list[int]:
+    import time
+
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        procs = getattr(pool, "_processes", None) or {}
+        if len(procs) >= n and all(p.pid for p in procs.values()):
+            return [p.pid for p in procs.values()]
+        time.sleep(0.05)
+    raise AssertionError("workers did not start")
+
+
+def _gone(pids: list[int], within: float) -> bool:
+    import time
+
+    deadline = time.time() + within
+    while time.time() < deadline:
+        alive = []
+        for pid in pids:
+            try:
+                os.kill(pid, 0)
+                with open(f"/proc/{pid}/stat") as fh:  # a zombie is dead too
+                    if fh.read().split()[2] != "Z":
+                        alive.append(pid)
+            except (ProcessLookupError, FileNotFoundError):
+                pass
+        if not alive:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_an_interrupted_pool_kills_its_workers_at_once():
+    import time
+
+    t0 = time.time()
+    try:
+        with process_pool(2) as pool:
+            futs = [pool.submit(_pid_after_sleep, 60) for _ in range(4)]
+            pids = _worker_pids(pool, 2)
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        pass
+    assert _gone(pids, within=10)
+    assert time.time() - t0 < 40  # not the 60 s the tasks would take
+    assert all(f.cancelled() or f.done() for f in futs)
+
+
+def test_workers_die_with_their_parent_even_on_sigkill(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import sys, time\n"
+        f"sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
+        "from seededgrasp.parallel import process_pool\n"
+        "from test_parallel import _pid_after_sleep, _worker_pids\n"
+        "pool = process_pool(2)\n"
+        "futs = [pool.submit(_pid_after_sleep, 60) for _ in range(2)]\n"
+        "print(*_worker_pids(pool, 2), flush=True)\n"
+        "time.sleep(120)\n"
+    )
+    p = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    try:
+        pids = [int(x) for x in p.stdout.readline().split()]
+        assert len(pids) == 2
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=10)
+        assert _gone(pids, within=10)
+    finally:
+        p.kill()

@@ -12,7 +12,9 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
+import signal
 import sys
+import threading
 import typing
 from collections.abc import Callable, Sequence
 from typing import Annotated, Any
@@ -111,8 +113,16 @@ def run(argv: Sequence[str]) -> int:
     return 0
 
 
+def _sigterm_as_interrupt(signum, frame) -> None:  # noqa: ARG001
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
+    if threading.current_thread() is threading.main_thread():
+        # `kill PID` or a scheduler's preemption stops a command like Ctrl-C: pools end
+        # their workers, training checkpoints, nothing half-written stays
+        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
         code = run(argv)
     except SeededGraspError as exc:

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
+import sys
 from concurrent.futures import ProcessPoolExecutor
 
 THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
@@ -27,18 +29,54 @@ def threads_per_worker(workers: int, cores: int | None = None) -> int:
     return max(1, cores // max(1, workers))
 
 
+def _die_with_parent() -> None:
+    """Linux: the kernel sends this process SIGTERM when its parent dies (even by SIGKILL)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+
 def _init_worker(threads: int) -> None:
     # a user's OMP_NUM_THREADS wins and also fills the unset others (torch follows MKL's)
     n = os.environ.get("OMP_NUM_THREADS") or str(threads)
     for var in THREAD_VARS:
         os.environ.setdefault(var, n)
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
 
 
-def process_pool(workers: int) -> ProcessPoolExecutor:
-    """A process pool of ``workers`` spawned (never forked) processes."""
+class Pool(ProcessPoolExecutor):
+    """A spawn pool that stops its workers at once when its ``with`` block ends in an
+    exception (Ctrl-C, SIGTERM turned into KeyboardInterrupt, an error): queued tasks are
+    cancelled and running ones killed; their outputs are written atomically, so nothing
+    half-written is left and a rerun redoes them."""
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is None:
+            return super().__exit__(exc_type, exc, tb)
+        self.stop()
+        return False
+
+    def stop(self) -> None:
+        procs = list((getattr(self, "_processes", None) or {}).values())
+        self.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
+
+
+def process_pool(workers: int) -> Pool:
+    """A process pool of ``workers`` spawned (never forked) processes that die with their
+    parent and stop when its ``with`` block is interrupted."""
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    return ProcessPoolExecutor(
+    return Pool(
         max_workers=workers,
         mp_context=mp.get_context("spawn"),
         initializer=_init_worker,

@@ -260,6 +260,7 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
 
         pool = process_pool(cfg.workers)
         results = pool.map(_work, jobs)
+    ok_exit = False
     try:
         for index, failures, timings, ok in results:
             summary["resampled_attempts"] += len(failures) if ok else 0
@@ -271,10 +272,14 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
                 summary["seconds"][k] = summary["seconds"].get(k, 0.0) + v
             bar.update(1)
             bar.set_postfix(dropped=len(summary["dropped"]))
+        ok_exit = True
     finally:
         bar.close()
         if cfg.workers > 1:
-            pool.shutdown()
+            if ok_exit:
+                pool.shutdown()
+            else:
+                pool.stop()
     summary["seconds"]["total"] = time.perf_counter() - t0
     write_json(cfg.out / "summary.json", summary)
     return summary
