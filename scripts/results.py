@@ -434,8 +434,9 @@ def throughput_section(bench: Path, profile_md: Path) -> list[str]:
     m = d.get("machine", {})
     lines += [
         f"From `{_show(bench)}` (one run; {m.get('cpu_count', '?')} cores, "
-        f"{m.get('torch_threads', '?')} threads, torch {m.get('torch', '?')}, load average "
-        f"before {m.get('load_average_1_5_15', ['?'])[0]}); synthetic scenes of 2048 points, "
+        f"{m.get('torch_threads', '?')} threads, torch {m.get('torch', '?')}, 1-min load average "
+        f"before {float(m.get('load_average_1_5_15', [float('nan')])[0]):.1f}); synthetic scenes "
+        "of 2048 points, "
         "data building included.",
         "",
         "| preset | path | scenes x grasps per step | samples/s | network alone | vs first row |",

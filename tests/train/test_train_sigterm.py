@@ -29,6 +29,8 @@ def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
             "100000",
             "--batch-size",
             "2",
+            "--grasps-per-scene",
+            "2",
             "--checkpoint-every",
             "100000",
             "--val-every",
@@ -41,12 +43,13 @@ def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
         text=True,
     )
     metrics = run / "metrics.jsonl"
-    deadline = time.time() + 120
+    deadline = time.time() + 600  # the synthetic split loads first (256 scenes)
     while time.time() < deadline and not (
         metrics.is_file() and len(metrics.read_text().splitlines()) >= 1
     ):
         time.sleep(0.2)
     assert proc.poll() is None, proc.communicate()
+    assert metrics.is_file(), "training did not start in time"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
