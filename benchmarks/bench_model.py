@@ -50,22 +50,13 @@ def machine_info(threads: int) -> dict:
     }
 
 
-def bench_training(preset: str, steps: int, batch_size: int | None) -> dict:
-    over = {} if batch_size is None else {"batch_size": batch_size}
-    cfg = train_preset(preset, **over)
-    net, specs, norm = build(cfg)
-    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr)
-    source = SyntheticSource("train", cfg.seed)
-    for i in range(64):
-        source._scene(f"train-{i:05d}")  # pre-build part of the procedural scenes
+def _time_steps(cfg, net, opt, draw, steps: int) -> tuple[list[float], list[float]]:
+    """Seconds of batch building and of the optimiser step for ``steps`` steps after 2
+    warm-up steps; ``draw(step)`` makes the batch."""
     data_t, model_t = [], []
     for step in range(steps + 2):
         t0 = time.perf_counter()
-        rng = rng_for("bench", step)
-        samples = [draw_sample(source, rng) for _ in range(cfg.batch_size)]
-        batch = make_batch(
-            samples, specs, cfg.model.grippers, norm, cfg.flow, cfg.augment, rng, knn=cfg.model.knn
-        )
+        batch = draw(step)
         t1 = time.perf_counter()
         for g in opt.param_groups:
             g["lr"] = lr_at(cfg, step)
@@ -77,6 +68,26 @@ def bench_training(preset: str, steps: int, batch_size: int | None) -> dict:
         if step >= 2:  # warm-up steps excluded
             data_t.append(t1 - t0)
             model_t.append(t2 - t1)
+    return data_t, model_t
+
+
+def bench_training(preset: str, steps: int, batch_size: int | None) -> dict:
+    over = {} if batch_size is None else {"batch_size": batch_size}
+    cfg = train_preset(preset, **over)
+    net, specs, norm = build(cfg)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr)
+    source = SyntheticSource("train", cfg.seed)
+    for i in range(64):
+        source._scene(f"train-{i:05d}")  # pre-build part of the procedural scenes
+
+    def draw(step: int) -> dict:
+        rng = rng_for("bench", step)
+        samples = [draw_sample(source, rng) for _ in range(cfg.batch_size)]
+        return make_batch(
+            samples, specs, cfg.model.grippers, norm, cfg.flow, cfg.augment, rng, knn=cfg.model.knn
+        )
+
+    data_t, model_t = _time_steps(cfg, net, opt, draw, steps)
     total = sum(data_t) + sum(model_t)
     return {
         "preset": preset,
@@ -105,21 +116,13 @@ def bench_training_tensor(preset: str, steps: int, batch_size: int | None, m: in
     data = load_split(source, specs, cfg.model.grippers, cfg.model.knn)
     load_s = time.perf_counter() - t0
     maker = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, cfg.seed_radius)
-    data_t, model_t = [], []
-    for step in range(steps + 2):
-        t0 = time.perf_counter()
-        batch = maker.draw(cfg.batch_size, cfg.grasps_per_scene, rng_for("bench", step))
-        t1 = time.perf_counter()
-        for g in opt.param_groups:
-            g["lr"] = lr_at(cfg, step)
-        loss = train_step(net, batch, cfg, len(cfg.model.grippers))["total"]
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        t2 = time.perf_counter()
-        if step >= 2:
-            data_t.append(t1 - t0)
-            model_t.append(t2 - t1)
+    data_t, model_t = _time_steps(
+        cfg,
+        net,
+        opt,
+        lambda step: maker.draw(cfg.batch_size, cfg.grasps_per_scene, rng_for("bench", step)),
+        steps,
+    )
     total = sum(data_t) + sum(model_t)
     n = cfg.samples_per_step
     return {

@@ -93,6 +93,14 @@ def _read_mapping(path: Path, what: str) -> object:
         ) from None
 
 
+def _read_npy(path: Path) -> np.ndarray:
+    """An ``.npy`` array (no pickle), or a one-line error naming the file."""
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError):
+        raise SeededGraspError(f"{path} is not a readable .npy array") from None
+
+
 def read_intrinsics(path: str | Path) -> Intrinsics:
     """Intrinsics from a JSON or YAML file (see :func:`intrinsics_from_dict`)."""
     path = Path(path)
@@ -106,10 +114,7 @@ def read_extrinsics(path: str | Path) -> np.ndarray:
     if path.suffix.lower() == ".npy":
         if not path.is_file():
             raise SeededGraspError(f"no extrinsics file at {path}")
-        try:
-            T = np.load(path, allow_pickle=False)
-        except (OSError, ValueError):
-            raise SeededGraspError(f"{path} is not a readable .npy array") from None
+        T = _read_npy(path)
     else:
         d = _read_mapping(path, "extrinsics")
         T = d.get("T_base_cam") if isinstance(d, dict) else d
@@ -135,10 +140,7 @@ def read_depth(path: str | Path) -> np.ndarray:
         raise SeededGraspError(f"no depth file at {path}")
     suffix = path.suffix.lower()
     if suffix == ".npy":
-        try:
-            d = np.load(path, allow_pickle=False)
-        except (OSError, ValueError):
-            raise SeededGraspError(f"{path} is not a readable .npy array") from None
+        d = _read_npy(path)
         check(
             d.ndim == 2 and np.issubdtype(d.dtype, np.floating),
             f"{path}: a depth .npy must be a 2-D float array in metres, got {d.dtype} {d.shape}",
@@ -287,10 +289,7 @@ def read_mask(path: str | Path, shape: tuple[int, int], mask_id: int | None) -> 
     if not path.is_file():
         raise SeededGraspError(f"no mask file at {path}")
     if path.suffix.lower() == ".npy":
-        try:
-            m = np.load(path, allow_pickle=False)
-        except (OSError, ValueError):
-            raise SeededGraspError(f"{path} is not a readable .npy array") from None
+        m = _read_npy(path)
     else:
         from PIL import Image
 

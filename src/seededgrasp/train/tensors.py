@@ -163,9 +163,7 @@ def load_split(
             f"none of which the model knows ({', '.join(grippers)})"
         )
     scenes_of = {g: set(source.scenes(g)) for g in used}
-    order: list[str] = []
-    for g in used:
-        order += [s for s in source.scenes(g) if s not in order]
+    order = list(dict.fromkeys(s for g in used for s in source.scenes(g)))  # first-seen order
     scene_index: dict[str, int] = {}
     xyz, nrm, cur = [], [], []
     recs: list[tuple[int, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
