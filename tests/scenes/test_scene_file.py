@@ -104,7 +104,7 @@ def test_loader_refuses_bad_files(proc_dir, tmp_path):
         ),
     }
     (tmp_path / "junk.npz").write_text("not a zip")
-    cases["not a readable"] = tmp_path / "junk.npz"
+    cases["not a .npz archive"] = tmp_path / "junk.npz"
     cases["does not exist"] = tmp_path / "missing.npz"
     for message, path in cases.items():
         with pytest.raises(SeededGraspError, match=message) as err:

@@ -32,7 +32,7 @@ from seededgrasp.perception.fusion import IGNORE, TABLE, CloudConfig, label_imag
 from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.scenes.drop import Drop, DropConfig, body_name, build_world, run_drop, sample_drop
-from seededgrasp.scenes.format import scene_name, write_scene
+from seededgrasp.scenes.format import scene_name, scene_ok, write_scene
 from seededgrasp.sim import SimSettings
 
 
@@ -200,6 +200,7 @@ class GenerateConfig:
     def __post_init__(self) -> None:
         check(self.count >= 1, f"--count must be >= 1, got {self.count}")
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         if self.objects_dir is not None:
             check(
                 Path(self.objects_dir).expanduser().is_dir(),
@@ -241,7 +242,8 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     cfg.out.mkdir(parents=True, exist_ok=True)
     _check_resume(cfg, key)
     save_config(cfg, cfg.out)
-    todo = [i for i in range(cfg.count) if not (cfg.out / scene_name(i)).is_file()]
+    # a file counts as made only when it reads back (an empty or truncated one is redone)
+    todo = [i for i in range(cfg.count) if not scene_ok(cfg.out / scene_name(i))]
     summary = {
         "requested": cfg.count,
         "existing": cfg.count - len(todo),
