@@ -155,7 +155,7 @@ def test_stats_counts_a_hand_made_store(tmp_path):
     )
     (tmp_path / "scenes" / "train").mkdir(parents=True)
     for k in range(3):
-        (tmp_path / "scenes" / "train" / f"scene_{k:05d}.npz").write_bytes(b"x")
+        np.savez(tmp_path / "scenes" / "train" / f"scene_{k:05d}.npz", points=np.zeros((4, 3)))
     out = io.StringIO()
     with redirect_stdout(out):
         tyro.extras.subcommand_cli_from_dict(COMMANDS, args=["stats", str(tmp_path), "--json"])

@@ -88,7 +88,8 @@ def stats(
 
 
 def verify(dir: Annotated[Path, tyro.conf.Positional]) -> None:
-    """Read every shard back and check it; exit 1 if any is corrupt, failed or unfinished.
+    """Read dataset.json, plan.json, every scene file and every shard back and check them;
+    one line per problem, exit 1 if anything is bad, corrupt, failed or unfinished.
 
     Args:
         dir: Dataset folder.
@@ -96,6 +97,8 @@ def verify(dir: Annotated[Path, tyro.conf.Positional]) -> None:
     from seededgrasp.dataset.stats import REMAKE_CORRUPT, dataset_stats
 
     s = dataset_stats(dir, verify=True)
+    for m in s["metadata"]:
+        print(f"BAD {m['path']}: {m['reason']}")
     for c in s["corrupt"]:
         print(f"CORRUPT {c['path']}: {c['reason']}")
     if s["corrupt"]:
@@ -104,8 +107,13 @@ def verify(dir: Annotated[Path, tyro.conf.Positional]) -> None:
         print(f"FAILED {f['kind']} {f['key']}: {f['error']}")
     for u in s["unfinished"]:
         print(f"UNFINISHED {u}")
-    bad = len(s["corrupt"]) + len(s["unfinished"]) + len(s["failed"])
-    print("ok: every shard checks out" if not bad else f"{bad} problems found")
+    bad = len(s["metadata"]) + len(s["corrupt"]) + len(s["unfinished"]) + len(s["failed"])
+    n_scenes = sum(s["scenes"].values())
+    print(
+        f"ok: dataset.json, plan.json, {n_scenes} scene files and every shard check out"
+        if not bad
+        else f"{bad} problems found"
+    )
     if bad:
         sys.exit(1)
 

@@ -10,7 +10,6 @@ DataLoader worker opens the files it touches itself. A split reader is a
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from collections import OrderedDict
@@ -22,8 +21,9 @@ from typing import Any
 import numpy as np
 
 from seededgrasp.dataset import schema
+from seededgrasp.dataset.stats import read_json_object
 from seededgrasp.dataset.store import ShardError, find_shards, read_shard, shard_info
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.geometry import quat_to_matrix
 
 
@@ -251,13 +251,24 @@ class Dataset:
     ) -> None:
         self.root = Path(root)
         meta = self.root / schema.DATASET_FILE
+        if not self.root.is_dir():
+            raise SeededGraspError(
+                f"dataset folder {self.root} {missing_path(self.root, 'folder')}; give the "
+                "folder `seededgrasp dataset build --out` wrote"
+            )
         if not meta.is_file():
             raise SeededGraspError(
                 f"{self.root} is not a dataset folder (no "
                 f"{schema.DATASET_FILE}); build one with `seededgrasp "
                 "dataset build`"
             )
-        self.description = json.loads(meta.read_text())
+        description, problem = read_json_object(meta)
+        if description is None:
+            raise SeededGraspError(
+                f"{meta} {problem}; rerun `seededgrasp dataset build` with the same "
+                "settings to rewrite it"
+            )
+        self.description = description
         version = self.description.get("format_version")
         if version != schema.FORMAT_VERSION:
             raise SeededGraspError(

@@ -69,6 +69,7 @@ class Recipe:
 
     def __post_init__(self) -> None:
         check(bool(self.name), "recipe name must not be empty")
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         check(len(self.grippers) > 0, "a recipe needs at least one gripper")
         check(
             len(set(self.grippers)) == len(self.grippers),

@@ -11,9 +11,9 @@ import contextlib
 import dataclasses
 import datetime as _dt
 import fcntl
-import json
 import os
 import shutil
+import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +23,7 @@ from seededgrasp.dataset import schema
 from seededgrasp.dataset.backends import make_backend
 from seededgrasp.dataset.recipes import Recipe
 from seededgrasp.dataset.split import make_split
+from seededgrasp.dataset.stats import read_json_object
 from seededgrasp.dataset.store import ShardError, clean_tmp, shard_info
 from seededgrasp.dataset.tasks import FILE_KINDS, Task, TaskResult, execute, plan, resolve
 from seededgrasp.errors import SeededGraspError
@@ -71,11 +72,26 @@ def output_done(root: Path, task_kind: str, rel: str) -> bool:
     """Whether an output is finished (a shard with its completion metadata, or a file)."""
     p = root / rel
     if task_kind in FILE_KINDS or not rel.endswith(schema.SHARD_SUFFIX):
-        return p.is_file()
+        return _file_done(p)
     try:
         shard_info(p)
         return True
     except ShardError:
+        return False
+
+
+def _file_done(p: Path) -> bool:
+    """A file output is finished when it is there and, for an ``.npz``, its zip directory
+    (written last) is whole: an empty or truncated scene file is made again. (`dataset
+    verify` reads every array back.)"""
+    if not p.is_file():
+        return False
+    if p.suffix != ".npz":
+        return True
+    try:
+        with zipfile.ZipFile(p) as zf:
+            return bool(zf.namelist())
+    except (OSError, zipfile.BadZipFile):
         return False
 
 
@@ -123,8 +139,13 @@ def prepare(recipe: Recipe, root: Path) -> list[list[Task]]:
     """Write (or check) dataset.json, config.json and plan.json; return the stages."""
     desc, split = _describe(recipe)
     meta_file = root / schema.DATASET_FILE
-    if meta_file.is_file():
-        old = json.loads(meta_file.read_text())
+    if meta_file.exists():
+        old, problem = read_json_object(meta_file)
+        if old is None:
+            raise SeededGraspError(
+                f"{meta_file} {problem}; it is not a dataset's description: move it away "
+                "(then the build rewrites it) or build into a new --out"
+            )
         if old.get("format_version") != schema.FORMAT_VERSION:
             raise SeededGraspError(
                 f"{root} holds a dataset of format_version "

@@ -16,32 +16,149 @@ import numpy as np
 
 from seededgrasp.dataset import schema
 from seededgrasp.dataset.store import ShardError, find_shards, read_shard, shard_info
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, missing_path
 
 COLUMNS = ("synthesized", "filtered", "in_scene_train", "in_scene_eval")
 
 
 def _load_json(path: Path) -> dict[str, Any] | None:
+    return read_json_object(path)[0]
+
+
+def read_json_object(path: Path) -> tuple[dict[str, Any] | None, str | None]:
+    """``(document, None)``, or ``(None, what is wrong)`` for a missing, unreadable or
+    non-object JSON file: a check never takes a bad file for a missing one."""
     if not path.is_file():
-        return None
+        return None, f"{missing_path(path, 'file')}"
     try:
-        return json.loads(path.read_text())
-    except ValueError:
-        return None
+        doc = json.loads(path.read_text())
+    except UnicodeDecodeError:
+        return None, "is not text (a JSON file was expected)"
+    except ValueError as exc:
+        return None, f"is not valid JSON ({exc})"
+    if not isinstance(doc, dict):
+        return None, f"holds a JSON {type(doc).__name__}, not an object"
+    return doc, None
+
+
+def _metadata_problems(
+    base: Path, desc: dict | None, desc_err: str | None, plan: dict | None, plan_err: str | None
+) -> list[dict[str, str]]:
+    """dataset.json and plan.json read back: missing, garbage, another format version."""
+    fix = "rerun `seededgrasp dataset build` with the same settings to rewrite it"
+    out = []
+    for name, doc, err in (
+        (schema.DATASET_FILE, desc, desc_err),
+        (schema.PLAN_FILE, plan, plan_err),
+    ):
+        path = base / name
+        if err is not None:
+            out.append({"path": str(path), "reason": f"{err}; {fix}"})
+        elif doc.get("format_version") != schema.FORMAT_VERSION:
+            out.append(
+                {
+                    "path": str(path),
+                    "reason": f"format_version {doc.get('format_version')!r}, this reader "
+                    f"knows {schema.FORMAT_VERSION}; use a matching release",
+                }
+            )
+    if desc is not None:
+        for key, kind in (("grippers", list), ("splits", dict), ("recipe_config", dict)):
+            if not isinstance(desc.get(key), kind):
+                out.append(
+                    {
+                        "path": str(base / schema.DATASET_FILE),
+                        "reason": f"{key!r} is missing or not a {kind.__name__}; {fix}",
+                    }
+                )
+    return out
+
+
+def _scene_check(desc: dict | None):
+    """How to read a scene file back: the scenes package's reader for the shipped scene
+    task, else (a recipe with its own scene task, or no readable dataset.json to say which)
+    that the file is a readable .npz."""
+    from seededgrasp.dataset.recipes import TaskFunctions
+
+    if desc is None:
+        return read_npz
+    tasks = (desc.get("recipe_config") or {}).get("tasks") or {}
+    if tasks.get("scene", TaskFunctions().scene) == TaskFunctions().scene:
+        from seededgrasp.scenes.format import read_scene
+
+        return read_scene
+    return read_npz
+
+
+def read_npz(path: Path) -> None:
+    """Read every array of an .npz (no pickle); a SeededGraspError if any is unreadable."""
+    import zipfile
+    import zlib
+
+    if not zipfile.is_zipfile(path):
+        size = path.stat().st_size
+        raise SeededGraspError(
+            f"{path} is not an .npz archive ("
+            + ("empty" if size == 0 else f"{size} bytes without a whole zip directory")
+            + ")"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            for k in z.files:
+                z[k]
+    except (
+        OSError,
+        ValueError,
+        EOFError,
+        KeyError,
+        RuntimeError,
+        zipfile.BadZipFile,
+        zlib.error,
+    ) as exc:
+        raise SeededGraspError(
+            f"{path} is not a readable .npz ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _scene_problems(base: Path, desc: dict | None) -> list[dict[str, str]]:
+    check_scene = _scene_check(desc)
+    out = []
+    for split in schema.SPLITS:
+        d = base / "scenes" / split
+        if not d.is_dir():
+            continue
+        for p in sorted(d.glob("*.npz")):
+            if p.name.startswith("."):
+                continue
+            try:
+                check_scene(p)
+            except SeededGraspError as exc:
+                reason = str(exc).removeprefix(f"scene file {p}: ").removeprefix(f"{p} ")
+                out.append({"path": str(p), "reason": reason})
+    return out
 
 
 def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str, Any]:
     """Counts per gripper and split, with the problem shards listed by path."""
     base = Path(root)
     if not base.is_dir():
-        raise SeededGraspError(f"dataset folder {base} does not exist")
-    desc = _load_json(base / schema.DATASET_FILE)
-    planned = _load_json(base / schema.PLAN_FILE)
-    if desc is None and not find_shards(base):
+        raise SeededGraspError(
+            f"dataset folder {base} {missing_path(base, 'folder')}; give the folder "
+            "`seededgrasp dataset build --out` wrote"
+        )
+    desc, desc_err = read_json_object(base / schema.DATASET_FILE)
+    planned, plan_err = read_json_object(base / schema.PLAN_FILE)
+    if desc is None and not find_shards(base) and not (base / "scenes").is_dir():
         raise SeededGraspError(
             f"{base} is not a dataset folder (no {schema.DATASET_FILE}, "
             "no shards); build one with `seededgrasp dataset build`"
         )
+    metadata = _metadata_problems(base, desc, desc_err, planned, plan_err)
+    bad_meta = {m["path"] for m in metadata}
+    if str(base / schema.DATASET_FILE) in bad_meta:
+        desc = None  # counts from a file that failed its check would mislead
+    if str(base / schema.PLAN_FILE) in bad_meta:
+        planned = None
     grippers: dict[str, dict[str, int]] = {}
     for g in (desc or {}).get("grippers", []):
         grippers[g] = dict.fromkeys(COLUMNS, 0)
@@ -74,11 +191,16 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
             if d.is_dir()
             else 0
         )
+    if verify:
+        corrupt += _scene_problems(base, desc)
     unfinished = []
     if planned:
         corrupt_rel = {Path(c["path"]).relative_to(base).as_posix() for c in corrupt}
-        for t in planned.get("tasks", []):
-            out = t["output"]
+        tasks = planned.get("tasks")
+        for t in tasks if isinstance(tasks, list) else []:
+            out = t.get("output") if isinstance(t, dict) else None
+            if not isinstance(out, str):
+                continue
             done = (base / out).is_file() if not out.endswith(schema.SHARD_SUFFIX) else out in seen
             if not done and out not in corrupt_rel:
                 unfinished.append(out)
@@ -110,6 +232,7 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
         "planned_scenes": {
             s: (desc or {}).get("splits", {}).get(s, {}).get("scenes", 0) for s in schema.SPLITS
         },
+        "metadata": metadata,
         "corrupt": corrupt,
         "unfinished": unfinished,
         "failed": failed,
@@ -118,8 +241,8 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
 
 
 REMAKE_CORRUPT = (
-    "to remake the CORRUPT shards, delete them and rerun `seededgrasp dataset build` "
-    "with the same settings"
+    "to remake the CORRUPT shards and scene files, delete them and rerun "
+    "`seededgrasp dataset build` with the same settings"
 )
 
 
@@ -140,6 +263,8 @@ def format_table(stats: dict[str, Any]) -> str:
     sc, pl = stats["scenes"], stats["planned_scenes"]
     out.append("")
     out.append("scenes: " + ", ".join(f"{s} {sc[s]}/{pl.get(s, 0)}" for s in schema.SPLITS))
+    for m in stats.get("metadata", []):
+        out.append(f"BAD {m['path']}: {m['reason']}")
     for c in stats["corrupt"]:
         out.append(f"CORRUPT {c['path']}: {c['reason']}")
     if stats["corrupt"]:

@@ -90,6 +90,7 @@ class TrainConfig:
         check(0 <= self.min_lr_ratio <= 1, "train.min_lr_ratio must be in [0, 1]")
         check(self.time_limit_s >= 0, "train.time_limit_s must be >= 0 (0: no limit)")
         check(0 <= self.ema_decay < 1, f"train.ema_decay must be in [0, 1), got {self.ema_decay}")
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
 
 
 TRAIN_PRESETS: dict[str, dict] = {

@@ -144,7 +144,11 @@ def open_source(data: str, split: str, seed: int = 0) -> GraspSource:
         return SyntheticSource(split=split, seed=seed)
     path = Path(data)
     if not path.is_dir():
-        raise SeededGraspError(f"--data {data!r} is neither 'synthetic' nor a dataset folder")
+        what = "a file" if path.exists() else "not there"
+        raise SeededGraspError(
+            f"--data {data!r} is neither 'synthetic' nor a dataset folder ({what}); give "
+            "the folder `seededgrasp dataset build --out` wrote, a packed .npz or synthetic"
+        )
     try:
         from seededgrasp.dataset import grasp_source
     except ImportError:
@@ -155,4 +159,10 @@ def open_source(data: str, split: str, seed: int = 0) -> GraspSource:
     source = grasp_source(path, split)
     if not isinstance(source, GraspSource):
         raise SeededGraspError(f"the dataset reader returned no GraspSource for {path}")
+    if split == "train" and not source.grippers():
+        raise SeededGraspError(
+            f"the train split of {path} holds no grasps (no train scenes, or its in-scene "
+            "stage did not finish: see `seededgrasp dataset stats`); build it with "
+            "--train-scenes >= 1, or train on --data synthetic"
+        )
     return source
