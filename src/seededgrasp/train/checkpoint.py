@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.grasp.representation import GraspNormalizer
 from seededgrasp.grasp.spec import GripperSpec
 from seededgrasp.io import atomic_path
@@ -63,21 +63,94 @@ def save_checkpoint(
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """The checkpoint dict at ``path`` (tensors on the CPU); one-line error if unusable."""
+    """The checkpoint dict at ``path`` (tensors on the CPU), checked (:func:`check_checkpoint`);
+    one-line error naming the file if it is unusable."""
     path = Path(path)
     if path.is_dir():
         path = path / CHECKPOINT_NAME
     if not path.is_file():
-        raise SeededGraspError(f"no checkpoint at {path}; train one with `seededgrasp train`")
+        raise SeededGraspError(
+            f"no checkpoint at {path} ({missing_path(path, 'file')}); train one with "
+            "`seededgrasp train` or give the run folder or its checkpoint.pt"
+        )
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # truncated or foreign file
+    except Exception as exc:  # noqa: BLE001 - a damaged file fails anywhere in torch's
+        # unpickler (RuntimeError, EOFError, UnpicklingError, AttributeError, ...): say which
         raise SeededGraspError(
-            f"{path} is not a readable checkpoint ({type(exc).__name__})"
+            f"{path} is not a readable checkpoint ({type(exc).__name__}: "
+            f"{' '.join(str(exc).split())[:160]}); give a checkpoint.pt written by "
+            "`seededgrasp train` or `seededgrasp export-model`"
         ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise SeededGraspError(f"{path} is not a SeededGrasp checkpoint ({FORMAT})")
+    check_checkpoint(ckpt, path)
     return ckpt
+
+
+REQUIRED = ("step", "config", "model", "normalizer", "grippers")
+SPEC_KEYS = ("joint_limits", "open_joints", "palm_point", "approach_axis")
+
+
+def check_checkpoint(ckpt: dict[str, Any], path: str | Path) -> None:
+    """Every part sampling or resuming reads is there, of its type, and finite; else one
+    :class:`SeededGraspError` line naming the file and what is wrong."""
+    fix = "use another checkpoint (or an earlier snapshot) or retrain"
+
+    def fail(what: str) -> SeededGraspError:
+        return SeededGraspError(f"checkpoint {path} {what}; {fix}")
+
+    missing = [k for k in REQUIRED if k not in ckpt]
+    if missing:
+        raise fail(f"lacks {', '.join(map(repr, missing))} (a damaged or hand-edited file)")
+    if not isinstance(ckpt["step"], int) or ckpt["step"] < 0:
+        raise fail(f"has step {ckpt['step']!r}, not a count")
+    if not isinstance(ckpt["config"], dict):
+        raise fail("has no config mapping")
+    try:
+        cfg = config_from_dict(ckpt["config"])
+    except SeededGraspError as exc:
+        raise fail(f"has a config that does not check ({exc})") from None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise fail(f"has a config this release cannot read ({type(exc).__name__}: {exc})") from None
+    for key in ("model", "ema"):
+        weights = ckpt.get(key)
+        if key == "ema":
+            if weights is None:
+                continue
+            if not isinstance(weights, dict) or not isinstance(weights.get("weights"), dict):
+                raise fail("has an 'ema' entry without its weights")
+            weights = weights["weights"]
+        if not isinstance(weights, dict) or not all(
+            isinstance(v, torch.Tensor) for v in weights.values()
+        ):
+            raise fail(f"has {key!r} weights that are not a mapping of tensors")
+        for name, t in weights.items():
+            if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+                raise fail(
+                    f"holds NaN/inf in its {key} weight {name!r} (training diverged: lower "
+                    "--lr or resume from an earlier snapshot)"
+                )
+    if "gripper_xyz" not in ckpt["model"]:
+        raise fail("lacks the model's gripper clouds ('gripper_xyz')")
+    norm = ckpt["normalizer"]
+    try:
+        GraspNormalizer.from_state_dict(norm)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise fail(f"has a broken normalizer ({type(exc).__name__}: {exc})") from None
+    specs = ckpt["grippers"]
+    if not isinstance(specs, dict):
+        raise fail("has no gripper facts mapping ('grippers')")
+    for g in cfg.model.grippers:
+        d = specs.get(g)
+        if not isinstance(d, dict) or any(k not in d for k in SPEC_KEYS):
+            raise fail(
+                f"has no gripper facts for {g} though its model lists "
+                f"{', '.join(cfg.model.grippers)} (re-export it from the run's checkpoint.pt)"
+            )
+    extra = [g for g in specs if g not in cfg.model.grippers]
+    if extra:
+        raise fail(f"has gripper facts for {', '.join(extra)}, which its model does not list")
 
 
 def checkpoint_config(ckpt: dict[str, Any]) -> TrainConfig:
@@ -107,17 +180,24 @@ def sampling_weights(ckpt: dict[str, Any]) -> dict[str, torch.Tensor]:
     return ema["weights"] if ema else ckpt["model"]
 
 
-def build_net(ckpt: dict[str, Any]) -> SeededGraspNet:
+def build_net(ckpt: dict[str, Any], where: str | Path = "the checkpoint") -> SeededGraspNet:
     """The network of a checkpoint with its sampling weights (:func:`sampling_weights`)."""
     net = SeededGraspNet(checkpoint_config(ckpt).model)
-    net.load_state_dict(sampling_weights(ckpt))
+    try:
+        net.load_state_dict(sampling_weights(ckpt))
+    except RuntimeError as exc:  # missing / unexpected keys, other shapes
+        first = " ".join(str(exc).split())[:200]
+        raise SeededGraspError(
+            f"checkpoint {where}: its weights do not fit the network its config describes "
+            f"({first}); use the checkpoint that run wrote, unedited"
+        ) from None
     return net
 
 
 def load_sampler(path: str | Path, device: str | torch.device = "cpu") -> GraspSampler:
     """A ready :class:`GraspSampler` from a checkpoint file or run folder."""
     ckpt = load_checkpoint(path)
-    net = build_net(ckpt).to(device)
+    net = build_net(ckpt, path).to(device)
     return GraspSampler(
         net,
         GraspNormalizer.from_state_dict(ckpt["normalizer"]),
