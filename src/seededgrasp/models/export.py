@@ -9,11 +9,12 @@ state (two thirds of a run's ``checkpoint.pt``); with
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import torch
 
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.io import atomic_path, write_json
 
 
@@ -52,6 +53,28 @@ def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> d
     }
 
 
+def read_pin(pin: str | Path, out: str | Path) -> dict:
+    """The pin JSON to update, checked before the model is written: a file (not a folder),
+    a JSON object, writable, and not the model's own output path."""
+    pin = Path(pin)
+    fix = "pass the package's seededgrasp/models/default.json or leave --pin out"
+    if not pin.is_file():
+        raise SeededGraspError(f"no pin file at {pin} ({missing_path(pin, 'file')}); {fix}")
+    if pin.resolve() == Path(out).resolve():
+        raise SeededGraspError(f"--pin {pin} is the --out file; give the pin JSON beside it")
+    try:
+        doc = json.loads(pin.read_text())
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise SeededGraspError(f"pin file {pin} is not valid JSON ({exc}); {fix}") from None
+    if not isinstance(doc, dict):
+        raise SeededGraspError(
+            f"pin file {pin} holds a JSON {type(doc).__name__}, not an object; {fix}"
+        )
+    if not os.access(pin, os.W_OK) or not os.access(pin.parent, os.W_OK):
+        raise SeededGraspError(f"pin file {pin} is not writable; fix its permissions or copy it")
+    return doc
+
+
 def main(
     checkpoint: Path, out: Path, pin: Path | None = None, url: str | None = None, half: bool = False
 ) -> None:
@@ -64,15 +87,12 @@ def main(
         url: download URL to record in the pin (for a file too big to package).
         half: store the weights as float16 (half the size; sampling runs in float32).
     """
-    if pin is not None and not Path(pin).is_file():  # before anything is written
-        raise SeededGraspError(
-            f"no pin file at {pin}; pass the package's "
-            "seededgrasp/models/default.json or leave --pin out"
-        )
+    # validate first, write last: the pin, then the checkpoint (export_checkpoint), then files
+    pin_doc = read_pin(pin, out) if pin is not None else None
     facts = export_checkpoint(checkpoint, out, half)
     if pin is not None:
         pin = Path(pin)
-        d = json.loads(pin.read_text())
+        d = pin_doc
         d.update(
             file=Path(out).name,
             size=facts["size"],
