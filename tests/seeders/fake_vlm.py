@@ -2,7 +2,10 @@
 
 It speaks Gemini ``POST /v1beta/models/{model}:generateContent`` and OpenAI
 ``POST /v1/chat/completions``, records every request (path, headers, JSON body) and answers
-from a script: each entry is an answer text, ``("status", code)`` or ``("sleep", s, text)``.
+from a script: each entry is an answer text, ``("status", code)``, ``("sleep", s, text)``,
+``("raw", code, body bytes)`` (any body, e.g. an HTML page) or ``("trickle", interval_s,
+n_bytes)`` (a 200 whose JSON body comes one byte per ``interval_s``, at most ``n_bytes``:
+a server that never stalls long enough for a read timeout).
 """
 
 from __future__ import annotations
@@ -69,6 +72,10 @@ class FakeVLM:
                 if api == "openai" and self.path != "/v1/chat/completions":
                     return self._send(404, error_body(api, 404))
                 step = fake.script.pop(0) if fake.script else ("status", 500)
+                if isinstance(step, tuple) and step[0] == "raw":
+                    return self._send_bytes(step[1], step[2], "text/html")
+                if isinstance(step, tuple) and step[0] == "trickle":
+                    return self._trickle(step[1], step[2])
                 if isinstance(step, tuple) and step[0] == "sleep":
                     time.sleep(step[1])
                     step = step[2]
@@ -79,11 +86,28 @@ class FakeVLM:
                     return self._send(step[1], error_body(api, step[1], echo=key))
                 self._send(200, gemini_body(step) if api == "gemini" else openai_body(step))
 
+            def _trickle(self, interval: float, n: int) -> None:
+                try:
+                    self.send_response(200)
+                    self.send_header("content-type", "application/json")
+                    self.send_header("content-length", str(n + 1))
+                    self.end_headers()
+                    self.wfile.write(b"{")
+                    self.wfile.flush()
+                    for _ in range(n):  # bounded: the handler stops by itself
+                        time.sleep(interval)
+                        self.wfile.write(b" ")
+                        self.wfile.flush()
+                except (BrokenPipeError, ConnectionResetError):
+                    pass  # the client hung up: what the deadline should make it do
+
             def _send(self, code: int, payload: dict) -> None:
-                data = json.dumps(payload).encode()
+                self._send_bytes(code, json.dumps(payload).encode(), "application/json")
+
+            def _send_bytes(self, code: int, data: bytes, ctype: str) -> None:
                 try:
                     self.send_response(code)
-                    self.send_header("content-type", "application/json")
+                    self.send_header("content-type", ctype)
                     self.send_header("content-length", str(len(data)))
                     self.end_headers()
                     self.wfile.write(data)

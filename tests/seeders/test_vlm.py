@@ -7,6 +7,7 @@ import base64
 import io
 import json
 import logging
+import time
 
 import numpy as np
 import pytest
@@ -222,12 +223,52 @@ def test_bad_key_fails_at_once(api, code, fake, scene):
 @pytest.mark.parametrize("api", APIS)
 def test_timeout(api, fake, scene):
     good = answer({1: on_object_pixel(scene, 1)})
-    fake.script = [("sleep", 1.5, good), good]
-    assert make(api, fake, timeout_s=0.3, retries=1).seed(scene, "bowl").label == 1
-    assert len(fake.requests) == 2
+    fake.script = [("sleep", 0.2, good)]
+    assert make(api, fake, timeout_s=5, retries=1).seed(scene, "bowl").label == 1
     fake.script = [("sleep", 1.5, good)] * 2
-    with pytest.raises(SeededGraspError, match="no answer within timeout_s=0.3 s in 2"):
+    t0 = time.monotonic()
+    with pytest.raises(SeededGraspError, match=r"no answer within timeout_s=0.3 s \(the whole"):
         make(api, fake, timeout_s=0.3, retries=1).seed(scene, "bowl")
+    assert time.monotonic() - t0 < 1.0  # the deadline, not the server, ends the wait
+
+
+@pytest.mark.parametrize("api", APIS)
+def test_a_trickling_server_is_cut_off_at_timeout_s_retries_included(api, fake, scene):
+    """One byte every 0.1 s never trips a read timeout; the whole request still ends on time
+    (issue 16: a trickling server was waited on a minute past --timeout-s)."""
+    fake.script = [("trickle", 0.1, 100)] * 3
+    t0 = time.monotonic()
+    with pytest.raises(SeededGraspError, match="no answer within timeout_s=1 s") as err:
+        make(api, fake, timeout_s=1.0, retries=2).seed(scene, "bowl")
+    assert time.monotonic() - t0 < 2.0
+    assert "\n" not in str(err.value) and len(fake.requests) == 1
+
+
+@pytest.mark.parametrize("api", APIS)
+def test_backoff_never_sleeps_past_the_deadline(api, fake, scene):
+    slept: list[float] = []
+    fake.script = [("status", 503)] * 3
+    with pytest.raises(SeededGraspError, match="no answer within timeout_s=0.5 s.*last: HTTP 503"):
+        make(api, fake, timeout_s=0.5, retries=2, backoff_s=10, sleep=slept.append).seed(
+            scene, "bowl"
+        )
+    assert slept == [] and len(fake.requests) == 1
+
+
+@pytest.mark.parametrize("api", APIS)
+@pytest.mark.parametrize("body", [b"<html>login page</html>", b"", b'{"unexpected": 1}'])
+def test_an_answer_that_is_not_the_api_names_the_cause_not_http_none(api, fake, scene, body):
+    fake.script = [("raw", 200, body)] * 3
+    with pytest.raises(SeededGraspError) as err:
+        make(api, fake, retries=0).seed(scene, "bowl")
+    msg = str(err.value)
+    assert "HTTP None" not in msg and "\n" not in msg and KEY not in msg
+
+
+@pytest.mark.parametrize("bad", [0, -1, float("inf"), float("nan")])
+def test_timeout_must_be_a_positive_number(bad):
+    with pytest.raises(SeededGraspError, match="--timeout-s must be a number > 0"):
+        seeders.get("vlm:openai", api_key=KEY, base_url="http://127.0.0.1:9/v1", timeout_s=bad)
 
 
 @pytest.mark.parametrize("api", APIS)

@@ -9,6 +9,8 @@ from typing import Annotated
 
 import tyro
 
+from seededgrasp.errors import check
+
 
 def list_() -> None:
     """Print the seeder specs and what each needs."""
@@ -42,7 +44,9 @@ class RunArgs:
     base_url: str | None = None
     """VLM endpoint (else the provider's env variable or default). Keys come from env only."""
     timeout_s: float = 60.0
+    """VLM: wall-clock limit of the whole request, retries included (seconds)."""
     retries: int = 3
+    """VLM: retries after the first attempt (429, 5xx, dropped connections), 0..10."""
     dataset: Path | None = None
     """oracle: the dataset folder."""
     sample: int | None = None
@@ -53,6 +57,10 @@ class RunArgs:
     """Random seed (the oracle's pick)."""
     json: Annotated[bool, tyro.conf.arg(name="json")] = False
     """Print the seed as JSON."""
+
+    def __post_init__(self) -> None:
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
+        check(self.sample is None or self.sample >= 0, f"--sample must be >= 0, got {self.sample}")
 
 
 def run(args: RunArgs) -> None:

@@ -12,7 +12,9 @@ backoff; 401 / 403 (and Gemini's "API key not valid") fail at once.
 from __future__ import annotations
 
 import logging
+import math
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -91,10 +93,15 @@ def provider_info(name: str) -> ProviderInfo:
     return PROVIDERS[name]
 
 
+class _Deadline(Exception):
+    """The whole request's ``timeout_s`` ran out."""
+
+
 @dataclass
 class Settings:
-    """Per-call settings: ``timeout_s`` per request, ``retries`` after the first attempt,
-    backoff ``backoff_s * 2**k`` capped at ``max_backoff_s``."""
+    """Per-call settings: ``timeout_s`` of wall-clock time for the whole request (every
+    attempt and backoff included), ``retries`` after the first attempt, backoff
+    ``backoff_s * 2**k`` capped at ``max_backoff_s``."""
 
     timeout_s: float = 60.0
     retries: int = 3
@@ -103,8 +110,8 @@ class Settings:
     temperature: float | None = None
 
     def __post_init__(self) -> None:
-        if not self.timeout_s > 0:
-            raise SeededGraspError(f"timeout_s must be > 0, got {self.timeout_s}")
+        if not (self.timeout_s > 0 and math.isfinite(self.timeout_s)):
+            raise SeededGraspError(f"--timeout-s must be a number > 0 s, got {self.timeout_s}")
         if not 0 <= self.retries <= 10:
             raise SeededGraspError(f"retries must be in 0..10, got {self.retries}")
         if self.backoff_s < 0 or self.max_backoff_s < 0:
@@ -140,8 +147,14 @@ class ProviderClient:
         return text
 
     def complete(self, request: Request) -> str:
+        """The answer text, within ``timeout_s`` of wall-clock time for the whole call:
+        every attempt, the backoff between them and a server that trickles its answer
+        byte by byte (which an SDK's read timeout never ends) all count against it."""
         s = self.settings
         tries = s.retries + 1
+        where = f"vlm:{self.info.name}"
+        deadline = time.monotonic() + s.timeout_s
+        last = "no attempt finished"
         for attempt in range(1, tries + 1):
             log.info(
                 "vlm:%s/%s: asking about %d scene(s), attempt %d/%d",
@@ -152,43 +165,88 @@ class ProviderClient:
                 tries,
             )
             try:
-                text = self._call(request)
+                text = self._call_by(request, deadline)
                 return self.scrub(text or "")
             except SeededGraspError:
                 raise
-            except Exception as exc:  # SDK errors, classified below
+            except _Deadline:
+                raise self._timed_out(attempt, tries, last) from None
+            except Exception as exc:  # noqa: BLE001 - SDK errors, classified (and named) below
                 kind, status, msg = self._classify(exc)
                 msg = self.scrub(" ".join(str(msg).split())[:300])
-                where = f"vlm:{self.info.name}"
                 if kind == "auth":
                     raise SeededGraspError(
                         f"{where}: the API key was refused (HTTP {status}); set a valid key in "
                         f"{' or '.join(self.info.key_envs)} or pass api_key"
                     ) from None
                 if kind == "fatal":
+                    if status is None:  # no HTTP answer to quote: the client failed on it
+                        raise SeededGraspError(
+                            f"{where}: the request failed ({msg}); check that the base URL "
+                            f"({self.base_url or 'the provider default'}) is the provider's API"
+                        ) from None
                     raise SeededGraspError(
                         f"{where}: the server refused the request (HTTP {status}): {msg}"
                     ) from None
-                log.warning(
-                    "%s: attempt %d/%d failed (%s)",
-                    where,
-                    attempt,
-                    tries,
-                    f"HTTP {status}" if status else kind,
-                )
+                last = f"HTTP {status}" if status else kind
+                log.warning("%s: attempt %d/%d failed (%s)", where, attempt, tries, last)
                 if attempt == tries:
                     if kind == "timeout":
-                        raise SeededGraspError(
-                            f"{where}: no answer within timeout_s={s.timeout_s:g} s in {tries} "
-                            "attempt(s); raise timeout_s or check the server"
-                        ) from None
+                        raise self._timed_out(attempt, tries, last) from None
                     what = f"HTTP {status}: {msg}" if status else f"{kind}: {msg}"
                     raise SeededGraspError(
                         f"{where}: the request failed {tries} time(s) ({what}); try again later "
                         f"or check the base URL ({self.base_url or 'the provider default'})"
                     ) from None
-                self._sleep(min(s.max_backoff_s, s.backoff_s * 2 ** (attempt - 1)))
+                pause = min(s.max_backoff_s, s.backoff_s * 2 ** (attempt - 1))
+                if time.monotonic() + pause >= deadline:
+                    raise self._timed_out(attempt, tries, last) from None
+                self._sleep(pause)
         raise AssertionError("unreachable")
+
+    def _timed_out(self, attempt: int, tries: int, last: str) -> SeededGraspError:
+        return SeededGraspError(
+            f"vlm:{self.info.name}: no answer within timeout_s={self.settings.timeout_s:g} s "
+            f"(the whole request, retries included; {attempt} of {tries} attempt(s) made, "
+            f"last: {last}); raise --timeout-s or check the server "
+            f"({self.base_url or 'the provider default'})"
+        )
+
+    def _call_by(self, request: Request, deadline: float) -> str | None:
+        """``_call`` in a daemon thread, waited on until ``deadline`` (monotonic) at most.
+
+        At the deadline the client is closed (dropping its connection) and forgotten; the
+        thread, if still blocked, dies with the process and its result is ignored."""
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise _Deadline
+        box: dict[str, object] = {}
+
+        def work() -> None:
+            try:
+                box["text"] = self._call(request)
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                box["error"] = exc
+
+        worker = threading.Thread(target=work, name=f"vlm-{self.info.name}", daemon=True)
+        worker.start()
+        worker.join(remaining)
+        if worker.is_alive():
+            self._abandon_client()
+            raise _Deadline
+        if "error" in box:
+            raise box["error"]  # type: ignore[misc]
+        return box.get("text")  # type: ignore[return-value]
+
+    def _abandon_client(self) -> None:
+        client, self._client = self._client, None
+        close = getattr(client, "close", None)
+        if close is None:
+            return
+        try:
+            close()
+        except Exception as exc:  # noqa: BLE001 - best effort: the client is dropped anyway
+            log.debug("vlm:%s: closing the timed-out client failed: %r", self.info.name, exc)
 
     def _call(self, request: Request) -> str | None:
         raise NotImplementedError
