@@ -12,6 +12,7 @@ import pytest
 from PIL import Image
 
 from seededgrasp.demo import DemoConfig, default_instruction, run_demo
+from seededgrasp.errors import SeededGraspError
 from seededgrasp.evaluation.protocols import FAILURE_KINDS
 from seededgrasp.models import default as dm
 from seededgrasp.viz.bev import SEED_RGB
@@ -155,3 +156,40 @@ def test_demo_cli_bad_gripper_is_one_line_exit_2(tmp_path):
     )
     assert res.returncode == 2 and res.stderr.strip().count("\n") == 0
     assert res.stderr.startswith("error:") and "franka_panda" in res.stderr
+
+
+def _tree(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize("content", ['{"type": "TrainConfig", "config": {}}', "[1]", "garbage"])
+def test_demo_refuses_a_folder_holding_another_commands_config(tmp_path, content):
+    """Validate first, write last: nothing in the folder is touched (issue 16, class 3)."""
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.json").write_text(content)
+    before = _tree(out)
+    with pytest.raises(SeededGraspError, match="holds the config.json of another command"):
+        run_demo(DemoConfig(out=out, gripper="franka_panda"), progress=False)
+    assert _tree(out) == before
+
+
+def test_demo_keeps_its_config_when_the_scene_folder_holds_other_settings(tmp_path):
+    out = tmp_path / "d"
+    (out / "scenes").mkdir(parents=True)
+    old = json.dumps({"type": "DemoConfig", "config": {"seed": 5}})
+    (out / "config.json").write_text(old)
+    (out / "scenes" / "config.json").write_text(json.dumps({"config": {"seed": 5}}))
+    before = _tree(out)
+    with pytest.raises(SeededGraspError, match="holds scenes made with other settings"):
+        run_demo(DemoConfig(out=out, gripper="franka_panda", objects="procedural"), progress=False)
+    assert _tree(out) == before
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [("seed", -1, "--seed must be >= 0"), ("k", 0, "k must be >= 1"), ("lift", 0, "lift")],
+)
+def test_demo_counts_are_bounded(field, value, match):
+    with pytest.raises(SeededGraspError, match=match):
+        DemoConfig(**{field: value})

@@ -69,6 +69,7 @@ class DemoConfig:
         check(1 <= self.num_objects <= 10, f"num_objects must be 1..10, got {self.num_objects}")
         check(self.k >= 1, f"k must be >= 1, got {self.k}")
         check(self.lift >= 1, f"lift must be >= 1, got {self.lift}")
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         check(
             self.prompt is None or self.prompt.strip() != "",
             "--prompt is empty; name an object, e.g. --prompt 'the red mug'",
@@ -269,11 +270,10 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
     from seededgrasp.viz import write_bev_png, write_scene_html
 
     grippers.info(cfg.gripper)  # an unknown name -> one-line error before any output
+    check_out(cfg.out)
     p = _Progress(progress)
     p.step(f"loading gripper {cfg.gripper}")
     hand = grippers.load(cfg.gripper)
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    save_config(cfg, cfg.out)
     p.done("gripper_s")
 
     p.step("generating the scene" if cfg.scene is None else f"loading {cfg.scene}")
@@ -368,8 +368,29 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
         },
         "timings_s": {**p.timings, "total_s": round(time.perf_counter() - p.t0, 3)},
     }
+    # written last: config.json describes outputs that exist
+    save_config(cfg, cfg.out)
     write_json(cfg.out / "summary.json", summary)
     return summary
+
+
+def check_out(out: Path) -> None:
+    """Refuse an output folder that holds another command's ``config.json`` (a training
+    run, a dataset, ...) before anything in it is touched."""
+    path = out / "config.json"
+    if not path.exists():
+        return
+    import json
+
+    try:
+        kind = json.loads(path.read_text()).get("type")
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        kind = "unreadable"
+    if kind != DemoConfig.__qualname__:
+        raise SeededGraspError(
+            f"{out} holds the config.json of another command ({kind}); the demo would "
+            "overwrite it: pick a new --out folder"
+        )
 
 
 def format_summary(summary: dict) -> str:

@@ -183,6 +183,11 @@ class EvalConfig:
         )
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
+        check(
+            self.standoff is None or self.standoff >= 0,
+            f"--standoff must be >= 0 m, got {self.standoff}",
+        )
 
     @property
     def guidance_weight(self) -> float | None:
@@ -237,6 +242,7 @@ class LanguageConfig:
             "--policy model needs --checkpoint PATH",
         )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         if self.objects_dir is not None:
             check(
                 Path(self.objects_dir).expanduser().is_dir(),

@@ -12,12 +12,13 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from seededgrasp.errors import check
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasps.candidates import CandidateConfig, CandidateSampler
 from seededgrasp.grasps.config import AXES, SynthesisConfig
 from seededgrasp.grasps.filter import FilterConfig, GraspSim
@@ -262,6 +263,7 @@ class SynthesizeArgs:
     def __post_init__(self) -> None:
         check(self.per_object >= 1, f"--per-object must be >= 1, got {self.per_object}")
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
+        check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
 
 
 def _one(
@@ -309,8 +311,8 @@ def synthesize_command(cfg: SynthesizeArgs) -> dict[str, tuple[int, int]]:
                 if len(g) == syn.per_object:
                     done[oid] = (int(g.passed.sum()), len(g))
                     continue
-            except Exception:  # noqa: BLE001 - unreadable: make it again
-                pass
+            except (SeededGraspError, ValueError, TypeError) as exc:  # unreadable: remake it
+                warnings.warn(f"remaking {path}: {exc}", stacklevel=2)
         todo.append(
             (
                 cfg.gripper,
