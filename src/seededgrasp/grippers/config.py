@@ -16,7 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.errors import SeededGraspError, check, missing_path
 
 CONFIG_FILE = "gripper.json"
 ENV_VAR = "SEEDEDGRASP_GRIPPERS"
@@ -190,7 +190,11 @@ def folder_info(folder: str | os.PathLike[str]) -> GripperInfo:
     """Info for a user gripper folder holding a URDF and ``gripper.json``."""
     path = Path(folder).expanduser().resolve()
     cfg = path / CONFIG_FILE
-    check(path.is_dir(), f"gripper folder {path} does not exist")
+    check(
+        path.is_dir(),
+        f"gripper folder {path} {missing_path(path, 'folder')}; give a folder with a URDF "
+        f"and {CONFIG_FILE} (docs/grippers.md), or a built-in gripper name",
+    )
     check(cfg.is_file(), f"{path} has no {CONFIG_FILE}; see docs/grippers.md for its fields")
     fields = _read_json(cfg)
     check(isinstance(fields, dict), f"{cfg} must hold a JSON object")

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.objects.spec import ObjectSpec, Part
 
 CATALOG = "catalog.json"
@@ -53,7 +53,10 @@ def read_obj_blocks(path: Path) -> list[tuple[np.ndarray, np.ndarray]]:
 def read_catalog(folder: Path) -> dict[str, dict]:
     path = folder / CATALOG
     if not folder.is_dir():
-        raise SeededGraspError(f"object folder {folder} does not exist")
+        raise SeededGraspError(
+            f"object folder {folder} {missing_path(folder, 'folder')}; give a folder with "
+            f"{CATALOG} and one sub-folder per object (docs/objects.md)"
+        )
     if not path.is_file():
         raise SeededGraspError(
             f"{folder} has no {CATALOG}; an object folder needs {CATALOG} mapping each object id "

@@ -89,7 +89,7 @@ def _read_mapping(path: Path, what: str) -> object:
     except Exception as exc:  # noqa: BLE001 - any parse error is the user's file
         raise SeededGraspError(
             f"{path} is not valid {'YAML' if path.suffix.lower() in ('.yaml', '.yml') else 'JSON'}"
-            f" ({type(exc).__name__})"
+            f" ({type(exc).__name__}: {' '.join(str(exc).split())[:160]})"
         ) from None
 
 
@@ -153,7 +153,9 @@ def read_depth(path: str | Path) -> np.ndarray:
             img = Image.open(path)
             d = np.asarray(img)
         except Exception as exc:  # noqa: BLE001 - unreadable image file
-            raise SeededGraspError(f"{path} is not a readable PNG ({type(exc).__name__})") from None
+            raise SeededGraspError(
+                f"{path} is not a readable PNG ({type(exc).__name__}: {exc})"
+            ) from None
         check(
             d.ndim == 2 and d.dtype in (np.uint16, np.int32, np.uint32),
             f"{path}: a depth PNG must be single-channel 16-bit (millimetres), got mode "
@@ -297,7 +299,7 @@ def read_mask(path: str | Path, shape: tuple[int, int], mask_id: int | None) -> 
             m = np.asarray(Image.open(path))
         except Exception as exc:  # noqa: BLE001 - unreadable image file
             raise SeededGraspError(
-                f"{path} is not a readable image ({type(exc).__name__})"
+                f"{path} is not a readable image ({type(exc).__name__}: {exc})"
             ) from None
     check(m.shape[:2] == tuple(shape) and m.ndim == 2, f"{path}: mask {m.shape}, depth {shape}")
     sel = m != 0 if mask_id is None else m == mask_id
