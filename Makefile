@@ -18,7 +18,7 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.installed-test: $(VENV)/.installed
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test,ray,vlm]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test,ray,vlm,serve]'
 	touch $@
 
 install: $(VENV)/.installed

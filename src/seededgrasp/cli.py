@@ -43,6 +43,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "seededgrasp.predict.cli",
         "ranked grasps for an instruction on a scene or your own point cloud",
     ),
+    "serve": (
+        "seededgrasp.serve.cli",
+        "a grasp service on loopback (HTTP: /health, /metadata, /predict; Python client)",
+    ),
     "train": (
         "seededgrasp.train.cli",
         "train the flow-matching grasp generator (DDP under torchrun)",

@@ -10,7 +10,7 @@ import trimesh
 from predict_helpers import BOX_HALF, bev_camera, box_on_table
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.predict.cloud import CloudConfig, load_cloud, prepare_cloud
+from seededgrasp.predict.cloud import CloudConfig, load_cloud, prepare_cloud, read_points
 from seededgrasp.seeders.simple import PixelSeeder, PointSeeder
 
 
@@ -55,6 +55,36 @@ def test_ply_cloud_and_an_estimated_table_height(tmp_path):
     _check_box_scene(sc, table_z=0.72)
     given = load_cloud(path, CloudConfig(table_z=0.72))
     assert given.table_plane[3] == -0.72
+
+
+@pytest.mark.parametrize("encoding", ["ascii", "binary", "binary_compressed"])
+def test_pcd_cloud_reads_the_same_points(tmp_path, encoding):
+    """A PCL .pcd file (as ROS / PCL tools write it) gives the points it holds, with any
+    extra fields (here intensity) ignored."""
+    from pypcd4 import Encoding, PointCloud
+
+    raw = box_on_table(seed=5).astype(np.float32)
+    data = np.column_stack([raw, np.arange(len(raw), dtype=np.float32)])
+    pc = PointCloud.from_points(
+        data, ("x", "y", "z", "intensity"), (np.float32, np.float32, np.float32, np.float32)
+    )
+    path = tmp_path / "mine.pcd"
+    pc.save(path, encoding=getattr(Encoding, encoding.upper()))
+    # binary encodings are exact; ascii keeps PCL's printed precision
+    np.testing.assert_allclose(read_points(path), raw, atol=1e-6 if encoding == "ascii" else 0)
+    _check_box_scene(load_cloud(path))
+
+
+def test_a_pcd_without_xyz_or_unreadable_is_one_line(tmp_path):
+    from pypcd4 import PointCloud
+
+    pc = PointCloud.from_points(np.zeros((5, 2), np.float32), ("a", "b"), (np.float32, np.float32))
+    pc.save(tmp_path / "ab.pcd")
+    with pytest.raises(SeededGraspError, match="has no x, y, z field"):
+        read_points(tmp_path / "ab.pcd")
+    (tmp_path / "junk.pcd").write_bytes(b"VERSION 0.7\nFIELDS x\n\x00\x01garbage")
+    with pytest.raises(SeededGraspError, match="not a readable .pcd file"):
+        read_points(tmp_path / "junk.pcd")
 
 
 def test_point_seeder_on_a_user_cloud_refuses_the_table():

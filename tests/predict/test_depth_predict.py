@@ -70,8 +70,14 @@ def test_predict_from_depth_in_base_table_and_camera_frames(scene, checkpoint, c
         )
     )
     T = np.asarray(cam["T_world_cam"])
+    np.testing.assert_allclose(T, scene.bev_camera.T_world_cam, atol=1e-12)
+    assert cam["frame"] == "camera"
+    np.testing.assert_allclose(T[:3, :3] @ cam["seed"]["point"] + T[:3, 3], out["seed"]["point"])
     for a, b in zip(out["grasps"], cam["grasps"], strict=True):
         np.testing.assert_allclose(T[:3, :3] @ b["position"] + T[:3, 3], a["position"], atol=1e-9)
+        for key in ("T_root", "T_palm", "T_pregrasp"):  # camera-frame poses map back exactly
+            np.testing.assert_allclose(T @ np.asarray(b[key]), a[key], atol=1e-9)
+        np.testing.assert_allclose(T[:3, :3] @ b["approach"], a["approach"], atol=1e-9)
     # without extrinsics: the RANSAC table frame, z up from the table: the object's top
     # point keeps its height above the table
     masked = run(PredictArgs(**base, mask=camera_files / "seg.png", mask_id=1, seeder="label"))
@@ -89,3 +95,58 @@ def test_depth_flags_need_each_other(checkpoint, camera_files):
         run(PredictArgs(gripper="allegro", depth=camera_files / "depth.png", checkpoint=checkpoint))
     with pytest.raises(SeededGraspError, match="either --scene"):
         run(PredictArgs(gripper="allegro", checkpoint=checkpoint))
+
+
+def test_depth_to_a_4x4_grasp_in_the_base_frame_in_one_command(
+    scene, checkpoint, camera_files, tmp_path
+):
+    """The issue's user path, through the installed CLI: depth + intrinsics + extrinsics +
+    a mask -> (M, 4, 4) root poses in the base frame (here the scene's own frame), and the
+    same prediction as an offline 3D view."""
+    import subprocess
+    import sys
+
+    out, html = tmp_path / "grasps.npz", tmp_path / "view.html"
+    cmd = [
+        sys.executable,
+        "-m",
+        "seededgrasp.cli",
+        "predict",
+        "--depth",
+        str(camera_files / "depth.png"),
+        "--intrinsics",
+        str(camera_files / "camera_info.json"),
+        "--extrinsics",
+        str(camera_files / "extrinsics.json"),
+        "--mask",
+        str(camera_files / "seg.png"),
+        "--mask-id",
+        "1",
+        "--seeder",
+        "label",
+        "--gripper",
+        "franka_panda",
+        "--checkpoint",
+        str(checkpoint),
+        "--k",
+        "4",
+        "--top",
+        "2",
+        "--out",
+        str(out),
+        "--html",
+        str(html),
+    ]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    with np.load(out, allow_pickle=False) as z:
+        assert str(z["frame"]) == "base"
+        T = z["T_root"]
+        assert T.shape == (2, 4, 4)
+        np.testing.assert_allclose(T[:, 3], np.tile([0, 0, 0, 1.0], (2, 1)))
+        # the seed is on object 0 (mask id 1) of the scene, in the scene's own frame
+        obj = scene.points[scene.labels == 0]
+        assert np.min(np.linalg.norm(obj - z["seed_point"], axis=1)) < 0.01
+        assert np.all(np.linalg.norm(z["position"] - z["seed_point"], axis=1) < 0.15)
+    text = html.read_text()
+    assert "seededgrasp-scene" in text and "franka_panda rank 0" in text

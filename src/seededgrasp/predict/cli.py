@@ -1,7 +1,9 @@
 """``seededgrasp predict``: ranked grasps for an instruction on a scene or your own cloud.
 
 seededgrasp predict --scene FILE --prompt TEXT --gripper G --seeder S [--checkpoint C]
-                    [--k 32] [--json]
+                    [--k 32] [--json] [--out grasps.json|grasps.npz] [--html view.html]
+seededgrasp predict --depth D.png --intrinsics K.yaml [--extrinsics T.json] [--rgb C.png]
+                    [--mask M.png --mask-id N] --gripper G [--frame base|camera] ...
 """
 
 from __future__ import annotations
@@ -40,8 +42,9 @@ class PredictArgs:
     """With --depth: a segmentation image; the seed is the top centre of the target segment."""
     mask_id: int | None = None
     """The target's id in --mask (default: every non-zero pixel)."""
-    frame: Literal["world", "camera"] = "world"
-    """Frame of the output poses with --depth: world (base or table frame) or camera."""
+    frame: Literal["base", "camera"] = "base"
+    """Frame of the output with --depth: base (the --extrinsics base frame, else the RANSAC
+    table frame) or camera (OpenCV axes). A --scene or cloud is answered in its own frame."""
     seeder: str = "label"
     """label, point:X,Y,Z, pixel:Y,X, oracle, vlm:gemini, vlm:openai, vlm:qwen, vlm:vllm,
     vlm:ollama (vlm:PROVIDER/MODEL picks a model)."""
@@ -54,7 +57,12 @@ class PredictArgs:
     json: bool = False
     """Print the full JSON output instead of a table."""
     out: Path | None = None
-    """Also write the JSON output to this file (atomically)."""
+    """Also write the output to this file (atomically): .json (the JSON below) or .npz
+    ((M, 4, 4) T_root / T_palm / T_pregrasp, joints (M, J), scores; docs/predict.md)."""
+    html: Path | None = None
+    """Also write an offline interactive 3D view (cloud, seed, the top grasps) to this file."""
+    pregrasp_m: float = 0.10
+    """Pre-grasp standoff (m): T_pregrasp is T_root backed off this far along the approach."""
     seed: int = 0
     """Seed of every random step (same seed, same grasps)."""
     bev_image: Path | None = None
@@ -81,6 +89,7 @@ def run(args: PredictArgs) -> dict:
 
     if args.top < 1:
         raise SeededGraspError(f"--top must be >= 1, got {args.top}")
+    check_outputs(args)
     options = {}
     if args.seeder.strip().startswith("vlm"):
         options = {
@@ -101,7 +110,7 @@ def run(args: PredictArgs) -> dict:
         raise SeededGraspError("give either --scene FILE or --depth FILE --intrinsics FILE")
     if args.depth is None:
         extra = [f for f in ("intrinsics", "extrinsics", "rgb", "mask") if getattr(args, f)]
-        if extra or args.frame != "world":
+        if extra or args.frame != "base":
             raise SeededGraspError(f"--{extra[0] if extra else 'frame'} goes with --depth")
     else:
         from seededgrasp.predict.depth_input import load_depth_scene
@@ -131,17 +140,64 @@ def run(args: PredictArgs) -> dict:
         seeder_options=options,
         bev_image=args.bev_image,
         camera=args.camera,
+        pregrasp_m=args.pregrasp_m,
     )
     out = pred.to_json()
     if depth is not None:
-        from seededgrasp.predict.depth_input import to_camera_frame
-
         out["scene"] = str(args.depth)
-        out["frame"] = "camera" if args.frame == "camera" else depth.cloud.frame
-        out["T_world_cam"] = depth.cloud.T_world_cam.tolist()
-        if args.frame == "camera":
-            out["grasps"] = to_camera_frame(out["grasps"], depth.cloud.T_world_cam)
+        out = depth_output(out, depth.cloud.frame, depth.cloud.T_world_cam, args.frame)
+    if args.html is not None:
+        write_view(args.html, model, scene, pred)
     return out
+
+
+def depth_output(out: dict, cloud_frame: str, T_world_cam, frame: str) -> dict:
+    """A depth prediction's output named by frame (``base``/``table`` or ``camera``), with
+    ``T_world_cam`` (output frame from camera before the change) and, for the camera frame,
+    every pose, point and vector re-expressed in it."""
+    import numpy as np
+
+    from seededgrasp.predict.output import transform_grasps
+
+    out = {**out, "frame": cloud_frame, "T_world_cam": np.asarray(T_world_cam).tolist()}
+    if frame == "camera":
+        T = np.linalg.inv(np.asarray(T_world_cam, np.float64))
+        p = np.asarray(out["seed"]["point"], np.float64)
+        out["seed"] = {**out["seed"], "point": (T[:3, :3] @ p + T[:3, 3]).tolist()}
+        out["grasps"] = transform_grasps(out["grasps"], T)
+        out["frame"] = "camera"
+    return out
+
+
+def write_view(path: Path, model, scene, pred) -> Path:
+    """The offline 3D view of any input (generated scene or user cloud) and its top grasps,
+    in the scene's own frame."""
+    from seededgrasp.viz import write_scene_html
+
+    hand = model.gripper(pred.gripper)
+    labels = [f"rank {g['rank']} (score {g['score']:.3f})" for g in pred.grasps]
+    title = f"{pred.gripper}: {pred.instruction or pred.seed.seeder}"
+    return write_scene_html(path, scene, pred.grasps, hand, pred.seed, title, labels=labels)
+
+
+def check_outputs(args: PredictArgs) -> None:
+    """Refuse a bad output path before any work: a folder, a missing parent, a wrong suffix."""
+    for flag, path, suffixes in (
+        ("out", args.out, (".json", ".npz")),
+        ("html", args.html, (".html", ".htm")),
+    ):
+        if path is None:
+            continue
+        if path.suffix.lower() not in suffixes:
+            raise SeededGraspError(
+                f"--{flag} {path}: give a file ending in {' or '.join(suffixes)}"
+            )
+        if path.is_dir():
+            raise SeededGraspError(f"--{flag} {path} is a folder; give a file path")
+        if path.parent.exists() and not path.parent.is_dir():
+            raise SeededGraspError(f"--{flag} {path}: {path.parent} is a file, not a folder")
+    if args.pregrasp_m < 0:
+        raise SeededGraspError(f"--pregrasp-m must be >= 0 m, got {args.pregrasp_m}")
 
 
 def format_table(out: dict) -> str:
@@ -171,9 +227,14 @@ def main(cfg: PredictArgs) -> None:
     """Ranked grasps for an instruction on a scene file or your own point cloud."""
     out = run(cfg)
     if cfg.out is not None:
-        from seededgrasp.io import write_json
+        if cfg.out.suffix.lower() == ".npz":
+            from seededgrasp.predict.output import write_grasps_npz
 
-        write_json(cfg.out, out)
+            write_grasps_npz(cfg.out, out)
+        else:
+            from seededgrasp.io import write_json
+
+            write_json(cfg.out, out)
     if cfg.json:
         sys.stdout.write(_json.dumps(out, indent=2) + "\n")
     else:

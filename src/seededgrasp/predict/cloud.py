@@ -28,7 +28,7 @@ from seededgrasp.scenes.scene import SceneObject
 
 MIN_POINTS = 100
 """A user cloud needs at least this many points (normals use 16 neighbours)."""
-CLOUD_SUFFIXES = (".ply", ".npy")
+CLOUD_SUFFIXES = (".ply", ".pcd", ".npy")
 TABLE, BACKGROUND = -1, -2
 
 
@@ -66,7 +66,8 @@ class CloudConfig:
 
 
 def read_points(path: str | Path) -> np.ndarray:
-    """The (N, 3) points of a ``.npy`` array or a ``.ply`` file (vertices), unchecked."""
+    """The (N, 3) points of a ``.npy`` array, a ``.ply`` file (vertices) or a ``.pcd`` file
+    (PCL's format, ascii / binary / binary_compressed, via pypcd4), unchecked."""
     path = Path(path)
     if not path.is_file():
         raise SeededGraspError(f"no cloud file at {path}")
@@ -91,6 +92,21 @@ def read_points(path: str | Path) -> np.ndarray:
         if verts is None:
             raise SeededGraspError(f"{path} holds no points (expected a point cloud or mesh)")
         return np.asarray(verts)
+    if suffix == ".pcd":
+        from pypcd4 import PointCloud
+
+        try:
+            pc = PointCloud.from_path(path)
+        except Exception as exc:  # noqa: BLE001 - any parse failure of a user file
+            raise SeededGraspError(
+                f"{path} is not a readable .pcd file ({type(exc).__name__})"
+            ) from None
+        missing = [f for f in ("x", "y", "z") if f not in pc.fields]
+        if missing:
+            raise SeededGraspError(
+                f"{path} has no {', '.join(missing)} field (fields: {pc.fields})"
+            )
+        return np.asarray(pc.numpy(("x", "y", "z")), np.float64)
     raise SeededGraspError(f"{path}: a cloud must be {' or '.join(CLOUD_SUFFIXES)}")
 
 

@@ -1,5 +1,5 @@
 """``predict --depth``: a camera's depth image (+ intrinsics, optional extrinsics, colour
-image and target mask) as the scene, and grasps expressed back in the camera frame.
+image and target mask) as the scene.
 
 The depth becomes a cloud in the output frame (:mod:`seededgrasp.perception.depth`: the
 robot base frame with ``--extrinsics``, else the RANSAC table frame), which is prepared as
@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from seededgrasp.errors import check
-from seededgrasp.geometry import matrix_to_quat, quat_to_matrix
 from seededgrasp.perception.cameras import Camera
 from seededgrasp.perception.depth import (
     DepthCloud,
+    Intrinsics,
     depth_cloud,
     read_depth,
     read_extrinsics,
@@ -49,43 +49,59 @@ def load_depth_scene(
     mask_id: int | None = None,
     cfg: CloudConfig | None = None,
 ) -> DepthScene:
-    """Read the files and build the scene (see the module docstring)."""
+    """Read the files and build the scene (:func:`depth_scene`)."""
     d = read_depth(depth)
-    intr = read_intrinsics(intrinsics)
-    T = read_extrinsics(extrinsics) if extrinsics is not None else None
-    cloud = depth_cloud(d, intr, T)
+    sel = read_mask(mask, d.shape, mask_id) if mask is not None else None
+    return depth_scene(
+        d,
+        read_intrinsics(intrinsics),
+        read_extrinsics(extrinsics) if extrinsics is not None else None,
+        read_image(rgb) if rgb is not None else None,
+        sel,
+        cfg,
+        Path(depth),
+    )
+
+
+def depth_scene(
+    depth_m: np.ndarray,
+    intr: Intrinsics,
+    T_base_cam: np.ndarray | None = None,
+    rgb: np.ndarray | None = None,
+    mask: np.ndarray | None = None,
+    cfg: CloudConfig | None = None,
+    source: Path | None = None,
+) -> DepthScene:
+    """The scene from a depth image in metres (H, W), its intrinsics, the camera pose in the
+    base frame (None: the RANSAC table frame), a registered colour image (H, W, 3) and a
+    boolean target mask (H, W); what ``predict --depth`` and the grasp service share."""
+    d = np.asarray(depth_m)
+    check(d.ndim == 2, f"a depth image is (H, W), got shape {d.shape}")
+    cloud = depth_cloud(d, intr, T_base_cam)
     cfg = cfg or CloudConfig()
     if cfg.table_z is None and cloud.table_z is not None:
         cfg = dataclasses.replace(cfg, table_z=cloud.table_z)
-    img = cam = None
+    cam = None
     if rgb is not None:
-        img = read_image(rgb)
         check(
-            img.shape[:2] == d.shape,
-            f"the colour image is {img.shape[1]}x{img.shape[0]}, the depth {d.shape[1]}x"
+            rgb.shape[:2] == d.shape,
+            f"the colour image is {rgb.shape[1]}x{rgb.shape[0]}, the depth {d.shape[1]}x"
             f"{d.shape[0]}: register them (same size and intrinsics)",
         )
         cam = Camera("rgb", d.shape[1], d.shape[0], intr.K, cloud.T_world_cam)
     seed = None
     if mask is not None:
-        sel = read_mask(mask, d.shape, mask_id)[cloud.pixels[:, 0], cloud.pixels[:, 1]]
-        check(sel.any(), f"{mask}: no valid depth reading inside the target mask")
+        mask = np.asarray(mask, bool)
+        check(
+            mask.shape == d.shape,
+            f"the mask is {mask.shape[1]}x{mask.shape[0]}, the depth {d.shape[1]}x{d.shape[0]}",
+        )
+        sel = mask[cloud.pixels[:, 0], cloud.pixels[:, 1]]
+        check(sel.any(), "no valid depth reading inside the target mask")
         seg = cloud.points[sel]
         top = seg[:, 2] >= np.percentile(seg[:, 2], 80)  # the segment's upper part
         centre = seg[top].mean(axis=0)
         seed = seg[np.argmin(np.linalg.norm(seg - centre, axis=1))]
-    scene = prepare_cloud(
-        cloud.points, cfg, img, cam, Path(depth), name=f"depth {Path(depth).name}"
-    )
+    name = f"depth {source.name}" if source is not None else "depth image"
+    scene = prepare_cloud(cloud.points, cfg, rgb, cam, source, name=name)
     return DepthScene(scene, cloud, seed)
-
-
-def to_camera_frame(grasps: list[dict], T_world_cam: np.ndarray) -> list[dict]:
-    """The grasps' positions and quaternions (world frame) in the camera frame."""
-    T = np.linalg.inv(np.asarray(T_world_cam, np.float64))
-    out = []
-    for g in grasps:
-        R = T[:3, :3] @ quat_to_matrix(np.asarray(g["quaternion"], np.float64))
-        p = T[:3, :3] @ np.asarray(g["position"], np.float64) + T[:3, 3]
-        out.append({**g, "position": p.tolist(), "quaternion": matrix_to_quat(R).tolist()})
-    return out

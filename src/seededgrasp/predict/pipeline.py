@@ -24,6 +24,7 @@ from seededgrasp.predict.cloud import (
     load_cloud,
     prepare_cloud,
 )
+from seededgrasp.predict.output import PREGRASP_M, grasp_json
 from seededgrasp.predict.rank import RankConfig, Ranking, rank_grasps
 from seededgrasp.predict.refine import RefineConfig, refine_grasps
 
@@ -94,6 +95,7 @@ class Prediction:
     k: int = 0
     scene: str | None = None
     checkpoint: str | None = None
+    frame: str = "world"
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
@@ -105,6 +107,7 @@ class Prediction:
             "scene": self.scene,
             "checkpoint": self.checkpoint,
             "k": self.k,
+            "frame": self.frame,
             "seed": self.seed.to_json(),
             "grasps": self.grasps,
             "timings_ms": dict(self.timings_ms),
@@ -275,13 +278,15 @@ class SeededGrasp:
         seeder_options: dict[str, Any] | None = None,
         bev_image=None,
         camera=None,
+        pregrasp_m: float = PREGRASP_M,
     ) -> Prediction:
         """Seed, sample ``k`` grasps in one batch, rank them; the ``top`` best (all if None).
 
         ``scene``: a scene file, a user's cloud (.ply/.npy path or (N, 3) array, optionally
         with ``bev_image`` and ``camera`` JSON paths) or a loaded Scene/CloudScene.
         ``seeder``: a spec (``label``, ``point:X,Y,Z``, ``pixel:Y,X``, ``vlm:gemini``...)
-        or a Seeder. ``seed`` drives every random step (same seed -> same grasps)."""
+        or a Seeder. ``seed`` drives every random step (same seed -> same grasps).
+        ``pregrasp_m``: the pre-grasp standoff along the approach (docs/predict.md)."""
         t_start = time.perf_counter()
         if k < 1:
             raise SeededGraspError(f"k (grasps to sample) must be >= 1, got {k}")
@@ -304,7 +309,7 @@ class SeededGrasp:
         t_seed = time.perf_counter()
         batch = self.grasps_at(scene, int(s.index), hand.name, k=k, seed=seed, hand=hand)
         n = len(batch) if top is None else min(top, len(batch))
-        grasps = [grasp_json(hand, batch, r) for r in range(n)]
+        grasps = [grasp_json(hand, batch, r, pregrasp_m) for r in range(n)]
         t_end = time.perf_counter()
         timings = {
             "scene": 1e3 * (t_scene - t_start),
@@ -329,23 +334,3 @@ def scene_table_plane(scene) -> np.ndarray:
     """The table plane [a, b, c, d] (a x + b y + c z + d = 0) of a scene; z = 0 by default."""
     plane = getattr(scene, "table_plane", None)
     return np.array([0.0, 0.0, 1.0, 0.0]) if plane is None else np.asarray(plane, np.float64)
-
-
-def grasp_json(hand, batch: GraspBatch, rank: int) -> dict[str, Any]:
-    """Grasp ``rank`` of a batch: palm ``position`` (world), hand ``quaternion`` [w, x, y, z]
-    (world from hand), ``joints`` by name, ``score``, the ``stage`` that made it and the
-    ranking's checks. The project's one JSON form of a grasp."""
-    from seededgrasp.geometry import matrix_to_quat
-
-    i = rank
-    return {
-        "rank": rank,
-        "sample": int(batch.sample[i]),
-        "stage": batch.stage,
-        "position": [float(v) for v in batch.palm[i]],
-        "quaternion": [float(v) for v in matrix_to_quat(batch.rot[i])],
-        "joints": {n: float(v) for n, v in zip(hand.joint_names, batch.joints[i], strict=True)},
-        "score": float(batch.ranking.score[i]),
-        **({"backoff_m": float(batch.backoff[i])} if batch.stage == "refined" else {}),
-        **batch.ranking.checks(i),
-    }

@@ -62,16 +62,32 @@ def object_traces(scene, objects=None, max_faces: int = 1500) -> list:
     return out
 
 
+def _label_colours(scene) -> list[str]:
+    """A user cloud's points: the table grey, each found segment its own colour."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10"]
+    return [
+        "rgb(150,150,150)" if lab < 0 else _rgb(cmap(int(lab) % 10))
+        for lab in np.asarray(scene.labels)
+    ]
+
+
 def cloud_trace(scene, size: float = 2.0):
-    """The scene cloud, each point in its object's colour (table grey), hover = object."""
+    """The scene cloud, each point in its object's colour (table grey), hover = object; a
+    user cloud is coloured by its segments."""
     import plotly.graph_objects as go
 
     from seededgrasp.scenes.show import point_colours
 
     p = np.asarray(scene.points)
-    cols = [_rgb(c) for c in point_colours(scene)] if hasattr(scene, "objects") else "grey"
+    generated = hasattr(scene, "object_set")  # a generated scene knows its objects' colours
+    cols = [_rgb(c) for c in point_colours(scene)] if generated else _label_colours(scene)
     names = {o.label: o.name for o in getattr(scene, "objects", [])}
-    text = [names.get(int(lab), "table") for lab in scene.labels]
+    text = [
+        "table" if lab < 0 else names.get(int(lab), f"segment {int(lab)}")
+        for lab in np.asarray(scene.labels)
+    ]
     return go.Scatter3d(
         x=p[:, 0],
         y=p[:, 1],
@@ -101,7 +117,7 @@ def scene_figure(
     import plotly.graph_objects as go
 
     traces = [cloud_trace(scene)]
-    if show_objects and hasattr(scene, "objects"):
+    if show_objects and hasattr(scene, "object_set"):  # a user cloud has no meshes
         traces += object_traces(scene, objects, max_object_faces)
     if seed is not None:
         p = np.asarray(getattr(seed, "point", seed), np.float64).reshape(3)

@@ -1,0 +1,79 @@
+"""A running grasp service on loopback (a free port, a thread) over a tiny checkpoint, and a
+generated scene with its depth image rendered as a camera would give it."""
+
+from __future__ import annotations
+
+import json
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "predict"))
+from predict_helpers import tiny_checkpoint  # noqa: E402
+
+import seededgrasp.scenes as scenes  # noqa: E402
+from seededgrasp.scenes.drop import DropConfig  # noqa: E402
+from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def checkpoint(tmp_path_factory) -> Path:
+    return tiny_checkpoint(tmp_path_factory.mktemp("serve_ckpt") / "checkpoint.pt")
+
+
+@pytest.fixture(scope="session")
+def scene(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serve_scene")
+    cfg = GenerateConfig(
+        out=out,
+        count=1,
+        objects="procedural",
+        seed=3,
+        scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3)),
+    )
+    generate(cfg, progress=False)
+    return scenes.load(scenes.list_dir(out)[0])
+
+
+@pytest.fixture(scope="session")
+def camera_files(scene, tmp_path_factory):
+    """The scene's BEV camera as a user's files: depth PNG (mm), camera_info, extrinsics, seg."""
+    d = tmp_path_factory.mktemp("serve_depth")
+    cam = scene.bev_camera
+    mm = np.round(np.nan_to_num(scene.bev_depth, nan=0.0) * 1000).astype(np.uint16)
+    Image.fromarray(mm).save(d / "depth.png")
+    info = {"width": cam.width, "height": cam.height, "K": cam.K.ravel().tolist()}
+    (d / "camera_info.json").write_text(json.dumps(info))
+    (d / "extrinsics.json").write_text(json.dumps({"T_base_cam": cam.T_world_cam.tolist()}))
+    Image.fromarray((scene.bev_labels + 1).astype(np.uint8)).save(d / "seg.png")  # 0 = table
+    return d
+
+
+@pytest.fixture(scope="session")
+def server(checkpoint):
+    """``seededgrasp serve``'s app under uvicorn in a thread; yields its URL."""
+    import uvicorn
+
+    from seededgrasp.serve.cli import ServeConfig, build
+
+    app = build(ServeConfig(checkpoint=checkpoint, max_body_mb=8))
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    srv = uvicorn.Server(uvicorn.Config(app, log_level="error", access_log=False))
+    thread = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    for _ in range(200):
+        if srv.started:
+            break
+        time.sleep(0.05)
+    assert srv.started, "the test server did not start"
+    yield f"http://127.0.0.1:{port}"
+    srv.should_exit = True
+    thread.join(timeout=10)
