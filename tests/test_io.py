@@ -52,3 +52,37 @@ def test_atomic_write_uses_umask_mode(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert (path.stat().st_mode & 0o777) == (0o666 & ~mask)
+
+
+def _npy_cases(tmp_path):
+    import numpy as np
+
+    good = tmp_path / "good.npy"
+    np.save(good, np.arange(6.0).reshape(2, 3))
+    raw = good.read_bytes()
+    cases = {
+        "empty": (b"", "is empty"),
+        "text": (b"0.1 0.2 0.3\n0.4 0.5 0.6\n", "no NumPy header"),
+        "ply": (b"ply\nformat ascii 1.0\n", "no NumPy header"),
+        "truncated": (raw[: len(raw) - 8], "damaged"),
+        "header only": (raw[:20], "damaged"),
+    }
+    obj = tmp_path / "obj.npy"
+    np.save(obj, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    cases["pickled"] = (obj.read_bytes(), "pickled data")
+    return good, cases
+
+
+def test_read_npy_names_what_the_file_is(tmp_path):
+    import numpy as np
+
+    from seededgrasp.errors import SeededGraspError
+
+    good, cases = _npy_cases(tmp_path)
+    np.testing.assert_array_equal(io.read_npy(good), np.arange(6.0).reshape(2, 3))
+    for name, (data, match) in cases.items():
+        p = tmp_path / f"{name.replace(' ', '_')}.npy"
+        p.write_bytes(data)
+        with pytest.raises(SeededGraspError, match=match) as e:
+            io.read_npy(p)
+        assert str(p) in str(e.value) and "\n" not in str(e.value), name

@@ -71,3 +71,29 @@ def save_config(cfg: Any, out_dir: str | os.PathLike[str], name: str = "config.j
     """Write the resolved config (a dataclass) as JSON into ``out_dir``."""
     payload = {"type": type(cfg).__qualname__, "module": type(cfg).__module__, "config": cfg}
     return write_json(Path(out_dir) / name, payload)
+
+
+def read_npy(path: str | os.PathLike[str]) -> Any:
+    """A numeric ``.npy`` array (never unpickled), or one line naming what the file is:
+    not an .npy at all, Python objects (pickled), or truncated."""
+    import numpy as np
+
+    from seededgrasp.errors import SeededGraspError
+
+    path = Path(path)
+    with open(path, "rb") as f:
+        head = f.read(6)
+    if head != b"\x93NUMPY":
+        kind = "empty" if not head else "not an .npy array (no NumPy header)"
+        raise SeededGraspError(f"{path} is {kind}; save an (N, 3) array with numpy.save")
+    try:
+        return np.load(path, allow_pickle=False)
+    except ValueError as exc:
+        if "pickle" in str(exc).lower() or "object" in str(exc).lower():
+            raise SeededGraspError(
+                f"{path} holds Python objects (pickled data), which are never loaded; "
+                "save a numeric array"
+            ) from None
+        raise SeededGraspError(f"{path} is a damaged .npy array ({exc})") from None
+    except (OSError, EOFError) as exc:
+        raise SeededGraspError(f"{path} is a damaged or truncated .npy array ({exc})") from None

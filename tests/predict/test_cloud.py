@@ -87,6 +87,24 @@ def test_a_pcd_without_xyz_or_unreadable_is_one_line(tmp_path):
         read_points(tmp_path / "junk.pcd")
 
 
+def test_a_cloud_in_other_units_is_refused_with_the_fix_or_scaled():
+    raw = box_on_table(seed=6)
+    with pytest.raises(SeededGraspError, match="pass --units mm"):
+        prepare_cloud(raw * 1000)
+    with pytest.raises(SeededGraspError, match="pass --units cm"):
+        prepare_cloud(raw * 100 + [0, 0, 300.0])
+    with pytest.raises(SeededGraspError, match="crop it to the table"):
+        prepare_cloud(raw * 1e9)
+    with pytest.raises(SeededGraspError, match="spans only"):
+        prepare_cloud(raw * 1e-3)
+    a = prepare_cloud(raw)
+    b = prepare_cloud(raw * 1000, CloudConfig(units="mm"))
+    np.testing.assert_allclose(b.points, a.points, atol=1e-12)
+    np.testing.assert_array_equal(b.labels, a.labels)
+    with pytest.raises(SeededGraspError, match="units must be one of"):
+        CloudConfig(units="inch")
+
+
 def test_point_seeder_on_a_user_cloud_refuses_the_table():
     sc = prepare_cloud(box_on_table(seed=4))
     s = PointSeeder([0.0, 0.0, 0.1]).seed(sc)

@@ -150,3 +150,43 @@ def test_depth_to_a_4x4_grasp_in_the_base_frame_in_one_command(
         assert np.all(np.linalg.norm(z["position"] - z["seed_point"], axis=1) < 0.15)
     text = html.read_text()
     assert "seededgrasp-scene" in text and "franka_panda rank 0" in text
+
+
+def test_depth_rgb_and_an_instruction_to_base_frame_grasps(
+    scene, checkpoint, camera_files, tmp_path
+):
+    """Depth + intrinsics + extrinsics + the colour image + an instruction, one command: a
+    VLM (the local 127.0.0.1 stand-in for Gemini's API) points at object 0 in the colour
+    image; the pixel maps back through the depth onto that object in the base frame."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "seeders"))
+    from fake_vlm import FakeVLM
+
+    rows, cols = np.nonzero(scene.bev_labels == 0)
+    h, w = scene.bev_labels.shape
+    i = np.argmin((rows - rows.mean()) ** 2 + (cols - cols.mean()) ** 2)  # a pixel on it
+    ny, nx = 1000 * (rows[i] + 0.5) / h, 1000 * (cols[i] + 0.5) / w
+    answer = json.dumps(
+        {"1": {"object": "it", "coords": [round(ny), round(nx)], "explanation": "top"}}
+    )
+    out = tmp_path / "grasps.npz"
+    with FakeVLM() as srv:
+        srv.script = [answer]
+        cmd = [sys.executable, "-m", "seededgrasp.cli", "predict",
+               "--depth", str(camera_files / "depth.png"),
+               "--intrinsics", str(camera_files / "camera_info.json"),
+               "--extrinsics", str(camera_files / "extrinsics.json"),
+               "--rgb", str(camera_files / "rgb.png"), "--prompt", "the object in the middle",
+               "--seeder", "vlm:gemini", "--base-url", srv.url, "--api-key", "k",
+               "--gripper", "franka_panda", "--checkpoint", str(checkpoint), "--k", "4",
+               "--top", "2", "--out", str(out)]  # fmt: skip
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert len(srv.requests) == 1
+    assert r.returncode == 0, r.stderr
+    with np.load(out, allow_pickle=False) as z:
+        assert str(z["frame"]) == "base" and z["T_root"].shape == (2, 4, 4)
+        obj = scene.points[scene.labels == 0]
+        assert np.min(np.linalg.norm(obj - z["seed_point"], axis=1)) < 0.015

@@ -133,6 +133,8 @@ BAD = {
     "depth without intrinsics": json.dumps({"gripper": "allegro", "depth": [[0.5] * 8] * 8, "seeder": "point:0,0,0"}).encode(),
     "bad intrinsics": json.dumps({"gripper": "allegro", "depth": [[0.5] * 8] * 8, "intrinsics": {"fx": "a"}, "seeder": "point:0,0,0"}).encode(),
     "camera frame for a cloud": json.dumps({"gripper": "allegro", "cloud": CLOUD, "seeder": "point:0,0,0", "frame": "camera"}).encode(),
+    "units inch": json.dumps({"gripper": "allegro", "cloud": CLOUD, "seeder": "point:0,0,0", "units": "inch"}).encode(),
+    "a cloud in mm": json.dumps({"gripper": "allegro", "cloud": (np.asarray(CLOUD) * 1000).tolist(), "seeder": "point:0,0,0"}).encode(),
     "extrinsics 3x3": json.dumps({"gripper": "allegro", "depth": [[0.5] * 8] * 8, "intrinsics": {"fx": 1, "fy": 1, "cx": 4, "cy": 4}, "extrinsics": np.eye(3).tolist(), "seeder": "point:0,0,0"}).encode(),
 }  # fmt: skip
 
@@ -157,7 +159,13 @@ def test_an_oversized_body_is_refused_before_it_is_read(server):
             b"POST /predict HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
             b"Content-Length: 999999999\r\n\r\n"
         )
-        reply = s.recv(4096).decode()
+        reply = b""
+        while not reply.endswith(b"}"):  # headers and the JSON body may come apart
+            chunk = s.recv(4096)
+            if not chunk:
+                break
+            reply += chunk
+        reply = reply.decode()
     assert reply.startswith("HTTP/1.1 413") and "over 8388608 bytes" in reply
     assert GraspClient(server).health()["status"] == "ok"
 

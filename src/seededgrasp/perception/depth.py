@@ -95,10 +95,9 @@ def _read_mapping(path: Path, what: str) -> object:
 
 def _read_npy(path: Path) -> np.ndarray:
     """An ``.npy`` array (no pickle), or a one-line error naming the file."""
-    try:
-        return np.load(path, allow_pickle=False)
-    except (OSError, ValueError):
-        raise SeededGraspError(f"{path} is not a readable .npy array") from None
+    from seededgrasp.io import read_npy
+
+    return read_npy(path)
 
 
 def read_intrinsics(path: str | Path) -> Intrinsics:

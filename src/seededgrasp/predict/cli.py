@@ -71,6 +71,9 @@ class PredictArgs:
     """JSON with "K" (3x3) and "T_world_cam" (4x4 camera to world, OpenCV axes) of it."""
     table_z: float | None = None
     """Table height (m) of your cloud; estimated when not given."""
+    units: Literal["m", "cm", "mm"] = "m"
+    """Units of your cloud's coordinates (scaled to metres; the output is in metres). A
+    depth image's units come from its file type (PNG mm, .npy m)."""
     base_url: str | None = None
     """VLM endpoint (OpenAI-compatible servers); else from the environment."""
     api_key: str | None = None
@@ -102,7 +105,7 @@ def run(args: PredictArgs) -> dict:
     model = SeededGrasp.load(
         args.checkpoint,
         args.device,
-        cloud=CloudConfig(table_z=args.table_z),
+        cloud=CloudConfig(table_z=args.table_z, units=args.units),
         refine=RefineConfig() if args.refine else None,
     )
     scene, seeder, depth = args.scene, args.seeder, None
@@ -115,6 +118,11 @@ def run(args: PredictArgs) -> dict:
     else:
         from seededgrasp.predict.depth_input import load_depth_scene
 
+        if args.units != "m":
+            raise SeededGraspError(
+                "--units is for a --scene cloud; a depth image's units come from its file "
+                "(PNG: mm, .npy: m)"
+            )
         if args.intrinsics is None:
             raise SeededGraspError("--depth needs --intrinsics FILE (fx, fy, cx, cy)")
         depth = load_depth_scene(

@@ -14,6 +14,7 @@ import json
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -29,6 +30,7 @@ from seededgrasp.scenes.scene import SceneObject
 MIN_POINTS = 100
 """A user cloud needs at least this many points (normals use 16 neighbours)."""
 CLOUD_SUFFIXES = (".ply", ".pcd", ".npy")
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # input unit -> metres
 TABLE, BACKGROUND = -1, -2
 
 
@@ -54,6 +56,14 @@ class CloudConfig:
     """Object points closer than this (m) belong to the same object (connected components)."""
     seed: int = 0
     """Start point of the farthest-point sampling."""
+    units: Literal["m", "cm", "mm"] = "m"
+    """Units of the input coordinates; the cloud is scaled to metres and every output is
+    in metres."""
+    max_extent: float = 5.0
+    """Refuse a cloud wider than this (m, 1st-99th percentile box): a table scene is about
+    a metre across, so a wider one is almost surely in other units."""
+    min_extent: float = 0.02
+    """Refuse a cloud narrower than this (m): too small to hold a graspable object."""
 
     def __post_init__(self) -> None:
         check(self.num_points >= MIN_POINTS, f"num_points must be >= {MIN_POINTS}")
@@ -63,6 +73,8 @@ class CloudConfig:
         check(self.table_band >= 0, f"table_band must be >= 0 m, got {self.table_band}")
         check(self.object_radius > 0, f"object_radius must be > 0 m, got {self.object_radius}")
         check(self.table_z is None or np.isfinite(self.table_z), "table_z must be finite")
+        check(self.units in UNITS, f"units must be one of {', '.join(UNITS)}, got {self.units!r}")
+        check(0 < self.min_extent < self.max_extent, "need 0 < min_extent < max_extent (m)")
 
 
 def read_points(path: str | Path) -> np.ndarray:
@@ -73,12 +85,9 @@ def read_points(path: str | Path) -> np.ndarray:
         raise SeededGraspError(f"no cloud file at {path}")
     suffix = path.suffix.lower()
     if suffix == ".npy":
-        try:
-            return np.load(path, allow_pickle=False)
-        except Exception as exc:  # truncated, pickled or not an .npy
-            raise SeededGraspError(
-                f"{path} is not a readable .npy array ({type(exc).__name__})"
-            ) from None
+        from seededgrasp.io import read_npy
+
+        return read_npy(path)
     if suffix == ".ply":
         import trimesh
 
@@ -335,6 +344,28 @@ def voxel_thin(points: np.ndarray, max_points: int, size: float = 0.002) -> np.n
         size *= 1.5
 
 
+def check_scale(pts: np.ndarray, cfg: CloudConfig, name: str = "cloud") -> None:
+    """Refuse a cloud whose size is implausible for a table scene in metres, naming the
+    likely unit and the flag that fixes it."""
+    lo, hi = np.percentile(pts, [1, 99], axis=0)
+    extent = float(np.max(hi - lo))
+    if extent > cfg.max_extent:
+        fits = [(abs(np.log(extent * f)), u) for u, f in (("mm", 1e-3), ("cm", 1e-2))]
+        fits = [(d, u) for d, u in fits if cfg.min_extent <= extent * UNITS[u] <= cfg.max_extent]
+        guess = min(fits)[1] if fits else None  # the unit that makes it nearest a metre
+        hint = f"if it is in {guess}, pass --units {guess}" if guess else "crop it to the table"
+        given = "" if cfg.units == "m" else f" (read as {cfg.units})"
+        raise SeededGraspError(
+            f"{name} spans {extent:.3g} m{given}, more than {cfg.max_extent:g} m (a table "
+            f"scene is about a metre across): {hint}"
+        )
+    if extent < cfg.min_extent:
+        raise SeededGraspError(
+            f"{name} spans only {1000 * extent:.3g} mm (under {1000 * cfg.min_extent:g} mm): "
+            "give coordinates in metres (or --units cm / mm to scale them)"
+        )
+
+
 def prepare_cloud(
     points: np.ndarray,
     cfg: CloudConfig | None = None,
@@ -350,7 +381,8 @@ def prepare_cloud(
     arr = np.asarray(points)
     if not np.issubdtype(arr.dtype, np.number):
         raise SeededGraspError(f"{name} must hold numbers, got dtype {arr.dtype}")
-    pts = check_points(arr, name, min_points=MIN_POINTS)
+    pts = check_points(arr, name, min_points=MIN_POINTS) * UNITS[cfg.units]
+    check_scale(pts, cfg, name)
     if (bev_rgb is None) != (camera is None):
         raise SeededGraspError(
             "a BEV image needs its camera and vice versa: pass both "

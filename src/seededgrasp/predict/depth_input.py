@@ -78,7 +78,7 @@ def depth_scene(
     d = np.asarray(depth_m)
     check(d.ndim == 2, f"a depth image is (H, W), got shape {d.shape}")
     cloud = depth_cloud(d, intr, T_base_cam)
-    cfg = cfg or CloudConfig()
+    cfg = dataclasses.replace(cfg or CloudConfig(), units="m")  # depth is read in metres
     if cfg.table_z is None and cloud.table_z is not None:
         cfg = dataclasses.replace(cfg, table_z=cloud.table_z)
     cam = None

@@ -6,7 +6,7 @@ a ``cloud`` (N, 3) in a z-up frame in metres, or a ``depth`` image (H, W) in met
 ``intrinsics`` (``{fx, fy, cx, cy}`` or a ROS camera_info mapping) and optional
 ``extrinsics`` (4x4 base-from-camera), ``rgb`` (H, W, 3) uint8 and ``mask`` (H, W) with
 ``mask_id``; the ``gripper``; an ``instruction`` and/or a ``seeder`` spec; ``k``, ``top``,
-``seed``, ``pregrasp_m`` and ``frame`` (``base`` or ``camera``). :func:`answer` runs it on a
+``seed``, ``pregrasp_m``, ``frame`` (``base`` or ``camera``) and, for a cloud, ``units``. :func:`answer` runs it on a
 loaded :class:`~seededgrasp.predict.pipeline.SeededGrasp` through the same code as
 ``seededgrasp predict``.
 """
@@ -25,7 +25,7 @@ DTYPES = ("float32", "float64", "uint8", "uint16", "int32", "int64", "bool")
 """Array dtypes a request may use (little-endian)."""
 FIELDS = {
     "gripper", "instruction", "seeder", "k", "top", "seed", "pregrasp_m", "frame", "cloud",
-    "depth", "intrinsics", "extrinsics", "rgb", "mask", "mask_id", "table_z",
+    "depth", "intrinsics", "extrinsics", "rgb", "mask", "mask_id", "table_z", "units",
 }  # fmt: skip
 MAX_K = 1024
 
@@ -119,6 +119,8 @@ def parse(req: Any) -> dict[str, Any]:
     tz = req.get("table_z")
     check(tz is None or isinstance(tz, int | float), "table_z must be a number (m) or absent")
     out["table_z"] = tz
+    out["units"] = req.get("units", "m")
+    check(out["units"] in ("m", "cm", "mm"), f"units must be m, cm or mm, got {out['units']!r}")
     if "cloud" in req:
         extra = [k for k in ("intrinsics", "extrinsics", "rgb", "mask", "mask_id") if k in req]
         check(not extra, f"{extra[0] if extra else ''} goes with a depth image, not a cloud")
@@ -159,7 +161,7 @@ def answer(model, req: Any, seeder_options: dict[str, Any] | None = None) -> dic
     from seededgrasp.predict.cloud import prepare_cloud
 
     r = parse(req)
-    cfg = dataclasses.replace(model.cloud_cfg, table_z=r["table_z"])
+    cfg = dataclasses.replace(model.cloud_cfg, table_z=r["table_z"], units=r["units"])
     seeder, depth = r["seeder"], None
     if "cloud" in r:
         scene = prepare_cloud(r["cloud"], cfg, name="request cloud")
