@@ -419,6 +419,31 @@ def latency_section(bench: Path) -> list[str]:
     return lines + [""]
 
 
+def serve_section(bench: Path) -> list[str]:
+    """The grasp service's load test on loopback (benchmarks/bench_serve.py)."""
+    lines = ["## Grasp service under load", ""]
+    if not bench.is_file():
+        return lines + [f"{NOT_YET} `python benchmarks/bench_serve.py`.", ""]
+    d = json.loads(bench.read_text())
+    f, m = d.get("figures", {}), d.get("machine", {})
+    lines += [
+        f"From `{_show(bench)}` (measured {d.get('measured_at')}; {m.get('cpu_count', '?')} "
+        f"cores, torch {m.get('torch', '?')}, {f.get('threads', '?')} threads; `seededgrasp "
+        f"serve`'s app under uvicorn on 127.0.0.1, a cpu-small model, a 2048-point cloud, "
+        f"K = {f.get('k', '?')}; requests run one at a time on the model, so p50 grows with "
+        "the number of clients: queueing).",
+        "",
+        "| clients | seconds | requests | errors | requests/s | p50 ms | p99 ms | RSS start -> end MB |",
+        "|---:|---:|---:|---:|---:|---:|---:|---|",
+        f"| {f.get('clients')} | {f.get('seconds', 0):.0f} | {f.get('requests')} | "
+        f"{f.get('errors')} | {f.get('requests_per_s', 0):.1f} | {f.get('p50_ms') or 0:.0f} | "
+        f"{f.get('p99_ms') or 0:.0f} | {f.get('rss_start_mb', 0):.0f} -> "
+        f"{f.get('rss_end_mb', 0):.0f} |",
+        "",
+    ]
+    return lines
+
+
 def throughput_section(bench: Path, profile_md: Path) -> list[str]:
     """Training samples/s of the old per-sample path and the tensor path, one bench run."""
     lines = ["## Training throughput", ""]
@@ -485,6 +510,7 @@ def build(args: argparse.Namespace) -> str:
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
     lines += latency_section(args.predict_bench)
+    lines += serve_section(args.predict_bench.parent / "serve.json")
     return "\n".join(lines).rstrip() + "\n"
 
 
