@@ -28,7 +28,7 @@ TARGETS_MS = {1: 100.0, 32: 300.0}
 
 
 def make_checkpoint(out: Path) -> Path:
-    from seededgrasp.train.checkpoint import save_checkpoint
+    from seededgrasp.model.checkpoint import save_checkpoint
     from seededgrasp.train.config import train_preset
     from seededgrasp.train.loop import build
 

@@ -14,10 +14,10 @@ def _configs():
     from seededgrasp.demo import DemoConfig
     from seededgrasp.evaluation.config import EvalConfig, LanguageConfig
     from seededgrasp.grasps.synthesize import SynthesizeArgs
+    from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.scenes.generate import GenerateConfig
     from seededgrasp.seeders.cli import RunArgs
     from seededgrasp.seeders.providers import Settings
-    from seededgrasp.train.config import TrainConfig
 
     ev = {"data": "d", "out": "o"}
     syn = {"gripper": "allegro", "objects": "procedural", "out": "o"}

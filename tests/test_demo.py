@@ -31,9 +31,9 @@ def no_default_model(monkeypatch, tmp_path):
 
 @pytest.fixture(scope="module")
 def demo_ckpt(tmp_path_factory):
+    from seededgrasp.model.checkpoint import save_checkpoint
     from seededgrasp.model.config import ModelConfig
-    from seededgrasp.train.checkpoint import save_checkpoint
-    from seededgrasp.train.config import TrainConfig
+    from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.train.loop import build
 
     tiny = ModelConfig(

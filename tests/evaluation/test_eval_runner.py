@@ -232,9 +232,9 @@ def test_a_missing_seeders_package_fails_before_any_trial(mini_data, tmp_path, m
 
 def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
     """An untrained tiny network saved as a checkpoint: the tool loads and samples it."""
+    from seededgrasp.model.checkpoint import save_checkpoint
     from seededgrasp.model.config import ModelConfig
-    from seededgrasp.train.checkpoint import save_checkpoint
-    from seededgrasp.train.config import TrainConfig
+    from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.train.loop import build
 
     model = ModelConfig(

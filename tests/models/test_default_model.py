@@ -93,10 +93,10 @@ def test_download_with_a_wrong_checksum_keeps_nothing(server, tmp_path):
 
 
 def test_load_without_path_uses_the_env_checkpoint(monkeypatch, tmp_path):
+    from seededgrasp.model.checkpoint import save_checkpoint
     from seededgrasp.model.config import ModelConfig
+    from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.predict import SeededGrasp
-    from seededgrasp.train.checkpoint import save_checkpoint
-    from seededgrasp.train.config import TrainConfig
     from seededgrasp.train.loop import build
 
     tiny = ModelConfig(

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from seededgrasp.model.config import ModelConfig
+from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.perception.cameras import Camera, intrinsics
-from seededgrasp.train.config import TrainConfig
 
 TINY_MODEL = ModelConfig(
     scene_points=256,
@@ -26,7 +26,7 @@ BOX_HALF = np.array([0.03, 0.04, 0.05])  # a 6 x 8 x 10 cm box standing at the o
 
 def tiny_checkpoint(path: Path) -> Path:
     """An untrained tiny model saved as a real checkpoint (weights do not matter here)."""
-    from seededgrasp.train.checkpoint import save_checkpoint
+    from seededgrasp.model.checkpoint import save_checkpoint
     from seededgrasp.train.loop import build
 
     cfg = TrainConfig(

@@ -57,7 +57,7 @@ def test_half_precision_export_is_smaller_and_close(checkpoint, scene, tmp_path)
 
 
 def test_an_exported_model_cannot_be_resumed(checkpoint, tmp_path):
-    from seededgrasp.train.checkpoint import checkpoint_config, load_checkpoint
+    from seededgrasp.model.checkpoint import checkpoint_config, load_checkpoint
     from seededgrasp.train.loop import train
 
     run = tmp_path / "run"

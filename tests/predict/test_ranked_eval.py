@@ -8,8 +8,8 @@ import numpy as np
 from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import checkpoint_predictor
 from seededgrasp.grippers import load
+from seededgrasp.model.checkpoint import load_sampler
 from seededgrasp.predict.rank import rank_grasps
-from seededgrasp.train.checkpoint import load_sampler
 
 
 def test_k_samples_come_back_best_first(checkpoint, scene):

@@ -13,7 +13,7 @@ from seededgrasp.grasp.representation import (
     pose_to_vector,
     vector_to_pose,
 )
-from seededgrasp.train.config import AugmentConfig
+from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.train.loop import build, train, train_step
 from seededgrasp.train.synthetic import SyntheticSource
 from seededgrasp.train.tensor_batch import BatchMaker, canonical_frame, euler_xyz

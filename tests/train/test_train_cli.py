@@ -6,7 +6,7 @@ import pytest
 import tyro
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.train.checkpoint import load_checkpoint
+from seededgrasp.model.checkpoint import load_checkpoint
 from seededgrasp.train.cli import main
 
 
@@ -71,8 +71,8 @@ def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flag, off):
     assert model[off] is False and model["point_dim"] == 128  # still the cpu-small widths
     other = ({"use_gripper_query", "use_gripper_cloud"} - {off}).pop()
     assert model[other] is True
-    from seededgrasp.train.checkpoint import build_net
-    from seededgrasp.train.checkpoint import load_checkpoint as lc
+    from seededgrasp.model.checkpoint import build_net
+    from seededgrasp.model.checkpoint import load_checkpoint as lc
 
     net = build_net(lc(run))
     assert net.cfg.robot_tokens == (2 if off == "use_gripper_query" else 1)

@@ -9,9 +9,9 @@ from scipy.spatial.transform import Rotation
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.grasp import GraspNormalizer, gripper_spec, pose_to_vector, vector_to_pose
 from seededgrasp.model.config import FlowConfig
+from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.train.augment import augment
 from seededgrasp.train.batch import make_batch
-from seededgrasp.train.config import AugmentConfig
 from seededgrasp.train.data import GraspSource, SceneGrasps, draw_sample, open_source
 
 

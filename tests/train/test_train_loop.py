@@ -8,10 +8,10 @@ import torch
 from train_tiny_setup import tiny_config
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.model.checkpoint import build_net, load_checkpoint, load_sampler, save_checkpoint
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.rng import rng_for
 from seededgrasp.train.batch import make_batch
-from seededgrasp.train.checkpoint import build_net, load_checkpoint, load_sampler, save_checkpoint
 from seededgrasp.train.data import draw_sample
 from seededgrasp.train.loop import build, train, train_step
 from seededgrasp.train.tensor_batch import BatchMaker

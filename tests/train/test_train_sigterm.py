@@ -9,7 +9,7 @@ import subprocess
 import sys
 import time
 
-from seededgrasp.train.checkpoint import load_checkpoint
+from seededgrasp.model.checkpoint import load_checkpoint
 
 
 def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):

@@ -1,7 +1,7 @@
 """Tiny configs and data so the training tests run in seconds (uniquely named module)."""
 
 from seededgrasp.model.config import ModelConfig
-from seededgrasp.train.config import TrainConfig
+from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.train.synthetic import SyntheticConfig
 
 TINY_MODEL = ModelConfig(

@@ -21,7 +21,7 @@ from seededgrasp.io import atomic_path, write_json
 def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> dict:
     """Write the sampling-only copy of checkpoint ``src`` to ``dst``; return its facts."""
     from seededgrasp.assets.manifest import sha256_file
-    from seededgrasp.train.checkpoint import load_checkpoint, sampling_weights
+    from seededgrasp.model.checkpoint import load_checkpoint, sampling_weights
 
     ckpt = load_checkpoint(src)
     weights = sampling_weights(ckpt)

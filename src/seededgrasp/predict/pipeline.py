@@ -238,7 +238,7 @@ class SeededGrasp:
             from seededgrasp.models import default_checkpoint
 
             checkpoint = default_checkpoint()
-        from seededgrasp.train.checkpoint import load_sampler
+        from seededgrasp.model.checkpoint import load_sampler
 
         return cls(load_sampler(checkpoint, device), str(checkpoint), rank, cloud, refine)
 

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from seededgrasp.train.config import AugmentConfig
+from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.train.data import GraspSample
 
 

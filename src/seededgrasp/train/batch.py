@@ -16,9 +16,9 @@ from seededgrasp.flow.path import sample_time
 from seededgrasp.grasp.representation import GraspNormalizer, flow_target, pose_to_vector
 from seededgrasp.grasp.spec import GripperSpec
 from seededgrasp.model.config import FlowConfig
+from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.model.sampler import start_vectors
 from seededgrasp.train.augment import augment
-from seededgrasp.train.config import AugmentConfig
 from seededgrasp.train.data import GraspSample
 
 

@@ -25,11 +25,11 @@ from seededgrasp.geometry import pca_normals_curvature
 from seededgrasp.grasp.representation import GraspNormalizer
 from seededgrasp.grasp.spec import GripperSpec, gripper_spec
 from seededgrasp.io import save_config, write_text
+from seededgrasp.model.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from seededgrasp.model.run_config import TrainConfig, config_to_dict
 from seededgrasp.model.seededgrasp_net import SeededGraspNet, count_parameters
 from seededgrasp.rng import rng_for
 from seededgrasp.train import distributed
-from seededgrasp.train.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
-from seededgrasp.train.config import TrainConfig, config_to_dict
 from seededgrasp.train.data import GraspSource, open_source
 from seededgrasp.train.ema import ema_of, ema_state, load_ema_state
 from seededgrasp.train.loss import flow_loss

@@ -22,7 +22,7 @@ import torch
 from seededgrasp.grasp.representation import GRASP_DIM, JOINTS, ROT, TRANS, GraspNormalizer
 from seededgrasp.grasp.spec import MAX_JOINTS, GripperSpec
 from seededgrasp.model.config import FlowConfig
-from seededgrasp.train.config import AugmentConfig
+from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.train.tensors import TensorData
 
 TWO_PI = 2.0 * np.pi

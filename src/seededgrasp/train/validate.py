@@ -14,11 +14,11 @@ import torch
 
 from seededgrasp.grasp.representation import GraspNormalizer
 from seededgrasp.grasp.spec import GripperSpec
+from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
 from seededgrasp.rng import rng_for
 from seededgrasp.train.batch import make_batch
-from seededgrasp.train.config import TrainConfig
 from seededgrasp.train.data import GraspSource, SceneGrasps
 from seededgrasp.train.loss import flow_loss
 

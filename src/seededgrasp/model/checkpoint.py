@@ -1,5 +1,6 @@
-"""Atomic checkpoints (weights, optimiser, config, normalisation, gripper facts, RNG) and
-loading them back for resuming or for inference (:func:`load_sampler`)."""
+"""The checkpoint format: atomic checkpoints (weights, optimiser, config, normalisation,
+gripper facts, RNG), written by training (:mod:`seededgrasp.train.loop`) and loaded back
+here, checked, for resuming or for inference (:func:`load_sampler`)."""
 
 from __future__ import annotations
 
@@ -13,9 +14,9 @@ from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.grasp.representation import GraspNormalizer
 from seededgrasp.grasp.spec import GripperSpec
 from seededgrasp.io import atomic_path
+from seededgrasp.model.run_config import TrainConfig, config_from_dict, config_to_dict
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
-from seededgrasp.train.config import TrainConfig, config_from_dict, config_to_dict
 
 CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT = "seededgrasp-checkpoint/1"

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.train.checkpoint import REQUIRED, load_checkpoint, load_sampler
+from seededgrasp.model.checkpoint import REQUIRED, load_checkpoint, load_sampler
 
 SHIPPED = Path(__file__).parents[2] / "src" / "seededgrasp" / "models" / "cpu-small.pt"
 
