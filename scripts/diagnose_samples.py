@@ -4,7 +4,9 @@ For the first ``--groups`` (scene, object) groups of each gripper in a split, K 
 sampled at the first ground-truth seed of the group's first grasp (as validation does) and
 compared with the nearest ground-truth grasp of that object (by palm distance):
 
-- ``palm_err_mm``: palm distance; ``depth_mm``: palm offset along the ground truth's
+- ``palm_err_mm``: palm distance; ``rot_err_deg``: rotation angle to that same nearest
+  grasp; ``pose_err_mm``: distance to the nearest ground truth in palm mm + 1 mm per degree;
+  ``depth_mm``: palm offset along the ground truth's
   approach axis (> 0: deeper into the object than the ground truth);
 - ``closure``: where the sampled joints lie on the line from the open joints (0) to the
   ground truth's (1), a least-squares projection; a bias toward the open start shows as a
@@ -26,7 +28,7 @@ import numpy as np
 
 from seededgrasp import grippers as grippers_pkg
 from seededgrasp.dataset import grasp_source
-from seededgrasp.train.checkpoint import load_sampler
+from seededgrasp.model.checkpoint import load_sampler
 
 
 def lowest_z(hand, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray) -> np.ndarray:
@@ -47,6 +49,8 @@ def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> d
             k_: []
             for k_ in (
                 "palm_err_mm",
+                "rot_err_deg",
+                "pose_err_mm",
                 "depth_mm",
                 "closure",
                 "z",
@@ -80,6 +84,11 @@ def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> d
                 )
                 approach = np.einsum("kij,j->ki", gt_rot, spec.approach_axis)  # (K, 3)
                 rows["palm_err_mm"] += list(1000 * d.min(axis=1))
+                rel = np.einsum("kji,gjl->kgil", s.hand_rotation, b.hand_rotations)  # (K, G, 3, 3)
+                ang = np.arccos(np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1))
+                rows["rot_err_deg"] += list(np.degrees(ang[np.arange(len(near)), near]))
+                # nearest ground truth in a pose metric: palm mm + 1 mm per degree
+                rows["pose_err_mm"] += list((1000 * d + np.degrees(ang)).min(axis=1))
                 rows["depth_mm"] += list(1000 * ((s.palm_position - gt_palm) * approach).sum(-1))
                 span = gt_q - spec.open_joints
                 c = ((s.joints - spec.open_joints) * span).sum(-1) / np.maximum(
@@ -124,7 +133,8 @@ def main() -> None:
         a.out.write_text(text + "\n")
     for g, r in res.items():
         print(
-            f"{g}: palm err {r['palm_err_mm']['median']:.1f} mm, depth {r['depth_mm']['median']:+.1f} mm, "
+            f"{g}: palm err {r['palm_err_mm']['median']:.1f} mm, rot err "
+            f"{r['rot_err_deg']['median']:.0f} deg, pose err {r['pose_err_mm']['median']:.1f}, depth {r['depth_mm']['median']:+.1f} mm, "
             f"closure {r['closure']['median']:.2f} (p10 {r['closure']['p10']:.2f}, p90 "
             f"{r['closure']['p90']:.2f}); below table: sample {r['below_table_z']:.0%}, "
             f"sample pose + GT joints {r['below_table_z_gt_joints']:.0%}, GT pose + sample "
