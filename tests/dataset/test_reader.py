@@ -10,10 +10,11 @@ import pytest
 from dataset_helpers import scene_loader
 
 from seededgrasp.dataset import open_dataset, schema
+from seededgrasp.dataset.source import GraspSource
 from seededgrasp.dataset.stats import dataset_stats
 from seededgrasp.dataset.store import ShardError, read_shard
 from seededgrasp.geometry import quat_to_matrix
-from seededgrasp.train.data import GraspSource, draw_sample
+from seededgrasp.train.data import draw_sample
 
 
 def test_index_matches_stats_and_samples_match_shards(built):

@@ -9,13 +9,13 @@ import pytest
 import tyro
 
 from seededgrasp.dataset import schema
+from seededgrasp.dataset.mgg import import_mgg
 from seededgrasp.dataset.store import read_shard, shard_info
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.grasps.cli import COMMANDS
 from seededgrasp.grasps.mgg import (
     MggGrasps,
     from_midair,
-    import_mgg,
     read_mgg,
     to_midair,
     write_mgg,

@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from seededgrasp.dataset.source import GraspSource, SceneGrasps
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.grasp import GraspNormalizer, gripper_spec, pose_to_vector, vector_to_pose
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.train.augment import augment
 from seededgrasp.train.batch import make_batch
-from seededgrasp.train.data import GraspSource, SceneGrasps, draw_sample, open_source
+from seededgrasp.train.data import draw_sample, open_source
 
 
 def test_synthetic_source_follows_the_protocol(tiny_source):

@@ -4,7 +4,7 @@
 arrays and scene files are read when first used, checked against their checksums, and
 kept in small per-process caches. The reader pickles without its caches, so each
 DataLoader worker opens the files it touches itself. A split reader is a
-:class:`seededgrasp.train.data.GraspSource` (``grippers``/``scenes``/``objects``/
+:class:`seededgrasp.dataset.source.GraspSource` (``grippers``/``scenes``/``objects``/
 ``grasps``) and also a flat sequence (``len``, ``sample(i)``, ``uniform_index(rng)``).
 """
 
@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from seededgrasp.dataset import schema
+from seededgrasp.dataset.source import SceneGrasps
 from seededgrasp.dataset.stats import read_json_object
 from seededgrasp.dataset.store import ShardError, find_shards, read_shard, shard_info
 from seededgrasp.errors import SeededGraspError, missing_path
@@ -143,9 +144,7 @@ class SplitReader:
         ids = _scene_object_ids(self.scene(scene))
         return [self._object_key(ids, k) for k in sorted(shard.groups)]
 
-    def grasps(self, gripper: str, scene: str, obj: str):
-        from seededgrasp.train.data import SceneGrasps
-
+    def grasps(self, gripper: str, scene: str, obj: str) -> SceneGrasps:
         shard = self._shard(gripper, scene)
         ids = _scene_object_ids(self.scene(scene))
         keys = {self._object_key(ids, k): k for k in shard.groups}

@@ -17,7 +17,7 @@ def import_mgg(files: Annotated[tuple[Path, ...], tyro.conf.Positional], out: Pa
         files: MGG JSON files.
         out: Dataset folder to write midair/<gripper>/<object>.zarr into.
     """
-    from seededgrasp.grasps.mgg import import_mgg as run
+    from seededgrasp.dataset.mgg import import_mgg as run
 
     shards = run(list(files), out)
     for s in shards:
@@ -32,18 +32,9 @@ def export_mgg(dir: Annotated[Path, tyro.conf.Positional], out: Path) -> None:
         dir: Dataset folder.
         out: Folder for the JSON files.
     """
-    from seededgrasp.dataset.store import find_shards, read_shard, shard_info
-    from seededgrasp.grasps.mgg import from_midair, mgg_name, write_mgg
+    from seededgrasp.dataset.mgg import export_mgg as run
 
-    n = 0
-    for path in find_shards(dir, "midair"):
-        info = shard_info(path)
-        gripper, object_id = info.key.split("/", 1)
-        write_mgg(
-            out / f"{mgg_name(gripper)}-{object_id}.json",
-            from_midair(read_shard(path), gripper, object_id),
-        )
-        n += 1
+    n = run(dir, out)
     print(f"wrote {n} MGG files into {out}")
 
 

@@ -1,4 +1,5 @@
-"""MultiGripperGrasp (MGG) grasp files: read, write, and import them as mid-air shards.
+"""MultiGripperGrasp (MGG) grasp files: read, write, and convert to / from mid-air arrays
+(storing them as a dataset's shards is :mod:`seededgrasp.dataset.mgg`).
 
 One JSON file per (gripper, object), as MGG's ``isaac_sim_grasping`` toolkit reads and
 writes them (its ``docs/grasp_data_format.md``):
@@ -190,25 +191,3 @@ def from_midair(
         np.asarray(arrays["axis_pass"], bool),
         {"test_type": "axes_forces", "final_dofs": dofs.tolist()},
     )
-
-
-def import_mgg(
-    files: list[str | os.PathLike[str]], out: str | os.PathLike[str], gripper=None
-) -> list[Path]:
-    """Store MGG files as mid-air shards of the dataset folder ``out``; return the shards."""
-    from seededgrasp.dataset.schema import midair_path
-    from seededgrasp.dataset.store import write_shard
-
-    written = []
-    for f in files:
-        grasps = read_mgg(f)
-        arrays = to_midair(grasps, gripper)
-        rel = midair_path(grasps.gripper, grasps.object_id)
-        meta = {
-            "params": {"gripper": grasps.gripper, "object_id": grasps.object_id},
-            "source": f"mgg:{Path(f).name}",
-            "mgg_fields": sorted(grasps.extra),
-        }
-        info = write_shard(out, rel, "midair", f"{grasps.gripper}/{grasps.object_id}", arrays, meta)
-        written.append(info.path)
-    return written

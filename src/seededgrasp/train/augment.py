@@ -6,8 +6,8 @@ import dataclasses
 
 import numpy as np
 
+from seededgrasp.dataset.source import GraspSample
 from seededgrasp.model.run_config import AugmentConfig
-from seededgrasp.train.data import GraspSample
 
 
 def rotation_z(yaw: float) -> np.ndarray:

@@ -12,6 +12,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from seededgrasp.dataset.source import GraspSample
 from seededgrasp.flow.path import sample_time
 from seededgrasp.grasp.representation import GraspNormalizer, flow_target, pose_to_vector
 from seededgrasp.grasp.spec import GripperSpec
@@ -19,7 +20,6 @@ from seededgrasp.model.config import FlowConfig
 from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.model.sampler import start_vectors
 from seededgrasp.train.augment import augment
-from seededgrasp.train.data import GraspSample
 
 
 def make_batch(

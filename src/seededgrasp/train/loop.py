@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from seededgrasp.dataset.source import GraspSource
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.flow.path import interpolate, target_velocity
 from seededgrasp.geometry import pca_normals_curvature
@@ -30,7 +31,7 @@ from seededgrasp.model.run_config import TrainConfig, config_to_dict
 from seededgrasp.model.seededgrasp_net import SeededGraspNet, count_parameters
 from seededgrasp.rng import rng_for
 from seededgrasp.train import distributed
-from seededgrasp.train.data import GraspSource, open_source
+from seededgrasp.train.data import open_source
 from seededgrasp.train.ema import ema_of, ema_state, load_ema_state
 from seededgrasp.train.loss import flow_loss
 from seededgrasp.train.tensor_batch import BatchMaker

@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seededgrasp.dataset.source import NUM_SEEDS, SceneGrasps
 from seededgrasp.errors import check
 from seededgrasp.geometry import pca_normals_curvature
 from seededgrasp.grasp.representation import align_rotation
 from seededgrasp.grasp.spec import GRIPPER_NAMES, GripperSpec, gripper_spec
 from seededgrasp.rng import rng_for
-from seededgrasp.train.data import NUM_SEEDS, SceneGrasps
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,7 @@ def _joints(spec: GripperSpec, width: float) -> np.ndarray:
 
 
 class SyntheticSource:
-    """A :class:`~seededgrasp.train.data.GraspSource` over procedural scenes."""
+    """A :class:`~seededgrasp.dataset.source.GraspSource` over procedural scenes."""
 
     def __init__(
         self,

@@ -1,6 +1,6 @@
 """A training split held in memory as tensors: scenes, k-NN graphs, grasps and groups.
 
-:func:`load_split` reads a :class:`~seededgrasp.train.data.GraspSource` once (scene-major,
+:func:`load_split` reads a :class:`~seededgrasp.dataset.source.GraspSource` once (scene-major,
 so each scene file is read once) into flat arrays, so that drawing a batch is tensor
 indexing with no per-sample Python (:mod:`seededgrasp.train.tensor_batch`). The arrays
 can live on any device; a CUDA run keeps the whole split on the GPU.
@@ -21,11 +21,11 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from seededgrasp.dataset.source import NUM_SEEDS, GraspSource
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.grasp.representation import pose_to_vector
 from seededgrasp.grasp.spec import MAX_JOINTS, GripperSpec
 from seededgrasp.io import atomic_path
-from seededgrasp.train.data import NUM_SEEDS, GraspSource
 
 
 def _ranges(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from seededgrasp.dataset.source import GraspSource, SceneGrasps
 from seededgrasp.grasp.representation import GraspNormalizer
 from seededgrasp.grasp.spec import GripperSpec
 from seededgrasp.model.run_config import TrainConfig
@@ -19,7 +20,6 @@ from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
 from seededgrasp.rng import rng_for
 from seededgrasp.train.batch import make_batch
-from seededgrasp.train.data import GraspSource, SceneGrasps
 from seededgrasp.train.loss import flow_loss
 
 
