@@ -8,13 +8,10 @@ RNG). Every other spec (``label``, ``vlm:...``, ``pixel:...``) goes to
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
-from seededgrasp.errors import SeededGraspError
 
 
 @dataclass(frozen=True)
@@ -60,13 +57,8 @@ _seeders: dict[str, Any] = {}
 def external_seeder(spec: str):
     """``seededgrasp.seeders.get(spec)``, made once per process (a VLM client is reused)."""
     if spec not in _seeders:
-        try:
-            seeders = importlib.import_module("seededgrasp.seeders")
-        except ImportError:
-            raise SeededGraspError(
-                f"seeder {spec!r} needs the seededgrasp.seeders package, "
-                "which is not installed; use --seeder oracle"
-            ) from None
+        from seededgrasp import seeders
+
         _seeders[spec] = seeders.get(spec)
     return _seeders[spec]
 
