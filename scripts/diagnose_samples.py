@@ -6,6 +6,10 @@ compared with the nearest ground-truth grasp of that object (by palm distance):
 
 - ``palm_err_mm``: palm distance; ``rot_err_deg``: rotation angle to that same nearest
   grasp; ``pose_err_mm``: distance to the nearest ground truth in palm mm + 1 mm per degree;
+  ``approach_err_deg``: angle from the sample's approach axis to the nearest approach of any
+  ground truth of the object; ``approach_vs_normal_deg`` (sample) and
+  ``gt_approach_vs_normal_deg`` (the group's first ground truth): angle from the approach to
+  minus the seed normal (the canonical start's approach);
   ``depth_mm``: palm offset along the ground truth's
   approach axis (> 0: deeper into the object than the ground truth);
 - ``closure``: where the sampled joints lie on the line from the open joints (0) to the
@@ -51,6 +55,9 @@ def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> d
                 "palm_err_mm",
                 "rot_err_deg",
                 "pose_err_mm",
+                "approach_err_deg",
+                "approach_vs_normal_deg",
+                "gt_approach_vs_normal_deg",
                 "depth_mm",
                 "closure",
                 "z",
@@ -89,6 +96,18 @@ def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> d
                 rows["rot_err_deg"] += list(np.degrees(ang[np.arange(len(near)), near]))
                 # nearest ground truth in a pose metric: palm mm + 1 mm per degree
                 rows["pose_err_mm"] += list((1000 * d + np.degrees(ang)).min(axis=1))
+                # approach directions (blind to the symmetric roll of a parallel gripper)
+                ap_s = np.einsum("kij,j->ki", s.hand_rotation, spec.approach_axis)
+                ap_g = np.einsum("gij,j->gi", b.hand_rotations, spec.approach_axis)
+                cos = np.clip(ap_s @ ap_g.T, -1, 1)
+                rows["approach_err_deg"] += list(np.degrees(np.arccos(cos.max(axis=1))))
+                nrm = b.scene_normals[int(b.seed_indices[0, 0])]
+                rows["approach_vs_normal_deg"] += list(
+                    np.degrees(np.arccos(np.clip(-ap_s @ nrm, -1, 1)))
+                )
+                rows["gt_approach_vs_normal_deg"] += list(
+                    np.degrees(np.arccos(np.clip(-ap_g[:1] @ nrm, -1, 1)))
+                )
                 rows["depth_mm"] += list(1000 * ((s.palm_position - gt_palm) * approach).sum(-1))
                 span = gt_q - spec.open_joints
                 c = ((s.joints - spec.open_joints) * span).sum(-1) / np.maximum(
@@ -134,7 +153,9 @@ def main() -> None:
     for g, r in res.items():
         print(
             f"{g}: palm err {r['palm_err_mm']['median']:.1f} mm, rot err "
-            f"{r['rot_err_deg']['median']:.0f} deg, pose err {r['pose_err_mm']['median']:.1f}, depth {r['depth_mm']['median']:+.1f} mm, "
+            f"{r['rot_err_deg']['median']:.0f} deg, pose err {r['pose_err_mm']['median']:.1f}, "
+            f"approach err {r['approach_err_deg']['median']:.0f} deg (vs normal: sample "
+            f"{r['approach_vs_normal_deg']['median']:.0f}, GT {r['gt_approach_vs_normal_deg']['median']:.0f}), depth {r['depth_mm']['median']:+.1f} mm, "
             f"closure {r['closure']['median']:.2f} (p10 {r['closure']['p10']:.2f}, p90 "
             f"{r['closure']['p90']:.2f}); below table: sample {r['below_table_z']:.0%}, "
             f"sample pose + GT joints {r['below_table_z_gt_joints']:.0%}, GT pose + sample "

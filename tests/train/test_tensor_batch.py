@@ -233,3 +233,67 @@ def test_packed_split_round_trip_trains_without_assets(tmp_path, setup, monkeypa
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(Exception, match="not a packed training split"):
         load_packed(tmp_path / "bad.npz")
+
+
+def test_euler_matrix_inverts_euler_xyz():
+    rot = Rotation.random(64, random_state=3)
+    e = torch.as_tensor(rot.as_euler("xyz"), dtype=torch.float64)
+    from seededgrasp.train.tensor_batch import euler_matrix
+
+    np.testing.assert_allclose(euler_matrix(e).numpy(), rot.as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(euler_xyz(euler_matrix(e)).numpy(), e.numpy(), atol=1e-9)
+
+
+def test_nearer_half_turn_keeps_the_approach_and_faces_the_start():
+    """The chosen form is the frame itself or its half turn about z (same approach axis),
+    whichever has x and y nearer the start's: never more than 90 degrees of roll away."""
+    from seededgrasp.train.tensor_batch import euler_matrix, nearer_half_turn
+
+    rot = Rotation.random(200, random_state=4)
+    start = torch.as_tensor(Rotation.random(200, random_state=5).as_matrix())
+    e = torch.as_tensor(rot.as_euler("xyz"))
+    out = euler_matrix(nearer_half_turn(e, start)).numpy()
+    R = rot.as_matrix()
+    np.testing.assert_allclose(out[:, :, 2], R[:, :, 2], atol=1e-9)  # approach unchanged
+    same = np.all(np.abs(out - R) < 1e-9, axis=(1, 2))
+    turned = np.all(np.abs(out - R * [-1, -1, 1]) < 1e-9, axis=(1, 2))
+    assert np.all(same | turned) and same.any() and turned.any()
+    s = start.numpy()
+    align = np.einsum("kix,kix->k", s[:, :, :2], out[:, :, :2])
+    assert np.all(align >= -1e-9)
+
+
+def test_half_turn_targets_are_nearer_the_start_for_that_gripper_only(setup):
+    from seededgrasp.grasp.representation import align_rotation
+
+    cfg, _, specs, norm, _, data = setup
+    g = data.grippers[0]
+    plain = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005)
+    sym = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005, (g,))
+    a = plain.draw(16, 4, np.random.default_rng(7), cond_drop=False)
+    b = sym.draw(16, 4, np.random.default_rng(7), cond_drop=False)
+    turned = 0
+    for i in range(16):
+        gi = data.grippers[int(a["gripper_id"][i])]
+        ax = specs[gi].approach_axis
+        n = a["scene_normals"][i, a["seed_index"][i]].double()
+        R0 = canonical_frame(n).numpy() @ align_rotation(ax).T  # the start's hand rotation
+        for m in range(4):
+            pa, ra, ja = _decode(a, norm, data, specs, i, m, 4)
+            pb, rb, jb = _decode(b, norm, data, specs, i, m, 4)
+            np.testing.assert_allclose(pb, pa, atol=1e-5)  # same palm and joints
+            np.testing.assert_allclose(jb, ja, atol=1e-6)
+            np.testing.assert_allclose(rb @ ax, ra @ ax, atol=1e-4)  # same approach
+            if gi != g:
+                np.testing.assert_allclose(rb, ra, atol=1e-4)
+            else:  # the form nearer the start
+                assert np.trace(R0.T @ rb) >= np.trace(R0.T @ ra) - 1e-4
+                turned += not np.allclose(rb, ra, atol=1e-4)
+    assert turned > 0
+
+
+def test_half_turn_grippers_must_be_the_models():
+    from seededgrasp.errors import SeededGraspError
+
+    with pytest.raises(SeededGraspError, match="half_turn_grippers: hand9 not among"):
+        tiny_config(half_turn_grippers=("hand9",))

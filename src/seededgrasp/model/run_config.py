@@ -48,6 +48,12 @@ class TrainConfig:
     within ``seed_radius`` of it, drawn with replacement (1: the method's one grasp)."""
     seed_radius: float = 0.005
     """Metres: a grasp is a target of a seed if one of its ground-truth seeds is this close."""
+    half_turn_grippers: tuple[str, ...] = ()
+    """Grippers whose grasp is unchanged by a half turn about the approach axis (the Panda:
+    mirrored fingers on one coupled joint, palm point on the axis). Their targets are taken
+    in whichever of the two equal forms is nearer the canonical start's roll, so the flow
+    does not have to split one start into two modes 180 degrees apart. Empty: the method's
+    targets as they are."""
     lr: float = 3e-4
     weight_decay: float = 0.0
     warmup_steps: int = 500  # linear warm-up, then the schedule
@@ -89,6 +95,12 @@ class TrainConfig:
             f"train.grasps_per_scene must be >= 1, got {self.grasps_per_scene}",
         )
         check(self.seed_radius >= 0, f"train.seed_radius must be >= 0 m, got {self.seed_radius}")
+        unknown = [g for g in self.half_turn_grippers if g not in self.model.grippers]
+        check(
+            not unknown,
+            f"train.half_turn_grippers: {', '.join(unknown)} not among the model's grippers "
+            f"({', '.join(self.model.grippers)})",
+        )
         check(
             self.lr_schedule in LR_SCHEDULES,
             f"train.lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}",
@@ -109,6 +121,8 @@ def config_from_dict(d: dict) -> TrainConfig:
     model["edge_channels"] = tuple(model["edge_channels"])
     model["grippers"] = tuple(model["grippers"])
     rest = {k: v for k, v in d.items() if k not in ("model", "flow", "augment")}
+    if "half_turn_grippers" in rest:
+        rest["half_turn_grippers"] = tuple(rest["half_turn_grippers"])
     return TrainConfig(
         model=ModelConfig(**model),
         flow=FlowConfig(**d["flow"]),

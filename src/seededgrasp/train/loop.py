@@ -235,7 +235,9 @@ def train(
         split = open_split(data, cfg, specs, progress and info.is_main)
     split = split.to(info.device)
     data_name = data if isinstance(data, str) else type(data).__name__
-    maker = BatchMaker(split, specs, normalizer, cfg.flow, cfg.augment, cfg.seed_radius)
+    maker = BatchMaker(
+        split, specs, normalizer, cfg.flow, cfg.augment, cfg.seed_radius, cfg.half_turn_grippers
+    )
     if info.is_main:
         out.mkdir(parents=True, exist_ok=True)
         save_config(cfg, out)

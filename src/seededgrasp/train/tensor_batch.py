@@ -41,6 +41,29 @@ def euler_xyz(frame: torch.Tensor) -> torch.Tensor:
     return torch.stack([a, b, c], dim=-1)
 
 
+def euler_matrix(euler: torch.Tensor) -> torch.Tensor:
+    """Rotations (..., 3, 3) of extrinsic "xyz" Euler angles (..., 3): R = Rz(c) Ry(b) Rx(a)."""
+    ca, cb, cc = euler.cos().unbind(-1)
+    sa, sb, sc = euler.sin().unbind(-1)
+    rows = [
+        [cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa],
+        [sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa],
+        [-sb, cb * sa, cb * ca],
+    ]
+    return torch.stack([torch.stack(r, dim=-1) for r in rows], dim=-2)
+
+
+def nearer_half_turn(euler: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
+    """Euler angles (..., 3) of approach frames, each replaced by its half turn about the
+    approach (z) axis where that is nearer the start frames (..., 3, 3) (a larger trace of
+    start^T R: the half turn flips the x and y columns)."""
+    R = euler_matrix(euler)
+    align = (start[..., :, 0] * R[..., :, 0]).sum(-1) + (start[..., :, 1] * R[..., :, 1]).sum(-1)
+    flip = torch.tensor([-1.0, -1.0, 1.0], dtype=R.dtype, device=R.device)
+    turned = euler_xyz(R * flip)  # columns x and y negated: R @ Rz(pi)
+    return torch.where((align < 0)[..., None], turned, euler)
+
+
 def canonical_frame(normal: torch.Tensor) -> torch.Tensor:
     """The canonical start's approach frame (..., 3, 3) at unit-ish seed normals (..., 3).
 
@@ -67,9 +90,11 @@ class BatchMaker:
         flow: FlowConfig,
         aug: AugmentConfig | None,
         seed_radius: float,
+        half_turn_grippers: tuple[str, ...] = (),
     ) -> None:
         self.data, self.flow, self.aug, self.seed_radius = data, flow, aug, seed_radius
         dev = data.xyz.device
+        self.half_turn = torch.tensor([g in half_turn_grippers for g in data.grippers], device=dev)
         lo = np.stack([normalizer.lower[g] for g in data.grippers])  # (G, 22)
         hi = np.stack([normalizer.upper[g] for g in data.grippers])
         self.lower = torch.as_tensor(lo, dtype=torch.float32, device=dev)
@@ -154,12 +179,16 @@ class BatchMaker:
         euler[..., 2] = wrap(
             euler[..., 2] + torch.as_tensor(yaw, dtype=torch.float32, device=dev)[:, None]
         )
+        start = canonical_frame(seed_n)  # (B, 3, 3)
+        if bool(self.half_turn[gid].any()):  # symmetric grippers: the form nearer the start
+            turned = nearer_half_turn(euler, start[:, None])  # (B, M, 3)
+            euler = torch.where(self.half_turn[gid][:, None, None], turned, euler)
         x1_raw = torch.cat([palm - seed_pt[:, None], euler, d.joints[rows]], dim=-1)  # (B, M, 22)
         # start (B, 22): canonical grasp at the seed, then M noisy copies
         x0_raw = torch.cat(
             [
                 flow.standoff * seed_n / seed_n.norm(dim=-1, keepdim=True).clamp(min=1e-12),
-                euler_xyz(canonical_frame(seed_n)),
+                euler_xyz(start),
                 self.open_joints[gid],
             ],
             dim=-1,
