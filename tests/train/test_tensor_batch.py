@@ -297,3 +297,19 @@ def test_half_turn_grippers_must_be_the_models():
 
     with pytest.raises(SeededGraspError, match="half_turn_grippers: hand9 not among"):
         tiny_config(half_turn_grippers=("hand9",))
+
+
+def test_pre_grasp_targets_open_the_fingers_and_back_off_along_the_approach(setup):
+    cfg, _, specs, norm, _, data = setup
+    exact = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005)
+    pre = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005, (), 0.25, 0.008)
+    a = exact.draw(8, 3, np.random.default_rng(9), cond_drop=False)
+    b = pre.draw(8, 3, np.random.default_rng(9), cond_drop=False)
+    for i in range(8):
+        spec = specs[data.grippers[int(a["gripper_id"][i])]]
+        for m in range(3):
+            pa, ra, ja = _decode(a, norm, data, specs, i, m, 3)
+            pb, rb, jb = _decode(b, norm, data, specs, i, m, 3)
+            np.testing.assert_allclose(rb, ra, atol=1e-5)
+            np.testing.assert_allclose(pb, pa - 0.008 * (ra @ spec.approach_axis), atol=1e-5)
+            np.testing.assert_allclose(jb, ja + 0.25 * (spec.open_joints - ja), atol=1e-5)

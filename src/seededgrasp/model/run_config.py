@@ -54,6 +54,12 @@ class TrainConfig:
     in whichever of the two equal forms is nearer the canonical start's roll, so the flow
     does not have to split one start into two modes 180 degrees apart. Empty: the method's
     targets as they are."""
+    target_open: float = 0.0
+    """Train on a pre-grasp instead of the contact-tight grasp: joints moved this fraction of
+    the way to the gripper's open joints (0: the exact grasp, the method's target). The lift
+    test closes from wherever the hand is placed."""
+    target_backoff: float = 0.0
+    """... and the palm backed off this far (m) along the approach axis (0: the method's)."""
     lr: float = 3e-4
     weight_decay: float = 0.0
     warmup_steps: int = 500  # linear warm-up, then the schedule
@@ -95,6 +101,11 @@ class TrainConfig:
             f"train.grasps_per_scene must be >= 1, got {self.grasps_per_scene}",
         )
         check(self.seed_radius >= 0, f"train.seed_radius must be >= 0 m, got {self.seed_radius}")
+        check(
+            0.0 <= self.target_open <= 1.0,
+            f"train.target_open must be in [0, 1], got {self.target_open}",
+        )
+        check(0.0 <= self.target_backoff <= 0.05, "train.target_backoff must be in [0, 0.05] m")
         unknown = [g for g in self.half_turn_grippers if g not in self.model.grippers]
         check(
             not unknown,

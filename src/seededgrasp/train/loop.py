@@ -236,7 +236,15 @@ def train(
     split = split.to(info.device)
     data_name = data if isinstance(data, str) else type(data).__name__
     maker = BatchMaker(
-        split, specs, normalizer, cfg.flow, cfg.augment, cfg.seed_radius, cfg.half_turn_grippers
+        split,
+        specs,
+        normalizer,
+        cfg.flow,
+        cfg.augment,
+        cfg.seed_radius,
+        cfg.half_turn_grippers,
+        cfg.target_open,
+        cfg.target_backoff,
     )
     if info.is_main:
         out.mkdir(parents=True, exist_ok=True)

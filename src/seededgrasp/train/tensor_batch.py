@@ -91,7 +91,10 @@ class BatchMaker:
         aug: AugmentConfig | None,
         seed_radius: float,
         half_turn_grippers: tuple[str, ...] = (),
+        target_open: float = 0.0,
+        target_backoff: float = 0.0,
     ) -> None:
+        self.target_open, self.target_backoff = float(target_open), float(target_backoff)
         self.data, self.flow, self.aug, self.seed_radius = data, flow, aug, seed_radius
         dev = data.xyz.device
         self.half_turn = torch.tensor([g in half_turn_grippers for g in data.grippers], device=dev)
@@ -183,7 +186,12 @@ class BatchMaker:
         if bool(self.half_turn[gid].any()):  # symmetric grippers: the form nearer the start
             turned = nearer_half_turn(euler, start[:, None])  # (B, M, 3)
             euler = torch.where(self.half_turn[gid][:, None, None], turned, euler)
-        x1_raw = torch.cat([palm - seed_pt[:, None], euler, d.joints[rows]], dim=-1)  # (B, M, 22)
+        joints = d.joints[rows]  # (B, M, 16)
+        if self.target_backoff > 0:  # a pre-grasp target: back off along the approach
+            palm = palm - self.target_backoff * euler_matrix(euler)[..., :, 2]
+        if self.target_open > 0:  # ... with the fingers part way open
+            joints = joints + self.target_open * (self.open_joints[gid][:, None] - joints)
+        x1_raw = torch.cat([palm - seed_pt[:, None], euler, joints], dim=-1)  # (B, M, 22)
         # start (B, 22): canonical grasp at the seed, then M noisy copies
         x0_raw = torch.cat(
             [
