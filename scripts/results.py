@@ -419,6 +419,55 @@ def latency_section(bench: Path) -> list[str]:
     return lines + [""]
 
 
+def curve_section(run: Path | None, evals: list[tuple[int, Path]]) -> list[str]:
+    """Issue 13's learning curve: one raw sample's lift success (oracle seeds, the eval
+    split) and the validation palm error against samples seen, per gripper."""
+    if run is None:
+        return []
+    lines = ["## Learning curve", ""]
+    metrics = read_metrics(run)
+    if metrics is None:
+        return lines + [f"{NOT_YET} `seededgrasp train ... --snapshot-every N --out {run}`.", ""]
+    cfg_file = run / "config.json"
+    cfg = json.loads(cfg_file.read_text()).get("config", {}) if cfg_file.is_file() else {}
+    per_step = int(cfg.get("batch_size", 1)) * int(cfg.get("grasps_per_scene", 1))
+    val = {r["step"]: r for r in metrics if any(k.startswith("val/") for k in r)}
+    tv = {r["step"]: r for r in metrics if any(k.startswith("train_val/") for k in r)}
+    reports = {}
+    for step, d in evals:
+        if (d / "report.json").is_file():
+            reports[step] = json.loads((d / "report.json").read_text())
+    grippers = sorted(
+        {k.rsplit("/", 1)[-1] for r in val.values() for k in r if k.startswith("val/trans_err/")}
+        | {g for rep in reports.values() for g in rep.get("per_gripper", {})}
+    )
+    lines += [
+        f"Run `{_show(run)}` ({cfg.get('preset', '?')}, {cfg.get('batch_size', '?')} scenes x "
+        f"{cfg.get('grasps_per_scene', '?')} grasps per step, {cfg.get('steps', '?')} steps "
+        "planned): one raw sample per trial at oracle seeds on the eval split's unseen "
+        "objects (95 % interval), and the mean distance from a sampled palm to the nearest "
+        "ground-truth palm on eval scenes (val) and on train scenes (train).",
+        "",
+        "| step | samples seen | "
+        + " | ".join(f"{g}: raw success | val palm mm | train palm mm" for g in grippers)
+        + " |",
+        "|---:|---:|" + "---|---:|---:|" * len(grippers),
+    ]
+    for step in sorted(set(val) | set(reports)):
+        cells = []
+        for g in grippers:
+            rep = reports.get(step, {}).get("per_gripper", {}).get(g)
+            v = val.get(step, {}).get(f"val/trans_err/{g}")
+            t = tv.get(step, {}).get(f"train_val/trans_err/{g}")
+            cells += [
+                _cell(rep),
+                "-" if v is None else f"{1000 * v:.1f}",
+                "-" if t is None else f"{1000 * t:.1f}",
+            ]
+        lines.append(f"| {step} | {step * per_step / 1e6:.2f} M | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def serve_section(bench: Path) -> list[str]:
     """The grasp service's load test on loopback (benchmarks/bench_serve.py)."""
     lines = ["## Grasp service under load", ""]
@@ -509,6 +558,7 @@ def build(args: argparse.Namespace) -> str:
     )
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
+    lines += curve_section(args.curve, args.curve_eval)
     lines += latency_section(args.predict_bench)
     lines += serve_section(args.predict_bench.parent / "serve.json")
     return "\n".join(lines).rstrip() + "\n"
@@ -519,6 +569,13 @@ def _ablation(text: str) -> tuple[str, Path]:
     if not sep or not name or not path:
         raise argparse.ArgumentTypeError(f"--ablation takes NAME=DIR, got {text!r}")
     return name, Path(path)
+
+
+def _curve_eval(text: str) -> tuple[int, Path]:
+    step, sep, path = text.partition("=")
+    if not sep or not step.isdigit() or not path:
+        raise argparse.ArgumentTypeError(f"--curve-eval takes STEP=DIR, got {text!r}")
+    return int(step), Path(path)
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -549,6 +606,14 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         nargs="*",
         default=[],
         help="NAME=DIR eval folders listed as ablation rows",
+    )
+    p.add_argument("--curve", type=Path, default=None, help="a run folder for the learning curve")
+    p.add_argument(
+        "--curve-eval",
+        type=_curve_eval,
+        nargs="*",
+        default=[],
+        help="STEP=DIR: the eval of the curve run's snapshot at STEP",
     )
     p.add_argument(
         "--predict-bench", type=Path, default=ROOT / "benchmarks" / "results" / "predict.json"
@@ -596,17 +661,20 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
         "run": None,
         "evals": [],
         "ablations": [],
+        "curve": None,
+        "curve_evals": [],
         "sources": {"dataset": str(args.dataset_stats or args.dataset), "run": str(args.run)},
     }
     if stats is not None:
         (tmp / "dataset_stats.json").write_text(json.dumps(stats, indent=1))
         man["dataset"] = "dataset_stats.json"
-    if args.run is not None and (args.run / "metrics.jsonl").is_file():
-        (tmp / "run").mkdir()
-        for name in ("metrics.jsonl", "config.json"):
-            if (args.run / name).is_file():
-                shutil.copy2(args.run / name, tmp / "run" / name)
-        man["run"] = "run"
+    for key, run in (("run", args.run), ("curve", args.curve)):
+        if run is not None and (run / "metrics.jsonl").is_file():
+            (tmp / key).mkdir()
+            for name in ("metrics.jsonl", "config.json"):
+                if (run / name).is_file():
+                    shutil.copy2(run / name, tmp / key / name)
+            man[key] = key
     for key, items in (("evals", [(None, d) for d in args.eval]), ("ablations", args.ablation)):
         for i, (name, d) in enumerate(items):
             if not (d / "report.json").is_file():
@@ -617,6 +685,14 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
                 if (d / f).is_file():
                     shutil.copy2(d / f, tmp / sub / f)
             man[key].append({"dir": sub, "source": str(d), **({"name": name} if name else {})})
+    for step, d in args.curve_eval:
+        if (d / "report.json").is_file():
+            sub = f"curve_evals/{step:07d}"
+            (tmp / sub).mkdir(parents=True)
+            for f in ("report.json", "config.json"):
+                if (d / f).is_file():
+                    shutil.copy2(d / f, tmp / sub / f)
+            man["curve_evals"].append({"step": step, "dir": sub, "source": str(d)})
     (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
     if (dest / "README.md").is_file():  # the folder's own description stays
         shutil.copy2(dest / "README.md", tmp / "README.md")
@@ -640,6 +716,8 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.run = src / man["run"] if man.get("run") else None
     args.eval = [src / e["dir"] for e in man.get("evals", [])]
     args.ablation = [(e["name"], src / e["dir"]) for e in man.get("ablations", [])]
+    args.curve = src / man["curve"] if man.get("curve") else None
+    args.curve_eval = [(int(e["step"]), src / e["dir"]) for e in man.get("curve_evals", [])]
 
 
 def main(argv: list[str] | None = None) -> Path:

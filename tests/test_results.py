@@ -270,3 +270,41 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
     assert "not measured yet" not in md.lower()
     with pytest.raises(SystemExit, match="--save-inputs"):
         results.main(["--inputs", str(tmp / "nothing"), "--out", str(second)])
+
+
+def test_the_learning_curve_pairs_snapshot_evals_with_validation(tmp_path):
+    import shutil
+
+    run = tmp_path / "curve"
+    run.mkdir()
+    (run / "config.json").write_text(
+        json.dumps(
+            {
+                "config": {
+                    "preset": "cpu-small",
+                    "batch_size": 8,
+                    "grasps_per_scene": 32,
+                    "steps": 2000,
+                }
+            }
+        )
+    )
+    rows = [{"step": 10, "loss/total": 1.0}]
+    for step, err in ((1000, 0.0121), (2000, 0.0093)):
+        rows.append({"step": step, "val/trans_err/franka_panda": err})
+        rows.append({"step": step, "train_val/trans_err/franka_panda": err - 0.001})
+    (run / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    e1 = _report(tmp_path / "s1000", "model", "oracle", {"franka_panda": (30, 460)})
+    e2 = _report(tmp_path / "s2000", "model", "oracle", {"franka_panda": (92, 460)})
+    saved, out = tmp_path / "saved", tmp_path / "RESULTS.md"
+    argv = ["--curve", str(run), "--curve-eval", f"1000={e1}", f"2000={e2}", "--out", str(out)]
+    results.main([*argv, "--save-inputs", str(saved)])
+    md = out.read_text()
+    lo, hi = _entry(92, 460)["ci95"]
+    assert "| 1000 | 0.26 M |" in md
+    assert f"| 2000 | 0.51 M | 20.0 ({100 * lo:.1f}-{100 * hi:.1f}, n=460) | 9.3 | 8.3 |" in md
+    for d in (run, e1, e2):
+        shutil.rmtree(d)
+    again = tmp_path / "again.md"
+    results.main(["--inputs", str(saved), "--out", str(again)])
+    assert "| 2000 | 0.51 M | 20.0" in again.read_text()
