@@ -22,6 +22,7 @@ import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.io import save_config, write_json
+from seededgrasp.seeders.base import OFF_OBJECT
 
 STEPS = 7
 VLM_KEYS = (
@@ -290,7 +291,7 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict:
     s, seeder_note = pick_seed(scene, instruction, spec, hand.name, cfg.seed, cfg.seeder == "auto")
     if int(s.label) < 0:
         raise SeededGraspError(
-            f"seed off every object: {s.seeder} chose a table point for "
+            f"{OFF_OBJECT}: {s.seeder} chose a table point for "
             f"'{instruction}'; name an object of the scene (--prompt)"
         )
     target = int(s.label) if target is None else target

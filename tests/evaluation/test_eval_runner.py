@@ -218,14 +218,13 @@ def test_other_seeders_come_from_the_seeders_package(mini_data, tmp_path, monkey
     }
 
 
-def test_a_missing_seeders_package_fails_before_any_trial(mini_data, tmp_path, monkeypatch):
+def test_an_unknown_seeder_fails_before_any_trial(mini_data, tmp_path, monkeypatch):
     from seededgrasp.evaluation import seeding
 
-    monkeypatch.setitem(__import__("sys").modules, "seededgrasp.seeders", None)
     monkeypatch.setattr(seeding, "_seeders", {})
-    with pytest.raises(SeededGraspError, match="seededgrasp.seeders"):
+    with pytest.raises(SeededGraspError, match="unknown VLM provider"):
         runner.evaluate(
-            cfg(mini_data, tmp_path / "x", policy="canonical", seeder="label"), progress=False
+            cfg(mini_data, tmp_path / "x", policy="canonical", seeder="vlm:claude"), progress=False
         )
     assert not (tmp_path / "x" / "records").exists()
 

@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.perception.cameras import CameraLayout, add_cameras, cameras_from_model
-from seededgrasp.perception.fusion import IGNORE, TABLE, CloudConfig, fuse, scene_cloud
+from seededgrasp.perception.fusion import SceneCloudConfig, fuse, scene_cloud
 from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.sim import new_world
 
@@ -104,7 +105,7 @@ def test_box_top_face_at_known_height(rendered):
 
 def test_sampled_cloud_normals_sphere_and_box(rendered):
     _, cams, frames, labels = rendered
-    cfg = CloudConfig(num_points=1024)
+    cfg = SceneCloudConfig(num_points=1024)
     cloud = scene_cloud(frames[:4], cams[:4], labels, cfg, seed=0)
     assert cloud.points.shape == (1024, 3) and cloud.normals.shape == (1024, 3)
     np.testing.assert_allclose(np.linalg.norm(cloud.normals, axis=1), 1.0, atol=1e-5)

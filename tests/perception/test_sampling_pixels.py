@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.labels import TABLE
 from seededgrasp.perception.cameras import Camera, intrinsics
-from seededgrasp.perception.fusion import TABLE, CloudConfig, biased_sample, thin
+from seededgrasp.perception.fusion import SceneCloudConfig, biased_sample, thin
 from seededgrasp.perception.pixels import (
     pixel_index,
     pixel_to_point,
@@ -62,9 +63,9 @@ def test_thin_keeps_table_only_near_objects():
 
 def test_cloud_config_validation():
     with pytest.raises(SeededGraspError, match="table_fraction"):
-        CloudConfig(table_fraction=1.5)
+        SceneCloudConfig(table_fraction=1.5)
     with pytest.raises(SeededGraspError, match="num_points"):
-        CloudConfig(num_points=0)
+        SceneCloudConfig(num_points=0)
 
 
 def _bev_camera(size=200, height=1.0, fovy=33.4):

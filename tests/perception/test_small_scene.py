@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from seededgrasp.labels import TABLE
 from seededgrasp.objects import ObjectSet, load_set
-from seededgrasp.perception.fusion import TABLE
 from seededgrasp.scenes.drop import DropConfig
 from seededgrasp.scenes.generate import SceneConfig, make_scene
 

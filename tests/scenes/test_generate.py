@@ -7,8 +7,8 @@ import pytest
 import tyro
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.labels import TABLE
 from seededgrasp.objects import load_set
-from seededgrasp.perception.fusion import TABLE
 from seededgrasp.scenes import list_dir, load
 from seededgrasp.scenes.cli import COMMANDS
 from seededgrasp.scenes.drop import DropConfig

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.grasp.spec import GRIPPER_NAMES
 from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
 
-GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
 SCENE_PRIOR = 0.8
 """Share of mid-air candidates drawn from the scenes' resting poses in the dataset recipes
 (``SynthesisConfig.scene_prior``; docs/grasps.md)."""
@@ -49,7 +49,7 @@ class Recipe:
     name: str = "default"
     seed: int = 0
     """Root seed: every task's RNG is ``rng_for(seed, kind, key)``."""
-    grippers: tuple[str, ...] = GRIPPERS
+    grippers: tuple[str, ...] = GRIPPER_NAMES
     train_objects: str = "ycb-train"
     """Object set of the train scenes (and their mid-air grasps)."""
     eval_objects: str = "ycb-eval"
@@ -113,7 +113,7 @@ class Recipe:
             d["synthesis"] = SynthesisConfig(**d.get("synthesis", {}))
             d["transfer"] = TransferConfig(**d.get("transfer", {}))
             d["tasks"] = TaskFunctions(**d.get("tasks", {}))
-            d["grippers"] = tuple(d.get("grippers", GRIPPERS))
+            d["grippers"] = tuple(d.get("grippers", GRIPPER_NAMES))
             d["per_object_by_gripper"] = dict(d.get("per_object_by_gripper", {}))
             return cls(**d)
         except TypeError as exc:

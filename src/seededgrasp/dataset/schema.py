@@ -1,15 +1,15 @@
-"""The dataset's versioned on-disk schema: folder layout and the arrays of each shard kind.
+"""The dataset's versioned on-disk schema: folder layout and the arrays of each shard kind
+(the arrays themselves are defined where they are made, :mod:`seededgrasp.grasps.arrays`).
 
 See docs/dataset.md. Every shard records ``format_version``; readers refuse other versions.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.grasps.arrays import INSCENE_FIELDS, MIDAIR_FIELDS, Field
 
 FORMAT_VERSION = 1
 DATASET_FILE = "dataset.json"
@@ -19,32 +19,6 @@ SHARD_SUFFIX = ".zarr"
 TMP_PREFIX = ".tmp-"
 ERRORS_DIR = "_errors"
 
-
-@dataclass(frozen=True)
-class Field:
-    """One stored array: dtype and shape after the row axis (``"J"`` = gripper joint count)."""
-
-    dtype: str
-    tail: tuple[int | str, ...] = ()
-
-
-MIDAIR_FIELDS: dict[str, Field] = {
-    "pose": Field("float64", (7,)),  # hand in the object frame: x y z qw qx qy qz
-    "joints": Field("float64", ("J",)),  # closed joints, the gripper's canonical order
-    "axis_pass": Field("bool", (6,)),  # the six axis tests, grasps.config.AXES order
-    "passed": Field("bool", ()),  # passed the physics filter (all six tests)
-}
-
-INSCENE_FIELDS: dict[str, Field] = {
-    "object_index": Field("int16", ()),  # target object's index in the scene's object list
-    "palm_pos": Field("float64", (3,)),  # palm point, world frame (m)
-    "quat": Field("float64", (4,)),  # hand orientation, world frame, w x y z
-    "joints": Field("float64", ("J",)),
-    "approach_angle": Field("float32", ()),  # rad below horizontal (>= approach_min_angle)
-    "min_link_height": Field("float32", ()),  # m above the table (>= table_clearance)
-    "max_penetration": Field("float32", ()),  # m into any object (<= max_penetration)
-    "seeds": Field("int32", ("S",)),  # indices into the scene cloud (S = seeds_per_grasp)
-}
 
 SHARD_FIELDS: dict[str, dict[str, Field]] = {"midair": MIDAIR_FIELDS, "inscene": INSCENE_FIELDS}
 

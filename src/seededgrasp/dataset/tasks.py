@@ -5,9 +5,9 @@ Kinds, in the order they run (each stage needs the one before it):
 - ``scene``  (key ``train/scene_00012``): writes one scene file itself (the scenes
   package's format), atomically, at ``ctx.output_path``; returns ``None``.
 - ``midair`` (key ``allegro/025_mug``): returns the mid-air arrays of one (gripper, object)
-  (``schema.MIDAIR_FIELDS``); the worker commits them as a shard.
+  (``grasps.arrays.MIDAIR_FIELDS``); the worker commits them as a shard.
 - ``inscene`` (key ``allegro/train/scene_00012``): returns the in-scene arrays of one
-  (scene, gripper) (``schema.INSCENE_FIELDS``).
+  (scene, gripper) (``grasps.arrays.INSCENE_FIELDS``).
 
 A task function is ``fn(task: Task, ctx: TaskContext) -> dict[str, np.ndarray] | None``
 (or ``(arrays, extra_meta)``). Its only randomness is ``ctx.rng``, seeded from

@@ -188,10 +188,11 @@ def checkpoint_predictor(
     return predict
 
 
-POLICIES: Registry[Callable[..., Policy]] = Registry("policy")
-POLICIES.register("ground-truth", lambda: lambda **kw: GroundTruthPolicy())
-POLICIES.register("canonical", lambda: lambda standoff=None, **kw: CanonicalPolicy(standoff))
-POLICIES.register("retrieval", lambda: lambda **kw: RetrievalPolicy())
+# every policy gets make_policy's options and takes the ones it uses
+POLICIES: Registry[Policy] = Registry("policy")
+POLICIES.register("ground-truth", lambda **kw: GroundTruthPolicy())
+POLICIES.register("canonical", lambda standoff=None, **kw: CanonicalPolicy(standoff))
+POLICIES.register("retrieval", lambda **kw: RetrievalPolicy())
 
 
 def _model(checkpoint=None, guidance=None, predictor=None, k=1, refine=False, **kw) -> ModelPolicy:
@@ -205,10 +206,10 @@ def _model(checkpoint=None, guidance=None, predictor=None, k=1, refine=False, **
     return ModelPolicy(predictor, k)
 
 
-POLICIES.register("model", lambda: _model)
+POLICIES.register("model", _model)
 
 
 def make_policy(name: str, **options: Any) -> Policy:
     """Policy ``name`` (ground-truth | canonical | retrieval | model) with its options
     (``checkpoint``, ``guidance``, ``predictor``, ``k``, ``standoff``)."""
-    return POLICIES.get(name)(**options)
+    return POLICIES.get(name, **options)

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from seededgrasp.evaluation.config import DisturbanceConfig, LiftConfig
+from seededgrasp.grasps.config import AXIS_VECTORS
 from seededgrasp.grasps.world import Grasp, HandWorld
 from seededgrasp.grippers import close_fingers
 from seededgrasp.registry import Registry
@@ -27,15 +28,6 @@ FAILURE_KINDS = (
     "moved_under_force",  # disturbance only: the target moved > tolerance under a force
     "unstable",  # the simulation diverged (non-finite state)
 )
-
-DIRECTIONS = {
-    "-x": (-1, 0, 0),
-    "+x": (1, 0, 0),
-    "-y": (0, -1, 0),
-    "+y": (0, 1, 0),
-    "-z": (0, 0, -1),
-    "+z": (0, 0, 1),
-}
 
 
 @dataclass
@@ -153,7 +145,7 @@ class DisturbanceProtocol:
         total = max(1, int(round(cfg.force_time / m.opt.timestep)))
         passed: dict[str, bool] = {}
         moved: dict[str, float] = {}
-        for name, direction in DIRECTIONS.items():
+        for name, direction in AXIS_VECTORS.items():
             mujoco.mj_setState(m, d, state, spec)
             mujoco.mj_forward(m, d)
             ref = world.object_in_hand(target)
@@ -180,16 +172,15 @@ class DisturbanceProtocol:
         return Outcome(False, "moved_under_force", out.details)
 
 
-PROTOCOLS: Registry[type] = Registry("protocol")
-PROTOCOLS.register("lift", lambda: LiftProtocol)
-PROTOCOLS.register("disturbance", lambda: DisturbanceProtocol)
+PROTOCOLS: Registry[GraspProtocol] = Registry("protocol")
+PROTOCOLS.register("lift", lambda lift=None, disturbance=None: LiftProtocol(lift))
+PROTOCOLS.register(
+    "disturbance", lambda lift=None, disturbance=None: DisturbanceProtocol(disturbance, lift)
+)
 
 
 def make_protocol(
     name: str, lift: LiftConfig | None = None, disturbance: DisturbanceConfig | None = None
 ) -> GraspProtocol:
     """The protocol ``name`` (``lift`` | ``disturbance``) with its settings."""
-    cls = PROTOCOLS.get(name)
-    if cls is DisturbanceProtocol:
-        return DisturbanceProtocol(disturbance, lift)
-    return cls(lift)
+    return PROTOCOLS.get(name, lift=lift, disturbance=disturbance)

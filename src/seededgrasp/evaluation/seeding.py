@@ -57,9 +57,9 @@ _seeders: dict[str, Any] = {}
 def external_seeder(spec: str):
     """``seededgrasp.seeders.get(spec)``, made once per process (a VLM client is reused)."""
     if spec not in _seeders:
-        from seededgrasp import seeders
+        from seededgrasp.seeders import get
 
-        _seeders[spec] = seeders.get(spec)
+        _seeders[spec] = get(spec)
     return _seeders[spec]
 
 

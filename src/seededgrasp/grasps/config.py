@@ -14,6 +14,15 @@ from seededgrasp.errors import check
 # The six axis tests in MGG's order (its AxesForces test pushes the object along -x, +x, -y,
 # +y, -z, +z of the object frame, one sixth of the test time each). Stored flags use it.
 AXES: tuple[str, ...] = ("-x", "+x", "-y", "+y", "-z", "+z")
+AXIS_VECTORS: dict[str, tuple[int, int, int]] = {
+    "-x": (-1, 0, 0),
+    "+x": (1, 0, 0),
+    "-y": (0, -1, 0),
+    "+y": (0, 1, 0),
+    "-z": (0, 0, -1),
+    "+z": (0, 0, 1),
+}
+"""The unit direction of each axis test, in :data:`AXES` order (object frame)."""
 
 
 @dataclass(frozen=True)

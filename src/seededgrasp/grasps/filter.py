@@ -19,21 +19,13 @@ import numpy as np
 
 from seededgrasp.errors import check
 from seededgrasp.geometry import matrix_to_quat
-from seededgrasp.grasps.config import AXES, SynthesisConfig
+from seededgrasp.grasps.config import AXES, AXIS_VECTORS, SynthesisConfig
 from seededgrasp.grippers import attach_floating, close_fingers
 from seededgrasp.grippers.gripper import Gripper
 from seededgrasp.objects import ObjectSpec, add_object
 from seededgrasp.sim import SimSettings, new_world
 
 OBJECT_BODY = "object"
-_AXIS_VECTORS = {
-    "-x": (-1, 0, 0),
-    "+x": (1, 0, 0),
-    "-y": (0, -1, 0),
-    "+y": (0, 1, 0),
-    "-z": (0, 0, -1),
-    "+z": (0, 0, 1),
-}
 
 
 @dataclass(frozen=True)
@@ -237,7 +229,7 @@ class GraspSim:
         steps = 0
         for i, axis in enumerate(AXES):
             mujoco.mj_setState(m, d, state, self._state_spec)
-            m.opt.gravity[:] = R_obj @ np.asarray(_AXIS_VECTORS[axis], float) * s.axis_acceleration
+            m.opt.gravity[:] = R_obj @ np.asarray(AXIS_VECTORS[axis], float) * s.axis_acceleration
             ok, done = True, 0
             while done < total:
                 k = min(every, total - done)

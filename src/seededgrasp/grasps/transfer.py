@@ -21,6 +21,7 @@ import numpy as np
 
 from seededgrasp.errors import check
 from seededgrasp.geometry import matrix_to_quat, pose_to_matrix, quat_to_matrix
+from seededgrasp.grasps.arrays import INSCENE_FIELDS, Field
 from seededgrasp.grasps.config import TransferConfig
 from seededgrasp.grasps.convex import convex_set, hull_planes
 
@@ -28,6 +29,8 @@ CHECK_POINTS = 1024
 """Gripper surface points per grasp for the table and penetration checks."""
 POINT_SEED = 0
 """Seed of those points (fixed, so a re-check uses the same points)."""
+FIELDS: dict[str, Field] = {**INSCENE_FIELDS, "midair_index": Field("int32", ())}
+"""The in-scene arrays and one extra: each grasp's row in its mid-air shard."""
 
 
 def approach_angles(
@@ -80,20 +83,7 @@ def transfer_grasps(
     cfg = cfg or TransferConfig()
     g = gripper
     S = cfg.seeds_per_grasp
-    out: dict[str, list[np.ndarray]] = {
-        k: []
-        for k in (
-            "object_index",
-            "palm_pos",
-            "quat",
-            "joints",
-            "approach_angle",
-            "min_link_height",
-            "max_penetration",
-            "seeds",
-            "midair_index",
-        )
-    }
+    out: dict[str, list[np.ndarray]] = {k: [] for k in FIELDS}
     for k in sorted(midair_by_index):
         arrays = midair_by_index[k]
         on_obj = np.flatnonzero(np.asarray(labels) == k)
@@ -139,28 +129,11 @@ def transfer_grasps(
         out["max_penetration"].append(pen.astype(np.float32))
         out["seeds"].append(on_obj[order].astype(np.int32))
         out["midair_index"].append(rows.astype(np.int32))
-    J = g.num_joints
-    empty = {
-        "object_index": (0,),
-        "palm_pos": (0, 3),
-        "quat": (0, 4),
-        "joints": (0, J),
-        "approach_angle": (0,),
-        "min_link_height": (0,),
-        "max_penetration": (0,),
-        "seeds": (0, S),
-        "midair_index": (0,),
-    }
-    dtypes = {
-        "object_index": np.int16,
-        "seeds": np.int32,
-        "midair_index": np.int32,
-        "approach_angle": np.float32,
-        "min_link_height": np.float32,
-        "max_penetration": np.float32,
-    }
+    dims = {"J": g.num_joints, "S": S}
     return {
-        k: (np.concatenate(v) if v else np.zeros(empty[k])).astype(dtypes.get(k, np.float64))
+        k: (
+            np.concatenate(v) if v else np.zeros((0, *(dims.get(d, d) for d in FIELDS[k].tail)))
+        ).astype(FIELDS[k].dtype)
         for k, v in out.items()
     }
 

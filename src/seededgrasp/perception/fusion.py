@@ -21,15 +21,13 @@ from scipy.spatial import cKDTree
 
 from seededgrasp.errors import check
 from seededgrasp.geometry import farthest_point_sample, pca_normals_curvature
+from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.perception.cameras import Camera
 from seededgrasp.perception.render import Frame
 
-TABLE = -1  # label of table points (objects are 0..K-1)
-IGNORE = -2  # background or anything that is neither an object nor the table
-
 
 @dataclass
-class CloudConfig:
+class SceneCloudConfig:
     """Scene-cloud settings. ``table_fraction`` is the bias strength: 0 = objects only,
     the method's "most points on objects, a few on the table" is the default 0.15."""
 
@@ -141,7 +139,7 @@ def scene_cloud(
     frames: list[Frame],
     cameras: list[Camera],
     geom_labels: np.ndarray,
-    cfg: CloudConfig,
+    cfg: SceneCloudConfig,
     seed: int = 0,
 ) -> SceneCloud:
     """The full pipeline (module docstring) from side-camera frames to the sampled cloud."""

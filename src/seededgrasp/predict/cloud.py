@@ -23,6 +23,7 @@ from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.geometry import check_points, farthest_point_sample, pca_normals_curvature
+from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.perception import pixels
 from seededgrasp.perception.cameras import Camera
 from seededgrasp.scenes.scene import SceneObject
@@ -31,7 +32,6 @@ MIN_POINTS = 100
 """A user cloud needs at least this many points (normals use 16 neighbours)."""
 CLOUD_SUFFIXES = (".ply", ".pcd", ".npy")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # input unit -> metres
-TABLE, BACKGROUND = -1, -2
 
 
 @dataclass(frozen=True)
@@ -261,7 +261,7 @@ class CloudScene:
         cam = self.camera
         rc, z = cam.project(self.points)
         depth = np.zeros((cam.height, cam.width), np.float32)
-        labels = np.full((cam.height, cam.width), BACKGROUND, np.int16)
+        labels = np.full((cam.height, cam.width), IGNORE, np.int16)
         ok = np.flatnonzero(z > 0)
         if not len(ok):
             return depth, labels

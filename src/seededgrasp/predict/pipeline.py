@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.labels import TABLE
 from seededgrasp.predict.cloud import (
     CLOUD_SUFFIXES,
     CloudConfig,
@@ -27,9 +28,8 @@ from seededgrasp.predict.cloud import (
 from seededgrasp.predict.output import PREGRASP_M, grasp_json
 from seededgrasp.predict.rank import RankConfig, Ranking, rank_grasps
 from seededgrasp.predict.refine import RefineConfig, refine_grasps
+from seededgrasp.seeders.base import OFF_OBJECT
 
-TABLE = -1
-OFF_OBJECT = "seed off every object"
 NEEDS_NAMED_OBJECTS = ("label", "oracle")  # seeders that need a generated scene's objects
 NEEDS_BEV = ("pixel", "vlm")  # seeders that need a BEV image
 

@@ -25,14 +25,24 @@ class DropConfig:
     """How a clutter is sampled and dropped (lengths in metres, times in simulated seconds)."""
 
     min_objects: int = 1
+    """Fewest objects in a scene (the count is drawn uniformly in min..max)."""
     max_objects: int = 10
+    """Most objects in a scene."""
     spawn_half_size: float = 0.16
+    """Half side (m) of the square about the table centre that the objects start above."""
     spawn_height: tuple[float, float] = (0.02, 0.5)
+    """Range (m) of the start heights of the objects' bounding spheres above the table."""
     settle_time: float = 4.0
+    """Simulated seconds the drop may take to come to rest (else the attempt fails)."""
     settle_lin_tol: float = 0.01
+    """At rest: every object slower than this (m/s)..."""
     settle_ang_tol: float = 0.1
+    """...and turning slower than this (rad/s)."""
     table_margin: float = 0.01
+    """An object whose centre of mass ends closer than this (m) to the table edge fails the
+    drop."""
     max_attempts: int = 8
+    """Drops tried per scene before the scene is given up."""
     # Rolling resistance (m) for the objects (contact condim 6): without it balls and cans
     # lying on their side roll for seconds or off the table. The scene's rebuilt world keeps it.
     rolling_friction: float = 0.002

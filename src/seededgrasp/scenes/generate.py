@@ -20,6 +20,7 @@ import numpy as np
 import seededgrasp
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.io import save_config, write_json
+from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.objects import ObjectSet, load_set
 from seededgrasp.perception.cameras import (
     BEV_NAME,
@@ -28,7 +29,7 @@ from seededgrasp.perception.cameras import (
     add_cameras,
     cameras_from_model,
 )
-from seededgrasp.perception.fusion import IGNORE, TABLE, CloudConfig, label_image, scene_cloud
+from seededgrasp.perception.fusion import SceneCloudConfig, label_image, scene_cloud
 from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.scenes.drop import Drop, DropConfig, body_name, build_world, run_drop, sample_drop
@@ -42,7 +43,7 @@ class SceneConfig:
 
     drop: DropConfig = field(default_factory=DropConfig)
     cameras: CameraLayout = field(default_factory=CameraLayout)
-    cloud: CloudConfig = field(default_factory=CloudConfig)
+    cloud: SceneCloudConfig = field(default_factory=SceneCloudConfig)
     sim: SimSettings = field(default_factory=SimSettings)
     headlight: float = 0.35
 
@@ -190,11 +191,17 @@ class GenerateConfig:
     """``seededgrasp scenes generate``: make ``count`` scenes in ``out`` (resumable)."""
 
     out: Path
+    """Folder for the scene files (scene_NNNNN.npz), summary.json and config.json."""
     count: int = 10
+    """Scenes to make (the ones already in OUT are kept)."""
     objects: str = "procedural"
+    """Object set name (`seededgrasp objects list`) the scenes draw from."""
     objects_dir: Path | None = None
+    """A folder of your own objects (with catalog.json), used instead of OBJECTS."""
     seed: int = 0
+    """Root seed: scene i depends only on (seed, i)."""
     workers: int = 1
+    """Processes (one scene per task)."""
     scene: SceneConfig = field(default_factory=SceneConfig)
 
     def __post_init__(self) -> None:

@@ -17,9 +17,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.labels import TABLE
 from seededgrasp.perception import pixels
 from seededgrasp.perception.cameras import BEV_NAME, VIEW_NAMES, Camera
-from seededgrasp.perception.fusion import TABLE
 from seededgrasp.scenes.format import read_scene
 from seededgrasp.sim import SimSettings
 

@@ -9,7 +9,7 @@ gemini, openai, qwen, vllm or ollama. See docs/seeders.md.
 from __future__ import annotations
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.registry import Registry
+from seededgrasp.registry import OptionError, Registry, check_options
 from seededgrasp.seeders.base import OFF_OBJECT, Seed, Seeder
 
 __all__ = ["OFF_OBJECT", "Seed", "Seeder", "SPECS", "VLMAnswerError", "get", "names"]
@@ -30,12 +30,14 @@ SPECS = (
 def _pixel(arg, **o):
     from seededgrasp.seeders.simple import PixelSeeder
 
+    check_options(PixelSeeder.from_spec, o, 1)
     return PixelSeeder.from_spec(arg, **o)
 
 
 def _point(arg, **o):
     from seededgrasp.seeders.simple import PointSeeder
 
+    check_options(PointSeeder.from_spec, o, 1)
     return PointSeeder.from_spec(arg, **o)
 
 
@@ -44,12 +46,14 @@ def _label(arg, **o):
 
     if arg:
         raise SeededGraspError(f"the label seeder takes no argument, got 'label:{arg}'")
+    check_options(LabelSeeder, o)
     return LabelSeeder(**o)
 
 
 def _oracle(arg, **o):
     from seededgrasp.seeders.simple import OracleSeeder
 
+    check_options(OracleSeeder, o)
     return OracleSeeder.from_spec(arg, **o)
 
 
@@ -61,6 +65,7 @@ def _vlm(arg, **o):
     provider, _, model = arg.partition("/")
     if model:
         o.setdefault("model", model)
+    check_options(VLMSeeder, o, 1)
     return VLMSeeder(provider, **o)
 
 
@@ -72,7 +77,7 @@ for _name, _make in (
     ("oracle", _oracle),
     ("vlm", _vlm),
 ):
-    KINDS.register(_name, lambda m=_make: m)
+    KINDS.register(_name, _make)
 
 
 def names() -> list[str]:
@@ -86,10 +91,8 @@ def get(spec: str, **options) -> Seeder:
     if kind not in KINDS:
         raise SeededGraspError(f"unknown seeder {spec!r}; valid: {', '.join(SPECS)}")
     try:
-        return KINDS.get(kind)(arg or None, **options)
-    except TypeError as exc:  # an option the seeder does not take
-        if "unexpected keyword argument" not in str(exc):
-            raise
+        return KINDS.get(kind, arg or None, **options)
+    except OptionError as exc:  # an option the seeder does not take
         raise SeededGraspError(f"seeder {spec!r}: {exc}") from None
 
 

@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.labels import TABLE
 
-TABLE = -1
 OFF_OBJECT = "seed off every object"
+"""How every refusal of a seed that lands on no object begins."""
 
 
 @dataclass

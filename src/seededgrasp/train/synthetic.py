@@ -19,6 +19,7 @@ from seededgrasp.errors import check
 from seededgrasp.geometry import pca_normals_curvature
 from seededgrasp.grasp.representation import align_rotation
 from seededgrasp.grasp.spec import GRIPPER_NAMES, GripperSpec, gripper_spec
+from seededgrasp.labels import TABLE
 from seededgrasp.rng import rng_for
 
 
@@ -142,7 +143,7 @@ class SyntheticSource:
         per_obj = np.full(len(objects), (cfg.points - n_table) // len(objects))
         per_obj[: (cfg.points - n_table) - per_obj.sum()] += 1
         pts = [np.c_[rng.uniform(-cfg.table_half, cfg.table_half, (n_table, 2)), np.zeros(n_table)]]
-        nrm, label = [np.tile([0.0, 0.0, 1.0], (n_table, 1))], [np.full(n_table, -1)]
+        nrm, label = [np.tile([0.0, 0.0, 1.0], (n_table, 1))], [np.full(n_table, TABLE)]
         for i, (o, n) in enumerate(zip(objects, per_obj, strict=True)):
             if o["kind"] == "box":
                 p, q = _box_surface(rng, o["size"], n)
