@@ -40,6 +40,7 @@ demo: install sysdeps assets
 
 test: install-test sysdeps sysdeps-test
 	$(BIN)/python -m ruff check src tests benchmarks
+	$(BIN)/lint-imports  # the layers of docs/architecture.md (pyproject.toml [tool.importlinter])
 	$(BIN)/python -m pytest -q
 
 bench: install sysdeps
@@ -55,6 +56,7 @@ results: install
 lint: install-test
 	$(BIN)/python -m ruff check src tests benchmarks
 	$(BIN)/python -m ruff format --check src tests benchmarks
+	$(BIN)/lint-imports
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache
