@@ -178,6 +178,64 @@ def _sigterm_as_interrupt() -> Callable[[], None]:
     return lambda: signal.signal(signal.SIGTERM, old)
 
 
+def _packed_split(
+    data: str | GraspSource, cfg: TrainConfig
+) -> tuple[TensorData | None, dict[str, GripperSpec] | None]:
+    """A packed ``.npz`` split and the gripper specs it was packed with (else ``None``s)."""
+    if not is_packed(data):
+        return None, None
+    split, specs = load_packed(data, cfg.model.knn)
+    if split.grippers != tuple(cfg.model.grippers):
+        raise SeededGraspError(
+            f"{data} was packed for grippers {list(split.grippers)}, the model has "
+            f"{list(cfg.model.grippers)}"
+        )
+    return split, specs
+
+
+def _restore(
+    ckpt_path: Path, cfg: TrainConfig, net: SeededGraspNet, opt: torch.optim.Optimizer
+) -> tuple[int, GraspNormalizer, dict | None]:
+    """Load a run's checkpoint into ``net`` and ``opt`` (and the torch RNG) to resume it;
+    return its step, normaliser and EMA state."""
+    ckpt = load_checkpoint(ckpt_path)
+    if ckpt["config"]["model"] != config_to_dict(cfg)["model"]:
+        raise SeededGraspError(
+            f"{ckpt_path} was trained with another model config; use a new --out"
+        )
+    if ckpt.get("optimizer") is None:
+        raise SeededGraspError(
+            f"{ckpt_path} is an exported model without optimizer "
+            "state; resume from the run's own checkpoint.pt"
+        )
+    net.load_state_dict(ckpt["model"])
+    opt.load_state_dict(ckpt["optimizer"])
+    normalizer = GraspNormalizer.from_state_dict(ckpt["normalizer"])
+    torch.set_rng_state(ckpt["rng"]["torch"])
+    return int(ckpt["step"]), normalizer, ckpt.get("ema")
+
+
+def _write_run_folder(out: Path, cfg: TrainConfig, net: SeededGraspNet) -> None:
+    """RUN/config.json and RUN/model.txt (written once the first batch is drawn)."""
+    out.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, out)
+    write_text(out / "model.txt", f"parameters: {count_parameters(net)}\n{net}\n")
+
+
+def _step_scalars(
+    terms: dict[str, torch.Tensor], cfg: TrainConfig, lr: float, samples_per_s: float
+) -> dict[str, float]:
+    """What one logged step records: losses (total, per term, per gripper), lr, speed."""
+    scalars = {f"loss/{k}": terms[k].item() for k in ("total", "trans", "rot", "joints")}
+    for g, name in enumerate(cfg.model.grippers):
+        value = terms["per_gripper"][g].item()
+        if np.isfinite(value):
+            scalars[f"loss_gripper/{name}"] = value
+    scalars["lr"] = lr
+    scalars["samples_per_s"] = samples_per_s
+    return scalars
+
+
 def train(
     cfg: TrainConfig,
     data: str | GraspSource,
@@ -186,42 +244,24 @@ def train(
     progress: bool = True,
     eval_data: str | GraspSource | None = None,
 ) -> TrainResult:
-    """Train to ``cfg.steps`` steps in ``out`` (checkpoint ``out/checkpoint.pt``)."""
+    """Train to ``cfg.steps`` steps in ``out`` (checkpoint ``out/checkpoint.pt``).
+
+    In order: refuse to overwrite a run; build the network (restored from the checkpoint to
+    resume); read the training split and draw the first batch; only then write the run
+    folder; the loop (log, checkpoint, snapshot, validate); a last checkpoint and validation.
+    """
     out = Path(out)
     info = distributed.setup()
     ckpt_path = out / CHECKPOINT_NAME
     if ckpt_path.exists() and not resume:
         raise SeededGraspError(f"{ckpt_path} exists; pass --resume to continue or pick a new --out")
-    split = pack_specs = None
-    if is_packed(data):
-        split, pack_specs = load_packed(data, cfg.model.knn)
-        if split.grippers != tuple(cfg.model.grippers):
-            raise SeededGraspError(
-                f"{data} was packed for grippers {list(split.grippers)}, the model has "
-                f"{list(cfg.model.grippers)}"
-            )
+    split, pack_specs = _packed_split(data, cfg)
     net, specs, normalizer = build(cfg, pack_specs)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     start = 0
     saved_ema = None
     if resume and ckpt_path.exists():
-        ckpt = load_checkpoint(ckpt_path)
-        saved = ckpt["config"]
-        if saved["model"] != config_to_dict(cfg)["model"]:
-            raise SeededGraspError(
-                f"{ckpt_path} was trained with another model config; use a new --out"
-            )
-        if ckpt.get("optimizer") is None:
-            raise SeededGraspError(
-                f"{ckpt_path} is an exported model without optimizer "
-                "state; resume from the run's own checkpoint.pt"
-            )
-        net.load_state_dict(ckpt["model"])
-        opt.load_state_dict(ckpt["optimizer"])
-        normalizer = GraspNormalizer.from_state_dict(ckpt["normalizer"])
-        torch.set_rng_state(ckpt["rng"]["torch"])
-        start = int(ckpt["step"])
-        saved_ema = ckpt.get("ema")
+        start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt)
     net.to(info.device)
     ema = ema_of(net, cfg.ema_decay)
     load_ema_state(ema, saved_ema)
@@ -246,10 +286,15 @@ def train(
         cfg.target_open,
         cfg.target_backoff,
     )
+
+    def draw(step: int) -> dict[str, torch.Tensor]:
+        """The batch of ``step``: a pure function of (seed, rank, step)."""
+        rng = rng_for("train-batch", cfg.seed, info.rank, step)
+        return maker.draw(cfg.batch_size, cfg.grasps_per_scene, rng)
+
+    first = draw(start) if start < cfg.steps else None  # fails before anything is written
     if info.is_main:
-        out.mkdir(parents=True, exist_ok=True)
-        save_config(cfg, out)
-        write_text(out / "model.txt", f"parameters: {count_parameters(net)}\n{net}\n")
+        _write_run_folder(out, cfg, net)
     logger = _Logger(out, info.is_main)
     result = TrainResult(out, start, start, net=net, sampling_net=sampling_net)
     G = len(cfg.model.grippers)
@@ -296,8 +341,7 @@ def train(
     try:
         model.train()
         while step < cfg.steps:
-            rng = rng_for("train-batch", cfg.seed, info.rank, step)
-            batch = maker.draw(cfg.batch_size, cfg.grasps_per_scene, rng)
+            batch, first = (first, None) if first is not None else (draw(step), None)
             lr = lr_at(cfg, step)
             for group in opt.param_groups:
                 group["lr"] = lr
@@ -320,18 +364,8 @@ def train(
             if step % cfg.log_every == 0 or step == cfg.steps:
                 now = time.perf_counter()
                 n = min(cfg.log_every, step - start)
-                scalars = {
-                    f"loss/{k}": terms[k].item() for k in ("total", "trans", "rot", "joints")
-                }
-                for g, name in enumerate(cfg.model.grippers):
-                    value = terms["per_gripper"][g].item()
-                    if np.isfinite(value):
-                        scalars[f"loss_gripper/{name}"] = value
-                scalars["lr"] = lr
-                scalars["samples_per_s"] = (
-                    n * cfg.samples_per_step * info.world_size / max(now - tick, 1e-9)
-                )
-                logger.log(step, scalars)
+                speed = n * cfg.samples_per_step * info.world_size / max(now - tick, 1e-9)
+                logger.log(step, _step_scalars(terms, cfg, lr, speed))
                 tick = now
             if step % cfg.checkpoint_every == 0:
                 checkpoint(step)
