@@ -19,6 +19,7 @@ import numpy as np
 
 from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.io import atomic_path
+from seededgrasp.labels import TABLE
 from seededgrasp.perception.cameras import BEV_NAME, VIEW_NAMES
 
 SCHEMA_VERSION = 1
@@ -253,9 +254,9 @@ def validate_arrays(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> No
     if np.abs(norms - 1).max() > 1e-3:
         raise _fail(path, "normals are not unit length; regenerate it")
     labels = arrays["labels"]
-    if labels.min() < -1 or labels.max() >= sizes["K"]:
+    if labels.min() < TABLE or labels.max() >= sizes["K"]:
         raise _fail(
-            path, f"labels span {labels.min()}..{labels.max()}, expected -1..{sizes['K'] - 1}"
+            path, f"labels span {labels.min()}..{labels.max()}, expected {TABLE}..{sizes['K'] - 1}"
         )
 
 
