@@ -313,3 +313,24 @@ def test_pre_grasp_targets_open_the_fingers_and_back_off_along_the_approach(setu
             np.testing.assert_allclose(rb, ra, atol=1e-5)
             np.testing.assert_allclose(pb, pa - 0.008 * (ra @ spec.approach_axis), atol=1e-5)
             np.testing.assert_allclose(jb, ja + 0.25 * (spec.open_joints - ja), atol=1e-5)
+
+
+def test_a_damaged_pack_is_one_line_naming_the_file(tmp_path, setup):
+    """Truncated, missing a gripper's spec, NaN clouds: each a SeededGraspError, no traceback."""
+    from seededgrasp.errors import SeededGraspError
+    from seededgrasp.train.tensors import load_packed
+
+    _, _, specs, _, _, data = setup
+    good = data.save(tmp_path / "good.npz", specs)
+    raw = good.read_bytes()
+    (tmp_path / "cut.npz").write_bytes(raw[: len(raw) // 2] + raw[-2000:])
+    with np.load(good) as z:
+        arrays = {k: z[k] for k in z.files}
+    spec_key = next(k for k in arrays if k.startswith("spec."))
+    np.savez(tmp_path / "nospec.npz", **{k: v for k, v in arrays.items() if k != spec_key})
+    nan = dict(arrays, xyz=np.full_like(arrays["xyz"], np.nan))
+    np.savez(tmp_path / "nan.npz", **nan)
+    for name, match in (("cut", "damaged|not a packed"), ("nospec", "damaged"), ("nan", "NaN")):
+        with pytest.raises(SeededGraspError, match=match) as e:
+            load_packed(tmp_path / f"{name}.npz")
+        assert f"{name}.npz" in str(e.value) and "\n" not in str(e.value)

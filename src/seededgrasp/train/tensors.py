@@ -14,6 +14,8 @@ needs.
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -22,7 +24,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from seededgrasp.dataset.source import NUM_SEEDS, GraspSource
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasp.representation import pose_to_vector
 from seededgrasp.grasp.spec import MAX_JOINTS, GripperSpec
 from seededgrasp.io import atomic_path
@@ -123,29 +125,46 @@ def load_packed(
     path = Path(path)
     try:
         z = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise SeededGraspError(f"{path} is not a packed training split ({exc})") from None
-    with z:
-        names = {f.name for f in fields(TensorData)} - {"grippers", "scene_ids", "knn"}
-        missing = sorted(names - set(z.files))
-        if missing:
-            raise SeededGraspError(
-                f"{path} lacks arrays {missing}; write it with `seededgrasp train --data DIR --pack FILE`"
-            )
-        values: dict = {n: torch.as_tensor(z[n]) for n in names}
-        for n in _HALF:
-            values[n] = values[n].float()
-        k = int(z["knn_k"]) if knn is None else knn
-        pts = z["xyz"]
-        values["knn"] = torch.as_tensor(
-            np.stack([cKDTree(p).query(p, k=k)[1] for p in pts]).astype(np.int32)
+    try:
+        with z:
+            data, specs = _unpack(z, path, knn)
+    except (KeyError, ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as exc:
+        raise SeededGraspError(
+            f"{path} is a damaged packed split ({type(exc).__name__}: {exc}); pack it again "
+            "with `seededgrasp train --data DIR --pack FILE`"
+        ) from None
+    xyz = data.xyz
+    check(
+        xyz.ndim == 3 and xyz.shape[-1] == 3 and data.normals.shape == xyz.shape,
+        f"{path}: scene clouds are {tuple(xyz.shape)}, normals {tuple(data.normals.shape)}",
+    )
+    return data, specs
+
+
+def _unpack(z, path: Path, knn: int | None) -> tuple[TensorData, dict[str, GripperSpec]]:
+    names = {f.name for f in fields(TensorData)} - {"grippers", "scene_ids", "knn"}
+    missing = sorted(names - set(z.files))
+    if missing:
+        raise SeededGraspError(
+            f"{path} lacks arrays {missing}; write it with `seededgrasp train --data DIR --pack FILE`"
         )
-        grippers = tuple(str(g) for g in z["grippers"])
-        specs = {
-            g: GripperSpec(name=g, **{n: z[f"spec.{g}.{n}"] for n in SPEC_ARRAYS}) for g in grippers
-        }
-        data = TensorData(grippers=grippers, scene_ids=[str(s) for s in z["scene_ids"]], **values)
-        return data, specs
+    values: dict = {n: torch.as_tensor(z[n]) for n in names}
+    for n in _HALF:
+        values[n] = values[n].float()
+    k = int(z["knn_k"]) if knn is None else knn
+    pts = z["xyz"]
+    check(bool(np.isfinite(pts).all()), f"{path}: scene clouds hold NaN or inf")
+    values["knn"] = torch.as_tensor(
+        np.stack([cKDTree(p).query(p, k=k)[1] for p in pts]).astype(np.int32)
+    )
+    grippers = tuple(str(g) for g in z["grippers"])
+    specs = {
+        g: GripperSpec(name=g, **{n: z[f"spec.{g}.{n}"] for n in SPEC_ARRAYS}) for g in grippers
+    }
+    data = TensorData(grippers=grippers, scene_ids=[str(s) for s in z["scene_ids"]], **values)
+    return data, specs
 
 
 def load_split(
