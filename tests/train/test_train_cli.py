@@ -76,3 +76,15 @@ def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flag, off):
 
     net = build_net(lc(run))
     assert net.cfg.robot_tokens == (2 if off == "use_gripper_query" else 1)
+
+
+def test_cli_target_options_reach_the_saved_config(tmp_path):
+    run = tmp_path / "run"
+    args = ["--data", "synthetic", "--out", str(run), "--batch-size", "2", "--steps", "1"]
+    args += ["--val-every", "0", "--no-progress", "--half-turn-grippers", "franka_panda"]
+    tyro.cli(main, args=args + ["--target-open", "0.2", "--target-backoff", "0.005"])
+    cfg = load_checkpoint(run)["config"]
+    assert list(cfg["half_turn_grippers"]) == ["franka_panda"]
+    assert cfg["target_open"] == 0.2 and cfg["target_backoff"] == 0.005
+    with pytest.raises(SeededGraspError, match="target_open must be in"):
+        tyro.cli(main, args=args[:3] + [str(tmp_path / "r2"), "--target-open", "2"])

@@ -27,6 +27,9 @@ def main(
     lr_schedule: Literal["cosine", "constant"] | None = None,
     warmup_steps: int | None = None,
     time_limit_s: float | None = None,
+    half_turn_grippers: tuple[str, ...] | None = None,
+    target_open: float | None = None,
+    target_backoff: float | None = None,
     pack: Path | None = None,
     seed: int = 0,
     gripper_query: bool = True,
@@ -56,6 +59,10 @@ def main(
         warmup_steps: linear warm-up steps (default: the preset's).
         time_limit_s: stop with a checkpoint after this many seconds (0: none); `--resume`
             continues on the same schedule.
+        half_turn_grippers: grippers whose grasp equals its half turn about the approach
+            axis (e.g. franka_panda): targets in the form nearer the start's roll.
+        target_open: train on pre-grasps: joints this fraction of the way to open (0: exact).
+        target_backoff: ... and the palm this far (m) back along the approach (0: exact).
         pack: write the training split of DATA as one .npz to PACK (train later with
             `--data PACK.npz`, e.g. on a GPU machine) and exit.
         seed: seed of every random draw (data, augmentation, noise, initial weights).
@@ -82,6 +89,9 @@ def main(
             lr_schedule=lr_schedule,
             warmup_steps=warmup_steps,
             time_limit_s=time_limit_s,
+            half_turn_grippers=half_turn_grippers,
+            target_open=target_open,
+            target_backoff=target_backoff,
         ).items()
         if v is not None
     }
