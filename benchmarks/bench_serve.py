@@ -5,7 +5,8 @@ with untrained weights: the cost does not depend on them) answers ``/predict`` r
 with a generated scene's 2048-point cloud, a ``point:`` seed and K = 32, sent by
 ``--clients`` threads with the package's :class:`~seededgrasp.serve.GraspClient` for
 ``--seconds``. Written: p50 / p99 latency, requests/s, errors, and the server's resident
-memory at the start and the end (flat = no leak). Requests run one at a time on the model,
+memory after the warm-up, half way and at the end, traced once a second (flat from half
+way on = no leak; the first seconds of concurrency allocate the thread pool's buffers). Requests run one at a time on the model,
 so with N clients the latency is about N x the single-request time (queueing).
 
     python benchmarks/bench_serve.py [--clients 4] [--seconds 30] [--threads 2] [--out DIR]
@@ -96,6 +97,10 @@ def main() -> None:
     workers = [threading.Thread(target=client) for _ in range(a.clients)]
     for w in workers:
         w.start()
+    rss_trace = []  # (s, MB) once a second: flat in the second half = no leak
+    while any(w.is_alive() for w in workers):
+        rss_trace.append((time.perf_counter() - t0, rss_mb()))
+        time.sleep(1.0)
     for w in workers:
         w.join()
     wall = time.perf_counter() - t0
@@ -115,12 +120,15 @@ def main() -> None:
         "p99_ms": float(np.percentile(ms, 99)) if len(ms) else None,
         "rss_start_mb": rss0,
         "rss_end_mb": rss1,
+        "rss_half_mb": rss_trace[len(rss_trace) // 2][1] if rss_trace else None,
+        "rss_trace_mb": [round(m, 1) for _, m in rss_trace],
     }
     path = write_result("serve", res, a.out)
     print(
         f"{a.clients} clients x {a.seconds:.0f} s: {len(lat)} requests, {len(errors)} errors, "
         f"p50 {res['p50_ms']:.0f} ms, p99 {res['p99_ms']:.0f} ms, "
-        f"{res['requests_per_s']:.1f} req/s, RSS {rss0:.0f} -> {rss1:.0f} MB; wrote {path}"
+        f"{res['requests_per_s']:.1f} req/s, RSS {rss0:.0f} -> {res['rss_half_mb']:.0f} (half "
+        f"way) -> {rss1:.0f} MB; wrote {path}"
     )
 
 

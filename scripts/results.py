@@ -482,12 +482,12 @@ def serve_section(bench: Path) -> list[str]:
         f"K = {f.get('k', '?')}; requests run one at a time on the model, so p50 grows with "
         "the number of clients: queueing).",
         "",
-        "| clients | seconds | requests | errors | requests/s | p50 ms | p99 ms | RSS start -> end MB |",
+        "| clients | seconds | requests | errors | requests/s | p50 ms | p99 ms | RSS start -> half way -> end MB |",
         "|---:|---:|---:|---:|---:|---:|---:|---|",
         f"| {f.get('clients')} | {f.get('seconds', 0):.0f} | {f.get('requests')} | "
         f"{f.get('errors')} | {f.get('requests_per_s', 0):.1f} | {f.get('p50_ms') or 0:.0f} | "
         f"{f.get('p99_ms') or 0:.0f} | {f.get('rss_start_mb', 0):.0f} -> "
-        f"{f.get('rss_end_mb', 0):.0f} |",
+        f"{f.get('rss_half_mb') or float('nan'):.0f} -> {f.get('rss_end_mb', 0):.0f} |",
         "",
     ]
     return lines

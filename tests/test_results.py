@@ -140,7 +140,7 @@ def inputs(tmp_path):
         "machine": {"cpu_count": 2, "torch": "2.13.0"},
         "figures": dict(clients=4, seconds=30.0, threads=2, k=32, requests=120, errors=0,
                         requests_per_s=4.0, p50_ms=950.0, p99_ms=1210.0, rss_start_mb=800.0,
-                        rss_end_mb=801.0),
+                        rss_half_mb=801.0, rss_end_mb=801.0),
     }  # fmt: skip
     (tmp_path / "serve.json").write_text(json.dumps(serve))
     return tmp_path, run, evals, abl
@@ -189,7 +189,7 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert "| pixel_seeder_k1 | 0.3 | 38.2 | 1.7 | 41.1 (38.1) | 100.0 |" in md
     assert "| label_seeder_k32 | 18.6 | 78.4 | 15.2 | 113.2 (113.2) | - |" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
-    assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 |" in md
+    assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
     # issue 13's goal on the raw sample row: 62.5 % >= 50 %
     assert "Goal 1 (issue 13, one raw sample), mean oracle-seed success over 2 gripper(s)" in md
     assert "not measured yet" not in md.lower()

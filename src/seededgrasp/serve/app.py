@@ -4,15 +4,16 @@
 ``POST /predict`` (:mod:`seededgrasp.serve.protocol`); the OpenAPI schema is at
 ``/openapi.json``. A bad request gets one ``{"error": "..."}`` line with a 4xx status and
 the server keeps serving; bodies over ``max_body_bytes`` are refused (413) before they are
-read whole. Requests run one at a time on the model (a lock), so latency under load is
-queueing, not contention. (No ``from __future__ import annotations`` here: FastAPI reads
+read whole. Requests run one at a time on the model (one worker thread), so latency
+under load is queueing, not contention. (No ``from __future__ import annotations`` here: FastAPI reads
 the endpoint annotations at definition time.)
 """
 
+import asyncio
 import hashlib
 import json
-import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -136,7 +137,9 @@ def create_app(model, max_body_bytes: int = MAX_BODY_BYTES, seeder_options=None)
         ) from None
     from seededgrasp.serve.protocol import answer
 
-    lock = threading.Lock()
+    # one thread runs every model call: requests queue there (no contention on the model),
+    # and memory stays that of one thread (no per-thread malloc arenas growing under load)
+    worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="seededgrasp-model")
     stats = {"requests": 0, "errors": 0, "started": time.time()}
     meta = metadata(model)
     app = FastAPI(
@@ -175,20 +178,16 @@ def create_app(model, max_body_bytes: int = MAX_BODY_BYTES, seeder_options=None)
     )
     async def predict(request: Request):
         """Ranked grasps for a cloud or depth image (docs/serve.md, "Requests")."""
-        import anyio
-
         stats["requests"] += 1
         try:
             req = json.loads(await request.body())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             return error(400, f"the body is not JSON ({exc.msg if hasattr(exc, 'msg') else exc})")
 
-        def run() -> dict[str, Any]:
-            with lock:
-                return answer(model, req, seeder_options)
-
         try:
-            return await anyio.to_thread.run_sync(run)
+            return await asyncio.get_running_loop().run_in_executor(
+                worker, answer, model, req, seeder_options
+            )
         except SeededGraspError as exc:
             return error(400, str(exc))
         except (ValueError, TypeError, KeyError, IndexError) as exc:  # a malformed field deep in
