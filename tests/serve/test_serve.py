@@ -224,3 +224,43 @@ def test_serve_config_refuses(kw, match):
     with pytest.raises(SeededGraspError, match=match):
         ServeConfig(**kw)
     assert ServeConfig(host="0.0.0.0", allow_remote=True).host == "0.0.0.0"
+
+
+def test_a_depth_request_with_an_instruction_seeds_through_the_vlm(scene, camera_files, checkpoint):
+    """Depth + colour image + an instruction: the VLM (the local 127.0.0.1 stand-in for
+    Gemini's API, configured on the server side) points at object 0; the grasps come back
+    in the base frame, seeded on that object."""
+    import sys
+    from pathlib import Path
+
+    from PIL import Image
+
+    from seededgrasp.predict.pipeline import SeededGrasp
+    from seededgrasp.serve.protocol import answer
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "seeders"))
+    from fake_vlm import FakeVLM
+
+    cam = scene.bev_camera
+    rows, cols = np.nonzero(scene.bev_labels == 0)
+    h, w = scene.bev_labels.shape
+    i = np.argmin((rows - rows.mean()) ** 2 + (cols - cols.mean()) ** 2)
+    coords = [round(1000 * (rows[i] + 0.5) / h), round(1000 * (cols[i] + 0.5) / w)]
+    req = {
+        "gripper": "franka_panda",
+        "depth": encode_array(read_depth(camera_files / "depth.png")),
+        "intrinsics": {"fx": cam.K[0, 0], "fy": cam.K[1, 1], "cx": cam.K[0, 2], "cy": cam.K[1, 2]},
+        "extrinsics": encode_array(cam.T_world_cam),
+        "rgb": encode_array(np.asarray(Image.fromarray(scene.bev_rgb))),
+        "instruction": "the object in the middle",
+        "seeder": "vlm:gemini",
+        "k": 4,
+        "top": 2,
+    }
+    with FakeVLM() as srv:
+        srv.script = [json.dumps({"1": {"object": "it", "coords": coords, "explanation": "x"}})]
+        out = answer(SeededGrasp.load(checkpoint), req, {"base_url": srv.url, "api_key": "k"})
+        assert len(srv.requests) == 1
+    assert out["frame"] == "base" and np.asarray(out["grasps"][0]["T_root"]).shape == (4, 4)
+    obj = scene.points[scene.labels == 0]
+    assert np.min(np.linalg.norm(obj - out["seed"]["point"], axis=1)) < 0.015
