@@ -70,3 +70,21 @@ def top_down(gripper, palm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
 
     R = Rotation.align_vectors([[0.0, 0.0, -1.0]], [a])[0].as_matrix()
     return np.asarray(palm, np.float64)[None], R[None], np.asarray(gripper.open_joints)[None]
+
+
+def write_camera_files(scene, d: Path) -> Path:
+    """A generated scene's BEV camera as a user's files in ``d``: depth.png (mm),
+    camera_info.json, extrinsics.json (T_base_cam), rgb.png, seg.png (object label + 1)."""
+    import json
+
+    from PIL import Image
+
+    cam = scene.bev_camera
+    mm = np.round(np.nan_to_num(scene.bev_depth, nan=0.0) * 1000).astype(np.uint16)
+    Image.fromarray(mm).save(d / "depth.png")
+    info = {"width": cam.width, "height": cam.height, "K": cam.K.ravel().tolist()}
+    (d / "camera_info.json").write_text(json.dumps(info))
+    (d / "extrinsics.json").write_text(json.dumps({"T_base_cam": cam.T_world_cam.tolist()}))
+    Image.fromarray(scene.bev_rgb).save(d / "rgb.png")
+    Image.fromarray((scene.bev_labels + 1).astype(np.uint8)).save(d / "seg.png")  # 0 = table
+    return d

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from PIL import Image
+from predict_helpers import write_camera_files
 
 from seededgrasp.perception.depth import depth_cloud, read_depth, read_intrinsics
 from seededgrasp.predict.cli import PredictArgs, run
@@ -15,18 +15,7 @@ from seededgrasp.predict.cli import PredictArgs, run
 
 @pytest.fixture(scope="module")
 def camera_files(scene, tmp_path_factory):
-    d = tmp_path_factory.mktemp("depth_input")
-    cam = scene.bev_camera
-    mm = np.round(np.nan_to_num(scene.bev_depth, nan=0.0) * 1000).astype(np.uint16)
-    Image.fromarray(mm).save(d / "depth.png")
-    K = cam.K
-    (d / "camera_info.json").write_text(
-        json.dumps({"width": cam.width, "height": cam.height, "K": K.ravel().tolist()})
-    )
-    (d / "extrinsics.json").write_text(json.dumps({"T_base_cam": cam.T_world_cam.tolist()}))
-    Image.fromarray(scene.bev_rgb).save(d / "rgb.png")
-    Image.fromarray((scene.bev_labels + 1).astype(np.uint8)).save(d / "seg.png")  # 0 = table
-    return d
+    return write_camera_files(scene, tmp_path_factory.mktemp("depth_input"))
 
 
 def test_depth_with_extrinsics_lands_on_the_scene_cloud(scene, camera_files):

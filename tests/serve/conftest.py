@@ -3,19 +3,16 @@ generated scene with its depth image rendered as a camera would give it."""
 
 from __future__ import annotations
 
-import json
 import socket
 import sys
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
-from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "predict"))
-from predict_helpers import tiny_checkpoint  # noqa: E402
+from predict_helpers import tiny_checkpoint, write_camera_files  # noqa: E402
 
 import seededgrasp.scenes as scenes  # noqa: E402
 from seededgrasp.scenes.drop import DropConfig  # noqa: E402
@@ -44,15 +41,7 @@ def scene(tmp_path_factory):
 @pytest.fixture(scope="session")
 def camera_files(scene, tmp_path_factory):
     """The scene's BEV camera as a user's files: depth PNG (mm), camera_info, extrinsics, seg."""
-    d = tmp_path_factory.mktemp("serve_depth")
-    cam = scene.bev_camera
-    mm = np.round(np.nan_to_num(scene.bev_depth, nan=0.0) * 1000).astype(np.uint16)
-    Image.fromarray(mm).save(d / "depth.png")
-    info = {"width": cam.width, "height": cam.height, "K": cam.K.ravel().tolist()}
-    (d / "camera_info.json").write_text(json.dumps(info))
-    (d / "extrinsics.json").write_text(json.dumps({"T_base_cam": cam.T_world_cam.tolist()}))
-    Image.fromarray((scene.bev_labels + 1).astype(np.uint8)).save(d / "seg.png")  # 0 = table
-    return d
+    return write_camera_files(scene, tmp_path_factory.mktemp("serve_depth"))
 
 
 @pytest.fixture(scope="session")
