@@ -63,6 +63,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "seededgrasp.evaluation.cli:main_language",
         "language test: seed recognition and grasp success per prompt kind (easy/difficult)",
     ),
+    "verifier": (
+        "seededgrasp.verifier_cli",
+        "the learned grasp verifier: train it on the generator's own lift-tested samples, evaluate, pin",
+    ),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }
 

@@ -42,3 +42,48 @@ def top_down(gripper, xy, palm_height, joints=None) -> Grasp:
     R = np.diag([1.0, -1.0, -1.0]) @ align_rotation(gripper.approach_axis).T
     j = gripper.open_joints if joints is None else joints
     return Grasp.from_rotation([xy[0], xy[1], palm_height], R, j)
+
+
+def three_kinds(scene, seed_index, gripper, k, seed):
+    """Four grasps: far above the target (no contact), sunk into the bare table, two top-down
+    grasps over the target (the data's own kind, which lift in this fixture)."""
+    from scipy.spatial import cKDTree
+
+    from seededgrasp.grippers import load
+    from seededgrasp.labels import TABLE
+
+    g = load(gripper)
+    label = int(scene.labels[seed_index])
+    pts = scene.points[scene.labels == label].astype(np.float64)
+    xy, top = pts[:, :2].mean(0), pts[:, 2].max()
+    table = scene.points[scene.labels == TABLE].astype(np.float64)
+    objs = scene.points[scene.labels != TABLE].astype(np.float64)
+    free = table[np.argmax(cKDTree(objs[:, :2]).query(table[:, :2])[0]), :2]  # far from all
+    return [
+        top_down(g, xy, top + 0.5),
+        top_down(g, free, -0.02),
+        top_down(g, xy, top + 0.03),
+        top_down(g, xy, top + 0.03),
+    ][:k]
+
+
+def tiny_checkpoint(path):
+    """An untrained tiny generator saved as a checkpoint (for tools that need a real file)."""
+    from seededgrasp.model.checkpoint import save_checkpoint
+    from seededgrasp.model.config import ModelConfig
+    from seededgrasp.model.run_config import TrainConfig
+    from seededgrasp.train.loop import build
+
+    model = ModelConfig(
+        scene_points=256,
+        gripper_points=128,
+        edge_channels=(8, 8),
+        point_dim=16,
+        hidden=16,
+        depth=1,
+        heads=2,
+        time_freq_dim=16,
+    )
+    tc = TrainConfig(preset="tiny", model=model, batch_size=4, steps=1)
+    net, specs, norm = build(tc)
+    return save_checkpoint(path, net, None, tc, norm, specs, step=0)

@@ -146,6 +146,14 @@ class EvalConfig:
     """Model only: refine every sample against the scene cloud and the table before
     ranking (open the pre-shape a little, back off along the approach until free;
     seededgrasp.predict.refine)."""
+    verifier: str = "auto"
+    """Model only, K > 1: rank by a learned verifier's P(lift): ``auto`` (the shipped one
+    when it was trained for --checkpoint, as predict does), ``none`` (geometric ranking) or
+    a verifier.pt (refused unless trained for --checkpoint)."""
+    every_sample: bool = False
+    """Model only: lift-test every one of the K samples, not only the first: the report adds
+    pass@k (at least one of k samples lifts) and the rate per rank; the records feed
+    selection studies and the verifier's labels (`seededgrasp verifier train`)."""
     standoff: float | None = None
     """Canonical only: palm distance from the seed (default: the model's FlowConfig, 0.06 m)."""
     json: bool = False
@@ -183,6 +191,10 @@ class EvalConfig:
         )
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
+        check(
+            not self.every_sample or self.policy == "model",
+            "--every-sample is for --policy model (the other policies give one grasp)",
+        )
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         check(
             self.standoff is None or self.standoff >= 0,
@@ -217,12 +229,20 @@ class LanguageConfig:
     """Grasp policy at the seed: model (with --checkpoint) or canonical."""
     checkpoint: Path | None = None
     guidance: float | None = None
+    samples: int = 1
+    """Model only: grasps sampled per seed; the first of the predict ranking is tested
+    (as `seededgrasp eval --samples`)."""
+    refine: bool = False
+    """Model only: refine every sample against the cloud and table before ranking."""
+    verifier: str = "auto"
+    """Model only: auto | none | a verifier.pt (as `seededgrasp eval --verifier`)."""
     seed: int = 0
     workers: int = 1
     json: bool = False
     lift: LiftConfig = field(default_factory=LiftConfig)
 
     def __post_init__(self) -> None:
+        check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
         self.prompts, self.out = Path(self.prompts), Path(self.out)
         check(
             self.scenes_per_prompt >= 1,

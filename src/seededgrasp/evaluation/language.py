@@ -150,9 +150,18 @@ _worker: dict[str, Any] = {}
 def _grasp_policy(cfg: LanguageConfig):
     from seededgrasp.evaluation.policies import make_policy
 
-    key = json.dumps([cfg.policy, str(cfg.checkpoint), cfg.guidance])
+    key = json.dumps(
+        [cfg.policy, str(cfg.checkpoint), cfg.guidance, cfg.samples, cfg.refine, cfg.verifier]
+    )
     if key not in _worker:
-        _worker[key] = make_policy(cfg.policy, checkpoint=cfg.checkpoint, guidance=cfg.guidance)
+        extra = (
+            {"k": cfg.samples, "refine": cfg.refine, "verifier": cfg.verifier}
+            if cfg.policy == "model"
+            else {}
+        )
+        _worker[key] = make_policy(
+            cfg.policy, checkpoint=cfg.checkpoint, guidance=cfg.guidance, **extra
+        )
     return _worker[key]
 
 
@@ -317,6 +326,10 @@ def evaluate_language(
         policy=cfg.policy,
         gripper=cfg.gripper,
         scenes_per_prompt=cfg.scenes_per_prompt,
+        checkpoint=str(cfg.checkpoint) if cfg.checkpoint else None,
+        samples=cfg.samples if cfg.policy == "model" else None,
+        refine=cfg.refine if cfg.policy == "model" else None,
+        verifier=cfg.verifier if cfg.policy == "model" else None,
         seed=cfg.seed,
         protocol={"name": "lift", **dataclasses.asdict(cfg.lift)},
     )
@@ -330,6 +343,15 @@ def language_markdown(summary: dict[str, Any]) -> str:
         f"# Language test: seeder `{summary.get('seeder')}`, policy "
         f"`{summary.get('policy')}`, gripper `{summary.get('gripper')}`",
         "",
+        *(
+            [
+                f"Model `{summary.get('checkpoint')}`: {summary.get('samples')} samples per "
+                f"seed, refine {summary.get('refine')}, verifier `{summary.get('verifier')}`.",
+                "",
+            ]
+            if summary.get("policy") == "model"
+            else []
+        ),
         "| kind | pairs | recognition % | grasp success % (of recognised) |",
         "|---|---:|---:|---:|",
     ]

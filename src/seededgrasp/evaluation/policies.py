@@ -161,25 +161,36 @@ class ModelPolicy:
         check(k >= 1, f"k must be >= 1, got {k}")
         self.predictor, self.k = predictor, k
 
-    def propose(self, job, target, seed, rng):
-        grasps = self.predictor(
-            job.scene, int(seed.index), job.gripper, self.k, int(rng.integers(2**31))
+    def candidates(self, job, target, seed, rng) -> list[Grasp]:
+        """All ``k`` grasps, best first (``--every-sample`` tests each)."""
+        return list(
+            self.predictor(
+                job.scene, int(seed.index), job.gripper, self.k, int(rng.integers(2**31))
+            )
         )
+
+    def propose(self, job, target, seed, rng):
+        grasps = self.candidates(job, target, seed, rng)
         return grasps[0] if grasps else None
 
 
 def checkpoint_predictor(
-    checkpoint: str | Path, guidance: float | None = None, refine: bool = False
+    checkpoint: str | Path,
+    guidance: float | None = None,
+    refine: bool = False,
+    verifier: str | None = "auto",
 ) -> Predictor:
     """A :data:`Predictor` from a training checkpoint through the same seam as ``predict``
     (:meth:`seededgrasp.predict.SeededGrasp.grasps_at`): K samples, refined against the
     scene cloud and table with ``refine``, returned in the predict ranking's order (best
-    first; K = 1 is the raw sample). ``guidance`` overrides the checkpoint's weight (1.0 =
+    first, by the verifier when one is loaded; K = 1 is the raw sample). ``guidance`` overrides the checkpoint's weight (1.0 =
     no classifier-free guidance)."""
     from seededgrasp.predict.pipeline import SeededGrasp
     from seededgrasp.predict.refine import RefineConfig
 
-    model = SeededGrasp.load(checkpoint, refine=RefineConfig() if refine else None)
+    model = SeededGrasp.load(
+        checkpoint, refine=RefineConfig() if refine else None, verifier=verifier
+    )
 
     def predict(scene, seed_index, gripper, k, seed):
         b = model.grasps_at(scene, seed_index, gripper, k=k, seed=seed, guidance=guidance)
@@ -195,14 +206,16 @@ POLICIES.register("canonical", lambda standoff=None, **kw: CanonicalPolicy(stand
 POLICIES.register("retrieval", lambda **kw: RetrievalPolicy())
 
 
-def _model(checkpoint=None, guidance=None, predictor=None, k=1, refine=False, **kw) -> ModelPolicy:
+def _model(
+    checkpoint=None, guidance=None, predictor=None, k=1, refine=False, verifier="auto", **kw
+) -> ModelPolicy:
     if predictor is None:
         if not checkpoint:
             raise SeededGraspError(
                 "the model policy needs --checkpoint PATH (a file or folder "
                 "written by `seededgrasp train`)"
             )
-        predictor = checkpoint_predictor(checkpoint, guidance, refine)
+        predictor = checkpoint_predictor(checkpoint, guidance, refine, verifier)
     return ModelPolicy(predictor, k)
 
 

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from seededgrasp.evaluation.protocols import FAILURE_KINDS
-from seededgrasp.evaluation.stats import rate_entry
+from seededgrasp.evaluation.stats import pass_at_k, rate_entry
 from seededgrasp.io import write_bytes, write_json, write_text
 
 REPORT_JSON = "report.json"
@@ -46,6 +46,8 @@ def summarize(
             failures={k: fails.get(k, 0) for k in FAILURE_KINDS if fails.get(k, 0)},
             sim_seconds_per_trial=float(np.mean(times)) if times else None,
         )
+        entry.update(sample_summary(done))
+        entry["penetration_hits"] = penetration_hits(done)
         per_gripper[g] = entry
         objs: dict[str, list[int]] = defaultdict(lambda: [0, 0])
         for r in done:
@@ -63,6 +65,42 @@ def summarize(
         "seed_on_target": float(np.mean(on_target)) if on_target else None,
         "per_object": per_object,
         **meta,
+    }
+
+
+PASS_KS = (1, 2, 4, 8, 16, 32, 64, 128, 256)
+
+
+def sample_summary(done: list[dict[str, Any]]) -> dict[str, Any]:
+    """For ``--every-sample`` trials: ``pass_at`` {k: mean unbiased pass@k} for the powers
+    of two up to the fewest samples of a trial, and ``samples_tested``; {} otherwise."""
+    rows = [r["samples"] for r in done if r.get("samples")]
+    if not rows:
+        return {}
+    n_min = min(len(s) for s in rows)
+    out = {}
+    for k in (k for k in PASS_KS if k <= n_min):
+        vals = [pass_at_k(len(s), sum(bool(x["success"]) for x in s), k) for s in rows]
+        out[str(k)] = float(np.mean(vals))
+    return {"pass_at": out, "samples_tested": int(sum(len(s) for s in rows))}
+
+
+def penetration_hits(done: list[dict[str, Any]]) -> dict[str, Any]:
+    """What each initial penetration hits (table, target, neighbour) and how deep (median
+    mm), over every tested sample (all of them with ``--every-sample``, else the first)."""
+    hits: dict[str, list[float]] = {"table": [], "target": [], "neighbour": []}
+    for r in done:
+        target_id = r.get("object")
+        tested = r.get("samples") or [{"failure": r.get("failure"), **(r.get("details") or {})}]
+        for x in tested:
+            if x.get("failure") != "initial_penetration":
+                continue
+            into = x.get("penetrated")
+            kind = "table" if into == "table" else "target" if into == target_id else "neighbour"
+            hits[kind].append(float(x.get("penetration") or 0.0))
+    return {
+        k: {"count": len(v), "median_mm": float(1e3 * np.median(v)) if v else None}
+        for k, v in hits.items()
     }
 
 
@@ -108,6 +146,30 @@ def markdown(summary: dict[str, Any]) -> str:
     for k in FAILURE_KINDS:
         row = [str(e["failures"].get(k, 0)) for e in summary["per_gripper"].values()]
         lines.append(f"| {k} | " + " | ".join(row) + f" | {summary['failures'][k]} |")
+    lines += ["", "## Initial penetrations: what the hand starts inside", ""]
+    lines += ["| gripper | table | target | neighbour | median depth mm (t / g / n) |"]
+    lines += ["|---|---:|---:|---:|---|"]
+    for g, e in summary["per_gripper"].items():
+        h = e.get("penetration_hits", {})
+        if not h:
+            continue
+        med = " / ".join(
+            "-" if h[k]["median_mm"] is None else f"{h[k]['median_mm']:.1f}"
+            for k in ("table", "target", "neighbour")
+        )
+        lines.append(
+            f"| {g} | {h['table']['count']} | {h['target']['count']} | "
+            f"{h['neighbour']['count']} | {med} |"
+        )
+    passing = {g: e["pass_at"] for g, e in summary["per_gripper"].items() if e.get("pass_at")}
+    if passing:
+        ks = sorted({int(k) for p in passing.values() for k in p})
+        lines += ["", "## pass@k (at least one of k samples lifts; unbiased estimate)", ""]
+        lines += ["| gripper | " + " | ".join(f"pass@{k} %" for k in ks) + " |"]
+        lines += ["|---|" + "---:|" * len(ks)]
+        for g, p in passing.items():
+            cells = [_pct(p[str(k)]) if str(k) in p else "-" for k in ks]
+            lines.append(f"| {g} | " + " | ".join(cells) + " |")
     lines += ["", "## Protocol", ""]
     lines += [f"- `{k}`: {v}" for k, v in p.items()]
     if summary.get("errors"):

@@ -84,10 +84,15 @@ def policy_for(cfg: EvalConfig) -> Policy:
             cfg.standoff,
             cfg.samples,
             cfg.refine,
+            cfg.verifier,
         ]
     )
     if key not in _policies:
-        extra = {"k": cfg.samples, "refine": cfg.refine} if cfg.policy == "model" else {}
+        extra = (
+            {"k": cfg.samples, "refine": cfg.refine, "verifier": cfg.verifier}
+            if cfg.policy == "model"
+            else {}
+        )
         _policies[key] = make_policy(
             cfg.policy,
             checkpoint=cfg.checkpoint,
@@ -131,7 +136,7 @@ def run_job(
         job = Job(scene, split, scene_name, gripper, gt, cfg.data, _seen_objects(cfg.data))
         policy = policy or policy_for(cfg)
         protocol = make_protocol(cfg.protocol, cfg.lift, cfg.disturbance)
-        plan = TrialPlan(cfg.seed, cfg.trials_per_scene, cfg.seeder)
+        plan = TrialPlan(cfg.seed, cfg.trials_per_scene, cfg.seeder, cfg.every_sample)
         trials = run_trials(job, policy, protocol, plan, objects=_objects(scene))
         rec = {
             **head,
@@ -260,6 +265,8 @@ def collect(
         "trials_per_scene": cfg.trials_per_scene,
         "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
         "refine": cfg.refine if (policy_name or cfg.policy) == "model" else None,
+        "every_sample": cfg.every_sample,
+        "verifier": cfg.verifier if (policy_name or cfg.policy) == "model" else None,
         "seed": cfg.seed,
         "protocol": protocol.params(),
         "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},

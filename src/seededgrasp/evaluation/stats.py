@@ -33,3 +33,13 @@ def rate_entry(successes: int, trials: int) -> dict:
         "rate": successes / trials if trials else 0.0,
         "ci95": [lo, hi],
     }
+
+
+def pass_at_k(n: int, c: int, k: int) -> float:
+    """Unbiased P(at least one of ``k`` draws succeeds) from ``c`` successes in ``n`` samples
+    (Chen et al. 2021): 1 - C(n - c, k) / C(n, k)."""
+    if not 0 <= c <= n or not 1 <= k <= n:
+        raise ValueError(f"need 0 <= c <= n and 1 <= k <= n, got n={n} c={c} k={k}")
+    if n - c < k:
+        return 1.0
+    return 1.0 - math.comb(n - c, k) / math.comb(n, k)

@@ -29,6 +29,8 @@ class TrialPlan:
     seed: int = 0
     trials_per_scene: int = 10
     seeder: str = "oracle"
+    every_sample: bool = False
+    """Lift-test every grasp of the policy's ``candidates`` (best first), not only the first."""
 
 
 def targets_of(job: Job) -> list[int]:
@@ -36,6 +38,18 @@ def targets_of(job: Job) -> list[int]:
     if not job.gt or len(job.gt.get("object_index", ())) == 0:
         return []
     return sorted({int(k) for k in np.asarray(job.gt["object_index"])})
+
+
+def sample_record(out, grasp) -> dict[str, Any]:
+    """One tested sample of an ``every_sample`` trial: outcome, penetration, the grasp."""
+    d = out.details
+    return {
+        "success": bool(out.success),
+        "failure": out.failure,
+        "penetration": d.get("penetration"),
+        "penetrated": d.get("penetrated"),
+        "grasp": grasp.to_json(),
+    }
 
 
 def _instruction(job: Job, target: int) -> str:
@@ -93,9 +107,12 @@ def run_trials(
                 continue
             rec["seed"] = seed.to_json()
             rec["seed_on_target"] = seed.label == target
-        grasp = policy.propose(
-            job, target, seed, rng_for(plan.seed, "policy", job.split, job.name, job.gripper, t)
-        )
+        rng = rng_for(plan.seed, "policy", job.split, job.name, job.gripper, t)
+        if plan.every_sample:
+            grasps = policy.candidates(job, target, seed, rng)
+            grasp = grasps[0] if grasps else None
+        else:
+            grasp = policy.propose(job, target, seed, rng)
         t1 = time.perf_counter()
         if grasp is None:
             rec["skipped"] = f"the {policy.name} policy has no grasp for {obj.id}"
@@ -105,6 +122,9 @@ def run_trials(
             world = HandWorld(job.scene, job.gripper, objects)
         t2 = time.perf_counter()
         out = protocol.run(world, grasp, target)
+        if plan.every_sample:
+            rec["samples"] = [sample_record(out, grasp)]
+            rec["samples"] += [sample_record(protocol.run(world, g, target), g) for g in grasps[1:]]
         t3 = time.perf_counter()
         rec.update(
             success=bool(out.success),

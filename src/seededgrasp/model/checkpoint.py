@@ -89,6 +89,23 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     return ckpt
 
 
+def checkpoint_file(path: str | Path) -> Path:
+    """The checkpoint file of a run folder (its checkpoint.pt) or of a file path."""
+    path = Path(path)
+    return path / CHECKPOINT_NAME if path.is_dir() else path
+
+
+def checkpoint_sha256(path: str | Path) -> str:
+    """SHA-256 of the checkpoint file: the generator pin a verifier is trained for."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(checkpoint_file(path), "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 REQUIRED = ("step", "config", "model", "normalizer", "grippers")
 SPEC_KEYS = ("joint_limits", "open_joints", "palm_point", "approach_axis")
 

@@ -15,6 +15,7 @@ from seededgrasp.models.default import (
     find_default,
     load_pin,
 )
+from seededgrasp.models.verifier import VERIFIER_ENV, default_verifier
 
 __all__ = [
     "ENV_VAR",
@@ -24,4 +25,6 @@ __all__ = [
     "default_checkpoint",
     "find_default",
     "load_pin",
+    "VERIFIER_ENV",
+    "default_verifier",
 ]

@@ -83,6 +83,9 @@ class PredictArgs:
     refine: bool = False
     """Refine every sample against the cloud and the table before ranking (open the
     pre-shape a little, back off along the approach until free; docs/predict.md)."""
+    verifier: str = "auto"
+    """Rank by a learned verifier's P(lift): auto (the shipped one when it was trained for
+    this model), none (the geometric cost) or a verifier.pt (`seededgrasp verifier train`)."""
 
 
 def run(args: PredictArgs) -> dict:
@@ -107,6 +110,7 @@ def run(args: PredictArgs) -> dict:
         args.device,
         cloud=CloudConfig(table_z=args.table_z, units=args.units),
         refine=RefineConfig() if args.refine else None,
+        verifier=args.verifier,
     )
     scene, seeder, depth = args.scene, args.seeder, None
     if (args.scene is None) == (args.depth is None):

@@ -69,6 +69,8 @@ def grasp_json(hand, batch, rank: int, pregrasp_m: float = PREGRASP_M) -> dict[s
         "pregrasp_m": float(pregrasp_m),
         "pregrasp_joints": {n: float(v) for n, v in zip(names, hand.open_joints, strict=True)},
         "score": float(batch.ranking.score[i]),
+        "ranked_by": batch.ranked_by,
+        **({} if batch.p_lift is None else {"p_lift": float(batch.p_lift[i])}),
         **({"backoff_m": float(batch.backoff[i])} if batch.stage == "refined" else {}),
         **batch.ranking.checks(i),
     }

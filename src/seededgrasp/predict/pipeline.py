@@ -28,6 +28,7 @@ from seededgrasp.predict.cloud import (
 from seededgrasp.predict.output import PREGRASP_M, grasp_json
 from seededgrasp.predict.rank import RankConfig, Ranking, rank_grasps
 from seededgrasp.predict.refine import RefineConfig, refine_grasps
+from seededgrasp.predict.verify import Verifier
 from seededgrasp.seeders.base import OFF_OBJECT
 
 NEEDS_NAMED_OBJECTS = ("label", "oracle")  # seeders that need a generated scene's objects
@@ -120,7 +121,7 @@ class GraspBatch:
     """K grasps at one seed, best first: palm (K, 3), world-from-hand rotation (K, 3, 3),
     joints (K, J); ``sample`` the index of each in the sampler's draw, ``stage`` what made
     them (``sampled`` or ``refined``), ``refined`` / ``backoff`` (m) per grasp, and the
-    ranking's checks in the same (ranked) order."""
+    ranking's checks in the same (ranked) order; ``p_lift`` when a verifier ranked them."""
 
     gripper: str
     palm: np.ndarray
@@ -132,6 +133,13 @@ class GraspBatch:
     backoff: np.ndarray
     ranking: Ranking
     timings_ms: dict[str, float] = field(default_factory=dict)
+    p_lift: np.ndarray | None = None
+    """The verifier's P(lift) per grasp (ranked order) when one ranked them, else None."""
+
+    @property
+    def ranked_by(self) -> str:
+        """``verifier`` (learned P(lift)) or ``geometry`` (the cloud/table cost, the fallback)."""
+        return "geometry" if self.p_lift is None else "verifier"
 
     def __len__(self) -> int:
         return len(self.palm)
@@ -148,10 +156,11 @@ class SeededGrasp:
         rank: RankConfig | None = None,
         cloud: CloudConfig | None = None,
         refine: RefineConfig | None = None,
+        verifier: Verifier | None = None,
     ) -> None:
         self.sampler, self.checkpoint = sampler, checkpoint
         self.rank_cfg, self.cloud_cfg = rank or RankConfig(), cloud or CloudConfig()
-        self.refine_cfg = refine
+        self.refine_cfg, self.verifier = refine, verifier
 
     def grasps_at(
         self,
@@ -164,7 +173,8 @@ class SeededGrasp:
         hand=None,
     ) -> GraspBatch:
         """K grasps at scene point ``seed_index``: sampled in one batch, refined against the
-        cloud and table when the model has a refine config, ranked best first."""
+        cloud and table when the model has a refine config, ranked best first (by the
+        verifier's P(lift) when one is loaded for this gripper, else by the geometric cost)."""
         hand = hand if hand is not None else self.gripper(gripper)
         t0 = time.perf_counter()
         g = self.sampler.sample(
@@ -205,7 +215,19 @@ class SeededGrasp:
             scene.points[int(seed_index)],
             self.rank_cfg,
         )
-        o = ranking.order
+        p_lift, o = None, ranking.order
+        if self.verifier is not None and self.verifier.knows(hand.name):
+            p_lift = self.verifier.score(
+                hand,
+                palm,
+                rot,
+                joints,
+                scene.points,
+                scene.normals,
+                plane,
+                scene.points[int(seed_index)],
+            )
+            o = np.argsort(-p_lift, kind="stable")
         ranked = Ranking(
             ranking.score[o],
             ranking.penetration[o],
@@ -220,7 +242,17 @@ class SeededGrasp:
         if self.refine_cfg is not None:
             timings["refine"] = 1e3 * (t2 - t1)
         return GraspBatch(
-            hand.name, palm[o], rot[o], joints[o], o, stage, refined[o], backoff[o], ranked, timings
+            hand.name,
+            palm[o],
+            rot[o],
+            joints[o],
+            o,
+            stage,
+            refined[o],
+            backoff[o],
+            ranked,
+            timings,
+            None if p_lift is None else p_lift[o],
         )
 
     @classmethod
@@ -231,16 +263,23 @@ class SeededGrasp:
         rank: RankConfig | None = None,
         cloud: CloudConfig | None = None,
         refine: RefineConfig | None = None,
+        verifier: str | os.PathLike | None = "auto",
     ) -> SeededGrasp:
         """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model.
-        ``refine`` turns on refinement (:mod:`seededgrasp.predict.refine`)."""
+        ``refine`` turns on refinement (:mod:`seededgrasp.predict.refine`). ``verifier``: a
+        verifier file (refused unless trained for this checkpoint), ``"auto"`` (the shipped
+        verifier when it was trained for this checkpoint, else none) or None (geometric
+        ranking)."""
         if checkpoint is None:  # the shipped default (env var > packaged > cache > download)
             from seededgrasp.models import default_checkpoint
 
             checkpoint = default_checkpoint()
         from seededgrasp.model.checkpoint import load_sampler
 
-        return cls(load_sampler(checkpoint, device), str(checkpoint), rank, cloud, refine)
+        sampler = load_sampler(checkpoint, device)
+        return cls(
+            sampler, str(checkpoint), rank, cloud, refine, load_verifier(verifier, checkpoint)
+        )
 
     @property
     def grippers(self) -> list[str]:
@@ -328,6 +367,22 @@ class SeededGrasp:
             scene_label,
             self.checkpoint,
         )
+
+
+def load_verifier(verifier, checkpoint) -> Verifier | None:
+    """The verifier for ``checkpoint``: a path (checked against the generator's SHA-256),
+    ``"auto"`` (the shipped one if it belongs to this generator) or None."""
+    if verifier is None or str(verifier) == "none":
+        return None
+    from seededgrasp.model.checkpoint import checkpoint_sha256
+
+    sha = checkpoint_sha256(checkpoint)
+    if str(verifier) != "auto":
+        return Verifier.load(verifier, sha)
+    from seededgrasp.models import default_verifier
+
+    path = default_verifier(sha)
+    return None if path is None else Verifier.load(path, sha)
 
 
 def scene_table_plane(scene) -> np.ndarray:

@@ -29,6 +29,8 @@ class ServeConfig:
     """Largest request body accepted (MiB); larger ones get 413."""
     refine: bool = False
     """Refine every sample against the cloud and table before ranking (as predict --refine)."""
+    verifier: str = "auto"
+    """auto | none | a verifier.pt: rank by the learned verifier (as predict --verifier)."""
     device: str = "cpu"
     """Torch device of the model."""
     threads: int | None = None
@@ -71,7 +73,10 @@ def build(cfg: ServeConfig):
 
         torch.set_num_threads(cfg.threads)
     model = SeededGrasp.load(
-        cfg.checkpoint, cfg.device, refine=RefineConfig() if cfg.refine else None
+        cfg.checkpoint,
+        cfg.device,
+        refine=RefineConfig() if cfg.refine else None,
+        verifier=cfg.verifier,
     )
     options = {"base_url": cfg.base_url} if cfg.base_url else None
     app = create_app(model, int(cfg.max_body_mb * 2**20), options)

@@ -1,0 +1,96 @@
+"""The grasp verifier network: P(lift) of one grasp from what a robot sees around it.
+
+A discriminator in the manner of GraspGen's: it scores a generator's own samples so that
+the best of K can be picked. Inputs (built by :mod:`seededgrasp.predict.verify`):
+
+- ``hand`` (B, P, 6): gripper surface points in the palm frame, with their signed depth
+  behind the cloud, distance to the cloud and height above the table;
+- ``patch`` (B, M, 7): the cloud points nearest the palm in the palm frame, with their
+  normals and distance to the seed;
+- ``extra`` (B, E): seed distance, approach cosine, deepest penetration, lowest point,
+  the seed in the palm frame, the joints scaled to their limits (padded) and the gripper
+  one-hot.
+
+Two shared-MLP point encoders (max-pooled) and an MLP head give one logit per grasp.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+
+from seededgrasp.errors import check
+
+HAND_FEATURES = 6
+PATCH_FEATURES = 7
+GLOBAL_FEATURES = 7
+MAX_JOINTS = 16
+
+
+@dataclass(frozen=True)
+class VerifierConfig:
+    """Sizes of the verifier (the defaults make a ~0.2 M-parameter net, < 1 MB)."""
+
+    grippers: tuple[str, ...] = ("franka_panda", "robotiq_3finger", "allegro")
+    hand_points: int = 64
+    patch_points: int = 128
+    width: int = 128
+    head: int = 256
+
+    def __post_init__(self) -> None:
+        check(len(self.grippers) >= 1, "verifier needs at least one gripper")
+        check(self.hand_points >= 1 and self.patch_points >= 1, "verifier point counts >= 1")
+        check(self.width >= 8 and self.head >= 8, "verifier widths must be >= 8")
+
+    @property
+    def extra_dim(self) -> int:
+        return GLOBAL_FEATURES + MAX_JOINTS + len(self.grippers)
+
+    def to_json(self) -> dict:
+        return {**asdict(self), "grippers": list(self.grippers)}
+
+    @classmethod
+    def from_json(cls, d: dict) -> VerifierConfig:
+        return cls(**{**d, "grippers": tuple(d["grippers"])})
+
+
+class PointEncoder(nn.Module):
+    """Shared MLP over points, max-pooled: (B, N, C) -> (B, W)."""
+
+    def __init__(self, c_in: int, width: int) -> None:
+        super().__init__()
+        self.mlp = nn.Sequential(
+            nn.Linear(c_in, width // 2),
+            nn.GELU(),
+            nn.Linear(width // 2, width),
+            nn.GELU(),
+            nn.Linear(width, width),
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.mlp(x).amax(dim=1)  # (B, N, C) -> (B, N, W) -> (B, W)
+
+
+class VerifierNet(nn.Module):
+    """Logit of P(lift) per grasp; see the module docstring for the inputs."""
+
+    def __init__(self, cfg: VerifierConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.hand = PointEncoder(HAND_FEATURES, cfg.width)
+        self.patch = PointEncoder(PATCH_FEATURES, cfg.width)
+        self.head = nn.Sequential(
+            nn.Linear(2 * cfg.width + cfg.extra_dim, cfg.head),
+            nn.GELU(),
+            nn.Linear(cfg.head, cfg.head // 2),
+            nn.GELU(),
+            nn.Linear(cfg.head // 2, 1),
+        )
+
+    def forward(self, hand: torch.Tensor, patch: torch.Tensor, extra: torch.Tensor):
+        h = self.hand(hand)  # (B, P, 6) -> (B, W)
+        p = self.patch(patch)  # (B, M, 7) -> (B, W)
+        z = torch.cat([h, p, extra], dim=-1)  # (B, 2W + E)
+        return self.head(z).squeeze(-1)  # (B,)

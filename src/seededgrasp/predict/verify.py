@@ -1,0 +1,242 @@
+"""A learned verifier: P(lift) for each of K grasps, from the cloud, its normals, the table
+plane and the seed (what a robot has; no meshes, no simulator state).
+
+:func:`grasp_features` turns K grasps into the inputs of
+:class:`~seededgrasp.model.verifier.VerifierNet`; :class:`Verifier` is the loaded net with
+the generator it was trained for (the SHA-256 of that checkpoint file: a verifier refuses
+to load beside another generator, since it learned that generator's mistakes). It is
+trained by ``seededgrasp verifier train`` on the generator's own samples, labelled by the
+lift test, and stored as ``seededgrasp-verifier/1`` (a torch file, weights only).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.predict.rank import RankConfig, world_surface
+
+FORMAT = "seededgrasp-verifier/1"
+POINT_SEED = 7  # the hand points the verifier sees (fixed: same grasp -> same score)
+CM = 0.01
+
+
+@dataclass
+class Features:
+    """Verifier inputs for K grasps: hand (K, P, 6), patch (K, M, 7), extra (K, E)."""
+
+    hand: np.ndarray
+    patch: np.ndarray
+    extra: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.hand)
+
+    @staticmethod
+    def concat(parts: list[Features]) -> Features:
+        return Features(
+            *(np.concatenate([getattr(p, k) for p in parts]) for k in ("hand", "patch", "extra"))
+        )
+
+
+def grasp_features(
+    gripper,
+    gripper_names: tuple[str, ...],
+    palm: np.ndarray,
+    rot: np.ndarray,
+    joints: np.ndarray,
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    table_plane: np.ndarray,
+    seed_point: np.ndarray,
+    hand_points: int = 64,
+    patch_points: int = 128,
+    tree: cKDTree | None = None,
+) -> Features:
+    """The verifier's view of K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3),
+    joints (K, J)) on a cloud (N, 3) with normals, a table plane [a, b, c, d] and the seed."""
+    from seededgrasp.model.verifier import MAX_JOINTS
+
+    palm = np.asarray(palm, np.float64).reshape(-1, 3)
+    K = len(palm)
+    rot = np.asarray(rot, np.float64).reshape(K, 3, 3)
+    joints = np.asarray(joints, np.float64).reshape(K, -1)
+    cloud = np.asarray(cloud, np.float64)
+    normals = np.asarray(normals, np.float64)
+    tree = tree or cKDTree(cloud)
+    band = RankConfig().lateral_band
+
+    pts = world_surface(gripper, palm, rot, joints, hand_points, POINT_SEED)  # (K, P, 3)
+    _, idx = tree.query(pts.reshape(-1, 3))
+    off = cloud[idx] - pts.reshape(-1, 3)  # (K*P, 3) gripper point -> nearest cloud point
+    nq = normals[idx]
+    depth = np.einsum("ij,ij->i", off, nq)  # > 0: behind the surface
+    lateral = np.linalg.norm(off - depth[:, None] * nq, axis=1)
+    dist = np.linalg.norm(off, axis=1)
+    signed = np.where(lateral <= band, depth, np.minimum(depth, 0.0)).reshape(K, -1)
+    plane = np.asarray(table_plane, np.float64)
+    scale = np.linalg.norm(plane[:3])
+    height = pts @ (plane[:3] / scale) + plane[3] / scale  # (K, P)
+    local = np.einsum("kji,kpj->kpi", rot, pts - palm[:, None])  # (K, P, 3) palm frame
+    hand = np.concatenate(
+        [
+            local / (10 * CM),
+            np.clip(signed / CM, -3, 3)[..., None],
+            np.clip(dist.reshape(K, -1) / CM, 0, 5)[..., None],
+            np.clip(height / CM, -3, 10)[..., None],
+        ],
+        axis=-1,
+    )
+
+    m = min(patch_points, len(cloud))
+    _, near = tree.query(palm, k=m)  # (K, M)
+    near = np.asarray(near).reshape(K, m)
+    seed_point = np.asarray(seed_point, np.float64)
+    p_local = np.einsum("kji,kmj->kmi", rot, cloud[near] - palm[:, None])  # (K, M, 3)
+    n_local = np.einsum("kji,kmj->kmi", rot, normals[near])
+    to_seed = np.linalg.norm(cloud[near] - seed_point, axis=-1, keepdims=True)
+    patch = np.concatenate(
+        [p_local / (10 * CM), n_local, np.clip(to_seed / (5 * CM), 0, 5)], axis=-1
+    )
+    if m < patch_points:  # a tiny cloud: repeat the nearest points (max-pool is unchanged)
+        patch = np.concatenate([patch, np.repeat(patch[:, :1], patch_points - m, axis=1)], 1)
+
+    seed_vec = seed_point - palm
+    seed_dist = np.linalg.norm(seed_vec, axis=1)
+    approach = rot @ np.asarray(gripper.approach_axis, np.float64)
+    cos = np.einsum("ki,ki->k", approach, seed_vec) / np.maximum(seed_dist, 1e-6)
+    lo, hi = np.asarray(gripper.joint_limits, np.float64).T
+    q = np.zeros((K, MAX_JOINTS))
+    q[:, : joints.shape[1]] = 2 * (joints - lo) / np.maximum(hi - lo, 1e-6) - 1
+    onehot = np.zeros((K, len(gripper_names)))
+    onehot[:, gripper_names.index(gripper.name)] = 1.0
+    extra = np.concatenate(
+        [
+            np.clip(seed_dist / (5 * CM), 0, 5)[:, None],
+            cos[:, None],
+            np.clip(np.maximum(signed, 0).max(axis=1) / CM, 0, 3)[:, None],
+            np.clip(height.min(axis=1) / CM, -3, 10)[:, None],
+            np.einsum("kji,kj->ki", rot, seed_vec) / (10 * CM),
+            q,
+            onehot,
+        ],
+        axis=1,
+    )
+    f32 = np.float32
+    return Features(hand.astype(f32), patch.astype(f32), extra.astype(f32))
+
+
+class Verifier:
+    """A trained verifier net and the generator it belongs to; :meth:`score` -> P(lift)."""
+
+    def __init__(self, net, generator_sha256: str | None, info: dict[str, Any] | None = None):
+        self.net = net.eval()
+        self.cfg = net.cfg
+        self.generator_sha256 = generator_sha256
+        self.info = info or {}
+
+    @property
+    def grippers(self) -> tuple[str, ...]:
+        return self.cfg.grippers
+
+    def knows(self, gripper: str) -> bool:
+        """Whether the verifier was trained on this gripper's grasps (else: geometric ranking)."""
+        return gripper in self.info.get("trained_grippers", self.cfg.grippers)
+
+    def features(self, gripper, palm, rot, joints, cloud, normals, plane, seed_point, tree=None):
+        return grasp_features(
+            gripper,
+            self.cfg.grippers,
+            palm,
+            rot,
+            joints,
+            cloud,
+            normals,
+            plane,
+            seed_point,
+            self.cfg.hand_points,
+            self.cfg.patch_points,
+            tree,
+        )
+
+    def score_features(self, f: Features, batch: int = 1024) -> np.ndarray:
+        """P(lift) (K,) for precomputed features."""
+        import torch
+
+        out = []
+        with torch.inference_mode():
+            for i in range(0, len(f), batch):
+                s = slice(i, i + batch)
+                logits = self.net(
+                    *(torch.from_numpy(getattr(f, k)[s]) for k in ("hand", "patch", "extra"))
+                )
+                out.append(torch.sigmoid(logits).numpy())
+        return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
+
+    def score(self, gripper, palm, rot, joints, cloud, normals, plane, seed_point, tree=None):
+        """P(lift) (K,) for K grasps (see :func:`grasp_features` for the arguments)."""
+        return self.score_features(
+            self.features(gripper, palm, rot, joints, cloud, normals, plane, seed_point, tree)
+        )
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the verifier atomically (weights, config, generator pin, training info)."""
+        import io
+
+        import torch
+
+        from seededgrasp.io import write_bytes
+
+        buf = io.BytesIO()
+        torch.save(
+            {
+                "format": FORMAT,
+                "config": self.cfg.to_json(),
+                "state": self.net.state_dict(),
+                "generator_sha256": self.generator_sha256,
+                "info": self.info,
+            },
+            buf,
+        )
+        return write_bytes(Path(path), buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, generator_sha256: str | None = None) -> Verifier:
+        """Load ``path``; with ``generator_sha256``, refuse a verifier trained for another
+        generator (one-line error saying what to do)."""
+        import torch
+
+        from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+
+        path = Path(path)
+        if not path.is_file():
+            raise SeededGraspError(
+                f"verifier {path} does not exist; train one with `seededgrasp verifier train`"
+            )
+        try:
+            d = torch.load(path, map_location="cpu", weights_only=True)
+            if not isinstance(d, dict) or d.get("format") != FORMAT:
+                raise ValueError(f"not a {FORMAT} file")
+            net = VerifierNet(VerifierConfig.from_json(d["config"]))
+            net.load_state_dict(d["state"])
+        except SeededGraspError:
+            raise
+        except Exception as exc:  # a damaged or foreign file: one line, not a traceback
+            raise SeededGraspError(
+                f"verifier {path} cannot be read ({type(exc).__name__}: {str(exc)[:120]}); "
+                "retrain it with `seededgrasp verifier train`"
+            ) from None
+        pin = d.get("generator_sha256")
+        if generator_sha256 is not None and pin != generator_sha256:
+            raise SeededGraspError(
+                f"verifier {path} was trained for generator sha256 {str(pin)[:12]}..., not for "
+                f"this checkpoint ({generator_sha256[:12]}...); retrain it for this generator "
+                "(`seededgrasp verifier train --checkpoint ...`) or drop --verifier"
+            )
+        return cls(net, pin, d.get("info") or {})

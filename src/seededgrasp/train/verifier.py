@@ -1,0 +1,280 @@
+"""Training the grasp verifier on the generator's own samples, labelled by the lift test.
+
+The labels are ``seededgrasp eval --every-sample`` record folders on TRAIN scenes: each
+trial holds the K grasps the generator proposed at one seed and whether each lifted.
+:func:`read_labels` turns them into verifier features (what a robot sees: the scene cloud,
+its normals, the table plane, the seed), :func:`fit_verifier` trains
+:class:`~seededgrasp.model.verifier.VerifierNet` with a binary cross-entropy (positives
+weighted by their rarity), holding out whole scenes to pick the epoch by ROC AUC.
+:func:`selection_metrics` scores a verifier on eval records (AUC, top-1 precision and the
+success of the top-1 among the K tested samples).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.predict.verify import Features, Verifier, grasp_features
+
+
+@dataclass(frozen=True)
+class VerifierTrainConfig:
+    """Optimisation of the verifier (defaults: a few minutes on 2 cores for ~20 k labels)."""
+
+    epochs: int = 30
+    batch: int = 256
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    val_fraction: float = 0.15
+    """Share of the label scenes held out to choose the epoch (whole scenes)."""
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check(self.epochs >= 1 and self.batch >= 1, "verifier epochs and batch must be >= 1")
+        check(self.lr > 0, "verifier lr must be > 0")
+        check(0 <= self.val_fraction < 1, "verifier val_fraction must be in [0, 1)")
+
+
+@dataclass
+class Labels:
+    """Features of every tested sample, its lift outcome, and its trial / scene ids."""
+
+    features: Features
+    success: np.ndarray  # (S,) bool
+    trial: np.ndarray  # (S,) int, one id per (record folder, scene, trial)
+    scene: np.ndarray  # (S,) int, one id per (record folder, scene)
+    rank: np.ndarray  # (S,) position in the predict ranking (0 = what predict returned)
+    gripper: list[str] = field(default_factory=list)  # per sample
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+
+def record_checkpoint(folder: Path) -> Path:
+    """The generator checkpoint an eval record folder was made with (its config.json)."""
+    try:
+        cfg = json.loads((Path(folder) / "config.json").read_text())["config"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise SeededGraspError(
+            f"{folder} is not an eval folder (no readable config.json: {exc}); make labels "
+            "with `seededgrasp eval --policy model --every-sample --out DIR`"
+        ) from None
+    check(
+        bool(cfg.get("every_sample")) and cfg.get("checkpoint"),
+        f"{folder} was not evaluated with --policy model --every-sample; its records hold one "
+        "grasp per trial, not the K labelled samples the verifier learns from",
+    )
+    return Path(cfg["checkpoint"])
+
+
+def _grasp_arrays(samples: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from seededgrasp.geometry import quat_to_matrix
+
+    palm = np.array([s["grasp"]["palm_pos"] for s in samples], np.float64)
+    rot = np.stack([quat_to_matrix(np.asarray(s["grasp"]["quat"], np.float64)) for s in samples])
+    joints = np.array([s["grasp"]["joints"] for s in samples], np.float64)
+    return palm, rot, joints
+
+
+def read_labels(
+    folders: list[Path], grippers: tuple[str, ...], hand_points: int, patch_points: int
+) -> Labels:
+    """Every tested sample of the every-sample record folders, as verifier features."""
+    from scipy.spatial import cKDTree
+
+    import seededgrasp.grippers as gr
+    from seededgrasp.predict.pipeline import scene_table_plane
+    from seededgrasp.scenes import load
+
+    feats, ok, trial_id, scene_id, rank, names = [], [], [], [], [], []
+    n_trial = n_scene = 0
+    hands: dict[str, Any] = {}
+    for folder in folders:
+        folder = Path(folder)
+        data = Path(json.loads((folder / "config.json").read_text())["config"]["data"])
+        for path in sorted((folder / "records").glob("*/*/*.json")):
+            rec = json.loads(path.read_text())
+            if rec.get("status") != "done":
+                continue
+            trials = [t for t in rec["trials"] if t.get("samples") and "seed" in t]
+            if not trials or rec["gripper"] not in grippers:
+                continue
+            scene = load(data / "scenes" / rec["split"] / f"{rec['scene']}.npz")
+            tree, plane = cKDTree(scene.points), scene_table_plane(scene)
+            hand = hands.setdefault(rec["gripper"], gr.load(rec["gripper"]))
+            for t in trials:
+                palm, rot, joints = _grasp_arrays(t["samples"])
+                seed = scene.points[int(t["seed"]["index"])]
+                feats.append(
+                    grasp_features(
+                        hand,
+                        grippers,
+                        palm,
+                        rot,
+                        joints,
+                        scene.points,
+                        scene.normals,
+                        plane,
+                        seed,
+                        hand_points,
+                        patch_points,
+                        tree,
+                    )
+                )
+                ok.extend(bool(s["success"]) for s in t["samples"])
+                trial_id.extend([n_trial] * len(t["samples"]))
+                scene_id.extend([n_scene] * len(t["samples"]))
+                rank.extend(range(len(t["samples"])))
+                names.extend([rec["gripper"]] * len(t["samples"]))
+                n_trial += 1
+            n_scene += 1
+    check(bool(feats), f"no labelled samples in {', '.join(map(str, folders))}")
+    return Labels(
+        Features.concat(feats),
+        np.array(ok, bool),
+        np.array(trial_id),
+        np.array(scene_id),
+        np.array(rank),
+        names,
+    )
+
+
+def roc_auc(score: np.ndarray, label: np.ndarray) -> float | None:
+    """Area under the ROC curve (Mann-Whitney U with mid-ranks); None without both classes."""
+    from scipy.stats import rankdata
+
+    label = np.asarray(label, bool)
+    pos, neg = int(label.sum()), int((~label).sum())
+    if pos == 0 or neg == 0:
+        return None
+    r = rankdata(np.asarray(score, np.float64))
+    return float((r[label].sum() - pos * (pos + 1) / 2) / (pos * neg))
+
+
+def selection_metrics(score: np.ndarray, labels: Labels) -> dict[str, Any]:
+    """How well ``score`` picks among each trial's samples: ROC AUC over all samples,
+    success of its top-1 per trial, of the predict ranking's first (rank 0), of a raw
+    sample (mean), and pass@K (any sample lifts)."""
+    top, first, any_ok, raw = [], [], [], []
+    for t in np.unique(labels.trial):
+        idx = np.flatnonzero(labels.trial == t)
+        ok = labels.success[idx]
+        top.append(bool(ok[int(np.argmax(score[idx]))]))
+        first.append(bool(ok[labels.rank[idx] == 0].any()))
+        any_ok.append(bool(ok.any()))
+        raw.append(float(ok.mean()))
+    return {
+        "samples": len(labels),
+        "positives": int(labels.success.sum()),
+        "trials": len(top),
+        "roc_auc": roc_auc(score, labels.success),
+        "top1_success": float(np.mean(top)),
+        "rank0_success": float(np.mean(first)),
+        "raw_success": float(np.mean(raw)),
+        "pass_at_k": float(np.mean(any_ok)),
+    }
+
+
+def fit_verifier(
+    labels: Labels, net, cfg: VerifierTrainConfig, progress: bool = True
+) -> tuple[Any, dict[str, Any]]:
+    """Train ``net`` on ``labels``; returns the net at its best held-out epoch and a log."""
+    import copy
+
+    import torch
+    from tqdm import tqdm
+
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    scenes = np.unique(labels.scene)
+    held = set(rng.permutation(scenes)[: int(round(cfg.val_fraction * len(scenes)))].tolist())
+    is_val = np.isin(labels.scene, list(held))
+    tr, va = np.flatnonzero(~is_val), np.flatnonzero(is_val)
+    check(len(tr) > 0, "no training samples left after holding out the validation scenes")
+    f = labels.features
+    X = [torch.from_numpy(getattr(f, k)) for k in ("hand", "patch", "extra")]
+    y = torch.from_numpy(labels.success.astype(np.float32))
+    pos = float(y[tr].sum())
+    pos_weight = torch.tensor(max(1.0, (len(tr) - pos) / max(pos, 1.0)))
+    loss_fn = torch.nn.BCEWithLogitsLoss(pos_weight=pos_weight)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.epochs)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    best, best_state, log = -1.0, copy.deepcopy(net.state_dict()), []
+    bar = tqdm(range(cfg.epochs), desc="verifier", unit="epoch", disable=not progress)
+    for epoch in bar:
+        net.train()
+        perm = torch.from_numpy(tr)[torch.randperm(len(tr), generator=gen)]
+        total = 0.0
+        for i in range(0, len(perm), cfg.batch):
+            b = perm[i : i + cfg.batch]
+            loss = loss_fn(net(*(x[b] for x in X)), y[b])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(b)
+        sched.step()
+        entry = {"epoch": epoch + 1, "train_loss": total / len(tr)}
+        if len(va):
+            net.eval()
+            with torch.inference_mode():
+                s = torch.sigmoid(net(*(x[va] for x in X))).numpy()
+            sub = Labels(
+                Features(f.hand[va], f.patch[va], f.extra[va]),
+                labels.success[va],
+                labels.trial[va],
+                labels.scene[va],
+                labels.rank[va],
+            )
+            entry.update(selection_metrics(s, sub))
+            key = entry["roc_auc"] if entry["roc_auc"] is not None else -entry["train_loss"]
+        else:
+            key = -entry["train_loss"]
+        if key > best:
+            best, best_state = key, copy.deepcopy(net.state_dict())
+        log.append(entry)
+        bar.set_postfix(loss=f"{entry['train_loss']:.3f}", auc=entry.get("roc_auc"))
+    net.load_state_dict(best_state)
+    return net.eval(), {
+        "epochs": log,
+        "train_samples": len(tr),
+        "val_samples": len(va),
+        "val_scenes": len(held),
+        "pos_weight": float(pos_weight),
+    }
+
+
+def train_verifier(
+    folders: list[Path], cfg: VerifierTrainConfig | None = None, progress: bool = True
+) -> Verifier:
+    """A verifier for the generator the label folders were made with (all must share it)."""
+    from seededgrasp.model.checkpoint import checkpoint_sha256, load_checkpoint
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+
+    cfg = cfg or VerifierTrainConfig()
+    ckpts = {str(record_checkpoint(f)) for f in folders}
+    shas = {checkpoint_sha256(c) for c in ckpts}
+    check(
+        len(shas) == 1,
+        f"the label folders were made with different generators ({', '.join(sorted(ckpts))}); "
+        "a verifier learns one generator's mistakes: label with one checkpoint",
+    )
+    grippers = tuple(load_checkpoint(next(iter(ckpts)))["grippers"])
+    vcfg = VerifierConfig(grippers=grippers)
+    labels = read_labels(folders, grippers, vcfg.hand_points, vcfg.patch_points)
+    net, log = fit_verifier(labels, VerifierNet(vcfg), cfg, progress)
+    info = {
+        "trained_grippers": sorted(set(labels.gripper)),
+        "labels": [str(f) for f in folders],
+        "generator": sorted(ckpts)[0],
+        "samples": len(labels),
+        "positives": int(labels.success.sum()),
+        "train": {**cfg.__dict__, **log},
+    }
+    return Verifier(net, shas.pop(), info)

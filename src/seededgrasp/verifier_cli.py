@@ -1,0 +1,186 @@
+"""``seededgrasp verifier train | evaluate | pin``: the learned grasp verifier's commands.
+
+``train`` is the one command that retrains a verifier for a generator: it lift-tests the
+generator's own K samples on TRAIN scenes (``seededgrasp eval --every-sample``, raw and
+refined, resumable folders under ``--out``), then fits the verifier on those labels and
+writes ``verifier.pt`` (pinned to the generator's SHA-256) and ``train.json``.
+``evaluate`` scores a verifier on every-sample eval folders (ROC AUC, success of its
+top-1); ``pin`` ships one beside the default model (``models/verifier.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.io import write_json
+
+
+@dataclass
+class TrainVerifierArgs:
+    """Label the generator's samples on train scenes by the lift test, then fit a verifier."""
+
+    out: Path
+    """Folder for labels-raw/, labels-refined/ (eval records), verifier.pt and train.json."""
+    data: Path | None = None
+    """Dataset folder whose TRAIN scenes are lift-tested (not needed with --labels)."""
+    checkpoint: Path | None = None
+    """The generator (run folder or checkpoint.pt) the verifier is for; default: shipped."""
+    gripper: str = "all"
+    """Grippers to label (a name or all of the dataset's)."""
+    max_scenes: int = 150
+    """Train scenes labelled per gripper."""
+    trials_per_scene: int = 2
+    samples: int = 32
+    """Samples per seed, each lift-tested (the K that predict ranks)."""
+    refine: str = "both"
+    """Label raw samples, refined ones or both (raw | refined | both)."""
+    workers: int = 1
+    labels: list[Path] = field(default_factory=list)
+    """Existing every-sample eval folders to learn from instead of labelling anew."""
+    epochs: int = 30
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        self.out = Path(self.out)
+        check(self.refine in ("raw", "refined", "both"), "--refine must be raw, refined or both")
+        check(bool(self.labels) or self.data is not None, "give --data DIR (or --labels DIR...)")
+        check(self.max_scenes >= 1 and self.trials_per_scene >= 1, "counts must be >= 1")
+        check(self.samples >= 2, f"--samples must be >= 2 to choose among, got {self.samples}")
+
+
+def _label(args: TrainVerifierArgs, checkpoint: Path) -> list[Path]:
+    from seededgrasp.evaluation.config import EvalConfig
+    from seededgrasp.evaluation.runner import evaluate
+
+    modes = {"raw": [False], "refined": [True], "both": [False, True]}[args.refine]
+    folders = []
+    for refine in modes:
+        out = args.out / ("labels-refined" if refine else "labels-raw")
+        evaluate(
+            EvalConfig(
+                data=args.data,
+                out=out,
+                policy="model",
+                checkpoint=checkpoint,
+                gripper=args.gripper,
+                seeder="oracle",
+                split="train",
+                trials_per_scene=args.trials_per_scene,
+                max_scenes=args.max_scenes,
+                samples=args.samples,
+                every_sample=True,
+                refine=refine,
+                verifier="none",
+                workers=args.workers,
+                seed=args.seed,
+            )
+        )
+        folders.append(out)
+    return folders
+
+
+def train(args: TrainVerifierArgs) -> None:
+    """Label (resumable), fit, write verifier.pt + train.json into --out."""
+    from seededgrasp.train.verifier import VerifierTrainConfig, train_verifier
+
+    if args.labels:
+        folders = [Path(p) for p in args.labels]
+    else:
+        checkpoint = args.checkpoint
+        if checkpoint is None:
+            from seededgrasp.models import default_checkpoint
+
+            checkpoint = default_checkpoint()
+        folders = _label(args, Path(checkpoint))
+    v = train_verifier(folders, VerifierTrainConfig(epochs=args.epochs, seed=args.seed))
+    path = v.save(args.out / "verifier.pt")
+    last = v.info["train"]["epochs"]
+    best = max(last, key=lambda e: e.get("roc_auc") or 0.0)
+    write_json(
+        args.out / "train.json",
+        {"args": json.loads(json.dumps(asdict(args), default=str)), **v.info},
+    )
+    print(
+        f"verifier: {path} ({v.info['samples']} labelled samples, {v.info['positives']} lifted; "
+        f"held-out ROC AUC {best.get('roc_auc')}, epoch {best['epoch']})"
+    )
+
+
+@dataclass
+class EvaluateVerifierArgs:
+    """A verifier's selection quality on every-sample eval folders (unseen objects)."""
+
+    verifier: Path
+    records: list[Path]
+    """`seededgrasp eval --every-sample` folders (same generator as the verifier)."""
+    out: Path | None = None
+    """Write the metrics JSON here (default: print only)."""
+
+
+def evaluate(args: EvaluateVerifierArgs) -> None:
+    """ROC AUC, precision and success of the verifier's top-1 vs the geometric ranking."""
+    from seededgrasp.model.checkpoint import checkpoint_sha256
+    from seededgrasp.predict.verify import Verifier
+    from seededgrasp.train.verifier import read_labels, record_checkpoint, selection_metrics
+
+    result = {}
+    for folder in args.records:
+        v = Verifier.load(args.verifier, checkpoint_sha256(record_checkpoint(folder)))
+        labels = read_labels([folder], v.grippers, v.cfg.hand_points, v.cfg.patch_points)
+        m = selection_metrics(v.score_features(labels.features), labels)
+        result[str(folder)] = m
+        print(
+            f"{folder}: AUC {m['roc_auc']:.3f}, top-1 by verifier {100 * m['top1_success']:.1f} %"
+            f", by geometry {100 * m['rank0_success']:.1f} %, raw {100 * m['raw_success']:.1f} %"
+            f", pass@K {100 * m['pass_at_k']:.1f} % ({m['trials']} trials)"
+        )
+    if args.out is not None:
+        write_json(args.out, {"verifier": str(args.verifier), "records": result})
+
+
+@dataclass
+class PinVerifierArgs:
+    """Ship a verifier beside the default model: copy it into the package and pin it."""
+
+    verifier: Path
+    models_dir: Path | None = None
+    """Default: the installed package's seededgrasp/models/."""
+
+
+def pin(args: PinVerifierArgs) -> None:
+    from seededgrasp.assets.manifest import sha256_file
+    from seededgrasp.model.checkpoint import checkpoint_sha256
+    from seededgrasp.models.default import HERE, find_default, load_pin
+    from seededgrasp.models.verifier import PIN_NAME
+    from seededgrasp.predict.verify import Verifier
+
+    models = Path(args.models_dir or HERE)
+    found = find_default(load_pin(models / "default.json"), models)
+    if found is None:
+        raise SeededGraspError(f"no default model in {models}; pin the generator first")
+    v = Verifier.load(args.verifier, checkpoint_sha256(found[1]))  # refuses another generator
+    dst = models / "verifier.pt"
+    if Path(args.verifier).resolve() != dst.resolve():
+        shutil.copyfile(args.verifier, dst)
+    write_json(
+        models / PIN_NAME,
+        {
+            "format": "seededgrasp-verifier-pin/1",
+            "file": dst.name,
+            "size": dst.stat().st_size,
+            "sha256": sha256_file(dst),
+            "generator_sha256": v.generator_sha256,
+            "trained_grippers": v.info.get("trained_grippers"),
+            "samples": v.info.get("samples"),
+            "note": "The shipped verifier, written by `seededgrasp verifier pin`; used only "
+            "beside the generator whose SHA-256 is generator_sha256.",
+        },
+    )
+    print(f"pinned {dst} ({dst.stat().st_size} bytes) for generator {v.generator_sha256[:12]}...")
+
+
+COMMANDS = {"train": train, "evaluate": evaluate, "pin": pin}

@@ -1,0 +1,77 @@
+"""``seededgrasp verifier train | evaluate`` on labels from every-sample eval folders: the
+verifier file is written, pinned to the generator, and refuses one-grasp records."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from eval_helpers import three_kinds, tiny_checkpoint
+
+from seededgrasp.cli import main
+from seededgrasp.evaluation import runner
+from seededgrasp.evaluation.config import EvalConfig
+from seededgrasp.evaluation.policies import ModelPolicy
+from seededgrasp.model.checkpoint import checkpoint_sha256
+from seededgrasp.predict.verify import Verifier
+
+
+@pytest.fixture(scope="module")
+def labelled(mini_data, tmp_path_factory):
+    root = tmp_path_factory.mktemp("vlabels")
+    ckpt = tiny_checkpoint(root / "gen.pt")
+    out = root / "labels"
+    cfg = EvalConfig(
+        data=mini_data,
+        out=out,
+        policy="model",
+        checkpoint=ckpt,
+        split="eval",
+        trials_per_scene=3,
+        samples=4,
+        every_sample=True,
+    )
+    runner.evaluate(cfg, policy=ModelPolicy(three_kinds, 4), progress=False)
+    return ckpt, out
+
+
+def test_train_then_evaluate(labelled, tmp_path, capsys):
+    ckpt, labels = labelled
+    out = tmp_path / "v"
+    with pytest.raises(SystemExit) as e:
+        main(["verifier", "train", "--out", str(out), "--labels", str(labels), "--epochs", "3"])
+    assert e.value.code in (0, None)
+    info = json.loads((out / "train.json").read_text())
+    assert info["samples"] == 4 * 6 and info["positives"] >= 6  # two top-down grasps lift
+    assert info["trained_grippers"] == ["franka_panda"]
+    v = Verifier.load(out / "verifier.pt", checkpoint_sha256(ckpt))  # pinned to this generator
+    assert v.knows("franka_panda") and (out / "verifier.pt").stat().st_size < 2_000_000
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(
+            [
+                "verifier",
+                "evaluate",
+                "--verifier",
+                str(out / "verifier.pt"),
+                "--records",
+                str(labels),
+                "--out",
+                str(tmp_path / "m.json"),
+            ]
+        )
+    m = json.loads((tmp_path / "m.json").read_text())["records"][str(labels)]
+    assert m["trials"] == 6 and m["rank0_success"] == 0.0  # the far grasp comes first
+    assert m["pass_at_k"] >= m["top1_success"] > 0 and 0.5 < m["roc_auc"] <= 1
+    assert "AUC" in capsys.readouterr().out
+
+
+def test_one_grasp_records_are_refused_in_one_line(mini_data, labelled, tmp_path, capsys):
+    ckpt, _ = labelled
+    plain = tmp_path / "plain"
+    cfg = EvalConfig(data=mini_data, out=plain, policy="model", checkpoint=ckpt, trials_per_scene=1)
+    runner.evaluate(cfg, policy=ModelPolicy(three_kinds, 1), progress=False)
+    with pytest.raises(SystemExit) as e:
+        main(["verifier", "train", "--out", str(tmp_path / "v"), "--labels", str(plain)])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and "--every-sample" in err and len(err.splitlines()) == 1

@@ -1,0 +1,183 @@
+"""The learned verifier: features a robot has (rigid-motion invariant), AUC against a
+brute-force count, learning a separable rule, file round trip and refusals, and the
+predict seam ranking by its P(lift)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.grippers import load
+from seededgrasp.model.checkpoint import checkpoint_sha256
+from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+from seededgrasp.predict import SeededGrasp
+from seededgrasp.predict.verify import Features, Verifier, grasp_features
+from seededgrasp.train.verifier import (
+    Labels,
+    VerifierTrainConfig,
+    fit_verifier,
+    roc_auc,
+    selection_metrics,
+)
+
+GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
+
+
+def _grasps(scene, hand, k, seed=0):
+    rng = np.random.default_rng(seed)
+    i = int(np.flatnonzero(scene.labels == 0)[0])
+    palm = scene.points[i] + rng.normal(0, 0.02, (k, 3)) + [0, 0, 0.04]
+    rot = Rotation.random(k, random_state=seed).as_matrix()
+    lo, hi = hand.joint_limits.T
+    joints = lo + rng.random((k, hand.num_joints)) * (hi - lo)
+    return i, palm, rot, joints
+
+
+def test_features_do_not_change_when_the_whole_scene_moves(scene):
+    """Everything is measured in the palm frame or as distances: a rigid motion of cloud,
+    normals, table, seed and grasp together leaves every feature as it was."""
+    hand = load("robotiq_3finger")
+    i, palm, rot, joints = _grasps(scene, hand, 5)
+    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
+    f0 = grasp_features(hand, GRIPPERS, palm, rot, joints, *args)
+    R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
+    t = np.array([0.4, -1.0, 0.25])
+    plane = np.asarray(scene.table_plane, np.float64)
+    moved_plane = np.r_[R @ plane[:3], plane[3] - (R @ plane[:3]) @ t]
+    f1 = grasp_features(
+        hand,
+        GRIPPERS,
+        palm @ R.T + t,
+        R @ rot,
+        joints,
+        scene.points @ R.T + t,
+        scene.normals @ R.T,
+        moved_plane,
+        scene.points[i] @ R.T + t,
+    )
+    for k in ("hand", "patch", "extra"):
+        np.testing.assert_allclose(getattr(f0, k), getattr(f1, k), atol=2e-4)
+    assert f0.hand.shape == (5, 64, 6) and f0.patch.shape == (5, 128, 7)
+    assert f0.extra.shape == (5, VerifierConfig().extra_dim)
+    assert (f0.extra[:, -3:] == [0, 1, 0]).all()  # the gripper one-hot
+
+
+def test_roc_auc_counts_the_ordered_pairs():
+    rng = np.random.default_rng(0)
+    score = rng.integers(0, 5, 60).astype(float)  # ties on purpose
+    label = rng.random(60) < 0.3
+    pos, neg = score[label], score[~label]
+    brute = np.mean([(p > n) + 0.5 * (p == n) for p in pos for n in neg])
+    assert roc_auc(score, label) == pytest.approx(brute)
+    assert roc_auc(score, np.zeros(60, bool)) is None
+
+
+def _synthetic(n, seed):
+    """Random features; a grasp lifts iff its hand points are not deep in the cloud."""
+    cfg = VerifierConfig(hand_points=8, patch_points=8, width=16, head=16)
+    rng = np.random.default_rng(seed)
+    hand = rng.normal(0, 1, (n, 8, 6)).astype(np.float32)
+    patch = rng.normal(0, 1, (n, 8, 7)).astype(np.float32)
+    extra = rng.normal(0, 1, (n, cfg.extra_dim)).astype(np.float32)
+    ok = hand[:, :, 3].max(axis=1) < 1.2
+    trial = np.arange(n) // 8
+    return cfg, Labels(Features(hand, patch, extra), ok, trial, trial // 4, np.arange(n) % 8)
+
+
+def test_fit_learns_a_separable_rule_and_picks_better_than_rank_zero():
+    cfg, labels = _synthetic(1600, 0)
+    net, log = fit_verifier(
+        labels, VerifierNet(cfg), VerifierTrainConfig(epochs=25, lr=3e-3), progress=False
+    )
+    _, test = _synthetic(800, 1)
+    v = Verifier(net, "abc")
+    m = selection_metrics(v.score_features(test.features), test)
+    assert m["roc_auc"] > 0.9
+    assert m["top1_success"] > m["raw_success"] + 0.2
+    assert log["val_scenes"] > 0 and len(log["epochs"]) == 25
+
+
+def test_a_verifier_file_round_trips_and_refuses_another_generator(tmp_path):
+    cfg, labels = _synthetic(64, 2)
+    v = Verifier(VerifierNet(cfg), "a" * 64, {"trained_grippers": ["allegro"]})
+    path = v.save(tmp_path / "verifier.pt")
+    back = Verifier.load(path, "a" * 64)
+    np.testing.assert_array_equal(
+        v.score_features(labels.features), back.score_features(labels.features)
+    )
+    assert back.knows("allegro") and not back.knows("franka_panda")
+    with pytest.raises(SeededGraspError, match="trained for generator"):
+        Verifier.load(path, "b" * 64)
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(SeededGraspError, match="cannot be read"):
+        Verifier.load(bad)
+    with pytest.raises(SeededGraspError, match="does not exist"):
+        Verifier.load(tmp_path / "none.pt")
+
+
+def test_the_seam_ranks_by_p_lift_for_the_grippers_it_knows(checkpoint, scene, tmp_path):
+    import torch
+
+    torch.manual_seed(0)
+    v = Verifier(
+        VerifierNet(VerifierConfig()),
+        checkpoint_sha256(checkpoint),
+        {"trained_grippers": ["allegro"]},
+    )
+    path = v.save(tmp_path / "v.pt")
+    model = SeededGrasp.load(checkpoint, verifier=path)
+    i = int(np.flatnonzero(scene.labels == 0)[0])
+    b = model.grasps_at(scene, i, "allegro", k=8, seed=1)
+    assert b.ranked_by == "verifier" and np.all(np.diff(b.p_lift) <= 0)
+    again = v.score(
+        load("allegro"),
+        b.palm,
+        b.rot,
+        b.joints,
+        scene.points,
+        scene.normals,
+        scene.table_plane,
+        scene.points[i],
+    )
+    np.testing.assert_allclose(again, b.p_lift, rtol=1e-5)
+    plain = SeededGrasp.load(checkpoint, verifier=None).grasps_at(scene, i, "allegro", k=8, seed=1)
+    assert plain.ranked_by == "geometry" and plain.p_lift is None
+    assert sorted(plain.sample) == sorted(b.sample)  # the same draw, another order
+    other = model.grasps_at(scene, i, "franka_panda", k=4, seed=1)  # not trained on it
+    assert other.ranked_by == "geometry"
+    out = model.predict(scene, scene.objects[0].name, "allegro", k=8, seeder="label")
+    assert out.grasps[0]["ranked_by"] == "verifier" and 0 <= out.grasps[0]["p_lift"] <= 1
+
+
+def test_auto_never_loads_a_verifier_for_another_generator(checkpoint, tmp_path, monkeypatch):
+    import seededgrasp.models.default as dm
+    from seededgrasp.models.verifier import VERIFIER_ENV, default_verifier
+
+    monkeypatch.delenv(VERIFIER_ENV, raising=False)
+    monkeypatch.setattr(dm, "HERE", tmp_path)
+    monkeypatch.setattr(dm, "cache_dir", lambda: tmp_path / "cache")
+    v = Verifier(VerifierNet(VerifierConfig()), checkpoint_sha256(checkpoint))
+    f = v.save(tmp_path / "verifier.pt")
+    import json
+
+    from seededgrasp.assets.manifest import sha256_file
+
+    pin = {
+        "file": "verifier.pt",
+        "size": f.stat().st_size,
+        "sha256": sha256_file(f),
+        "generator_sha256": v.generator_sha256,
+    }
+    (tmp_path / "verifier.json").write_text(json.dumps(pin))
+    assert default_verifier(v.generator_sha256) == f
+    assert default_verifier("0" * 64) is None  # another generator: geometric ranking
+    assert SeededGrasp.load(checkpoint).verifier is not None  # auto finds it
+    monkeypatch.setenv(VERIFIER_ENV, "none")
+    assert SeededGrasp.load(checkpoint).verifier is None
+    monkeypatch.delenv(VERIFIER_ENV)
+    f.write_bytes(f.read_bytes()[:-8] + b"tampered")
+    with pytest.raises(SeededGraspError, match="does not match"):
+        default_verifier(v.generator_sha256)
