@@ -65,25 +65,3 @@ def three_kinds(scene, seed_index, gripper, k, seed):
         top_down(g, xy, top + 0.03),
         top_down(g, xy, top + 0.03),
     ][:k]
-
-
-def tiny_checkpoint(path):
-    """An untrained tiny generator saved as a checkpoint (for tools that need a real file)."""
-    from seededgrasp.model.checkpoint import save_checkpoint
-    from seededgrasp.model.config import ModelConfig
-    from seededgrasp.model.run_config import TrainConfig
-    from seededgrasp.train.loop import build
-
-    model = ModelConfig(
-        scene_points=256,
-        gripper_points=128,
-        edge_channels=(8, 8),
-        point_dim=16,
-        hidden=16,
-        depth=1,
-        heads=2,
-        time_freq_dim=16,
-    )
-    tc = TrainConfig(preset="tiny", model=model, batch_size=4, steps=1)
-    net, specs, norm = build(tc)
-    return save_checkpoint(path, net, None, tc, norm, specs, step=0)

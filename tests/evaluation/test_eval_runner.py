@@ -13,6 +13,7 @@ from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.evaluation.report import REPORT_JSON, REPORT_MD, REPORT_PNG
 from seededgrasp.grasps.world import Grasp
+from shared_helpers import tiny_checkpoint
 
 N = 3
 
@@ -231,24 +232,9 @@ def test_an_unknown_seeder_fails_before_any_trial(mini_data, tmp_path, monkeypat
 
 def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
     """An untrained tiny network saved as a checkpoint: the tool loads and samples it."""
-    from seededgrasp.model.checkpoint import save_checkpoint
-    from seededgrasp.model.config import ModelConfig
-    from seededgrasp.model.run_config import TrainConfig
-    from seededgrasp.train.loop import build
+    from seededgrasp.grasp.spec import gripper_spec
 
-    model = ModelConfig(
-        scene_points=256,
-        gripper_points=128,
-        edge_channels=(8, 8),
-        point_dim=16,
-        hidden=16,
-        depth=1,
-        heads=2,
-        time_freq_dim=16,
-    )
-    tc = TrainConfig(preset="tiny", model=model, batch_size=4, steps=1)
-    net, specs, norm = build(tc)
-    ckpt = save_checkpoint(tmp_path / "ckpt.pt", net, None, tc, norm, specs, step=0)
+    ckpt = tiny_checkpoint(tmp_path / "ckpt.pt")
     runs = [
         runner.evaluate(
             cfg(mini_data, tmp_path / f"m{i}", policy="model", checkpoint=ckpt, max_scenes=1),
@@ -260,7 +246,7 @@ def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
     assert len(recs) == N and runs[0]["failures"] == runs[1]["failures"]
     assert [r["grasp"] for r in recs] == [r["grasp"] for r in records(tmp_path / "m1")]
     assert outcome(recs) == outcome(records(tmp_path / "m1"))
-    lo, hi = specs["franka_panda"].joint_limits.T
+    lo, hi = gripper_spec("franka_panda").joint_limits.T
     for r in recs:
         j = np.asarray(r["grasp"]["joints"])
         assert j.shape == (2,) and (j >= lo - 1e-9).all() and (j <= hi + 1e-9).all()
@@ -277,3 +263,25 @@ def test_an_unreadable_checkpoint_fails_before_the_output_folder_exists(mini_dat
             EvalConfig(data=mini_data, out=out, policy="model", checkpoint=bad), progress=False
         )
     assert not out.exists()
+
+
+def test_visible_targets_need_no_ground_truth(mini_data, tmp_path):
+    """``--targets visible``: every object with enough cloud points is a target, seeded by
+    the label seeder, even where the dataset has no in-scene grasps for the gripper."""
+    from seededgrasp.evaluation.trials import VISIBLE_POINTS
+    from seededgrasp.scenes import load
+
+    c = cfg(mini_data, tmp_path / "vis", policy="canonical", seeder="label", targets="visible")
+    runner.evaluate(c, progress=False)
+    recs = records(tmp_path / "vis")
+    for name in ("scene_00000", "scene_00001"):
+        scene = load(mini_data / "scenes" / "eval" / f"{name}.npz")
+        labels, counts = np.unique(scene.labels, return_counts=True)
+        want = {
+            int(k) for k, n in zip(labels, counts, strict=True) if k >= 0 and n >= VISIBLE_POINTS
+        }
+        got = {r["target"] for r in recs if r["scene"] == f"eval/{name}"}
+        assert got <= want and len(got) == min(N, len(want))
+        assert all(r["seed_on_target"] for r in recs if r["scene"] == f"eval/{name}")
+    with pytest.raises(SeededGraspError, match="--targets visible"):
+        cfg(mini_data, tmp_path / "x", policy="canonical", targets="visible")  # oracle seeds

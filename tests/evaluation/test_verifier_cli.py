@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from eval_helpers import three_kinds, tiny_checkpoint
+from eval_helpers import three_kinds
 
 from seededgrasp.cli import main
 from seededgrasp.evaluation import runner
@@ -14,6 +14,7 @@ from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.model.checkpoint import checkpoint_sha256
 from seededgrasp.predict.verify import Verifier
+from shared_helpers import tiny_checkpoint
 
 
 @pytest.fixture(scope="module")

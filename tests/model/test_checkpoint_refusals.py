@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.model.checkpoint import REQUIRED, load_checkpoint, load_sampler
+from shared_helpers import refused
 
 SHIPPED = Path(__file__).parents[2] / "src" / "seededgrasp" / "models" / "cpu-small.pt"
 
@@ -29,14 +30,6 @@ def _save(tmp_path: Path, ckpt: dict, name: str = "c.pt") -> Path:
     return path
 
 
-def _refused(path: Path, match: str, loader=load_checkpoint) -> str:
-    with pytest.raises(SeededGraspError, match=match) as err:
-        loader(path)
-    msg = str(err.value)
-    assert "\n" not in msg and str(path) in msg
-    return msg
-
-
 def test_the_shipped_checkpoint_passes_its_checks(base):
     assert load_checkpoint(SHIPPED)["step"] == base["step"]
 
@@ -44,7 +37,7 @@ def test_the_shipped_checkpoint_passes_its_checks(base):
 @pytest.mark.parametrize("key", REQUIRED)
 def test_missing_keys(tmp_path, base, key):
     ckpt = {k: v for k, v in base.items() if k != key}
-    _refused(_save(tmp_path, ckpt), f"lacks '{key}'")
+    refused(load_checkpoint, _save(tmp_path, ckpt), f"lacks '{key}'")
 
 
 def _edit(base: dict, fn) -> dict:
@@ -106,12 +99,12 @@ EDITS = {
 @pytest.mark.parametrize("case", EDITS)
 def test_checkpoints_that_load_but_are_not_what_they_claim(tmp_path, base, case):
     fn, match = EDITS[case]
-    _refused(_save(tmp_path, _edit(base, fn)), match)
+    refused(load_checkpoint, _save(tmp_path, _edit(base, fn)), match)
 
 
 def test_weights_that_do_not_fit_the_network(tmp_path, base):
     path = _save(tmp_path, _edit(base, _drop_weight))
-    _refused(path, "weights do not fit the network", loader=load_sampler)
+    refused(load_sampler, path, "weights do not fit the network")
 
 
 def test_damaged_files(tmp_path):
@@ -124,17 +117,19 @@ def test_damaged_files(tmp_path):
     }.items():
         path = tmp_path / name
         path.write_bytes(blob)
-        _refused(path, "is not a readable checkpoint")
+        refused(load_checkpoint, path, "is not a readable checkpoint")
     torch.save({"weights": torch.zeros(3)}, tmp_path / "other.pt")
-    _refused(tmp_path / "other.pt", "is not a SeededGrasp checkpoint")
+    refused(load_checkpoint, tmp_path / "other.pt", "is not a SeededGrasp checkpoint")
 
 
 def test_a_folder_without_a_checkpoint(tmp_path):
-    msg = _refused(tmp_path, "no checkpoint at")
+    msg = refused(load_checkpoint, tmp_path, "no checkpoint at")
     assert "does not exist" in msg and "run folder" in msg
     f = tmp_path / "file"
     f.write_text("x")
-    assert "is a file, not a folder" in _refused(f / "checkpoint.pt", "no checkpoint at")
+    assert "is a file, not a folder" in refused(
+        load_checkpoint, f / "checkpoint.pt", "no checkpoint at"
+    )
 
 
 @settings(

@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from predict_helpers import tiny_checkpoint
 
 import seededgrasp.scenes as scenes
 from seededgrasp.predict import SeededGrasp
 from seededgrasp.scenes.drop import DropConfig
 from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
+from shared_helpers import tiny_checkpoint
 
 
 @pytest.fixture(scope="session")

@@ -1,5 +1,5 @@
-"""Hand-made clouds (a box on a table), a top-down camera and a tiny untrained checkpoint
-for the predict tests (uniquely named module)."""
+"""Hand-made clouds (a box on a table) and a top-down camera for the predict tests
+(uniquely named module); the tiny checkpoint is shared_helpers'."""
 
 from __future__ import annotations
 
@@ -7,33 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from seededgrasp.model.config import ModelConfig
-from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.perception.cameras import Camera, intrinsics
 
-TINY_MODEL = ModelConfig(
-    scene_points=256,
-    gripper_points=128,
-    edge_channels=(8, 8),
-    point_dim=16,
-    hidden=16,
-    depth=1,
-    heads=2,
-    time_freq_dim=16,
-)
 BOX_HALF = np.array([0.03, 0.04, 0.05])  # a 6 x 8 x 10 cm box standing at the origin
-
-
-def tiny_checkpoint(path: Path) -> Path:
-    """An untrained tiny model saved as a real checkpoint (weights do not matter here)."""
-    from seededgrasp.model.checkpoint import save_checkpoint
-    from seededgrasp.train.loop import build
-
-    cfg = TrainConfig(
-        preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1, val_every=0
-    )
-    net, specs, norm = build(cfg)
-    return save_checkpoint(path, net, None, cfg, norm, specs, 0)
 
 
 def box_on_table(

@@ -18,6 +18,7 @@ from seededgrasp.cli import main
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.scenes import list_dir, load
 from seededgrasp.scenes.format import scene_name, scene_ok
+from shared_helpers import refused
 
 FUZZ = settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
@@ -30,14 +31,6 @@ def _raw_npz(path: Path, meta_obj, arrays: dict | None = None) -> Path:
     a["meta"] = np.frombuffer(json.dumps(meta_obj).encode(), np.uint8)
     np.savez(path, **a)
     return path
-
-
-def _refused(path: Path, match: str) -> str:
-    with pytest.raises(SeededGraspError, match=match) as err:
-        load(path)
-    msg = str(err.value)
-    assert "\n" not in msg and str(path) in msg
-    return msg
 
 
 def test_the_tiny_fixture_loads(tmp_path):
@@ -55,7 +48,7 @@ def test_the_tiny_fixture_loads(tmp_path):
     ],
 )
 def test_metadata_that_is_not_an_object(tmp_path, meta, match):
-    _refused(_raw_npz(tmp_path / "m.npz", meta), match)
+    refused(load, _raw_npz(tmp_path / "m.npz", meta), match)
 
 
 ZERO = {
@@ -90,20 +83,20 @@ def _cams(names):
     ],
 )
 def test_files_that_load_but_are_not_scenes(tmp_path, arrays, meta, match):
-    _refused(write_tiny(tmp_path / "s.npz", arrays, meta), match)
+    refused(load, write_tiny(tmp_path / "s.npz", arrays, meta), match)
 
 
 def test_camera_without_size(tmp_path):
     cams = tiny_meta()["cameras"]
     cams[4] = {"name": "bev", "width": 0, "height": 8}
-    _refused(write_tiny(tmp_path / "c.npz", meta={"cameras": cams}), "camera bev has no valid")
+    refused(load, write_tiny(tmp_path / "c.npz", meta={"cameras": cams}), "camera bev has no valid")
 
 
 def test_entry_that_is_not_an_array(tmp_path):
     path = write_tiny(tmp_path / "x.npz")
     with zipfile.ZipFile(path, "a") as zf:
         zf.writestr("extra", b"raw bytes, not an .npy")
-    _refused(path, r"entries that are not arrays \(extra\)")
+    refused(load, path, r"entries that are not arrays \(extra\)")
 
 
 @pytest.mark.parametrize(
@@ -117,7 +110,7 @@ def test_entry_that_is_not_an_array(tmp_path):
 def test_other_files_named_as_scenes(tmp_path, content, match):
     path = tmp_path / "cloud.xyz"
     path.write_bytes(content)
-    msg = _refused(path, match)
+    msg = refused(load, path, match)
     assert "pickle" not in msg and "predict" in msg
 
 
@@ -126,11 +119,11 @@ def test_a_single_npy_is_named_as_such(tmp_path):
     buf = io.BytesIO()
     np.save(buf, np.zeros((4, 3)))
     path.write_bytes(buf.getvalue())
-    assert "pickle" not in _refused(path, "single .npy array")
+    assert "pickle" not in refused(load, path, "single .npy array")
 
 
 def test_a_folder_is_not_called_missing(tmp_path):
-    msg = _refused(tmp_path, "is a folder, not a file")
+    msg = refused(load, tmp_path, "is a folder, not a file")
     assert "does not exist" not in msg
     with pytest.raises(SeededGraspError, match="does not exist"):
         load(tmp_path / "nope.npz")

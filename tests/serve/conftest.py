@@ -12,11 +12,12 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "predict"))
-from predict_helpers import tiny_checkpoint, write_camera_files  # noqa: E402
+from predict_helpers import write_camera_files  # noqa: E402
 
 import seededgrasp.scenes as scenes  # noqa: E402
 from seededgrasp.scenes.drop import DropConfig  # noqa: E402
 from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate  # noqa: E402
+from shared_helpers import tiny_checkpoint  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -1,19 +1,9 @@
 """Tiny configs and data so the training tests run in seconds (uniquely named module)."""
 
-from seededgrasp.model.config import ModelConfig
 from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.train.synthetic import SyntheticConfig
+from shared_helpers import TINY_MODEL
 
-TINY_MODEL = ModelConfig(
-    scene_points=256,
-    gripper_points=128,
-    edge_channels=(8, 8),
-    point_dim=16,
-    hidden=16,
-    depth=1,
-    heads=2,
-    time_freq_dim=16,
-)
 TINY_DATA = SyntheticConfig(train_scenes=6, eval_scenes=2, points=256)
 
 

@@ -146,6 +146,11 @@ class EvalConfig:
     """Model only: refine every sample against the scene cloud and the table before
     ranking (open the pre-shape a little, back off along the approach until free;
     seededgrasp.predict.refine)."""
+    targets: str = "ground-truth"
+    """Which objects are trial targets: ``ground-truth`` (those with in-scene grasps for the
+    gripper: every policy meets the same pairs as the ground-truth row) or ``visible``
+    (every object with at least 20 cloud points: for a dataset that lacks a gripper's
+    in-scene grasps; needs a seeder other than oracle, e.g. label)."""
     verifier: str = "auto"
     """Model only, K > 1: rank by a learned verifier's P(lift): ``auto`` (the shipped one
     when it was trained for --checkpoint, as predict does), ``none`` (geometric ranking) or
@@ -191,6 +196,16 @@ class EvalConfig:
         )
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
+        check(
+            self.targets in ("ground-truth", "visible"),
+            f"--targets must be ground-truth or visible, got {self.targets!r}",
+        )
+        check(
+            self.targets == "ground-truth"
+            or (self.seeder != "oracle" and self.policy != "ground-truth"),
+            "--targets visible has no ground-truth grasps to draw from: use a seeder other "
+            "than oracle (e.g. --seeder label) and a policy other than ground-truth",
+        )
         check(
             not self.every_sample or self.policy == "model",
             "--every-sample is for --policy model (the other policies give one grasp)",

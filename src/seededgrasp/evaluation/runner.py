@@ -136,7 +136,7 @@ def run_job(
         job = Job(scene, split, scene_name, gripper, gt, cfg.data, _seen_objects(cfg.data))
         policy = policy or policy_for(cfg)
         protocol = make_protocol(cfg.protocol, cfg.lift, cfg.disturbance)
-        plan = TrialPlan(cfg.seed, cfg.trials_per_scene, cfg.seeder, cfg.every_sample)
+        plan = TrialPlan(cfg.seed, cfg.trials_per_scene, cfg.seeder, cfg.every_sample, cfg.targets)
         trials = run_trials(job, policy, protocol, plan, objects=_objects(scene))
         rec = {
             **head,
@@ -266,6 +266,7 @@ def collect(
         "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
         "refine": cfg.refine if (policy_name or cfg.policy) == "model" else None,
         "every_sample": cfg.every_sample,
+        "targets": cfg.targets,
         "verifier": cfg.verifier if (policy_name or cfg.policy) == "model" else None,
         "seed": cfg.seed,
         "protocol": protocol.params(),

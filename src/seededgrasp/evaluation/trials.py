@@ -30,11 +30,26 @@ class TrialPlan:
     trials_per_scene: int = 10
     seeder: str = "oracle"
     every_sample: bool = False
+    targets: str = "ground-truth"
+    """``ground-truth`` (objects with in-scene grasps) or ``visible`` (>= VISIBLE_POINTS)."""
     """Lift-test every grasp of the policy's ``candidates`` (best first), not only the first."""
 
 
-def targets_of(job: Job) -> list[int]:
-    """Scene labels with ground-truth grasps for the job's gripper, sorted."""
+VISIBLE_POINTS = 20
+"""An object is a ``visible`` target with at least this many scene cloud points."""
+
+
+def targets_of(job: Job, mode: str = "ground-truth") -> list[int]:
+    """Scene labels with ground-truth grasps for the job's gripper (or, with ``visible``,
+    with at least VISIBLE_POINTS cloud points), sorted."""
+    if mode == "visible":
+        labels, counts = np.unique(np.asarray(job.scene.labels), return_counts=True)
+        n = len(job.scene.objects)
+        return [
+            int(k)
+            for k, c in zip(labels, counts, strict=True)
+            if 0 <= k < n and c >= VISIBLE_POINTS
+        ]
     if not job.gt or len(job.gt.get("object_index", ())) == 0:
         return []
     return sorted({int(k) for k in np.asarray(job.gt["object_index"])})
@@ -65,7 +80,7 @@ def run_trials(
     objects=None,
 ) -> list[dict[str, Any]]:
     """Every trial of ``job``: one record (a JSON-able dict) per trial."""
-    targets = targets_of(job)
+    targets = targets_of(job, plan.targets)
     if not targets:
         return []
     order = rng_for(plan.seed, "targets", job.split, job.name, job.gripper).permutation(

@@ -1,0 +1,44 @@
+"""Helpers every test folder may import (tests/ is on the path through its conftest): the
+tiny model size, a tiny untrained checkpoint, and the one-line refusal check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from seededgrasp.errors import SeededGraspError
+from seededgrasp.model.config import ModelConfig
+
+TINY_MODEL = ModelConfig(
+    scene_points=256,
+    gripper_points=128,
+    edge_channels=(8, 8),
+    point_dim=16,
+    hidden=16,
+    depth=1,
+    heads=2,
+    time_freq_dim=16,
+)
+
+
+def tiny_checkpoint(path: Path) -> Path:
+    """An untrained tiny model saved as a real checkpoint (weights do not matter here)."""
+    from seededgrasp.model.checkpoint import save_checkpoint
+    from seededgrasp.model.run_config import TrainConfig
+    from seededgrasp.train.loop import build
+
+    cfg = TrainConfig(
+        preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1, val_every=0
+    )
+    net, specs, norm = build(cfg)
+    return save_checkpoint(path, net, None, cfg, norm, specs, 0)
+
+
+def refused(loader, path: Path, match: str) -> str:
+    """``loader(path)`` fails with a one-line SeededGraspError naming ``path``; the message."""
+    with pytest.raises(SeededGraspError, match=match) as err:
+        loader(path)
+    msg = str(err.value)
+    assert "\n" not in msg and str(path) in msg
+    return msg
