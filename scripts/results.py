@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -387,6 +388,55 @@ def shipped_section(pin: Path) -> list[str]:
 
 
 # latency --------------------------------------------------------------------------------
+PASS_COLUMNS = ("1", "8", "32", "128")
+
+
+def selection_section(path: Path | None) -> list[str]:
+    """Rows: raw sample, geometric top-1, verifier top-1, pass@k, per every-sample folder."""
+    lines = ["## Selection: from K samples to the grasp predict returns", ""]
+    if path is None or not path.is_file():
+        return lines + [
+            f"{NOT_YET} `seededgrasp eval ... --samples 32 --every-sample --out E` (with and "
+            "without `--refine`), then `seededgrasp verifier evaluate --verifier V --records E "
+            "--out selection.json` and `make results` with `--selection selection.json`.",
+            "",
+        ]
+    d = json.loads(path.read_text())
+    info = d.get("info", {})
+    sha = str(info.get("generator_sha256") or "?")[:16]
+    lines += [
+        f"From `{_show(path)}` (`seededgrasp verifier evaluate`): every one of the K samples "
+        "of each trial lift-tested (`seededgrasp eval --every-sample`, unseen objects), so "
+        "each selection rule is scored on the same samples. Verifier "
+        f"`{_show(Path(d.get('verifier', '?')))}` ({info.get('size_bytes', '?')} bytes), "
+        f"trained on {info.get('samples', '?')} labelled samples ({info.get('positives', '?')} "
+        f"lifted) of train scenes, grippers {', '.join(info.get('trained_grippers') or [])}; "
+        f"generator sha256 `{sha}...`. Raw sample = the mean over the K (pass@1); geometric "
+        "= the first of the predict ranking's cost; verifier = the highest P(lift) (for a "
+        "gripper the verifier was not trained on: the geometric order); pass@k = at least "
+        "one of k samples lifts (the ceiling of any choice among them).",
+        "",
+        "| gripper | seeds | targets | K | refine | trials | raw sample | geometric top-1 | "
+        "verifier top-1 | ROC AUC | "
+        + " | ".join(f"pass@{k}" for k in PASS_COLUMNS)
+        + " | top-1 / pass@K |",
+        "|---|---|---|---:|---|---:|---:|---:|---:|---:|" + "---:|" * len(PASS_COLUMNS) + "---:|",
+    ]
+    for r in d.get("rows", []):
+        pa = r.get("pass_at") or {}
+        auc = "-" if r.get("roc_auc") is None else f"{r['roc_auc']:.3f}"
+        top = _pct(r["top1_success"]) if r.get("ranked_by") == "verifier" else "-"
+        ratio = r["top1_success"] / r["pass_at_k"] if r["pass_at_k"] else 0.0
+        lines.append(
+            f"| {r['gripper']} | {r.get('seeder')} | {r.get('targets') or 'ground-truth'} | "
+            f"{r.get('samples')} | {'yes' if r.get('refine') else 'no'} | {r['trials']} | "
+            f"{_pct(r['raw_success'])} | {_pct(r['rank0_success'])} | {top} | {auc} | "
+            + " | ".join(_pct(pa[k]) if k in pa else "-" for k in PASS_COLUMNS)
+            + f" | {ratio:.2f} |"
+        )
+    return lines + [""]
+
+
 def latency_section(bench: Path) -> list[str]:
     lines = ["## Predict latency", ""]
     if not bench.is_file():
@@ -403,16 +453,16 @@ def latency_section(bench: Path) -> list[str]:
         f"{fig.get('torch_threads', '?')} threads; model {fig.get('model', '?')}, gripper "
         f"{fig.get('gripper', '?')}; median of {fig.get('repeats', '?')} warm calls).",
         "",
-        "| case | seed ms | encode + sample ms | rank ms | total ms (min) | target ms |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| case | seed ms | encode + sample ms | refine ms | rank ms | total ms (min) | target ms |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for case, e in fig.items():
         if not isinstance(e, dict) or "total_ms" not in e:
             continue
-        k = case.rsplit("_k", 1)[-1] if "meets_target" in e else ""  # only targeted cases
+        k = re.match(r"\d*", case.rsplit("_k", 1)[-1]).group() if "meets_target" in e else ""
         lines.append(
             f"| {case} | {e.get('seed_ms', 0):.1f} | {e.get('encode_sample_ms', 0):.1f}"
-            f" | {e.get('rank_ms', 0):.1f} | {e['total_ms']:.1f} "
+            f" | {e.get('refine_ms', 0):.1f} | {e.get('rank_ms', 0):.1f} | {e['total_ms']:.1f} "
             f"({e.get('total_ms_min', e['total_ms']):.1f}) | "
             f"{targets.get(k, '-')} |"
         )
@@ -558,6 +608,7 @@ def build(args: argparse.Namespace) -> str:
     )
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
+    lines += selection_section(args.selection)
     lines += curve_section(args.curve, args.curve_eval)
     lines += latency_section(args.predict_bench)
     lines += serve_section(args.predict_bench.parent / "serve.json")
@@ -608,6 +659,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         help="NAME=DIR eval folders listed as ablation rows",
     )
     p.add_argument("--curve", type=Path, default=None, help="a run folder for the learning curve")
+    p.add_argument(
+        "--selection",
+        type=Path,
+        default=None,
+        help="a `seededgrasp verifier evaluate --out` JSON (the selection table)",
+    )
     p.add_argument(
         "--curve-eval",
         type=_curve_eval,
@@ -693,6 +750,9 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
                 if (d / f).is_file():
                     shutil.copy2(d / f, tmp / sub / f)
             man["curve_evals"].append({"step": step, "dir": sub, "source": str(d)})
+    if args.selection is not None and args.selection.is_file():
+        shutil.copy2(args.selection, tmp / "selection.json")
+        man["selection"] = "selection.json"
     (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
     if (dest / "README.md").is_file():  # the folder's own description stays
         shutil.copy2(dest / "README.md", tmp / "README.md")
@@ -718,6 +778,7 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.ablation = [(e["name"], src / e["dir"]) for e in man.get("ablations", [])]
     args.curve = src / man["curve"] if man.get("curve") else None
     args.curve_eval = [(int(e["step"]), src / e["dir"]) for e in man.get("curve_evals", [])]
+    args.selection = src / man["selection"] if man.get("selection") else None
 
 
 def main(argv: list[str] | None = None) -> Path:

@@ -143,6 +143,25 @@ def inputs(tmp_path):
                         rss_half_mb=801.0, rss_end_mb=801.0),
     }  # fmt: skip
     (tmp_path / "serve.json").write_text(json.dumps(serve))
+    row = dict(
+        gripper="franka_panda",
+        seeder="oracle",
+        targets="ground-truth",
+        samples=32,
+        refine=True,
+        trials=50,
+        raw_success=0.05,
+        rank0_success=0.25,
+        top1_success=0.4,
+        roc_auc=0.93,
+        pass_at_k=0.5,
+        ranked_by="verifier",
+        pass_at={"1": 0.05, "8": 0.3, "32": 0.5},
+    )
+    selection = {"verifier": "v.pt", "info": {"samples": 900, "positives": 60,
+                 "trained_grippers": ["franka_panda"], "generator_sha256": "ab" * 32,
+                 "size_bytes": 634029}, "rows": [row]}  # fmt: skip
+    (tmp_path / "selection.json").write_text(json.dumps(selection))
     return tmp_path, run, evals, abl
 
 
@@ -160,6 +179,8 @@ def test_every_section_comes_from_the_inputs(inputs):
         f"no seed token={abl}",
         "--predict-bench",
         str(tmp / "predict.json"),
+        "--selection",
+        str(tmp / "selection.json"),
         "--out",
         str(out),
     ]
@@ -186,8 +207,10 @@ def test_every_section_comes_from_the_inputs(inputs):
     # goal: mean (75 + 50) / 2 = 62.5 -> missed by 9.5; gaps 75.0 and 18.3 points
     assert "62.5 % - **missed by 9.5 points**" in md
     assert "franka_panda 75.0 points (met)" in md and "allegro 18.3 points (short by 1.7)" in md
-    assert "| pixel_seeder_k1 | 0.3 | 38.2 | 1.7 | 41.1 (38.1) | 100.0 |" in md
-    assert "| label_seeder_k32 | 18.6 | 78.4 | 15.2 | 113.2 (113.2) | - |" in md
+    assert "| pixel_seeder_k1 | 0.3 | 38.2 | 0.0 | 1.7 | 41.1 (38.1) | 100.0 |" in md
+    assert "| label_seeder_k32 | 18.6 | 78.4 | 0.0 | 15.2 | 113.2 (113.2) | - |" in md
+    sel = "| franka_panda | oracle | ground-truth | 32 | yes | 50 | 5.0 | 25.0 | 40.0 | 0.930 |"
+    assert sel + " 5.0 | 30.0 | 50.0 | - | 0.80 |" in md and "900 labelled samples (60" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
     # issue 13's goal on the raw sample row: 62.5 % >= 50 %
@@ -212,8 +235,9 @@ def test_missing_inputs_say_how_to_make_them(tmp_path):
         ]
     )
     md = out.read_text()
-    assert md.count("Not measured yet") == 6
+    assert md.count("Not measured yet") == 7
     for cmd in (
+        "seededgrasp verifier evaluate",
         "benchmarks/bench_model.py",
         "seededgrasp dataset build",
         "seededgrasp train",
@@ -251,6 +275,8 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
             *map(str, evals),
             "--ablation",
             f"no seed token={abl}",
+            "--selection",
+            str(tmp / "selection.json"),
             "--save-inputs",
             str(saved),
             "--out",

@@ -42,6 +42,8 @@ class TrainVerifierArgs:
     labels: list[Path] = field(default_factory=list)
     """Existing every-sample eval folders to learn from instead of labelling anew."""
     epochs: int = 30
+    listwise: float = 1.0
+    """Weight of the per-seed listwise term (0: binary cross-entropy only)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -96,7 +98,9 @@ def train(args: TrainVerifierArgs) -> None:
 
             checkpoint = default_checkpoint()
         folders = _label(args, Path(checkpoint))
-    v = train_verifier(folders, VerifierTrainConfig(epochs=args.epochs, seed=args.seed))
+    v = train_verifier(
+        folders, VerifierTrainConfig(epochs=args.epochs, listwise=args.listwise, seed=args.seed)
+    )
     path = v.save(args.out / "verifier.pt")
     last = v.info["train"]["epochs"]
     best = max(last, key=lambda e: e.get("roc_auc") or 0.0)
@@ -122,24 +126,60 @@ class EvaluateVerifierArgs:
 
 
 def evaluate(args: EvaluateVerifierArgs) -> None:
-    """ROC AUC, precision and success of the verifier's top-1 vs the geometric ranking."""
+    """Per folder and gripper: ROC AUC and success of the verifier's top-1 among each trial's
+    K, beside the geometric ranking's first, a raw sample and pass@k (the folder's report)."""
+    import numpy as np
+
     from seededgrasp.model.checkpoint import checkpoint_sha256
     from seededgrasp.predict.verify import Verifier
     from seededgrasp.train.verifier import read_labels, record_checkpoint, selection_metrics
 
-    result = {}
+    rows = []
     for folder in args.records:
         v = Verifier.load(args.verifier, checkpoint_sha256(record_checkpoint(folder)))
+        cfg = json.loads((Path(folder) / "config.json").read_text())["config"]
+        report = json.loads((Path(folder) / "report.json").read_text())
         labels = read_labels([folder], v.grippers, v.cfg.hand_points, v.cfg.patch_points)
-        m = selection_metrics(v.score_features(labels.features), labels)
-        result[str(folder)] = m
-        print(
-            f"{folder}: AUC {m['roc_auc']:.3f}, top-1 by verifier {100 * m['top1_success']:.1f} %"
-            f", by geometry {100 * m['rank0_success']:.1f} %, raw {100 * m['raw_success']:.1f} %"
-            f", pass@K {100 * m['pass_at_k']:.1f} % ({m['trials']} trials)"
-        )
+        for g in sorted(set(labels.gripper)):
+            sub = labels.subset(np.flatnonzero(np.array(labels.gripper) == g))
+            known = v.knows(g)
+            score = v.score_features(sub.features) if known else -sub.rank.astype(float)
+            m = selection_metrics(score, sub)
+            m.update(
+                folder=str(folder),
+                gripper=g,
+                ranked_by="verifier" if known else "geometry",
+                **{k: cfg.get(k) for k in ("split", "seeder", "samples", "refine", "targets")},
+                pass_at=report["per_gripper"].get(g, {}).get("pass_at"),
+            )
+            rows.append(m)
+            auc = "-" if m["roc_auc"] is None else f"{m['roc_auc']:.3f}"
+            print(
+                f"{folder} {g}: AUC {auc}, top-1 by {m['ranked_by']} "
+                f"{100 * m['top1_success']:.1f} %, by geometry {100 * m['rank0_success']:.1f} %"
+                f", raw {100 * m['raw_success']:.1f} %, pass@K {100 * m['pass_at_k']:.1f} % "
+                f"({m['trials']} trials)"
+            )
     if args.out is not None:
-        write_json(args.out, {"verifier": str(args.verifier), "records": result})
+        write_json(
+            args.out,
+            {"verifier": str(args.verifier), "info": _info(args.verifier), "rows": rows},
+        )
+
+
+def _info(path: Path) -> dict:
+    import torch
+
+    d = torch.load(path, map_location="cpu", weights_only=True)
+    info = d.get("info") or {}
+    return {
+        "generator_sha256": d.get("generator_sha256"),
+        "trained_grippers": info.get("trained_grippers"),
+        "samples": info.get("samples"),
+        "positives": info.get("positives"),
+        "labels": info.get("labels"),
+        "size_bytes": Path(path).stat().st_size,
+    }
 
 
 @dataclass

@@ -61,7 +61,9 @@ def test_train_then_evaluate(labelled, tmp_path, capsys):
                 str(tmp_path / "m.json"),
             ]
         )
-    m = json.loads((tmp_path / "m.json").read_text())["records"][str(labels)]
+    (m,) = json.loads((tmp_path / "m.json").read_text())["rows"]
+    assert m["gripper"] == "franka_panda" and m["ranked_by"] == "verifier"
+    assert m["pass_at"]["4"] == pytest.approx(m["pass_at_k"])
     assert m["trials"] == 6 and m["rank0_success"] == 0.0  # the far grasp comes first
     assert m["pass_at_k"] >= m["top1_success"] > 0 and 0.5 < m["roc_auc"] <= 1
     assert "AUC" in capsys.readouterr().out

@@ -181,3 +181,16 @@ def test_auto_never_loads_a_verifier_for_another_generator(checkpoint, tmp_path,
     f.write_bytes(f.read_bytes()[:-8] + b"tampered")
     with pytest.raises(SeededGraspError, match="does not match"):
         default_verifier(v.generator_sha256)
+
+
+def test_listwise_loss_is_minus_log_the_mass_on_the_lifting_samples():
+    import torch
+
+    from seededgrasp.train.verifier import listwise_loss
+
+    logits = torch.tensor([0.0, 1.0, 2.0, 5.0, -1.0])
+    y = torch.tensor([1.0, 0.0, 1.0, 0.0, 0.0])
+    p1 = np.exp([0.0, 1.0, 2.0]) / np.exp([0.0, 1.0, 2.0]).sum()
+    want = -np.log(p1[0] + p1[2])  # the second trial has no lifting sample: left out
+    assert float(listwise_loss(logits, y, [3, 2])) == pytest.approx(want, rel=1e-6)
+    assert float(listwise_loss(logits[3:], y[3:], [2])) == 0.0

@@ -28,15 +28,23 @@ class VerifierTrainConfig:
     """Optimisation of the verifier (defaults: a few minutes on 2 cores for ~20 k labels)."""
 
     epochs: int = 30
-    batch: int = 256
     lr: float = 1e-3
     weight_decay: float = 1e-4
     val_fraction: float = 0.15
     """Share of the label scenes held out to choose the epoch (whole scenes)."""
+    listwise: float = 1.0
+    """Weight of the listwise term: per trial, -log of the softmax mass on its lifting
+    samples, which trains what predict uses (which of a seed's K comes first)."""
+    trials_per_batch: int = 8
+    """Batches are whole trials (all K samples of a seed), this many at a time."""
     seed: int = 0
 
     def __post_init__(self) -> None:
-        check(self.epochs >= 1 and self.batch >= 1, "verifier epochs and batch must be >= 1")
+        check(
+            self.epochs >= 1 and self.trials_per_batch >= 1,
+            "verifier epochs and trials per batch must be >= 1",
+        )
+        check(self.listwise >= 0, "verifier listwise weight must be >= 0")
         check(self.lr > 0, "verifier lr must be > 0")
         check(0 <= self.val_fraction < 1, "verifier val_fraction must be in [0, 1)")
 
@@ -54,6 +62,18 @@ class Labels:
 
     def __len__(self) -> int:
         return len(self.success)
+
+    def subset(self, idx: np.ndarray) -> Labels:
+        """The samples ``idx`` (e.g. one gripper's)."""
+        f = self.features
+        return Labels(
+            Features(f.hand[idx], f.patch[idx], f.extra[idx]),
+            self.success[idx],
+            self.trial[idx],
+            self.scene[idx],
+            self.rank[idx],
+            [self.gripper[i] for i in idx],
+        )
 
 
 def record_checkpoint(folder: Path) -> Path:
@@ -181,6 +201,18 @@ def selection_metrics(score: np.ndarray, labels: Labels) -> dict[str, Any]:
     }
 
 
+def listwise_loss(logits, y, sizes: list[int]):
+    """Mean over the trials with a lifting sample of -log(softmax mass on those samples);
+    ``logits`` and ``y`` hold the trials one after another, ``sizes`` their lengths."""
+    import torch
+
+    terms = []
+    for chunk, ok in zip(torch.split(logits, sizes), torch.split(y, sizes), strict=True):
+        if ok.any():
+            terms.append(torch.logsumexp(chunk, 0) - torch.logsumexp(chunk[ok > 0], 0))
+    return torch.stack(terms).mean() if terms else logits.sum() * 0.0
+
+
 def fit_verifier(
     labels: Labels, net, cfg: VerifierTrainConfig, progress: bool = True
 ) -> tuple[Any, dict[str, Any]]:
@@ -197,6 +229,7 @@ def fit_verifier(
     is_val = np.isin(labels.scene, list(held))
     tr, va = np.flatnonzero(~is_val), np.flatnonzero(is_val)
     check(len(tr) > 0, "no training samples left after holding out the validation scenes")
+    train_trials = [tr[labels.trial[tr] == t] for t in np.unique(labels.trial[tr])]
     f = labels.features
     X = [torch.from_numpy(getattr(f, k)) for k in ("hand", "patch", "extra")]
     y = torch.from_numpy(labels.success.astype(np.float32))
@@ -210,11 +243,15 @@ def fit_verifier(
     bar = tqdm(range(cfg.epochs), desc="verifier", unit="epoch", disable=not progress)
     for epoch in bar:
         net.train()
-        perm = torch.from_numpy(tr)[torch.randperm(len(tr), generator=gen)]
+        order = torch.randperm(len(train_trials), generator=gen).numpy()
         total = 0.0
-        for i in range(0, len(perm), cfg.batch):
-            b = perm[i : i + cfg.batch]
-            loss = loss_fn(net(*(x[b] for x in X)), y[b])
+        for i in range(0, len(order), cfg.trials_per_batch):
+            chosen = [train_trials[j] for j in order[i : i + cfg.trials_per_batch]]
+            b = torch.from_numpy(np.concatenate(chosen))
+            logits = net(*(x[b] for x in X))
+            loss = loss_fn(logits, y[b]) + cfg.listwise * listwise_loss(
+                logits, y[b], [len(c) for c in chosen]
+            )
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -225,14 +262,7 @@ def fit_verifier(
             net.eval()
             with torch.inference_mode():
                 s = torch.sigmoid(net(*(x[va] for x in X))).numpy()
-            sub = Labels(
-                Features(f.hand[va], f.patch[va], f.extra[va]),
-                labels.success[va],
-                labels.trial[va],
-                labels.scene[va],
-                labels.rank[va],
-            )
-            entry.update(selection_metrics(s, sub))
+            entry.update(selection_metrics(s, labels.subset(va)))
             key = entry["roc_auc"] if entry["roc_auc"] is not None else -entry["train_loss"]
         else:
             key = -entry["train_loss"]
