@@ -255,6 +255,8 @@ def row_name(report: dict) -> str:
         best = f", best of {k} ranked" if k > 1 else ""
         if report.get("refine"):
             best += ", refined"
+        if k > 1 and report.get("verifier_used"):
+            best = best.replace(" ranked", " by the verifier")
         if report.get("guidance") == 1.0:
             return "no guidance" + best
         if seeder == "oracle":

@@ -42,8 +42,8 @@ class TrainVerifierArgs:
     labels: list[Path] = field(default_factory=list)
     """Existing every-sample eval folders to learn from instead of labelling anew."""
     epochs: int = 30
-    listwise: float = 1.0
-    """Weight of the per-seed listwise term (0: binary cross-entropy only)."""
+    listwise: float = 0.0
+    """Weight of an extra per-seed listwise term (0: binary cross-entropy only)."""
     seed: int = 0
 
     def __post_init__(self) -> None:

@@ -1,6 +1,6 @@
-"""`seededgrasp eval` stopped with SIGTERM mid-run: exit 130, no half-written record, and a
-rerun ends with exactly the trials of an uninterrupted run (issue 16: killed and rerun, the
-same outputs)."""
+"""`seededgrasp eval` stopped with SIGTERM (exit 130) or SIGKILL (no clean-up at all) mid-run:
+no half-written record, and a rerun ends with exactly the trials of an uninterrupted run
+(issue 16: killed at any point and rerun, the same outputs)."""
 
 from __future__ import annotations
 
@@ -32,7 +32,8 @@ def _timeless(rep):
 
 
 @pytest.mark.slow
-def test_sigterm_then_rerun_gives_the_uninterrupted_trials(mini_data, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_killed_then_rerun_gives_the_uninterrupted_trials(mini_data, tmp_path, sig):
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
 
     def cmd(out):
@@ -53,13 +54,17 @@ def test_sigterm_then_rerun_gives_the_uninterrupted_trials(mini_data, tmp_path):
             break
         time.sleep(0.02)
     assert p.poll() is None, "the eval ended before the signal; make its jobs longer"
-    p.send_signal(signal.SIGTERM)
+    p.send_signal(sig)
     p.wait(timeout=60)
     _, err = p.communicate()
-    assert p.returncode == 130, err
+    assert p.returncode == (130 if sig == signal.SIGTERM else -signal.SIGKILL), err
     assert "Traceback" not in err
     assert not (out / "report.json").exists()
-    assert not [f for f in (out / "records").rglob("*") if f.name.startswith(".")]  # no temp
+    for f in (out / "records").rglob("*"):  # every record whole (a killed write: a .tmp only)
+        if f.suffix == ".json":
+            assert json.loads(f.read_text())["status"] == "done"
+        elif sig == signal.SIGTERM:
+            assert not f.name.startswith("."), f"temp file left: {f}"
     assert len(_trials(out)) < len(_trials(ref))
     r = subprocess.run(cmd(out), env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr

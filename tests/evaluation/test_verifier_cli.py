@@ -78,3 +78,16 @@ def test_one_grasp_records_are_refused_in_one_line(mini_data, labelled, tmp_path
         main(["verifier", "train", "--out", str(tmp_path / "v"), "--labels", str(plain)])
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and "--every-sample" in err and len(err.splitlines()) == 1
+
+
+def test_the_same_labels_and_seed_give_the_same_verifier(labelled):
+    from seededgrasp.train.verifier import VerifierTrainConfig, train_verifier
+
+    _, labels = labelled
+    a, b = (
+        train_verifier([labels], VerifierTrainConfig(epochs=2), progress=False) for _ in range(2)
+    )
+    for (ka, va), (kb, vb) in zip(
+        a.net.state_dict().items(), b.net.state_dict().items(), strict=True
+    ):
+        assert ka == kb and va.equal(vb)

@@ -33,3 +33,30 @@ def test_packaged_model_matches_its_pin_and_predicts(monkeypatch, scene):
             assert np.all(j >= lo - 1e-6) and np.all(j <= hi + 1e-6)
             # a grasp for this seed: the palm within 15 cm of it
             assert np.linalg.norm(np.asarray(g["position"]) - p) < 0.15
+
+
+def test_the_shipped_verifier_belongs_to_the_shipped_model(monkeypatch, scene):
+    """`SeededGrasp.load()` finds the packaged verifier (its pin names the packaged model's
+    SHA-256), ranks the grippers it was trained on by it, and the rest by geometry."""
+    from seededgrasp.model.checkpoint import checkpoint_sha256
+    from seededgrasp.models.verifier import PIN_NAME, VERIFIER_ENV
+
+    monkeypatch.delenv(dm.ENV_VAR, raising=False)
+    monkeypatch.delenv(VERIFIER_ENV, raising=False)
+    pin = json.loads((dm.HERE / PIN_NAME).read_text())
+    model_file = dm.HERE / json.loads(dm.PIN_FILE.read_text())["file"]
+    assert pin["generator_sha256"] == checkpoint_sha256(model_file)
+    total = model_file.stat().st_size + (dm.HERE / pin["file"]).stat().st_size
+    assert total <= dm.MAX_PACKAGED_BYTES  # model + verifier: 25 MB or less in all
+    model = SeededGrasp.load()
+    assert model.verifier is not None
+    p = scene.points[np.flatnonzero(scene.labels == 0)[0]]
+    seeder = "point:" + ",".join(f"{v:.6f}" for v in p)
+    for name in grippers.names():
+        pred = model.predict(scene, "", name, k=8, seeder=seeder, seed=0)
+        want = "verifier" if name in pin["trained_grippers"] else "geometry"
+        assert {g["ranked_by"] for g in pred.grasps} == {want}
+        if want == "verifier":
+            p_lift = [g["p_lift"] for g in pred.grasps]
+            assert p_lift == sorted(p_lift, reverse=True) and 0 <= p_lift[-1] <= p_lift[0] <= 1
+    assert SeededGrasp.load(verifier=None).verifier is None

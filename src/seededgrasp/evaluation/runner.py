@@ -229,6 +229,22 @@ def evaluate(
     )
 
 
+def verifier_used(cfg: EvalConfig) -> str | None:
+    """The verifier file the model policy ranked with (``auto`` resolved), None if none."""
+    if cfg.policy != "model" or cfg.samples < 2 or cfg.verifier == "none":
+        return None
+    if cfg.verifier != "auto":
+        return str(cfg.verifier)
+    from seededgrasp.model.checkpoint import checkpoint_sha256
+    from seededgrasp.models import default_verifier
+
+    try:
+        found = default_verifier(checkpoint_sha256(cfg.checkpoint))
+    except (OSError, SeededGraspError):
+        return None
+    return None if found is None else str(found)
+
+
 def collect(
     cfg: EvalConfig,
     grippers: list[str],
@@ -268,6 +284,7 @@ def collect(
         "every_sample": cfg.every_sample,
         "targets": cfg.targets,
         "verifier": cfg.verifier if (policy_name or cfg.policy) == "model" else None,
+        "verifier_used": verifier_used(cfg) if policy_name in (None, "model") else None,
         "seed": cfg.seed,
         "protocol": protocol.params(),
         "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},

@@ -32,11 +32,14 @@ class VerifierTrainConfig:
     weight_decay: float = 1e-4
     val_fraction: float = 0.15
     """Share of the label scenes held out to choose the epoch (whole scenes)."""
-    listwise: float = 1.0
-    """Weight of the listwise term: per trial, -log of the softmax mass on its lifting
-    samples, which trains what predict uses (which of a seed's K comes first)."""
+    listwise: float = 0.0
+    """Weight of an extra listwise term: per trial, -log of the softmax mass on its lifting
+    samples (which of a seed's K comes first). Off by default: on held-out train scenes
+    it gave a lower ROC AUC (0.91 vs 0.94) and no better top-1 (docs/verifier.md)."""
+    batch: int = 256
+    """Samples per batch, drawn at random (without the listwise term)."""
     trials_per_batch: int = 8
-    """Batches are whole trials (all K samples of a seed), this many at a time."""
+    """With the listwise term: batches are whole trials (a seed's K samples), this many."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -72,7 +75,7 @@ class Labels:
             self.trial[idx],
             self.scene[idx],
             self.rank[idx],
-            [self.gripper[i] for i in idx],
+            [self.gripper[i] for i in idx] if self.gripper else [],
         )
 
 
@@ -213,6 +216,22 @@ def listwise_loss(logits, y, sizes: list[int]):
     return torch.stack(terms).mean() if terms else logits.sum() * 0.0
 
 
+def _batches(tr: np.ndarray, trials: list[np.ndarray], cfg: VerifierTrainConfig, gen):
+    """One epoch of (sample indices, trial sizes): random samples, or whole trials when the
+    listwise term needs a seed's K together."""
+    import torch
+
+    if cfg.listwise <= 0:
+        perm = torch.from_numpy(tr)[torch.randperm(len(tr), generator=gen)]
+        for i in range(0, len(perm), cfg.batch):
+            yield perm[i : i + cfg.batch], None
+        return
+    order = torch.randperm(len(trials), generator=gen).numpy()
+    for i in range(0, len(order), cfg.trials_per_batch):
+        chosen = [trials[j] for j in order[i : i + cfg.trials_per_batch]]
+        yield torch.from_numpy(np.concatenate(chosen)), [len(c) for c in chosen]
+
+
 def fit_verifier(
     labels: Labels, net, cfg: VerifierTrainConfig, progress: bool = True
 ) -> tuple[Any, dict[str, Any]]:
@@ -243,15 +262,12 @@ def fit_verifier(
     bar = tqdm(range(cfg.epochs), desc="verifier", unit="epoch", disable=not progress)
     for epoch in bar:
         net.train()
-        order = torch.randperm(len(train_trials), generator=gen).numpy()
         total = 0.0
-        for i in range(0, len(order), cfg.trials_per_batch):
-            chosen = [train_trials[j] for j in order[i : i + cfg.trials_per_batch]]
-            b = torch.from_numpy(np.concatenate(chosen))
+        for b, sizes in _batches(tr, train_trials, cfg, gen):
             logits = net(*(x[b] for x in X))
-            loss = loss_fn(logits, y[b]) + cfg.listwise * listwise_loss(
-                logits, y[b], [len(c) for c in chosen]
-            )
+            loss = loss_fn(logits, y[b])
+            if cfg.listwise > 0:
+                loss = loss + cfg.listwise * listwise_loss(logits, y[b], sizes)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -284,6 +300,8 @@ def train_verifier(
     folders: list[Path], cfg: VerifierTrainConfig | None = None, progress: bool = True
 ) -> Verifier:
     """A verifier for the generator the label folders were made with (all must share it)."""
+    import torch
+
     from seededgrasp.model.checkpoint import checkpoint_sha256, load_checkpoint
     from seededgrasp.model.verifier import VerifierConfig, VerifierNet
 
@@ -298,6 +316,7 @@ def train_verifier(
     grippers = tuple(load_checkpoint(next(iter(ckpts)))["grippers"])
     vcfg = VerifierConfig(grippers=grippers)
     labels = read_labels(folders, grippers, vcfg.hand_points, vcfg.patch_points)
+    torch.manual_seed(cfg.seed)  # the initial weights too: same labels + seed, same verifier
     net, log = fit_verifier(labels, VerifierNet(vcfg), cfg, progress)
     info = {
         "trained_grippers": sorted(set(labels.gripper)),
