@@ -436,6 +436,28 @@ def selection_section(path: Path | None) -> list[str]:
             + " | ".join(_pct(pa[k]) if k in pa else "-" for k in PASS_COLUMNS)
             + f" | {ratio:.2f} |"
         )
+    lines.append("")
+    for r in d.get("rows", []):
+        if r.get("ranked_by") != "verifier" or not r.get("pass_at_k"):
+            continue
+        want = 0.9 * r["pass_at_k"]
+        got = r["top1_success"]
+        verdict = "met" if got >= want else f"missed by {_pct(want - got)} points"
+        lines.append(
+            f"- Goal (issue 14) top-1 >= 0.9 x pass@{r.get('samples')}, {r['gripper']}, "
+            f"{r.get('seeder')} seeds, refine {'yes' if r.get('refine') else 'no'}: "
+            f"{_pct(got)} % vs {_pct(want)} % - **{verdict}**."
+        )
+    for seeder, goal in (("oracle", 0.80), ("label", 0.72)):
+        ceil = [r["pass_at_k"] for r in d.get("rows", []) if r.get("seeder") == seeder]
+        if ceil:
+            best = max(ceil)
+            note = "below" if best < goal else "above"
+            lines.append(
+                f"- Ceiling for the {_pct(goal)} % {seeder}-seed goal: the best pass@K of these "
+                f"rows is {_pct(best)} %, {note} the goal"
+                + (": no choice among these samples can reach it." if best < goal else ".")
+            )
     return lines + [""]
 
 
