@@ -134,6 +134,10 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
     from seededgrasp.predict.verify import Verifier
     from seededgrasp.train.verifier import read_labels, record_checkpoint, selection_metrics
 
+    if not Path(args.verifier).is_file():
+        raise SeededGraspError(
+            f"verifier {args.verifier} does not exist; train one with `seededgrasp verifier train`"
+        )
     rows = []
     for folder in args.records:
         v = Verifier.load(args.verifier, checkpoint_sha256(record_checkpoint(folder)))

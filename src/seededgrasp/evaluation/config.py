@@ -168,6 +168,8 @@ class EvalConfig:
 
     def __post_init__(self) -> None:
         self.data, self.out = Path(self.data), Path(self.out)
+        if self.checkpoint is not None:  # recorded absolute: the records name their generator
+            self.checkpoint = Path(self.checkpoint).expanduser().absolute()
         check(
             self.policy in POLICY_NAMES,
             f"--policy must be one of {', '.join(POLICY_NAMES)}, got {self.policy!r}",

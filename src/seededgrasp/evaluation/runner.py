@@ -59,6 +59,8 @@ def _check_resume(cfg: EvalConfig) -> None:
         return
     for k in _NOT_RESULTS:
         old.pop(k, None)
+    if old.get("checkpoint"):  # folders written before checkpoints were recorded absolute
+        old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
     if old != fingerprint(cfg):
         changed = sorted(
             k for k in set(old) | set(fingerprint(cfg)) if old.get(k) != fingerprint(cfg).get(k)

@@ -93,7 +93,18 @@ def record_checkpoint(folder: Path) -> Path:
         f"{folder} was not evaluated with --policy model --every-sample; its records hold one "
         "grasp per trial, not the K labelled samples the verifier learns from",
     )
-    return Path(cfg["checkpoint"])
+    path = Path(cfg["checkpoint"])
+    check(
+        path.exists(),
+        f"{folder} was made with generator {path}, which is not there"
+        + (
+            " (a relative path: run from the folder the eval ran in)"
+            if not path.is_absolute()
+            else ""
+        )
+        + "; a verifier is pinned to its generator's file",
+    )
+    return path
 
 
 def _grasp_arrays(samples: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
