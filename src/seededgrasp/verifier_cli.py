@@ -38,6 +38,11 @@ class TrainVerifierArgs:
     """Samples per seed, each lift-tested (the K that predict ranks)."""
     refine: str = "both"
     """Label raw samples, refined ones or both (raw | refined | both)."""
+    seeder: str = "oracle"
+    """Seeds of the labelling trials (oracle needs the dataset's in-scene grasps)."""
+    targets: str = "ground-truth"
+    """ground-truth | visible (for grippers the dataset has no in-scene grasps for; with
+    --seeder label)."""
     workers: int = 1
     labels: list[Path] = field(default_factory=list)
     """Existing every-sample eval folders to learn from instead of labelling anew."""
@@ -69,7 +74,8 @@ def _label(args: TrainVerifierArgs, checkpoint: Path) -> list[Path]:
                 policy="model",
                 checkpoint=checkpoint,
                 gripper=args.gripper,
-                seeder="oracle",
+                seeder=args.seeder,
+                targets=args.targets,
                 split="train",
                 trials_per_scene=args.trials_per_scene,
                 max_scenes=args.max_scenes,
