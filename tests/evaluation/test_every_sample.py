@@ -102,3 +102,16 @@ def test_penetration_hits_names_table_target_and_neighbour():
 def test_every_sample_is_for_the_model_policy(mini_data, tmp_path):
     with pytest.raises(SeededGraspError, match="--every-sample"):
         EvalConfig(data=mini_data, out=tmp_path / "o", every_sample=True)
+
+
+def test_the_report_names_the_verifier_actually_used(mini_data, tmp_path):
+    from seededgrasp.evaluation.runner import verifier_used
+
+    def c(**kw):
+        base = dict(data=mini_data, out=tmp_path / "o", policy="model", checkpoint=tmp_path / "g")
+        return EvalConfig(**{**base, **kw})
+
+    assert verifier_used(c(samples=1, verifier="v.pt")) is None  # one sample: nothing to rank
+    assert verifier_used(c(samples=8, verifier="none")) is None
+    assert verifier_used(c(samples=8, verifier="v.pt")) == "v.pt"
+    assert verifier_used(c(samples=8)) is None  # auto, and no generator file to match a pin
