@@ -41,4 +41,5 @@ def scene(scene_file):
 
 @pytest.fixture(scope="session")
 def model(checkpoint) -> SeededGrasp:
-    return SeededGrasp.load(checkpoint)
+    """Unrefined (``refine=None``): these tests compare predict with the raw sampler."""
+    return SeededGrasp.load(checkpoint, refine=None)

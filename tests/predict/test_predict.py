@@ -122,6 +122,9 @@ def test_one_seam_for_predict_and_eval_with_and_without_refinement(model, scene,
         scene, i, "allegro", k=6, seed=3
     )
     assert refined.stage == "refined"
+    by_default = SeededGrasp.load(checkpoint).grasps_at(scene, i, "allegro", k=6, seed=3)
+    assert by_default.stage == "refined"  # what predict, serve and the demo deliver
+    np.testing.assert_allclose(by_default.palm, refined.palm)
     hand = grippers.load("allegro")
     # a refined grasp sits on its sample's approach line, backed off by its offset
     for r in range(6):

@@ -80,9 +80,10 @@ class PredictArgs:
     """VLM key; prefer the provider's environment variable (never logged)."""
     device: str = "cpu"
     """Torch device of the model (cpu, cuda)."""
-    refine: bool = False
+    refine: bool = True
     """Refine every sample against the cloud and the table before ranking (open the
-    pre-shape a little, back off along the approach until free; docs/predict.md)."""
+    pre-shape a little, back off along the approach until free; docs/predict.md);
+    `--no-refine` ranks the raw samples."""
     verifier: str = "auto"
     """Rank by a learned verifier's P(lift): auto (the shipped one when it was trained for
     this model), none (the geometric cost) or a verifier.pt (`seededgrasp verifier train`)."""

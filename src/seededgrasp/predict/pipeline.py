@@ -31,6 +31,9 @@ from seededgrasp.predict.refine import RefineConfig, refine_grasps
 from seededgrasp.predict.verify import Verifier
 from seededgrasp.seeders.base import OFF_OBJECT
 
+DEFAULT_REFINE = RefineConfig()
+"""What :meth:`SeededGrasp.load` refines with unless told otherwise: with the verifier it
+delivers more lifts than unrefined samples (paired, Panda) and far more for the hands."""
 NEEDS_NAMED_OBJECTS = ("label", "oracle")  # seeders that need a generated scene's objects
 NEEDS_BEV = ("pixel", "vlm")  # seeders that need a BEV image
 
@@ -262,11 +265,12 @@ class SeededGrasp:
         device: str = "cpu",
         rank: RankConfig | None = None,
         cloud: CloudConfig | None = None,
-        refine: RefineConfig | None = None,
+        refine: RefineConfig | None = DEFAULT_REFINE,
         verifier: str | os.PathLike | None = "auto",
     ) -> SeededGrasp:
         """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model.
-        ``refine`` turns on refinement (:mod:`seededgrasp.predict.refine`). ``verifier``: a
+        ``refine``: refinement of every sample (:mod:`seededgrasp.predict.refine`; on by
+        default, None turns it off: docs/RESULTS.md, "Selection"). ``verifier``: a
         verifier file (refused unless trained for this checkpoint), ``"auto"`` (the shipped
         verifier when it was trained for this checkpoint, else none) or None (geometric
         ranking)."""

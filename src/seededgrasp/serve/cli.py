@@ -1,6 +1,6 @@
 """``seededgrasp serve``: the grasp service on loopback (docs/serve.md).
 
-seededgrasp serve [--checkpoint C] [--port 8642] [--refine] [--max-body-mb 64]
+seededgrasp serve [--checkpoint C] [--port 8642] [--no-refine] [--max-body-mb 64]
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ class ServeConfig:
     controls)."""
     max_body_mb: float = 64.0
     """Largest request body accepted (MiB); larger ones get 413."""
-    refine: bool = False
-    """Refine every sample against the cloud and table before ranking (as predict --refine)."""
+    refine: bool = True
+    """Refine every sample against the cloud and table before ranking (as predict;
+    `--no-refine` to turn it off)."""
     verifier: str = "auto"
     """auto | none | a verifier.pt: rank by the learned verifier (as predict --verifier)."""
     device: str = "cpu"
