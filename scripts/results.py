@@ -461,6 +461,35 @@ def selection_section(path: Path | None) -> list[str]:
     return lines + [""]
 
 
+def demo_section(path: Path | None) -> list[str]:
+    """How often the demo's delivered grasp lifts, one row per demo seed."""
+    lines = ["## The demo on 10 seeds", ""]
+    if path is None or not path.is_file():
+        return lines + [
+            f"{NOT_YET} `for s in 0 1 ... 9; do seededgrasp demo --seed $s --out demo/s$s; "
+            "done`, then collect the summaries into demo_runs.json.",
+            "",
+        ]
+    d = json.loads(path.read_text())
+    runs = d.get("runs", [])
+    won = sum(bool(r["success"]) for r in runs)
+    lines += [
+        f"From `{_show(path)}`: `seededgrasp demo --gripper {d.get('gripper')} --seed S --lift 1`"
+        f" (seeder {d.get('seeder')}; the delivered grasp: what predict returns first, "
+        f"stage {d.get('stage')}, ranked by {d.get('ranked_by')}). Lifted **{won} of "
+        f"{len(runs)}**.",
+        "",
+        "| seed | target | seed on target | lifted | failure |",
+        "|---:|---|---|---|---|",
+    ]
+    for r in runs:
+        lines.append(
+            f"| {r['seed']} | {r['target']} | {'yes' if r['seed_on_target'] else 'no'} | "
+            f"{'yes' if r['success'] else 'no'} | {r.get('failure') or '-'} |"
+        )
+    return lines + [""]
+
+
 def latency_section(bench: Path) -> list[str]:
     lines = ["## Predict latency", ""]
     if not bench.is_file():
@@ -633,6 +662,7 @@ def build(args: argparse.Namespace) -> str:
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
     lines += selection_section(args.selection)
+    lines += demo_section(args.demo_runs)
     lines += curve_section(args.curve, args.curve_eval)
     lines += latency_section(args.predict_bench)
     lines += serve_section(args.predict_bench.parent / "serve.json")
@@ -683,6 +713,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         help="NAME=DIR eval folders listed as ablation rows",
     )
     p.add_argument("--curve", type=Path, default=None, help="a run folder for the learning curve")
+    p.add_argument(
+        "--demo-runs", type=Path, default=None, help="demo runs JSON (the 10-seed demo table)"
+    )
     p.add_argument(
         "--selection",
         type=Path,
@@ -774,6 +807,9 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
                 if (d / f).is_file():
                     shutil.copy2(d / f, tmp / sub / f)
             man["curve_evals"].append({"step": step, "dir": sub, "source": str(d)})
+    if args.demo_runs is not None and args.demo_runs.is_file():
+        shutil.copy2(args.demo_runs, tmp / "demo_runs.json")
+        man["demo_runs"] = "demo_runs.json"
     if args.selection is not None and args.selection.is_file():
         shutil.copy2(args.selection, tmp / "selection.json")
         man["selection"] = "selection.json"
@@ -803,6 +839,7 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.curve = src / man["curve"] if man.get("curve") else None
     args.curve_eval = [(int(e["step"]), src / e["dir"]) for e in man.get("curve_evals", [])]
     args.selection = src / man["selection"] if man.get("selection") else None
+    args.demo_runs = src / man["demo_runs"] if man.get("demo_runs") else None
 
 
 def main(argv: list[str] | None = None) -> Path:

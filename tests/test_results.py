@@ -162,6 +162,10 @@ def inputs(tmp_path):
                  "trained_grippers": ["franka_panda"], "generator_sha256": "ab" * 32,
                  "size_bytes": 634029}, "rows": [row]}  # fmt: skip
     (tmp_path / "selection.json").write_text(json.dumps(selection))
+    runs = [dict(seed=i, target="025_mug", seed_on_target=True, success=i % 2 == 0,
+                 failure=None if i % 2 == 0 else "no_contact") for i in range(4)]  # fmt: skip
+    demo = {"gripper": "franka_panda", "seeder": "label", "stage": "refined", "runs": runs}
+    (tmp_path / "demo_runs.json").write_text(json.dumps(demo))
     return tmp_path, run, evals, abl
 
 
@@ -181,6 +185,8 @@ def test_every_section_comes_from_the_inputs(inputs):
         str(tmp / "predict.json"),
         "--selection",
         str(tmp / "selection.json"),
+        "--demo-runs",
+        str(tmp / "demo_runs.json"),
         "--out",
         str(out),
     ]
@@ -213,6 +219,7 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert sel + " 5.0 | 30.0 | 50.0 | - | 0.80 |" in md and "900 labelled samples (60" in md
     assert "oracle seeds, refine yes: 40.0 % vs 45.0 % - **missed by 5.0 points**" in md
     assert "best pass@K of these rows is 50.0 %, below the goal" in md
+    assert "Lifted **2 of 4**" in md and "| 1 | 025_mug | yes | no | no_contact |" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
     # issue 13's goal on the raw sample row: 62.5 % >= 50 %
@@ -237,9 +244,10 @@ def test_missing_inputs_say_how_to_make_them(tmp_path):
         ]
     )
     md = out.read_text()
-    assert md.count("Not measured yet") == 7
+    assert md.count("Not measured yet") == 8
     for cmd in (
         "seededgrasp verifier evaluate",
+        "seededgrasp demo --seed",
         "benchmarks/bench_model.py",
         "seededgrasp dataset build",
         "seededgrasp train",
@@ -279,6 +287,8 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
             f"no seed token={abl}",
             "--selection",
             str(tmp / "selection.json"),
+            "--demo-runs",
+            str(tmp / "demo_runs.json"),
             "--save-inputs",
             str(saved),
             "--out",
