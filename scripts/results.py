@@ -449,14 +449,20 @@ def selection_section(path: Path | None) -> list[str]:
             f"{_pct(got)} % vs {_pct(want)} % - **{verdict}**."
         )
     for seeder, goal in (("oracle", 0.80), ("label", 0.72)):
-        ceil = [r["pass_at_k"] for r in d.get("rows", []) if r.get("seeder") == seeder]
-        if ceil:
-            best = max(ceil)
+        for g in dict.fromkeys(r["gripper"] for r in d.get("rows", [])):
+            ceil = [
+                (r["pass_at_k"], r.get("samples"))
+                for r in d.get("rows", [])
+                if r.get("seeder") == seeder and r["gripper"] == g
+            ]
+            if not ceil:
+                continue
+            best, k = max(ceil, key=lambda c: c[0])
             note = "below" if best < goal else "above"
             lines.append(
-                f"- Ceiling for the {_pct(goal)} % {seeder}-seed goal: the best pass@K of these "
-                f"rows is {_pct(best)} %, {note} the goal"
-                + (": no choice among these samples can reach it." if best < goal else ".")
+                f"- Ceiling for the {_pct(goal)} % {seeder}-seed goal, {g}: the best pass@K of "
+                f"these rows is {_pct(best)} % (K = {k}), {note} the goal"
+                + (": no choice among those samples can reach it." if best < goal else ".")
             )
     return lines + [""]
 

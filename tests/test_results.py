@@ -218,7 +218,7 @@ def test_every_section_comes_from_the_inputs(inputs):
     sel = "| franka_panda | oracle | ground-truth | 32 | yes | 50 | 5.0 | 25.0 | 40.0 | 0.930 |"
     assert sel + " 5.0 | 30.0 | 50.0 | - | 0.80 |" in md and "900 labelled samples (60" in md
     assert "oracle seeds, refine yes: 40.0 % vs 45.0 % - **missed by 5.0 points**" in md
-    assert "best pass@K of these rows is 50.0 %, below the goal" in md
+    assert "franka_panda: the best pass@K of these rows is 50.0 % (K = 32), below the goal" in md
     assert "Lifted **2 of 4**" in md and "| 1 | 025_mug | yes | no | no_contact |" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md

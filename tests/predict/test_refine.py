@@ -69,3 +69,38 @@ def test_the_pre_shape_opens_toward_the_open_joints(panda):
         panda, palm, rot, q, cloud, normals, [0, 0, 1, 0], RefineConfig(open_fraction=0.5)
     )
     np.testing.assert_allclose(r.joints[0], q[0] + 0.5 * (panda.open_joints - q[0]))
+
+
+def test_sliding_the_posed_surface_equals_posing_it_at_every_offset():
+    """The fast path (surface posed once, translated along the approach) against the slow
+    reference (forward kinematics at every candidate pose) on random hands and clouds."""
+    from scipy.spatial.transform import Rotation
+
+    hand = grippers.load("allegro")
+    rng = np.random.default_rng(4)
+    K, cfg = 5, RefineConfig(points=64, max_backoff=0.02, step=0.005)
+    palm = rng.normal(0, 0.05, (K, 3)) + [0, 0, 0.1]
+    rot = Rotation.random(K, random_state=4).as_matrix()
+    lo, hi = hand.joint_limits.T
+    q = lo + rng.random((K, hand.num_joints)) * (hi - lo)
+    cloud = rng.normal(0, 0.05, (800, 3)) + [0, 0, 0.1]
+    normals = rng.normal(size=(800, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    plane = np.array([0.0, 0.0, 1.0, 0.0])
+    got = refine_grasps(hand, palm, rot, q, cloud, normals, plane, cfg)
+    qq = np.clip(q + cfg.open_fraction * (hand.open_joints - q), lo, hi)
+    offsets = np.arange(0.0, cfg.max_backoff + 1e-9, cfg.step)
+    approach = rot @ hand.approach_axis
+    for k in range(K):
+        free = []
+        for d in offsets:
+            p = palm[k] - d * approach[k]
+            pts = world_surface(hand, p[None], rot[k][None], qq[k][None], cfg.points, 0)
+            pen = cloud_penetration(pts, cloud, normals, 0.01)[0]
+            free.append(pen <= cfg.max_penetration and pts[0, :, 2].min() >= cfg.table_clearance)
+        if any(free):
+            d = offsets[int(np.argmax(free))]
+            assert got.refined[k] and got.backoff[k] == pytest.approx(d)
+            np.testing.assert_allclose(got.palm[k], palm[k] - d * approach[k], atol=1e-12)
+        else:
+            assert not got.refined[k]

@@ -81,14 +81,11 @@ def refine_grasps(
     D = len(offsets)
     approach = rot @ np.asarray(gripper.approach_axis, np.float64)  # (K, 3) into the object
     cand = palm[:, None] - offsets[None, :, None] * approach[:, None]  # (K, D, 3)
-    pts = world_surface(
-        gripper,
-        cand.reshape(-1, 3),
-        np.repeat(rot, D, axis=0),
-        np.repeat(q, D, axis=0),
-        cfg.points,
-        RankConfig().point_seed,
-    )  # (K*D, n, 3)
+    # the hand only slides along its approach: pose its surface once per grasp (K, n, 3),
+    # then translate it to every offset -> (K*D, n, 3)
+    base = world_surface(gripper, palm, rot, q, cfg.points, RankConfig().point_seed)
+    shift = offsets[None, :, None, None] * approach[:, None, None, :]  # (K, D, 1, 3)
+    pts = (base[:, None] - shift).reshape(K * D, -1, 3)
     cloud = np.asarray(cloud, np.float64)
     pen = cloud_penetration(
         pts, cloud, np.asarray(normals, np.float64), RankConfig().lateral_band, tree
