@@ -109,7 +109,8 @@ def main() -> None:
     }
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        model = SeededGrasp.load(make_checkpoint(tmp))
+        # the plain rows: raw samples ranked by geometry (no refinement, no verifier)
+        model = SeededGrasp.load(make_checkpoint(tmp), refine=None, verifier=None)
         scene = make_scene(tmp / "scenes")
         y, x = object_pixel(scene, 0)
         for k in (1, 32):
