@@ -8,6 +8,7 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).parents[1]))  # tests/: shared_helpers
 from train_tiny_setup import TINY_DATA, tiny_config  # noqa: E402
 
 from seededgrasp.train import distributed  # noqa: E402
