@@ -86,6 +86,11 @@ def test_an_interrupted_pool_kills_its_workers_at_once():
         pass
     assert _gone(pids, within=10)
     assert time.time() - t0 < 40  # not the 60 s the tasks would take
+    import concurrent.futures
+
+    # the running ones are failed by the pool's manager thread once it sees its workers gone
+    # (asynchronously: under load it can take a moment after they are)
+    concurrent.futures.wait(futs, timeout=10)
     assert all(f.cancelled() or f.done() for f in futs)
 
 
