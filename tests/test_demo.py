@@ -31,26 +31,9 @@ def no_default_model(monkeypatch, tmp_path):
 
 @pytest.fixture(scope="module")
 def demo_ckpt(tmp_path_factory):
-    from seededgrasp.model.checkpoint import save_checkpoint
-    from seededgrasp.model.config import ModelConfig
-    from seededgrasp.model.run_config import TrainConfig
-    from seededgrasp.train.loop import build
+    from shared_helpers import tiny_checkpoint
 
-    tiny = ModelConfig(
-        scene_points=256,
-        gripper_points=128,
-        edge_channels=(8, 8),
-        point_dim=16,
-        hidden=16,
-        depth=1,
-        heads=2,
-        time_freq_dim=16,
-    )
-    cfg = TrainConfig(preset="tiny", model=tiny, batch_size=4, steps=1, warmup_steps=1, val_every=0)
-    net, specs, norm = build(cfg)
-    return save_checkpoint(
-        tmp_path_factory.mktemp("demo_ckpt") / "checkpoint.pt", net, None, cfg, norm, specs, 0
-    )
+    return tiny_checkpoint(tmp_path_factory.mktemp("demo_ckpt") / "checkpoint.pt")
 
 
 def _check_files(out, summary):

@@ -93,25 +93,10 @@ def test_download_with_a_wrong_checksum_keeps_nothing(server, tmp_path):
 
 
 def test_load_without_path_uses_the_env_checkpoint(monkeypatch, tmp_path):
-    from seededgrasp.model.checkpoint import save_checkpoint
-    from seededgrasp.model.config import ModelConfig
-    from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.predict import SeededGrasp
-    from seededgrasp.train.loop import build
+    from shared_helpers import tiny_checkpoint
 
-    tiny = ModelConfig(
-        scene_points=256,
-        gripper_points=128,
-        edge_channels=(8, 8),
-        point_dim=16,
-        hidden=16,
-        depth=1,
-        heads=2,
-        time_freq_dim=16,
-    )
-    cfg = TrainConfig(preset="tiny", model=tiny, batch_size=4, steps=1, warmup_steps=1, val_every=0)
-    net, specs, norm = build(cfg)
-    path: Path = save_checkpoint(tmp_path / "checkpoint.pt", net, None, cfg, norm, specs, 0)
+    path: Path = tiny_checkpoint(tmp_path / "checkpoint.pt")
     monkeypatch.setenv(ENV_VAR, str(path))
     model = SeededGrasp.load()
     assert model.checkpoint == str(path) and "allegro" in model.grippers

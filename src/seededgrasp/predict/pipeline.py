@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.labels import TABLE
@@ -193,10 +194,12 @@ class SeededGrasp:
         palm, rot, joints = g.palm_position, g.hand_rotation, g.joints
         t1 = time.perf_counter()
         plane = scene_table_plane(scene)
+        tree = cKDTree(scene.points)  # one tree for refinement, ranking and the verifier
+        seed_point = scene.points[int(seed_index)]
         refined, backoff, stage = np.zeros(len(palm), bool), np.zeros(len(palm)), "sampled"
         if self.refine_cfg is not None:
             r = refine_grasps(
-                hand, palm, rot, joints, scene.points, scene.normals, plane, self.refine_cfg
+                hand, palm, rot, joints, scene.points, scene.normals, plane, self.refine_cfg, tree
             )
             palm, rot, joints, refined, backoff, stage = (
                 r.palm,
@@ -207,39 +210,13 @@ class SeededGrasp:
                 "refined",
             )
         t2 = time.perf_counter()
-        ranking = rank_grasps(
-            hand,
-            palm,
-            rot,
-            joints,
-            scene.points,
-            scene.normals,
-            plane,
-            scene.points[int(seed_index)],
-            self.rank_cfg,
-        )
+        grasps = (hand, palm, rot, joints, scene.points, scene.normals, plane, seed_point)
+        ranking = rank_grasps(*grasps, self.rank_cfg, tree)
         p_lift, o = None, ranking.order
         if self.verifier is not None and self.verifier.knows(hand.name):
-            p_lift = self.verifier.score(
-                hand,
-                palm,
-                rot,
-                joints,
-                scene.points,
-                scene.normals,
-                plane,
-                scene.points[int(seed_index)],
-            )
+            p_lift = self.verifier.score(*grasps, tree)
             o = np.argsort(-p_lift, kind="stable")
-        ranked = Ranking(
-            ranking.score[o],
-            ranking.penetration[o],
-            ranking.table_height[o],
-            ranking.seed_distance[o],
-            ranking.approach_cos[o],
-            ranking.collision_free[o],
-            np.arange(len(o)),
-        )
+        ranked = ranking.take(o)
         t3 = time.perf_counter()
         timings = {"encode_sample": 1e3 * (t1 - t0), "rank": 1e3 * (t3 - t2)}
         if self.refine_cfg is not None:

@@ -88,6 +88,18 @@ class Ranking:
     collision_free: np.ndarray
     order: np.ndarray
 
+    def take(self, order: np.ndarray) -> Ranking:
+        """The checks in ``order`` (e.g. best first), ``order`` becoming 0..K-1."""
+        return Ranking(
+            self.score[order],
+            self.penetration[order],
+            self.table_height[order],
+            self.seed_distance[order],
+            self.approach_cos[order],
+            self.collision_free[order],
+            np.arange(len(order)),
+        )
+
     def checks(self, i: int) -> dict[str, float | bool]:
         """The checks of grasp ``i`` as plain numbers."""
         return {
@@ -118,15 +130,29 @@ def cloud_penetration(
 ) -> np.ndarray:
     """Deepest penetration (m) of each point set (K, n, 3) behind the cloud surface -> (K,)."""
     K, n, _ = pts.shape
-    flat = pts.reshape(-1, 3)
+    _, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)
+    inside = (depth > 0) & (lateral <= lateral_band)
+    return np.where(inside, depth, 0.0).reshape(K, n).max(axis=1)
+
+
+def surface_offsets(
+    flat: np.ndarray, cloud: np.ndarray, normals: np.ndarray, tree: cKDTree | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For points (M, 3): the offset to the nearest cloud point q (M, 3), the depth behind
+    q along its normal (> 0: behind the surface) and the distance across it (M,)."""
     tree = tree or cKDTree(cloud)
     _, idx = tree.query(flat)
     off = cloud[idx] - flat  # p -> q
     nq = normals[idx]
     depth = np.einsum("ij,ij->i", off, nq)
-    lateral = np.linalg.norm(off - depth[:, None] * nq, axis=1)
-    inside = (depth > 0) & (lateral <= lateral_band)
-    return np.where(inside, depth, 0.0).reshape(K, n).max(axis=1)
+    return off, depth, np.linalg.norm(off - depth[:, None] * nq, axis=1)
+
+
+def plane_height(pts: np.ndarray, plane: np.ndarray) -> np.ndarray:
+    """Signed height (m) of points (..., 3) above the plane [a, b, c, d] (any scale)."""
+    plane = np.asarray(plane, np.float64)
+    scale = np.linalg.norm(plane[:3])
+    return pts @ (plane[:3] / scale) + plane[3] / scale
 
 
 def rank_grasps(
@@ -151,9 +177,7 @@ def rank_grasps(
     pen = cloud_penetration(
         pts, np.asarray(cloud, np.float64), np.asarray(normals, np.float64), cfg.lateral_band, tree
     )
-    plane = np.asarray(table_plane, np.float64)
-    scale = np.linalg.norm(plane[:3])
-    height = (pts @ (plane[:3] / scale) + plane[3] / scale).min(axis=1)
+    height = plane_height(pts, table_plane).min(axis=1)
     to_seed = np.asarray(seed_point, np.float64) - palm
     dist = np.linalg.norm(to_seed, axis=1)
     approach = rot @ np.asarray(gripper.approach_axis, np.float64)  # (K, 3)

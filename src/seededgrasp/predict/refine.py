@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import check
-from seededgrasp.predict.rank import RankConfig, cloud_penetration, world_surface
+from seededgrasp.predict.rank import RankConfig, cloud_penetration, plane_height, world_surface
 
 
 @dataclass(frozen=True)
@@ -90,9 +90,7 @@ def refine_grasps(
     pen = cloud_penetration(
         pts, cloud, np.asarray(normals, np.float64), RankConfig().lateral_band, tree
     ).reshape(K, D)
-    plane = np.asarray(table_plane, np.float64)
-    scale = np.linalg.norm(plane[:3])
-    height = (pts @ (plane[:3] / scale) + plane[3] / scale).min(axis=1).reshape(K, D)
+    height = plane_height(pts, table_plane).min(axis=1).reshape(K, D)
     free = (pen <= cfg.max_penetration) & (height >= cfg.table_clearance)  # (K, D)
     ok = free.any(axis=1)
     first = np.where(ok, free.argmax(axis=1), 0)  # (K,) smallest free offset

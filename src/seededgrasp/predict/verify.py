@@ -20,7 +20,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.predict.rank import RankConfig, world_surface
+from seededgrasp.predict.rank import RankConfig, plane_height, surface_offsets, world_surface
 
 FORMAT = "seededgrasp-verifier/1"
 POINT_SEED = 7  # the hand points the verifier sees (fixed: same grasp -> same score)
@@ -73,16 +73,10 @@ def grasp_features(
     band = RankConfig().lateral_band
 
     pts = world_surface(gripper, palm, rot, joints, hand_points, POINT_SEED)  # (K, P, 3)
-    _, idx = tree.query(pts.reshape(-1, 3))
-    off = cloud[idx] - pts.reshape(-1, 3)  # (K*P, 3) gripper point -> nearest cloud point
-    nq = normals[idx]
-    depth = np.einsum("ij,ij->i", off, nq)  # > 0: behind the surface
-    lateral = np.linalg.norm(off - depth[:, None] * nq, axis=1)
+    off, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)  # (K*P,)
     dist = np.linalg.norm(off, axis=1)
     signed = np.where(lateral <= band, depth, np.minimum(depth, 0.0)).reshape(K, -1)
-    plane = np.asarray(table_plane, np.float64)
-    scale = np.linalg.norm(plane[:3])
-    height = pts @ (plane[:3] / scale) + plane[3] / scale  # (K, P)
+    height = plane_height(pts, table_plane)  # (K, P)
     local = np.einsum("kji,kpj->kpi", rot, pts - palm[:, None])  # (K, P, 3) palm frame
     hand = np.concatenate(
         [
