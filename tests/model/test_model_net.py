@@ -98,6 +98,29 @@ def test_scene_tokens_are_max_mean_and_the_points_nearest_the_seed():
         torch.testing.assert_close(f_c[b, 2:], h[b, near])
 
 
+def test_seed_origin_scene_tokens_ignore_a_translation_of_the_scene():
+    xyz, nrm, cur, seed = scene(2)
+    shift = torch.tensor([0.31, -0.17, 0.05])
+    seeded = make_net(dataclasses.replace(TINY, scene_origin="seed"))
+    torch.testing.assert_close(
+        seeded.scene_tokens(xyz + shift, nrm, cur, seed),
+        seeded.scene_tokens(xyz, nrm, cur, seed),
+        atol=1e-5,
+        rtol=1e-5,
+    )
+    world = make_net()  # the method's form sees absolute coordinates
+    moved = world.scene_tokens(xyz + shift, nrm, cur, seed)
+    assert (moved - world.scene_tokens(xyz, nrm, cur, seed)).abs().max() > 1e-3
+    # same weights, the world form at a seed that sits at the origin: the same tokens
+    at_origin = xyz - xyz[torch.arange(2), seed][:, None]
+    seeded.load_state_dict(world.state_dict())
+    torch.testing.assert_close(
+        seeded.scene_tokens(xyz, nrm, cur, seed), world.scene_tokens(at_origin, nrm, cur, seed)
+    )
+    with pytest.raises(SeededGraspError, match="scene_origin"):
+        dataclasses.replace(TINY, scene_origin="object")
+
+
 def test_ablation_token_counts_and_invalid_combination():
     no_query = make_net(dataclasses.replace(TINY, use_gripper_query=False))
     assert no_query.robot_tokens().shape == (3, 2, TINY.point_dim)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Literal
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasp.spec import GRIPPER_NAMES
@@ -34,6 +35,10 @@ class ModelConfig:
     grippers: tuple[str, ...] = GRIPPER_NAMES  # one learnable query per gripper
     use_gripper_query: bool = True  # ablation: robot tokens without the learnable query
     use_gripper_cloud: bool = True  # ablation: no gripper cloud (query token only)
+    scene_origin: Literal["world", "seed"] = "world"
+    """Origin of the scene coordinates the Fourier features see: ``world`` (the method's)
+    or ``seed`` (the cloud minus the seed point, so the scene tokens do not change when the
+    whole scene moves, as the grasp vector already does not: issue 13's seed frame)."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -67,6 +72,10 @@ class ModelConfig:
         check(
             len(self.grippers) >= 1 and len(set(self.grippers)) == len(self.grippers),
             "model.grippers must list distinct gripper names",
+        )
+        check(
+            self.scene_origin in ("world", "seed"),
+            f"model.scene_origin must be 'world' or 'seed', got {self.scene_origin!r}",
         )
         check(
             self.use_gripper_query or self.use_gripper_cloud,

@@ -95,8 +95,14 @@ class SeededGraspNet(nn.Module):
 
         ``knn`` (B, N, k) is the scene's k-NN graph if the data pipeline computed it."""
         seed = xyz.gather(1, seed_index[:, None, None].expand(-1, 1, 3))[:, 0]  # (B, 3)
+        origin = seed if self.cfg.scene_origin == "seed" else torch.zeros_like(seed)  # (B, 3)
         feats = point_inputs(
-            xyz, normals, curvature, self.cfg.fourier_freqs, self.cfg.fourier_base, seed_xyz=seed
+            xyz - origin[:, None],
+            normals,
+            curvature,
+            self.cfg.fourier_freqs,
+            self.cfg.fourier_base,
+            seed_xyz=seed - origin,
         )  # (B, N, C_in)
         h = self.scene_encoder(feats, xyz, knn)  # (B, N, D)
         near = (

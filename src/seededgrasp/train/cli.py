@@ -34,6 +34,7 @@ def main(
     seed: int = 0,
     gripper_query: bool = True,
     gripper_cloud: bool = True,
+    scene_origin: Literal["world", "seed"] = "world",
     progress: bool = True,
 ) -> None:
     """Train the flow-matching grasp generator.
@@ -70,6 +71,8 @@ def main(
             ablation without it).
         gripper_cloud: the gripper point-cloud tokens (`--no-gripper-cloud`: the ablation
             with the query token only).
+        scene_origin: origin of the scene coordinates the encoder sees: `world` (the
+            method's) or `seed` (the cloud relative to the seed point; issue 13's ablation).
         progress: show a progress bar.
     """
     from seededgrasp.model.config import model_preset
@@ -95,9 +98,12 @@ def main(
         ).items()
         if v is not None
     }
-    if not (gripper_query and gripper_cloud):
+    if not (gripper_query and gripper_cloud) or scene_origin != "world":
         overrides["model"] = model_preset(
-            config, use_gripper_query=gripper_query, use_gripper_cloud=gripper_cloud
+            config,
+            use_gripper_query=gripper_query,
+            use_gripper_cloud=gripper_cloud,
+            scene_origin=scene_origin,
         )
     cfg = train_preset(config, seed=seed, **overrides)
     if pack is not None:
