@@ -4,8 +4,8 @@ A ``cpu-small`` model with untrained weights (the cost does not depend on them) 
 generated scene for K = 1 and K = 32 with the ``pixel:Y,X`` seeder (what a VLM seeder does
 after its answer arrives: project the pixel onto the cloud), and with ``label`` (the
 sentence-embedding match) and on a user's 20k-point ``.npy`` cloud (``point:X,Y,Z``, cloud
-preparation included), and the delivered pipeline: K = 32 refined and ranked by a verifier
-(untrained weights of the shipped verifier's size). Torch uses ``--threads`` (2) threads.
+preparation included), and the delivered pipeline: the shipped model and verifier
+(``SeededGrasp.load()``), K = 32 refined and ranked, for the verifier's gripper. Torch uses ``--threads`` (2) threads.
 Targets (issues 6, 14): 100 ms for K = 1 and 300 ms for K = 32 with the pixel seeder, also
 with refinement and the verifier.
 
@@ -123,20 +123,19 @@ def main() -> None:
                 f"target {TARGETS_MS[k]:.0f} ms",
                 flush=True,
             )
-        from seededgrasp.model.checkpoint import checkpoint_sha256
-        from seededgrasp.model.verifier import VerifierConfig, VerifierNet
-        from seededgrasp.predict.refine import RefineConfig
-        from seededgrasp.predict.verify import Verifier
-
-        ckpt = tmp / "checkpoint.pt"
-        vpath = Verifier(VerifierNet(VerifierConfig()), checkpoint_sha256(ckpt)).save(tmp / "v.pt")
-        full = SeededGrasp.load(ckpt, refine=RefineConfig(), verifier=vpath)
-        m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", args.gripper, 32, args.repeats)
+        # the delivered row: what a user gets from SeededGrasp.load() - the shipped model,
+        # refined, ranked by the shipped verifier - for the gripper the verifier knows (the
+        # refinement's early exit depends on real grasps, so trained weights are used here)
+        full = SeededGrasp.load()
+        hand = full.verifier.cfg.grippers[0] if full.verifier is not None else args.gripper
+        m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", hand, 32, args.repeats)
         m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
+        m["model"] = "shipped default + " + ("shipped verifier" if full.verifier else "no verifier")
+        m["gripper"] = hand
         figures["pixel_seeder_k32_refine_verifier"] = m
         print(
-            f"pixel seeder K=32 + refine + verifier: total {m['total_ms']:.1f} ms median "
-            f"(refine {m['refine_ms']:.1f}, rank + verifier {m['rank_ms']:.1f})",
+            f"pixel seeder K=32 + refine + verifier ({hand}): total {m['total_ms']:.1f} ms "
+            f"median (refine {m['refine_ms']:.1f}, rank + verifier {m['rank_ms']:.1f})",
             flush=True,
         )
         try:

@@ -512,15 +512,17 @@ def latency_section(bench: Path) -> list[str]:
         f"{fig.get('torch_threads', '?')} threads; model {fig.get('model', '?')}, gripper "
         f"{fig.get('gripper', '?')}; median of {fig.get('repeats', '?')} warm calls).",
         "",
-        "| case | seed ms | encode + sample ms | refine ms | rank ms | total ms (min) | target ms |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| case | model, gripper | seed ms | encode + sample ms | refine ms | rank ms "
+        "| total ms (min) | target ms |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for case, e in fig.items():
         if not isinstance(e, dict) or "total_ms" not in e:
             continue
         k = re.match(r"\d*", case.rsplit("_k", 1)[-1]).group() if "meets_target" in e else ""
+        who = f"{e.get('model', fig.get('model', '?'))}, {e.get('gripper', fig.get('gripper'))}"
         lines.append(
-            f"| {case} | {e.get('seed_ms', 0):.1f} | {e.get('encode_sample_ms', 0):.1f}"
+            f"| {case} | {who} | {e.get('seed_ms', 0):.1f} | {e.get('encode_sample_ms', 0):.1f}"
             f" | {e.get('refine_ms', 0):.1f} | {e.get('rank_ms', 0):.1f} | {e['total_ms']:.1f} "
             f"({e.get('total_ms_min', e['total_ms']):.1f}) | "
             f"{targets.get(k, '-')} |"

@@ -78,19 +78,22 @@ def test_sliding_the_posed_surface_equals_posing_it_at_every_offset():
 
     hand = grippers.load("allegro")
     rng = np.random.default_rng(4)
-    K, cfg = 5, RefineConfig(points=64, max_backoff=0.02, step=0.005)
-    palm = rng.normal(0, 0.05, (K, 3)) + [0, 0, 0.1]
-    rot = Rotation.random(K, random_state=4).as_matrix()
+    K, cfg = 24, RefineConfig(points=64, max_backoff=0.02, step=0.005)
+    tilt = Rotation.from_rotvec(rng.normal(0, 0.3, (K, 3)))  # within ~30 degrees
+    rot = tilt.as_matrix() @ _top_down(hand)
     lo, hi = hand.joint_limits.T
     q = lo + rng.random((K, hand.num_joints)) * (hi - lo)
-    cloud = rng.normal(0, 0.05, (800, 3)) + [0, 0, 0.1]
-    normals = rng.normal(size=(800, 3))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    cloud, normals = _box_top(0.10)
+    low = world_surface(hand, np.zeros((K, 3)), rot, q, cfg.points, 0)[:, :, 2].min(axis=1)
+    sink = rng.uniform(-0.01, 0.03, K)  # lowest hand point this far below the box top
+    sink[:3] = 0.2  # hopeless: 20 cm deep
+    palm = np.c_[rng.normal(0, 0.02, (K, 2)), 0.10 - low - sink]
     plane = np.array([0.0, 0.0, 1.0, 0.0])
     got = refine_grasps(hand, palm, rot, q, cloud, normals, plane, cfg)
     qq = np.clip(q + cfg.open_fraction * (hand.open_joints - q), lo, hi)
     offsets = np.arange(0.0, cfg.max_backoff + 1e-9, cfg.step)
     approach = rot @ hand.approach_axis
+    outcomes = set()
     for k in range(K):
         free = []
         for d in offsets:
@@ -100,7 +103,11 @@ def test_sliding_the_posed_surface_equals_posing_it_at_every_offset():
             free.append(pen <= cfg.max_penetration and pts[0, :, 2].min() >= cfg.table_clearance)
         if any(free):
             d = offsets[int(np.argmax(free))]
+            outcomes.add("at 0" if d == 0 else "backed off")
             assert got.refined[k] and got.backoff[k] == pytest.approx(d)
             np.testing.assert_allclose(got.palm[k], palm[k] - d * approach[k], atol=1e-12)
         else:
+            outcomes.add("nowhere free")
             assert not got.refined[k]
+    # every branch of the search (free at once, after backing off, never) was exercised
+    assert outcomes == {"at 0", "backed off", "nowhere free"}, outcomes

@@ -78,22 +78,33 @@ def refine_grasps(
     lo, hi = np.asarray(gripper.joint_limits, np.float64).T
     q = np.clip(q, lo, hi)
     offsets = np.arange(0.0, cfg.max_backoff + 1e-9, cfg.step)  # (D,)
-    D = len(offsets)
     approach = rot @ np.asarray(gripper.approach_axis, np.float64)  # (K, 3) into the object
-    cand = palm[:, None] - offsets[None, :, None] * approach[:, None]  # (K, D, 3)
-    # the hand only slides along its approach: pose its surface once per grasp (K, n, 3),
-    # then translate it to every offset -> (K*D, n, 3)
+    # the hand only slides along its approach: pose its surface once per grasp (K, n, 3)
+    # and translate it; its lowest point then rises by offset * (approach . -up)
     base = world_surface(gripper, palm, rot, q, cfg.points, RankConfig().point_seed)
-    shift = offsets[None, :, None, None] * approach[:, None, None, :]  # (K, D, 1, 3)
-    pts = (base[:, None] - shift).reshape(K * D, -1, 3)
+    plane = np.asarray(table_plane, np.float64)
+    up = plane[:3] / np.linalg.norm(plane[:3])
+    low = plane_height(base, plane).min(axis=1)  # (K,) at offset 0
+    height = low[:, None] - offsets[None] * (approach @ up)[:, None]  # (K, D)
+    table_ok = height >= cfg.table_clearance  # (K, D)
     cloud = np.asarray(cloud, np.float64)
-    pen = cloud_penetration(
-        pts, cloud, np.asarray(normals, np.float64), RankConfig().lateral_band, tree
-    ).reshape(K, D)
-    height = plane_height(pts, table_plane).min(axis=1).reshape(K, D)
-    free = (pen <= cfg.max_penetration) & (height >= cfg.table_clearance)  # (K, D)
-    ok = free.any(axis=1)
-    first = np.where(ok, free.argmax(axis=1), 0)  # (K,) smallest free offset
-    out_palm = np.where(ok[:, None], cand[np.arange(K), first], palm)
+    normals = np.asarray(normals, np.float64)
+    band = RankConfig().lateral_band
+    # offsets in increasing order; a grasp leaves the search at its first free offset, so
+    # the cloud is queried only where an answer is still open (same result as the full grid)
+    first = np.full(K, -1)
+    pending = np.arange(K)
+    for j, d in enumerate(offsets):
+        test = pending[table_ok[pending, j]]
+        if len(test):
+            pts = base[test] - d * approach[test, None]  # (k, n, 3)
+            pen = cloud_penetration(pts, cloud, normals, band, tree)
+            first[test[pen <= cfg.max_penetration]] = j
+            pending = pending[first[pending] < 0]
+        if not len(pending):
+            break
+    ok = first >= 0
+    first = np.where(ok, first, 0)  # (K,) smallest free offset
+    out_palm = np.where(ok[:, None], palm - offsets[first][:, None] * approach, palm)
     out_q = np.where(ok[:, None], q, np.asarray(joints, np.float64).reshape(K, -1))
     return Refined(out_palm, rot.copy(), out_q, np.where(ok, offsets[first], 0.0), ok)
