@@ -21,9 +21,9 @@ import numpy as np
 from _common import write_result
 
 from seededgrasp.evaluation.protocols import LiftProtocol
-from seededgrasp.grasp.representation import align_rotation
 from seededgrasp.grasps.world import Grasp, HandWorld
 from seededgrasp.grippers import load
+from seededgrasp.representation.vector import align_rotation
 from seededgrasp.scenes import list_dir
 from seededgrasp.scenes import load as load_scene
 from seededgrasp.scenes.drop import DropConfig

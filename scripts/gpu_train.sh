@@ -37,7 +37,7 @@ from pathlib import Path
 
 import torch
 
-from seededgrasp.models.export import export_checkpoint
+from seededgrasp.pretrained.export import export_checkpoint
 from seededgrasp.train.config import train_preset
 from seededgrasp.train.loop import train
 

@@ -744,7 +744,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--pin",
         type=Path,
-        default=ROOT / "src" / "seededgrasp" / "models" / "default.json",
+        default=ROOT / "src" / "seededgrasp" / "pretrained" / "default.json",
         help="the default model's pin (which checkpoint ships)",
     )
     p.add_argument(

@@ -14,7 +14,7 @@ from PIL import Image
 from seededgrasp.demo import DemoConfig, default_instruction, run_demo
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.evaluation.protocols import FAILURE_KINDS
-from seededgrasp.models import default as dm
+from seededgrasp.pretrained import default as dm
 from seededgrasp.viz.bev import SEED_RGB
 from seededgrasp.viz.html import PLOT_DIV_ID
 

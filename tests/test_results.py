@@ -213,8 +213,14 @@ def test_every_section_comes_from_the_inputs(inputs):
     # goal: mean (75 + 50) / 2 = 62.5 -> missed by 9.5; gaps 75.0 and 18.3 points
     assert "62.5 % - **missed by 9.5 points**" in md
     assert "franka_panda 75.0 points (met)" in md and "allegro 18.3 points (short by 1.7)" in md
-    assert "| pixel_seeder_k1 | 0.3 | 38.2 | 0.0 | 1.7 | 41.1 (38.1) | 100.0 |" in md
-    assert "| label_seeder_k32 | 18.6 | 78.4 | 0.0 | 15.2 | 113.2 (113.2) | - |" in md
+    assert (
+        "| pixel_seeder_k1 | cpu-small, allegro | 0.3 | 38.2 | 0.0 | 1.7 | 41.1 (38.1) | 100.0 |"
+        in md
+    )
+    assert (
+        "| label_seeder_k32 | cpu-small, allegro | 18.6 | 78.4 | 0.0 | 15.2 | 113.2 (113.2) | - |"
+        in md
+    )
     sel = "| franka_panda | oracle | ground-truth | 32 | yes | 50 | 5.0 | 25.0 | 40.0 | 0.930 |"
     assert sel + " 5.0 | 30.0 | 50.0 | - | 0.80 |" in md and "900 labelled samples (60" in md
     assert "oracle seeds, refine yes: 40.0 % vs 45.0 % - **missed by 5.0 points**" in md

@@ -52,7 +52,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "train the flow-matching grasp generator (DDP under torchrun)",
     ),
     "export-model": (
-        "seededgrasp.models.export:main",
+        "seededgrasp.pretrained.export:main",
         "a training checkpoint -> a small file to ship (no optimizer state), with its SHA-256 pin",
     ),
     "eval": (

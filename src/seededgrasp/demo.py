@@ -186,8 +186,8 @@ class _FixedSeeder:
 
 def load_model(cfg: DemoConfig):
     """``(model or None, info)``: the checkpoint asked for, else the default; None if none."""
-    from seededgrasp.models import NoDefaultModel, default_checkpoint
     from seededgrasp.predict.pipeline import SeededGrasp
+    from seededgrasp.pretrained import NoDefaultModel, default_checkpoint
 
     path = cfg.checkpoint
     if path is None:
@@ -202,10 +202,10 @@ def load_model(cfg: DemoConfig):
 def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict[str, Any]]:
     """The sampler's start grasp at the seed, with predict's ranking checks."""
     from seededgrasp.geometry import matrix_to_quat
-    from seededgrasp.grasp import canonical_grasp, gripper_spec
     from seededgrasp.model.config import FlowConfig
     from seededgrasp.predict.pipeline import scene_table_plane
     from seededgrasp.predict.rank import RankConfig, rank_grasps
+    from seededgrasp.representation import canonical_grasp, gripper_spec
 
     standoff = FlowConfig().standoff if standoff is None else standoff
     palm, rot, joints = canonical_grasp(

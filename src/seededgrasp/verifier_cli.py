@@ -5,7 +5,7 @@ generator's own K samples on TRAIN scenes (``seededgrasp eval --every-sample``, 
 refined, resumable folders under ``--out``), then fits the verifier on those labels and
 writes ``verifier.pt`` (pinned to the generator's SHA-256) and ``train.json``.
 ``evaluate`` scores a verifier on every-sample eval folders (ROC AUC, success of its
-top-1); ``pin`` ships one beside the default model (``models/verifier.json``).
+top-1); ``pin`` ships one beside the default model (``pretrained/verifier.json``).
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def train(args: TrainVerifierArgs) -> None:
     else:
         checkpoint = args.checkpoint
         if checkpoint is None:
-            from seededgrasp.models import default_checkpoint
+            from seededgrasp.pretrained import default_checkpoint
 
             checkpoint = default_checkpoint()
         folders = _label(args, Path(checkpoint))
@@ -198,15 +198,15 @@ class PinVerifierArgs:
 
     verifier: Path
     models_dir: Path | None = None
-    """Default: the installed package's seededgrasp/models/."""
+    """Default: the installed package's seededgrasp/pretrained/."""
 
 
 def pin(args: PinVerifierArgs) -> None:
     from seededgrasp.assets.manifest import sha256_file
     from seededgrasp.model.checkpoint import checkpoint_sha256
-    from seededgrasp.models.default import HERE, find_default, load_pin
-    from seededgrasp.models.verifier import PIN_NAME
     from seededgrasp.predict.verify import Verifier
+    from seededgrasp.pretrained.default import HERE, find_default, load_pin
+    from seededgrasp.pretrained.verifier import PIN_NAME
 
     models = Path(args.models_dir or HERE)
     found = find_default(load_pin(models / "default.json"), models)

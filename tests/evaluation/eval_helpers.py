@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seededgrasp.grasp.representation import align_rotation
 from seededgrasp.grasps.world import Grasp
 from seededgrasp.objects import load_set
+from seededgrasp.representation.vector import align_rotation
 from seededgrasp.scenes.drop import build_world
 from seededgrasp.sim import SimSettings
 

@@ -232,7 +232,7 @@ def test_an_unknown_seeder_fails_before_any_trial(mini_data, tmp_path, monkeypat
 
 def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
     """An untrained tiny network saved as a checkpoint: the tool loads and samples it."""
-    from seededgrasp.grasp.spec import gripper_spec
+    from seededgrasp.representation.spec import gripper_spec
 
     ckpt = tiny_checkpoint(tmp_path / "ckpt.pt")
     runs = [

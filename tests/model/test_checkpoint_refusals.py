@@ -16,7 +16,7 @@ from seededgrasp.errors import SeededGraspError
 from seededgrasp.model.checkpoint import REQUIRED, load_checkpoint, load_sampler
 from shared_helpers import refused
 
-SHIPPED = Path(__file__).parents[2] / "src" / "seededgrasp" / "models" / "cpu-small.pt"
+SHIPPED = Path(__file__).parents[2] / "src" / "seededgrasp" / "pretrained" / "cpu-small.pt"
 
 
 @pytest.fixture(scope="module")

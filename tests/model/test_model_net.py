@@ -7,7 +7,6 @@ import pytest
 import torch
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.grasp import GRIPPER_NAMES, GraspNormalizer, gripper_spec
 from seededgrasp.model import (
     FlowConfig,
     GraspSampler,
@@ -17,6 +16,7 @@ from seededgrasp.model import (
     model_preset,
 )
 from seededgrasp.model.encoder import EdgeConv, knn_indices
+from seededgrasp.representation import GRIPPER_NAMES, GraspNormalizer, gripper_spec
 
 TINY = ModelConfig(
     scene_points=256,

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.models.default import Pin, default_checkpoint
-from seededgrasp.models.export import main as export_main
 from seededgrasp.predict import SeededGrasp
+from seededgrasp.pretrained.default import Pin, default_checkpoint
+from seededgrasp.pretrained.export import main as export_main
 
 
 def _grasps(model, scene):

@@ -153,8 +153,8 @@ def test_the_seam_ranks_by_p_lift_for_the_grippers_it_knows(checkpoint, scene, t
 
 
 def test_auto_never_loads_a_verifier_for_another_generator(checkpoint, tmp_path, monkeypatch):
-    import seededgrasp.models.default as dm
-    from seededgrasp.models.verifier import VERIFIER_ENV, default_verifier
+    import seededgrasp.pretrained.default as dm
+    from seededgrasp.pretrained.verifier import VERIFIER_ENV, default_verifier
 
     monkeypatch.delenv(VERIFIER_ENV, raising=False)
     monkeypatch.setattr(dm, "HERE", tmp_path)

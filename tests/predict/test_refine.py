@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import seededgrasp.grippers as grippers
-from seededgrasp.grasp.representation import align_rotation
 from seededgrasp.predict.rank import cloud_penetration, world_surface
 from seededgrasp.predict.refine import RefineConfig, refine_grasps
+from seededgrasp.representation.vector import align_rotation
 
 
 def _top_down(hand):

@@ -8,8 +8,8 @@ import json
 import numpy as np
 
 import seededgrasp.grippers as grippers
-from seededgrasp.models import default as dm
 from seededgrasp.predict import SeededGrasp
+from seededgrasp.pretrained import default as dm
 
 
 def test_packaged_model_matches_its_pin_and_predicts(monkeypatch, scene):
@@ -39,7 +39,7 @@ def test_the_shipped_verifier_belongs_to_the_shipped_model(monkeypatch, scene):
     """`SeededGrasp.load()` finds the packaged verifier (its pin names the packaged model's
     SHA-256), ranks the grippers it was trained on by it, and the rest by geometry."""
     from seededgrasp.model.checkpoint import checkpoint_sha256
-    from seededgrasp.models.verifier import PIN_NAME, VERIFIER_ENV
+    from seededgrasp.pretrained.verifier import PIN_NAME, VERIFIER_ENV
 
     monkeypatch.delenv(dm.ENV_VAR, raising=False)
     monkeypatch.delenv(VERIFIER_ENV, raising=False)

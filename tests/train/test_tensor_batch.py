@@ -8,12 +8,12 @@ import torch
 from scipy.spatial.transform import Rotation
 from train_tiny_setup import TINY_DATA, tiny_config
 
-from seededgrasp.grasp.representation import (
+from seededgrasp.model.run_config import AugmentConfig
+from seededgrasp.representation.vector import (
     canonical_grasp,
     pose_to_vector,
     vector_to_pose,
 )
-from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.train.loop import build, train, train_step
 from seededgrasp.train.synthetic import SyntheticSource
 from seededgrasp.train.tensor_batch import BatchMaker, canonical_frame, euler_xyz
@@ -209,7 +209,7 @@ def test_cosine_schedule_and_grouped_training(tmp_path, setup):
 
 
 def test_packed_split_round_trip_trains_without_assets(tmp_path, setup, monkeypatch):
-    from seededgrasp.grasp import spec as spec_module
+    from seededgrasp.representation import spec as spec_module
     from seededgrasp.train.tensors import load_packed
 
     cfg, _, specs, _, _, data = setup
@@ -264,7 +264,7 @@ def test_nearer_half_turn_keeps_the_approach_and_faces_the_start():
 
 
 def test_half_turn_targets_are_nearer_the_start_for_that_gripper_only(setup):
-    from seededgrasp.grasp.representation import align_rotation
+    from seededgrasp.representation.vector import align_rotation
 
     cfg, _, specs, norm, _, data = setup
     g = data.grippers[0]

@@ -8,9 +8,9 @@ from scipy.spatial.transform import Rotation
 
 from seededgrasp.dataset.source import GraspSource, SceneGrasps
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.grasp import GraspNormalizer, gripper_spec, pose_to_vector, vector_to_pose
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.model.run_config import AugmentConfig
+from seededgrasp.representation import GraspNormalizer, gripper_spec, pose_to_vector, vector_to_pose
 from seededgrasp.train.augment import augment
 from seededgrasp.train.batch import make_batch
 from seededgrasp.train.data import draw_sample, open_source

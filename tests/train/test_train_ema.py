@@ -6,7 +6,7 @@ from train_tiny_setup import tiny_config
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.model.checkpoint import build_net, load_checkpoint
-from seededgrasp.models.export import export_checkpoint
+from seededgrasp.pretrained.export import export_checkpoint
 from seededgrasp.train.ema import ema_of, ema_state, load_ema_state, warmup_decay
 from seededgrasp.train.loop import train
 

@@ -40,8 +40,8 @@ def viz_seed(viz_scene):
 @pytest.fixture(scope="session")
 def viz_grasp(viz_scene, viz_seed):
     """The canonical grasp of the Allegro hand at the seed (an evaluation Grasp)."""
-    from seededgrasp.grasp import canonical_grasp, gripper_spec
     from seededgrasp.grasps.world import Grasp
+    from seededgrasp.representation import canonical_grasp, gripper_spec
 
     palm, rot, joints = canonical_grasp(
         viz_seed.point, viz_scene.normals[viz_seed.index], gripper_spec("allegro"), 0.06

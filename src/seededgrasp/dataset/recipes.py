@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.grasp.spec import GRIPPER_NAMES
 from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
+from seededgrasp.representation.spec import GRIPPER_NAMES
 
 SCENE_PRIOR = 0.8
 """Share of mid-air candidates drawn from the scenes' resting poses in the dataset recipes

@@ -95,7 +95,7 @@ class CanonicalPolicy:
         self.standoff = float(standoff)
 
     def propose(self, job, target, seed, rng):
-        from seededgrasp.grasp import canonical_grasp, gripper_spec
+        from seededgrasp.representation import canonical_grasp, gripper_spec
 
         spec = gripper_spec(job.gripper)
         normal = np.asarray(job.scene.normals[seed.index], np.float64)

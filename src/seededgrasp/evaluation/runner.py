@@ -238,7 +238,7 @@ def verifier_used(cfg: EvalConfig) -> str | None:
     if cfg.verifier != "auto":
         return str(cfg.verifier)
     from seededgrasp.model.checkpoint import checkpoint_sha256
-    from seededgrasp.models import default_verifier
+    from seededgrasp.pretrained import default_verifier
 
     try:
         found = default_verifier(checkpoint_sha256(cfg.checkpoint))

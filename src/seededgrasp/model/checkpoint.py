@@ -11,12 +11,12 @@ import numpy as np
 import torch
 
 from seededgrasp.errors import SeededGraspError, missing_path
-from seededgrasp.grasp.representation import GraspNormalizer
-from seededgrasp.grasp.spec import GripperSpec
 from seededgrasp.io import atomic_path
 from seededgrasp.model.run_config import TrainConfig, config_from_dict, config_to_dict
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
+from seededgrasp.representation.spec import GripperSpec
+from seededgrasp.representation.vector import GraspNormalizer
 
 CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT = "seededgrasp-checkpoint/1"

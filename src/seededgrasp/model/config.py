@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.grasp.spec import GRIPPER_NAMES
+from seededgrasp.representation.spec import GRIPPER_NAMES
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,10 @@ import torch
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.flow.solver import euler_solve, guided_velocity
-from seededgrasp.grasp.representation import (
+from seededgrasp.model.config import FlowConfig
+from seededgrasp.model.seededgrasp_net import SeededGraspNet
+from seededgrasp.representation.spec import GripperSpec
+from seededgrasp.representation.vector import (
     ROT,
     GraspNormalizer,
     canonical_grasp,
@@ -22,9 +25,6 @@ from seededgrasp.grasp.representation import (
     vector_to_pose,
     wrap_angle,
 )
-from seededgrasp.grasp.spec import GripperSpec
-from seededgrasp.model.config import FlowConfig
-from seededgrasp.model.seededgrasp_net import SeededGraspNet
 
 
 @dataclass

@@ -11,11 +11,11 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from seededgrasp.grasp.representation import GRASP_DIM, JOINTS, ROT, TRANS
-from seededgrasp.grasp.spec import MAX_JOINTS
 from seededgrasp.model.config import ModelConfig
 from seededgrasp.model.dit import DiTBlock, FinalLayer, TimestepEmbedder
 from seededgrasp.model.encoder import PointEncoder, input_dim, knn_indices, point_inputs
+from seededgrasp.representation.spec import MAX_JOINTS
+from seededgrasp.representation.vector import GRASP_DIM, JOINTS, ROT, TRANS
 
 
 class SeededGraspNet(nn.Module):

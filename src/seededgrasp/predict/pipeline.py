@@ -252,7 +252,7 @@ class SeededGrasp:
         verifier when it was trained for this checkpoint, else none) or None (geometric
         ranking)."""
         if checkpoint is None:  # the shipped default (env var > packaged > cache > download)
-            from seededgrasp.models import default_checkpoint
+            from seededgrasp.pretrained import default_checkpoint
 
             checkpoint = default_checkpoint()
         from seededgrasp.model.checkpoint import load_sampler
@@ -360,7 +360,7 @@ def load_verifier(verifier, checkpoint) -> Verifier | None:
     sha = checkpoint_sha256(checkpoint)
     if str(verifier) != "auto":
         return Verifier.load(verifier, sha)
-    from seededgrasp.models import default_verifier
+    from seededgrasp.pretrained import default_verifier
 
     path = default_verifier(sha)
     return None if path is None else Verifier.load(path, sha)

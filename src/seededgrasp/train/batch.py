@@ -14,11 +14,11 @@ from scipy.spatial import cKDTree
 
 from seededgrasp.dataset.source import GraspSample
 from seededgrasp.flow.path import sample_time
-from seededgrasp.grasp.representation import GraspNormalizer, flow_target, pose_to_vector
-from seededgrasp.grasp.spec import GripperSpec
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.model.sampler import start_vectors
+from seededgrasp.representation.spec import GripperSpec
+from seededgrasp.representation.vector import GraspNormalizer, flow_target, pose_to_vector
 from seededgrasp.train.augment import augment
 
 

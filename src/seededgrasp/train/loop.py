@@ -23,12 +23,12 @@ from seededgrasp.dataset.source import GraspSource
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.flow.path import interpolate, target_velocity
 from seededgrasp.geometry import pca_normals_curvature
-from seededgrasp.grasp.representation import GraspNormalizer
-from seededgrasp.grasp.spec import GripperSpec, gripper_spec
 from seededgrasp.io import save_config, write_text
 from seededgrasp.model.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from seededgrasp.model.run_config import TrainConfig, config_to_dict
 from seededgrasp.model.seededgrasp_net import SeededGraspNet, count_parameters
+from seededgrasp.representation.spec import GripperSpec, gripper_spec
+from seededgrasp.representation.vector import GraspNormalizer
 from seededgrasp.rng import rng_for
 from seededgrasp.train import distributed
 from seededgrasp.train.data import open_source

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import torch
 
-from seededgrasp.grasp.representation import JOINTS, ROT, TRANS
 from seededgrasp.model.config import FlowConfig
+from seededgrasp.representation.vector import JOINTS, ROT, TRANS
 
 
 def flow_loss(

@@ -17,9 +17,9 @@ import numpy as np
 from seededgrasp.dataset.source import NUM_SEEDS, SceneGrasps
 from seededgrasp.errors import check
 from seededgrasp.geometry import pca_normals_curvature
-from seededgrasp.grasp.representation import align_rotation
-from seededgrasp.grasp.spec import GRIPPER_NAMES, GripperSpec, gripper_spec
 from seededgrasp.labels import TABLE
+from seededgrasp.representation.spec import GRIPPER_NAMES, GripperSpec, gripper_spec
+from seededgrasp.representation.vector import align_rotation
 from seededgrasp.rng import rng_for
 
 

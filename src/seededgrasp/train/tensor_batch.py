@@ -19,10 +19,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from seededgrasp.grasp.representation import GRASP_DIM, JOINTS, ROT, TRANS, GraspNormalizer
-from seededgrasp.grasp.spec import MAX_JOINTS, GripperSpec
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.model.run_config import AugmentConfig
+from seededgrasp.representation.spec import MAX_JOINTS, GripperSpec
+from seededgrasp.representation.vector import GRASP_DIM, JOINTS, ROT, TRANS, GraspNormalizer
 from seededgrasp.train.tensors import TensorData
 
 TWO_PI = 2.0 * np.pi
@@ -67,7 +67,7 @@ def nearer_half_turn(euler: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
 def canonical_frame(normal: torch.Tensor) -> torch.Tensor:
     """The canonical start's approach frame (..., 3, 3) at unit-ish seed normals (..., 3).
 
-    Same rule as :func:`seededgrasp.grasp.representation.canonical_grasp`: z = -normal, x =
+    Same rule as :func:`seededgrasp.representation.vector.canonical_grasp`: z = -normal, x =
     world x made orthogonal to z (world y when z is within acos(0.9) of world x).
     """
     z = -normal / normal.norm(dim=-1, keepdim=True).clamp(min=1e-12)  # (..., 3)

@@ -25,9 +25,9 @@ from scipy.spatial import cKDTree
 
 from seededgrasp.dataset.source import NUM_SEEDS, GraspSource
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.grasp.representation import pose_to_vector
-from seededgrasp.grasp.spec import MAX_JOINTS, GripperSpec
 from seededgrasp.io import atomic_path
+from seededgrasp.representation.spec import MAX_JOINTS, GripperSpec
+from seededgrasp.representation.vector import pose_to_vector
 
 
 def _ranges(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:

@@ -13,11 +13,11 @@ import numpy as np
 import torch
 
 from seededgrasp.dataset.source import GraspSource, SceneGrasps
-from seededgrasp.grasp.representation import GraspNormalizer
-from seededgrasp.grasp.spec import GripperSpec
 from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
+from seededgrasp.representation.spec import GripperSpec
+from seededgrasp.representation.vector import GraspNormalizer
 from seededgrasp.rng import rng_for
 from seededgrasp.train.batch import make_batch
 from seededgrasp.train.loss import flow_loss

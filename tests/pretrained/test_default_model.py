@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.models import ENV_VAR, URL_ENV, NoDefaultModel, Pin, default_checkpoint
-from seededgrasp.models import default as dm
+from seededgrasp.pretrained import ENV_VAR, URL_ENV, NoDefaultModel, Pin, default_checkpoint
+from seededgrasp.pretrained import default as dm
 
 
 @pytest.fixture(autouse=True)

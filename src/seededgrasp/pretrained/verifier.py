@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.models import default as dm
+from seededgrasp.pretrained import default as dm
 
 VERIFIER_ENV = "SEEDEDGRASP_VERIFIER"
 PIN_NAME = "verifier.json"

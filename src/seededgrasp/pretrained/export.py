@@ -57,7 +57,7 @@ def read_pin(pin: str | Path, out: str | Path) -> dict:
     """The pin JSON to update, checked before the model is written: a file (not a folder),
     a JSON object, writable, and not the model's own output path."""
     pin = Path(pin)
-    fix = "pass the package's seededgrasp/models/default.json or leave --pin out"
+    fix = "pass the package's seededgrasp/pretrained/default.json or leave --pin out"
     if not pin.is_file():
         raise SeededGraspError(f"no pin file at {pin} ({missing_path(pin, 'file')}); {fix}")
     if pin.resolve() == Path(out).resolve():
@@ -82,7 +82,7 @@ def main(
 
     Args:
         checkpoint: a run folder or checkpoint.pt from `seededgrasp train`.
-        out: the file to write (e.g. src/seededgrasp/models/cpu-small.pt, at most 25 MB).
+        out: the file to write (e.g. src/seededgrasp/pretrained/cpu-small.pt, at most 25 MB).
         pin: a pin JSON to update with the file name, size and SHA-256 (e.g. default.json).
         url: download URL to record in the pin (for a file too big to package).
         half: store the weights as float16 (half the size; sampling runs in float32).

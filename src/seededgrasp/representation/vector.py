@@ -17,7 +17,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.grasp.spec import MAX_JOINTS, GripperSpec
+from seededgrasp.representation.spec import MAX_JOINTS, GripperSpec
 
 EULER_SEQ = "xyz"  # extrinsic x, then y, then z (scipy lowercase)
 TRANS = slice(0, 3)

@@ -6,7 +6,7 @@ user cache, a pinned checksummed download) and ``default.json`` (the pin).
 
 from __future__ import annotations
 
-from seededgrasp.models.default import (
+from seededgrasp.pretrained.default import (
     ENV_VAR,
     URL_ENV,
     NoDefaultModel,
@@ -15,7 +15,7 @@ from seededgrasp.models.default import (
     find_default,
     load_pin,
 )
-from seededgrasp.models.verifier import VERIFIER_ENV, default_verifier
+from seededgrasp.pretrained.verifier import VERIFIER_ENV, default_verifier
 
 __all__ = [
     "ENV_VAR",

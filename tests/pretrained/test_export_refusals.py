@@ -9,7 +9,7 @@ import pytest
 
 from seededgrasp.cli import main
 
-SHIPPED = Path(__file__).parents[2] / "src" / "seededgrasp" / "models" / "cpu-small.pt"
+SHIPPED = Path(__file__).parents[2] / "src" / "seededgrasp" / "pretrained" / "cpu-small.pt"
 
 
 def _export(tmp_path, capsys, pin: Path) -> tuple[int, list[str], Path]:

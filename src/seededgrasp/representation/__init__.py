@@ -1,6 +1,7 @@
 """Grasp representation: pose <-> 22-d vector, normalisation, the canonical start grasp."""
 
-from seededgrasp.grasp.representation import (
+from seededgrasp.representation.spec import GRIPPER_NAMES, MAX_JOINTS, GripperSpec, gripper_spec
+from seededgrasp.representation.vector import (
     EULER_SEQ,
     GRASP_DIM,
     JOINTS,
@@ -15,7 +16,6 @@ from seededgrasp.grasp.representation import (
     vector_to_pose,
     wrap_angle,
 )
-from seededgrasp.grasp.spec import GRIPPER_NAMES, MAX_JOINTS, GripperSpec, gripper_spec
 
 __all__ = [
     "EULER_SEQ",

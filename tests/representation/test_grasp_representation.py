@@ -6,7 +6,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.grasp import (
+from seededgrasp.representation import (
     GRIPPER_NAMES,
     ROT,
     GraspNormalizer,
