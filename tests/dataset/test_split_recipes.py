@@ -114,3 +114,22 @@ def test_task_rng_depends_on_seed_kind_and_key():
     assert not np.array_equal(
         a, TaskContext(None, 0, Task("midair", "allegro/b", "x")).rng.random(4)
     )
+
+
+def test_a_recipe_stored_with_the_old_task_names_is_the_same_recipe():
+    """Datasets and pins written before the adapters moved to dataset/ still match."""
+    from seededgrasp.dataset.recipes import stored_recipe
+    from seededgrasp.dataset.tasks import inscene_task, midair_task, resolve
+
+    new = get_recipe("default").to_dict()
+    old = json.loads(json.dumps(new))
+    old["tasks"]["midair"] = "seededgrasp.grasps.synthesize:midair_task"
+    old["tasks"]["inscene"] = "seededgrasp.grasps.transfer:inscene_task"
+    assert old != new and stored_recipe(old) == new
+    back = Recipe.from_dict(old)
+    assert back.to_dict() == new
+    assert resolve(back.tasks.midair) is midair_task
+    assert resolve(back.tasks.inscene) is inscene_task
+    other = json.loads(json.dumps(new))
+    other["tasks"]["midair"] = "mypkg.tasks:midair"
+    assert stored_recipe(other) != new  # a user's own task function stays different

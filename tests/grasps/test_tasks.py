@@ -7,10 +7,10 @@ import pytest
 
 from seededgrasp.dataset import schema
 from seededgrasp.dataset.store import write_shard
-from seededgrasp.dataset.tasks import Task, TaskContext
+from seededgrasp.dataset.tasks import Task, TaskContext, inscene_task, midair_task
 from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
-from seededgrasp.grasps.synthesize import midair_task, synthesize_object
-from seededgrasp.grasps.transfer import check_grasp, inscene_task
+from seededgrasp.grasps.synthesize import synthesize_object
+from seededgrasp.grasps.transfer import check_grasp
 from seededgrasp.scenes import list_dir, load
 from seededgrasp.scenes.drop import DropConfig
 from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate

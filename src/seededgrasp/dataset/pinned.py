@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from seededgrasp.dataset import schema
-from seededgrasp.dataset.recipes import Recipe
+from seededgrasp.dataset.recipes import Recipe, stored_recipe
 from seededgrasp.dataset.store import find_shards, read_shard, shard_info, write_shard
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.io import write_json
@@ -88,7 +88,7 @@ def find_pin(recipe: Recipe, folder: Path | None = None) -> tuple[Path, dict] | 
     if not (npz.is_file() and side.is_file()):
         return None
     doc = json.loads(side.read_text())
-    if doc.get("recipe_config") != recipe.to_dict():
+    if stored_recipe(doc.get("recipe_config")) != recipe.to_dict():
         return None
     return npz, doc
 

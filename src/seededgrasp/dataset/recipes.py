@@ -21,20 +21,29 @@ SCENE_PRIOR = 0.8
 (``SynthesisConfig.scene_prior``; docs/grasps.md)."""
 
 
+MOVED_TASKS = {
+    "seededgrasp.grasps.synthesize:midair_task": "seededgrasp.dataset.tasks:midair_task",
+    "seededgrasp.grasps.transfer:inscene_task": "seededgrasp.dataset.tasks:inscene_task",
+}
+"""Where the adapters were before issue 17: recipes stored with these names (dataset.json,
+plan.json, a pin) still read as the same recipe."""
+
+
 @dataclass(frozen=True)
 class TaskFunctions:
     """The function that runs each task kind, as ``"package.module:function"``."""
 
     scene: str = "seededgrasp.dataset.tasks:scene_task"
     """Makes one scene file (calls the scenes package's generator)."""
-    midair: str = "seededgrasp.grasps.synthesize:midair_task"
+    midair: str = "seededgrasp.dataset.tasks:midair_task"
     """Synthesizes and physics-filters the mid-air grasps of one (gripper, object)."""
-    inscene: str = "seededgrasp.grasps.transfer:inscene_task"
+    inscene: str = "seededgrasp.dataset.tasks:inscene_task"
     """Transfers the passing mid-air grasps into one (scene, gripper) and checks them."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
+            value = MOVED_TASKS.get(getattr(self, f.name), getattr(self, f.name))
+            object.__setattr__(self, f.name, value)
             check(
                 isinstance(value, str) and value.count(":") == 1 and all(value.split(":")),
                 f"task function for {f.name!r} must look like 'package.module:function', "
@@ -118,6 +127,15 @@ class Recipe:
             return cls(**d)
         except TypeError as exc:
             raise SeededGraspError(f"recipe has unknown or missing fields ({exc})") from None
+
+
+def stored_recipe(d: Any) -> dict[str, Any] | None:
+    """A recipe dict read from a file, in today's form (moved task names renamed), so it
+    compares equal to ``Recipe.to_dict()`` of the same recipe; None if it is not a dict."""
+    if not isinstance(d, dict):
+        return None
+    tasks = {k: MOVED_TASKS.get(v, v) for k, v in dict(d.get("tasks", {})).items()}
+    return {**d, "tasks": tasks} if "tasks" in d else dict(d)
 
 
 def tiny() -> Recipe:

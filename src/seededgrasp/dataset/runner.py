@@ -21,7 +21,7 @@ from typing import Any
 
 from seededgrasp.dataset import schema
 from seededgrasp.dataset.backends import make_backend
-from seededgrasp.dataset.recipes import Recipe
+from seededgrasp.dataset.recipes import Recipe, stored_recipe
 from seededgrasp.dataset.split import make_split
 from seededgrasp.dataset.stats import read_json_object
 from seededgrasp.dataset.store import ShardError, clean_tmp, shard_info
@@ -151,8 +151,8 @@ def prepare(recipe: Recipe, root: Path) -> list[list[Task]]:
                 f"{root} holds a dataset of format_version "
                 f"{old.get('format_version')}; build into a new --out"
             )
-        if old.get("recipe_config") != desc["recipe_config"]:
-            a, b = old.get("recipe_config", {}), desc["recipe_config"]
+        if stored_recipe(old.get("recipe_config")) != desc["recipe_config"]:
+            a, b = stored_recipe(old.get("recipe_config")) or {}, desc["recipe_config"]
             diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
             raise SeededGraspError(
                 f"{root} was built with another recipe (fields {diff} "

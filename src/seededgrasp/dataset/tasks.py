@@ -255,3 +255,49 @@ def scene_task(task: Task, ctx: TaskContext) -> None:
             f"attempts: {'; '.join(made.failures[-2:])}"
         )
     write_scene(ctx.output_path, made.arrays, made.meta)
+
+
+def midair_task(task: Task, ctx: TaskContext) -> tuple[dict[str, np.ndarray], dict]:
+    """One (gripper, object) mid-air shard: ``grasps.synthesize`` computes, this stores."""
+    from seededgrasp.grasps.config import SynthesisConfig
+    from seededgrasp.grasps.synthesize import ScenePrior, load_object, synthesize_object
+
+    p = task.params
+    cfg = SynthesisConfig(**p.get("synthesis", {}))
+    t0 = time.perf_counter()
+    obj = load_object(p["object_set"], p["object_id"])
+    prior = None
+    if cfg.scene_prior > 0 and p.get("prior_scenes"):
+        prior = ScenePrior.from_scene_files(
+            [ctx.root / f for f in p["prior_scenes"]], p["object_id"], obj.collision_mesh.vertices
+        )
+    arrays = synthesize_object(
+        p["gripper"], obj, p["object_id"], cfg.per_object, ctx.seed, cfg, prior=prior
+    )
+    return arrays, {
+        "seconds": time.perf_counter() - t0,
+        "resting_poses": len(prior or ()),
+        "passed": int(arrays["passed"].sum()),
+        "synthesized": len(arrays["passed"]),
+    }
+
+
+def inscene_task(task: Task, ctx: TaskContext) -> tuple[dict[str, np.ndarray], dict]:
+    """One (scene, gripper) in-scene shard: ``grasps.transfer`` computes, this stores."""
+    from seededgrasp.grasps.config import TransferConfig
+    from seededgrasp.grasps.transfer import transfer_scene
+    from seededgrasp.objects import load_set
+    from seededgrasp.scenes import load
+
+    p = task.params
+    scene = load(ctx.scene_file())
+    cfg = TransferConfig(**p.get("transfer", {}))
+    objects = load_set(p.get("object_set", scene.meta["object_set"]))
+    midair = {oid: ctx.midair(p["gripper"], oid) for oid in sorted({o.id for o in scene.objects})}
+    arrays = transfer_scene(scene, p["gripper"], midair, cfg, objects)
+    candidates = sum(int(np.asarray(midair[o.id]["passed"]).sum()) for o in scene.objects)
+    return arrays, {
+        "candidates": candidates,
+        "kept": len(arrays["object_index"]),
+        "transfer": dataclasses.asdict(cfg),
+    }

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,7 +62,7 @@ class ScenePrior:
         return cls.from_poses(np.array(rots).reshape(-1, 3, 3), normal, vertices)
 
 
-def _object(objects, object_id: str):
+def load_object(objects, object_id: str):
     from seededgrasp.objects import ObjectSet, ObjectSpec, load_set
 
     if isinstance(objects, ObjectSpec):
@@ -183,7 +182,7 @@ def synthesize_object(
     cfg = cfg or SynthesisConfig()
     synth = Synthesizer(
         gripper_name,
-        _object(objects, object_id),
+        load_object(objects, object_id),
         cfg,
         candidates,
         physics,
@@ -211,28 +210,6 @@ def synthesize_object(
         "passed": np.array([r["passed"] for r in rows], bool),
         "started": np.array([r["started"] for r in rows], bool),
         "closed": np.array([r["closed"] for r in rows], bool),
-    }
-
-
-def midair_task(task, ctx) -> tuple[dict[str, np.ndarray], dict]:
-    """The dataset runner's ``midair`` task: one (gripper, object) shard."""
-    p = task.params
-    cfg = SynthesisConfig(**p.get("synthesis", {}))
-    t0 = time.perf_counter()
-    obj = _object(p["object_set"], p["object_id"])
-    prior = None
-    if cfg.scene_prior > 0 and p.get("prior_scenes"):
-        prior = ScenePrior.from_scene_files(
-            [ctx.root / f for f in p["prior_scenes"]], p["object_id"], obj.collision_mesh.vertices
-        )
-    arrays = synthesize_object(
-        p["gripper"], obj, p["object_id"], cfg.per_object, ctx.seed, cfg, prior=prior
-    )
-    return arrays, {
-        "seconds": time.perf_counter() - t0,
-        "resting_poses": len(prior or ()),
-        "passed": int(arrays["passed"].sum()),
-        "synthesized": len(arrays["passed"]),
     }
 
 

@@ -14,7 +14,6 @@ the target object nearest the palm centre.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -266,22 +265,3 @@ def check_grasp(
             contact_depths(HandWorld(scene, g, objects), [palm_pos], [quat], [joints])[0]
         )
     return GraspCheck(angle, height, max(deepest, 0.0), cfg, contact)
-
-
-def inscene_task(task, ctx) -> tuple[dict[str, np.ndarray], dict]:
-    """The dataset runner's ``inscene`` task: one (scene, gripper) shard."""
-    from seededgrasp.objects import load_set
-    from seededgrasp.scenes import load
-
-    p = task.params
-    scene = load(ctx.scene_file())
-    cfg = TransferConfig(**p.get("transfer", {}))
-    objects = load_set(p.get("object_set", scene.meta["object_set"]))
-    midair = {oid: ctx.midair(p["gripper"], oid) for oid in sorted({o.id for o in scene.objects})}
-    arrays = transfer_scene(scene, p["gripper"], midair, cfg, objects)
-    candidates = sum(int(np.asarray(midair[o.id]["passed"]).sum()) for o in scene.objects)
-    return arrays, {
-        "candidates": candidates,
-        "kept": len(arrays["object_index"]),
-        "transfer": dataclasses.asdict(cfg),
-    }
