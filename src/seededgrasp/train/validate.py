@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from seededgrasp.dataset.source import GraspSource, SceneGrasps
+from seededgrasp.flow.path import interpolate, target_velocity
 from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
@@ -57,7 +58,7 @@ def validate(
             samples, specs, net.cfg.grippers, normalizer, cfg.flow, None, rng, cond_drop=False
         )
         batch = {k: v.to(dev) for k, v in batch.items()}
-        xt = batch["x0"] + batch["t"][:, None] * (batch["x1"] - batch["x0"])
+        xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B, 22) the training path
         v = net(
             xt,
             batch["t"],
@@ -70,7 +71,7 @@ def validate(
         )
         loss = flow_loss(
             v,
-            batch["x1"] - batch["x0"],
+            target_velocity(batch["x0"], batch["x1"]),
             batch["mask"],
             batch["gripper_id"],
             cfg.flow,
