@@ -7,7 +7,7 @@ import tyro
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.model.checkpoint import load_checkpoint
-from seededgrasp.train.cli import main
+from seededgrasp.train.cli import TrainArgs, main
 
 
 def test_cli_trains_resumes_and_validates(tmp_path, capsys):
@@ -23,9 +23,9 @@ def test_cli_trains_resumes_and_validates(tmp_path, capsys):
         "2",
         "--no-progress",
     ]
-    tyro.cli(main, args=args + ["--steps", "1", "--val-every", "0"])
+    main(tyro.cli(TrainArgs, args=args + ["--steps", "1", "--val-every", "0"]))
     assert load_checkpoint(run)["step"] == 1
-    tyro.cli(main, args=args + ["--steps", "2", "--resume"])
+    main(tyro.cli(TrainArgs, args=args + ["--steps", "2", "--resume"]))
     ckpt = load_checkpoint(run)
     assert ckpt["step"] == 2 and ckpt["config"]["preset"] == "cpu-small"
     assert ckpt["config"]["model"]["point_dim"] == 128
@@ -38,53 +38,49 @@ def test_cli_trains_resumes_and_validates(tmp_path, capsys):
 
 def test_cli_rejects_unknown_data(tmp_path):
     with pytest.raises(SeededGraspError, match="neither 'synthetic'"):
-        main(data=str(tmp_path / "nope"), out=tmp_path / "run", steps=1, progress=False)
+        main(TrainArgs(data=str(tmp_path / "nope"), out=tmp_path / "run", steps=1, progress=False))
     with pytest.raises(SeededGraspError, match="ema_decay must be in"):
-        main(data="synthetic", out=tmp_path / "run", steps=1, ema_decay=1.0, progress=False)
+        main(
+            TrainArgs(
+                data="synthetic", out=tmp_path / "run", steps=1, ema_decay=1.0, progress=False
+            )
+        )
     assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize(
-    "flag,off",
-    [("--no-gripper-query", "use_gripper_query"), ("--no-gripper-cloud", "use_gripper_cloud")],
+    "flags,changed",
+    [
+        (["--no-gripper-query"], {"use_gripper_query": False}),
+        (["--no-gripper-cloud"], {"use_gripper_cloud": False}),
+        (["--scene-origin", "seed"], {"scene_origin": "seed"}),
+    ],
 )
-def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flag, off):
+def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flags, changed):
     run = tmp_path / "run"
-    tyro.cli(
-        main,
-        args=[
-            "--data",
-            "synthetic",
-            "--out",
-            str(run),
-            "--batch-size",
-            "2",
-            "--steps",
-            "1",
-            "--val-every",
-            "0",
-            "--no-progress",
-            flag,
-        ],
-    )
+    args = ["--data", "synthetic", "--out", str(run), "--batch-size", "2", "--steps", "1"]
+    main(tyro.cli(TrainArgs, args=args + ["--val-every", "0", "--no-progress", *flags]))
     model = load_checkpoint(run)["config"]["model"]
-    assert model[off] is False and model["point_dim"] == 128  # still the cpu-small widths
-    other = ({"use_gripper_query", "use_gripper_cloud"} - {off}).pop()
-    assert model[other] is True
+    assert model["point_dim"] == 128  # still the cpu-small widths
+    method = {"use_gripper_query": True, "use_gripper_cloud": True, "scene_origin": "world"}
+    assert {k: model[k] for k in method} == {**method, **changed}
     from seededgrasp.model.checkpoint import build_net
     from seededgrasp.model.checkpoint import load_checkpoint as lc
 
     net = build_net(lc(run))
-    assert net.cfg.robot_tokens == (2 if off == "use_gripper_query" else 1)
+    assert net.cfg.robot_tokens == 3 - (not model["use_gripper_query"]) - 2 * (
+        not model["use_gripper_cloud"]
+    )
+    assert net.cfg.scene_origin == model["scene_origin"]
 
 
 def test_cli_target_options_reach_the_saved_config(tmp_path):
     run = tmp_path / "run"
     args = ["--data", "synthetic", "--out", str(run), "--batch-size", "2", "--steps", "1"]
     args += ["--val-every", "0", "--no-progress", "--half-turn-grippers", "franka_panda"]
-    tyro.cli(main, args=args + ["--target-open", "0.2", "--target-backoff", "0.005"])
+    main(tyro.cli(TrainArgs, args=args + ["--target-open", "0.2", "--target-backoff", "0.005"]))
     cfg = load_checkpoint(run)["config"]
     assert list(cfg["half_turn_grippers"]) == ["franka_panda"]
     assert cfg["target_open"] == 0.2 and cfg["target_backoff"] == 0.005
     with pytest.raises(SeededGraspError, match="target_open must be in"):
-        tyro.cli(main, args=args[:3] + [str(tmp_path / "r2"), "--target-open", "2"])
+        main(tyro.cli(TrainArgs, args=args[:3] + [str(tmp_path / "r2"), "--target-open", "2"]))
