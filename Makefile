@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test bench results lint sysdeps sysdeps-test install install-test assets clean
+.PHONY: demo test test-lowest bench results lint sysdeps sysdeps-test install install-test assets clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -42,6 +42,10 @@ test: install-test sysdeps sysdeps-test
 	$(BIN)/python -m ruff check src tests benchmarks
 	$(BIN)/lint-imports  # the layers of docs/architecture.md (pyproject.toml [tool.importlinter])
 	$(BIN)/python -m pytest -q
+
+# the dependency floors of pyproject.toml, tested once in a throw-away venv (outside the repo)
+test-lowest: sysdeps sysdeps-test
+	bash scripts/test_lowest_deps.sh
 
 bench: install sysdeps
 	$(BIN)/python benchmarks/run_all.py --out benchmarks/results

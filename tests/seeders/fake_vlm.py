@@ -67,7 +67,12 @@ class FakeVLM:
                 body = json.loads(self.rfile.read(length) or b"{}")
                 api = "gemini" if ":generateContent" in self.path else "openai"
                 fake.requests.append(
-                    {"path": self.path, "headers": dict(self.headers), "body": body, "api": api}
+                    {
+                        "path": self.path,
+                        "headers": {k.lower(): v for k, v in self.headers.items()},
+                        "body": body,
+                        "api": api,
+                    }
                 )
                 if api == "openai" and self.path != "/v1/chat/completions":
                     return self._send(404, error_body(api, 404))
