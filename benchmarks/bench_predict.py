@@ -138,6 +138,11 @@ def main() -> None:
             f"median (refine {m['refine_ms']:.1f}, rank + verifier {m['rank_ms']:.1f})",
             flush=True,
         )
+        # predict --k 128: the same pipeline with four times the samples (docs/RESULTS.md)
+        m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", hand, 128, max(3, args.repeats // 2))
+        m["model"], m["gripper"] = figures["pixel_seeder_k32_refine_verifier"]["model"], hand
+        figures["pixel_seeder_k128_refine_verifier"] = m
+        print(f"pixel seeder K=128 + refine + verifier: total {m['total_ms']:.1f} ms median")
         try:
             figures["label_seeder_k32"] = measure(
                 model, scene, "label", args.gripper, 32, args.repeats

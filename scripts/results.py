@@ -801,7 +801,8 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
         for i, (name, d) in enumerate(items):
             if not (d / "report.json").is_file():
                 continue
-            sub = f"{key}/{i:02d}-{d.name}"
+            base = re.sub(r"^(\d\d-)+", "", d.name)  # one index prefix, not one per save
+            sub = f"{key}/{i:02d}-{base}"
             (tmp / sub).mkdir(parents=True)
             for f in ("report.json", "config.json"):
                 if (d / f).is_file():
