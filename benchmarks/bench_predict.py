@@ -127,7 +127,12 @@ def main() -> None:
         # refined, ranked by the shipped verifier - for the gripper the verifier knows (the
         # refinement's early exit depends on real grasps, so trained weights are used here)
         full = SeededGrasp.load()
-        hand = full.verifier.cfg.grippers[0] if full.verifier is not None else args.gripper
+        knows = (
+            [g for g in full.verifier.cfg.grippers if full.verifier.knows(g)]
+            if full.verifier
+            else []
+        )
+        hand = knows[0] if knows else args.gripper
         m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", hand, 32, args.repeats)
         m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
         m["model"] = "shipped default + " + ("shipped verifier" if full.verifier else "no verifier")

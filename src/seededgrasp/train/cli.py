@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,31 +76,15 @@ class TrainArgs:
     """Show a progress bar."""
 
 
-OVERRIDES = (
-    "steps",
-    "batch_size",
-    "checkpoint_every",
-    "snapshot_every",
-    "val_every",
-    "ema_decay",
-    "grasps_per_scene",
-    "lr",
-    "lr_schedule",
-    "warmup_steps",
-    "time_limit_s",
-    "half_turn_grippers",
-    "target_open",
-    "target_backoff",
-)
-"""The TrainArgs fields that override the preset's TrainConfig when set."""
-
-
 def main(args: TrainArgs) -> None:
     """Train the flow-matching grasp generator; a flag left unset takes the preset's value."""
     from seededgrasp.model.config import model_preset
+    from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.train.loop import train
 
-    overrides = {k: getattr(args, k) for k in OVERRIDES if getattr(args, k) is not None}
+    # every flag named like a TrainConfig field overrides the preset's value when set
+    fields = {f.name for f in dataclasses.fields(TrainConfig)} - {"seed"}
+    overrides = {k: getattr(args, k) for k in sorted(fields) if getattr(args, k, None) is not None}
     if not (args.gripper_query and args.gripper_cloud) or args.scene_origin != "world":
         overrides["model"] = model_preset(
             args.config,
