@@ -51,6 +51,21 @@ def test_resume_after_killed_worker_matches_uninterrupted_build(built, tmp_path)
     assert dataset_stats(root)["unfinished"] == []
 
 
+def test_a_task_whose_pool_broke_after_its_shard_was_written_counts_as_done(built_copy):
+    """A worker can finish its shard and the pool break before its result comes back
+    (another worker died): the report must say what is on disk, not what came back."""
+    from seededgrasp.dataset.runner import BuildReport, _record, prepare
+
+    stages = prepare(standin_recipe(), built_copy)
+    task = next(t for s in stages for t in s if t.kind == "midair")
+    report = BuildReport()
+    _record(built_copy, task, None, report)
+    assert (report.done, report.interrupted) == (1, [])
+    shutil.rmtree(built_copy / task.output)
+    _record(built_copy, task, None, report)
+    assert (report.done, report.interrupted) == (1, [(task.kind, task.key)])
+
+
 def test_failing_task_is_reported_others_continue_rerun_retries(built, tmp_path):
     root = tmp_path / "ds"
     root.mkdir()

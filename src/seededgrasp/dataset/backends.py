@@ -44,13 +44,18 @@ class LocalBackend(_Backend):
             return
         from seededgrasp.parallel import process_pool
 
+        broken: list[int] = []
         with process_pool(min(self.workers, len(calls))) as pool:
             futures = {pool.submit(fn, *args): i for i, args in enumerate(calls)}
             for fut in as_completed(futures):
                 try:
                     yield futures[fut], fut.result()
                 except BrokenProcessPool:
-                    yield futures[fut], None
+                    broken.append(futures[fut])
+        # only once every worker has stopped, so a shard still being renamed is on disk
+        # (or not) when the caller looks
+        for i in broken:
+            yield i, None
 
 
 class InlineBackend(_Backend):

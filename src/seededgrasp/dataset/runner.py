@@ -242,10 +242,11 @@ def _run_stage(
 
 def _record(root: Path, task: Task, result: TaskResult | None, report: BuildReport) -> None:
     err_file = _error_path(root, task)
-    if result is None:
+    if result is None and not output_done(root, task.kind, task.output):
         report.interrupted.append((task.kind, task.key))
         return
-    if result.ok:
+    # (no result but a finished shard: the pool broke after the worker wrote it)
+    if result is None or result.ok:
         report.done += 1
         err_file.unlink(missing_ok=True)
         return
