@@ -140,12 +140,14 @@ class EvalConfig:
     """Model only: sample without classifier-free guidance (weight 1.0)."""
     samples: int = 1
     """Model only: grasps sampled per trial. 1 tests the raw sample (the method's number);
-    K > 1 tests the best of K by the predict ranking (cloud penetration, table clearance,
-    seed distance: what `seededgrasp predict` returns first)."""
+    K > 1 tests the first of K by the predict ranking (the verifier's P(lift), or cloud
+    penetration, table clearance and seed distance without one); with --refine that is
+    exactly what `seededgrasp predict --k K` returns first."""
     refine: bool = False
     """Model only: refine every sample against the scene cloud and the table before
     ranking (open the pre-shape a little, back off along the approach until free;
-    seededgrasp.predict.refine)."""
+    seededgrasp.predict.refine). Off here so --samples 1 stays the method's raw sample;
+    predict refines by default, so give --refine to measure what it returns."""
     targets: str = "ground-truth"
     """Which objects are trial targets: ``ground-truth`` (those with in-scene grasps for the
     gripper: every policy meets the same pairs as the ground-truth row) or ``visible``
