@@ -56,3 +56,22 @@ def test_a_pin_of_another_recipe_or_a_damaged_pin_is_not_used(built, tmp_path):
 def test_packing_a_folder_that_is_not_a_dataset_is_refused(tmp_path):
     with pytest.raises(SeededGraspError, match="not a dataset folder"):
         pinned.pack_midair(tmp_path, tmp_path / "pins")
+
+
+def test_the_shipped_default_pin_matches_the_default_recipe_and_restores(tmp_path):
+    """The pin in the package is found for today's `default` recipe (a recipe change
+    would silently orphan it), its archive matches its SHA-256, and every shard it lists
+    comes back complete through the store."""
+    from seededgrasp.dataset.pinned import _sha256, find_pin, restore_midair
+    from seededgrasp.dataset.recipes import get_recipe
+    from seededgrasp.dataset.runner import output_done
+
+    recipe = get_recipe("default")
+    found = find_pin(recipe)
+    assert found is not None
+    npz, doc = found
+    assert _sha256(npz) == doc["sha256"]
+    assert any(k.startswith("midair/franka_panda/") for k in doc["shards"])
+    assert restore_midair(recipe, tmp_path) == len(doc["shards"])
+    assert all(output_done(tmp_path, "midair", rel) for rel in doc["shards"])
+    assert restore_midair(recipe, tmp_path) == 0  # nothing left to restore
