@@ -47,3 +47,43 @@ def test_samples_flag_is_checked(tmp_path):
         EvalConfig(
             data=tmp_path, out=tmp_path / "o", policy="model", checkpoint=tmp_path, samples=0
         )
+
+
+def test_flow_step_sets_the_euler_steps_of_the_evaluated_sampler(tmp_path, scene):
+    import dataclasses
+
+    import torch
+
+    from seededgrasp.model.checkpoint import save_checkpoint
+    from seededgrasp.model.run_config import TrainConfig
+    from seededgrasp.train.loop import build
+    from shared_helpers import TINY_MODEL
+
+    cfg = TrainConfig(
+        preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1, val_every=0
+    )
+    net, specs, norm = build(cfg)
+    torch.manual_seed(0)
+    for head in net.heads:  # zero-initialised: give the field a velocity to integrate
+        torch.nn.init.normal_(head.weight, std=0.5)
+    checkpoint = save_checkpoint(tmp_path / "checkpoint.pt", net, None, cfg, norm, specs, 0)
+    seed_index = int(np.flatnonzero(scene.labels == 0)[0])
+    got = checkpoint_predictor(checkpoint, flow_step=0.5)(scene, seed_index, "allegro", 1, 3)
+    sampler = load_sampler(checkpoint)
+    sampler.flow = dataclasses.replace(sampler.flow, step=0.5)
+    out = sampler.sample(scene.points, scene.normals, scene.curvature, seed_index, "allegro", 1, 3)
+    assert sampler.steps_taken == 2  # 1 / 0.5
+    np.testing.assert_allclose(got[0].palm_pos, out.palm_position[0], atol=1e-9)
+    np.testing.assert_allclose(got[0].joints, out.joints[0], atol=1e-9)
+    five = checkpoint_predictor(checkpoint)(scene, seed_index, "allegro", 1, 3)  # 0.2: 5 steps
+    assert np.abs(five[0].palm_pos - got[0].palm_pos).max() > 1e-4
+
+
+def test_a_flow_step_that_does_not_divide_the_unit_interval_is_refused(tmp_path):
+    import pytest
+
+    from seededgrasp.errors import SeededGraspError
+
+    with pytest.raises(SeededGraspError, match="--flow-step must divide"):
+        EvalConfig(data=tmp_path, out=tmp_path / "o", flow_step=0.3)
+    assert EvalConfig(data=tmp_path, out=tmp_path / "o", flow_step=0.05).flow_step == 0.05

@@ -54,6 +54,7 @@ def test_cli_rejects_unknown_data(tmp_path):
         (["--no-gripper-query"], {"use_gripper_query": False}),
         (["--no-gripper-cloud"], {"use_gripper_cloud": False}),
         (["--scene-origin", "seed"], {"scene_origin": "seed"}),
+        (["--seed-tokens", "64"], {"seed_tokens": 64}),
     ],
 )
 def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flags, changed):
@@ -62,7 +63,12 @@ def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flags, changed):
     main(tyro.cli(TrainArgs, args=args + ["--val-every", "0", "--no-progress", *flags]))
     model = load_checkpoint(run)["config"]["model"]
     assert model["point_dim"] == 128  # still the cpu-small widths
-    method = {"use_gripper_query": True, "use_gripper_cloud": True, "scene_origin": "world"}
+    method = {
+        "use_gripper_query": True,
+        "use_gripper_cloud": True,
+        "scene_origin": "world",
+        "seed_tokens": 16,
+    }
     assert {k: model[k] for k in method} == {**method, **changed}
     from seededgrasp.model.checkpoint import build_net
     from seededgrasp.model.checkpoint import load_checkpoint as lc
@@ -72,6 +78,8 @@ def test_cli_ablation_flags_train_the_ablated_model(tmp_path, flags, changed):
         not model["use_gripper_cloud"]
     )
     assert net.cfg.scene_origin == model["scene_origin"]
+    assert net.cfg.scene_tokens == 2 + model["seed_tokens"]
+    assert net.cond_pos.shape[1] == net.cfg.robot_tokens + net.cfg.scene_tokens
 
 
 def test_cli_target_options_reach_the_saved_config(tmp_path):

@@ -138,6 +138,9 @@ class EvalConfig:
     """Model only: classifier-free guidance weight (default: the checkpoint's, 1.1)."""
     no_guidance: bool = False
     """Model only: sample without classifier-free guidance (weight 1.0)."""
+    flow_step: float | None = None
+    """Model only: Euler step of the sampler (default: the checkpoint's, 0.2 = the method's 5
+    steps; 0.05 = 20 steps)."""
     samples: int = 1
     """Model only: grasps sampled per trial. 1 tests the raw sample (the method's number);
     K > 1 tests the first of K by the predict ranking (the verifier's P(lift), or cloud
@@ -200,6 +203,14 @@ class EvalConfig:
         )
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
+        check(
+            self.flow_step is None
+            or (
+                0 < self.flow_step <= 1
+                and abs(round(1 / self.flow_step) * self.flow_step - 1) < 1e-6
+            ),
+            f"--flow-step must divide [0, 1] into whole steps (e.g. 0.2, 0.1), got {self.flow_step}",
+        )
         check(
             self.targets in ("ground-truth", "visible"),
             f"--targets must be ground-truth or visible, got {self.targets!r}",

@@ -179,18 +179,23 @@ def checkpoint_predictor(
     guidance: float | None = None,
     refine: bool = False,
     verifier: str | None = "auto",
+    flow_step: float | None = None,
 ) -> Predictor:
     """A :data:`Predictor` from a training checkpoint through the same seam as ``predict``
     (:meth:`seededgrasp.predict.SeededGrasp.grasps_at`): K samples, refined against the
     scene cloud and table with ``refine``, returned in the predict ranking's order (best
     first, by the verifier when one is loaded; K = 1 is the raw sample). ``guidance`` overrides the checkpoint's weight (1.0 =
-    no classifier-free guidance)."""
+    no classifier-free guidance), ``flow_step`` the sampler's Euler step."""
+    import dataclasses
+
     from seededgrasp.predict.pipeline import SeededGrasp
     from seededgrasp.predict.refine import RefineConfig
 
     model = SeededGrasp.load(
         checkpoint, refine=RefineConfig() if refine else None, verifier=verifier
     )
+    if flow_step is not None:
+        model.sampler.flow = dataclasses.replace(model.sampler.flow, step=flow_step)
 
     def predict(scene, seed_index, gripper, k, seed):
         b = model.grasps_at(scene, seed_index, gripper, k=k, seed=seed, guidance=guidance)
@@ -207,7 +212,14 @@ POLICIES.register("retrieval", lambda **kw: RetrievalPolicy())
 
 
 def _model(
-    checkpoint=None, guidance=None, predictor=None, k=1, refine=False, verifier="auto", **kw
+    checkpoint=None,
+    guidance=None,
+    predictor=None,
+    k=1,
+    refine=False,
+    verifier="auto",
+    flow_step=None,
+    **kw,
 ) -> ModelPolicy:
     if predictor is None:
         if not checkpoint:
@@ -215,7 +227,7 @@ def _model(
                 "the model policy needs --checkpoint PATH (a file or folder "
                 "written by `seededgrasp train`)"
             )
-        predictor = checkpoint_predictor(checkpoint, guidance, refine, verifier)
+        predictor = checkpoint_predictor(checkpoint, guidance, refine, verifier, flow_step)
     return ModelPolicy(predictor, k)
 
 

@@ -87,11 +87,17 @@ def policy_for(cfg: EvalConfig) -> Policy:
             cfg.samples,
             cfg.refine,
             cfg.verifier,
+            cfg.flow_step,
         ]
     )
     if key not in _policies:
         extra = (
-            {"k": cfg.samples, "refine": cfg.refine, "verifier": cfg.verifier}
+            {
+                "k": cfg.samples,
+                "refine": cfg.refine,
+                "verifier": cfg.verifier,
+                "flow_step": cfg.flow_step,
+            }
             if cfg.policy == "model"
             else {}
         )
@@ -280,6 +286,7 @@ def collect(
         "data": str(cfg.data),
         "checkpoint": str(cfg.checkpoint) if cfg.checkpoint else None,
         "guidance": cfg.guidance_weight,
+        "flow_step": cfg.flow_step if (policy_name or cfg.policy) == "model" else None,
         "trials_per_scene": cfg.trials_per_scene,
         "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
         "refine": cfg.refine if (policy_name or cfg.policy) == "model" else None,

@@ -72,6 +72,9 @@ class TrainArgs:
     scene_origin: Literal["world", "seed"] = "world"
     """Origin of the scene coordinates the encoder sees: `world` (the method's) or `seed` (the
     cloud relative to the seed point; issue 13's ablation)."""
+    seed_tokens: int | None = None
+    """Scene points nearest the seed kept as conditioning tokens (default: the method's 16; more
+    is issue 13's local-crop ablation: 64 see about the whole target object)."""
     progress: bool = True
     """Show a progress bar."""
 
@@ -85,13 +88,15 @@ def main(args: TrainArgs) -> None:
     # every flag named like a TrainConfig field overrides the preset's value when set
     fields = {f.name for f in dataclasses.fields(TrainConfig)} - {"seed"}
     overrides = {k: getattr(args, k) for k in sorted(fields) if getattr(args, k, None) is not None}
-    if not (args.gripper_query and args.gripper_cloud) or args.scene_origin != "world":
-        overrides["model"] = model_preset(
-            args.config,
-            use_gripper_query=args.gripper_query,
-            use_gripper_cloud=args.gripper_cloud,
-            scene_origin=args.scene_origin,
-        )
+    model = {
+        "use_gripper_query": args.gripper_query,
+        "use_gripper_cloud": args.gripper_cloud,
+        "scene_origin": args.scene_origin,
+    }
+    if args.seed_tokens is not None:
+        model["seed_tokens"] = args.seed_tokens
+    if model != {"use_gripper_query": True, "use_gripper_cloud": True, "scene_origin": "world"}:
+        overrides["model"] = model_preset(args.config, **model)
     cfg = train_preset(args.config, seed=args.seed, **overrides)
     if args.pack is not None:
         from seededgrasp.train.loop import build, open_split
