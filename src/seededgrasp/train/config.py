@@ -26,7 +26,7 @@ TRAIN_PRESETS: dict[str, dict] = {
     "cpu-small": dict(
         batch_size=8,
         grasps_per_scene=32,
-        lr=5e-4,
+        lr=1e-3,  # picked by a short sweep (docs/model.md, "Presets"); 5e-4 before
         warmup_steps=200,
         steps=8000,
         checkpoint_every=250,
