@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
+import logging
 import signal
 import sys
 import threading
@@ -137,6 +138,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     except KeyboardInterrupt:
+        # an interrupted zarr read can leave an asyncio future whose (expected) error
+        # nobody retrieves; asyncio would print its traceback at exit: the stop is clean
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
         print("interrupted", file=sys.stderr)
         code = 130
     except BrokenPipeError:  # e.g. `seededgrasp ... | head`
