@@ -203,14 +203,14 @@ class EvalConfig:
         )
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
-        check(
-            self.flow_step is None
-            or (
-                0 < self.flow_step <= 1
-                and abs(round(1 / self.flow_step) * self.flow_step - 1) < 1e-6
-            ),
-            f"--flow-step must divide [0, 1] into whole steps (e.g. 0.2, 0.1), got {self.flow_step}",
-        )
+        if self.flow_step is not None:
+            from seededgrasp.model.config import whole_steps  # here: the package loads torch
+
+            check(
+                whole_steps(self.flow_step),
+                f"--flow-step must divide [0, 1] into whole steps (e.g. 0.2, 0.1), "
+                f"got {self.flow_step}",
+            )
         check(
             self.targets in ("ground-truth", "visible"),
             f"--targets must be ground-truth or visible, got {self.targets!r}",

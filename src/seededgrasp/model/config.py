@@ -92,6 +92,11 @@ class ModelConfig:
         return 2 + self.seed_tokens
 
 
+def whole_steps(step: float) -> bool:
+    """True when Euler steps of ``step`` cover t = 0 .. 1 exactly (0.2: 5 steps)."""
+    return 0 < step <= 1 and abs(round(1 / step) * step - 1) < 1e-6
+
+
 @dataclass(frozen=True)
 class FlowConfig:
     """The flow-matching method: time law, guidance, sampler and start grasp."""
@@ -112,10 +117,7 @@ class FlowConfig:
         check(self.time_alpha > 0 and self.time_beta > 0, "flow.time_alpha/beta must be > 0")
         check(0.0 <= self.cond_drop_prob < 1.0, "flow.cond_drop_prob must be in [0, 1)")
         check(self.step > 0 and self.step <= 1, "flow.step must be in (0, 1]")
-        check(
-            abs(round(1 / self.step) * self.step - 1) < 1e-6,
-            f"flow.step {self.step} must divide [0, 1] into whole steps",
-        )
+        check(whole_steps(self.step), f"flow.step {self.step} must divide [0, 1] into whole steps")
         check(self.standoff >= 0, "flow.standoff must be >= 0 metres")
         check(self.x0_noise >= 0, "flow.x0_noise must be >= 0")
         check(self.trans_bound > 0, "flow.trans_bound must be > 0 metres")

@@ -95,8 +95,7 @@ def main(args: TrainArgs) -> None:
     }
     if args.seed_tokens is not None:
         model["seed_tokens"] = args.seed_tokens
-    if model != {"use_gripper_query": True, "use_gripper_cloud": True, "scene_origin": "world"}:
-        overrides["model"] = model_preset(args.config, **model)
+    overrides["model"] = model_preset(args.config, **model)  # the preset's, with the switches
     cfg = train_preset(args.config, seed=args.seed, **overrides)
     if args.pack is not None:
         from seededgrasp.train.loop import build, open_split
