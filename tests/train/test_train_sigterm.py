@@ -1,4 +1,5 @@
-"""SIGTERM stops a training run like Ctrl-C: a checkpoint at the step it reached, exit 130."""
+"""SIGTERM stops a training run like Ctrl-C: a checkpoint at the step it reached, exit 130,
+also when the sender keeps signalling while that checkpoint is written."""
 
 from __future__ import annotations
 
@@ -9,10 +10,13 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from seededgrasp.model.checkpoint import load_checkpoint
 
 
-def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
+@pytest.mark.parametrize("signals", [1, 40], ids=["once", "burst"])
+def test_sigterm_writes_a_checkpoint_and_exits(tmp_path, signals):
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
@@ -50,7 +54,9 @@ def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
         time.sleep(0.2)
     assert proc.poll() is None, proc.communicate()
     assert metrics.is_file(), "training did not start in time"
-    proc.send_signal(signal.SIGTERM)
+    for _ in range(signals):  # a burst lands some signals inside the checkpoint's write
+        proc.send_signal(signal.SIGTERM)
+        time.sleep(0.002)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err

@@ -167,15 +167,23 @@ class _Logger:
 
 def _sigterm_as_interrupt() -> Callable[[], None]:
     """Make SIGTERM (a scheduler's preemption, `kill`) stop training like Ctrl-C: checkpoint,
-    then exit; background jobs ignore SIGINT. Returns the call that restores the old handler."""
+    then exit; background jobs ignore SIGINT. Further SIGTERMs are ignored until the run has
+    exited, so a sender that signals twice cannot abort the checkpoint being written (SIGKILL
+    still can). Returns the call that restores the old handler (if no SIGTERM came)."""
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
 
     def handler(signum, frame):  # noqa: ARG001
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, handler)
-    return lambda: signal.signal(signal.SIGTERM, old)
+
+    def restore() -> None:
+        if signal.getsignal(signal.SIGTERM) is handler:  # not signalled: hand SIGTERM back
+            signal.signal(signal.SIGTERM, old)
+
+    return restore
 
 
 def _packed_split(
