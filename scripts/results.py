@@ -393,8 +393,9 @@ def shipped_section(pin: Path) -> list[str]:
 PASS_COLUMNS = ("1", "8", "32", "128")
 
 
-def selection_section(path: Path | None) -> list[str]:
-    """Rows: raw sample, geometric top-1, verifier top-1, pass@k, per every-sample folder."""
+def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
+    """Rows: raw sample, geometric top-1, verifier top-1, pass@k, per every-sample folder;
+    says so when they measured another generator than the one the pin ships."""
     lines = ["## Selection: from K samples to the grasp predict returns", ""]
     if path is None or not path.is_file():
         return lines + [
@@ -418,6 +419,16 @@ def selection_section(path: Path | None) -> list[str]:
         "gripper the verifier was not trained on: the geometric order); pass@k = at least "
         "one of k samples lifts (the ceiling of any choice among them).",
         "",
+    ]
+    shipped = json.loads(pin.read_text()).get("sha256") if pin and pin.is_file() else None
+    full = str(info.get("generator_sha256") or "")
+    if shipped and full and shipped != full:
+        lines += [
+            f"These rows measured generator `{sha}...`, not the shipped one "
+            f"(`{shipped[:16]}...`, section Shipped model); they are not re-measured for it.",
+            "",
+        ]
+    lines += [
         "| gripper | seeds | targets | K | refine | trials | raw sample | geometric top-1 | "
         "verifier top-1 | ROC AUC | "
         + " | ".join(f"pass@{k}" for k in PASS_COLUMNS)
@@ -669,7 +680,7 @@ def build(args: argparse.Namespace) -> str:
     )
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
-    lines += selection_section(args.selection)
+    lines += selection_section(args.selection, args.pin)
     lines += demo_section(args.demo_runs)
     lines += curve_section(args.curve, args.curve_eval)
     lines += latency_section(args.predict_bench)

@@ -352,3 +352,16 @@ def test_the_learning_curve_pairs_snapshot_evals_with_validation(tmp_path):
     again = tmp_path / "again.md"
     results.main(["--inputs", str(saved), "--out", str(again)])
     assert "| 2000 | 0.51 M | 20.0" in again.read_text()
+
+
+def test_selection_rows_of_another_generator_say_so(tmp_path):
+    """The selection table names its generator; when the pin ships another, the page says
+    the rows were not re-measured for it (and says nothing when they match)."""
+    sel = tmp_path / "selection.json"
+    sel.write_text(json.dumps({"verifier": "v.pt", "info": {"generator_sha256": "ab" * 32}}))
+    pin = tmp_path / "default.json"
+    pin.write_text(json.dumps({"file": "m.pt", "size": 1, "sha256": "cd" * 32}))
+    text = "\n".join(results.selection_section(sel, pin))
+    assert f"not the shipped one (`{'cd' * 8}...`" in text
+    pin.write_text(json.dumps({"file": "m.pt", "size": 1, "sha256": "ab" * 32}))
+    assert "not the shipped one" not in "\n".join(results.selection_section(sel, pin))
