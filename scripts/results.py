@@ -29,14 +29,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 GRIPPERS = ("franka_panda", "robotiq_3finger", "allegro")
-GOAL_MEAN = 0.72  # issue 8: mean oracle-seed success over the grippers
-GOAL_MARGIN = 0.20  # issue 8: every gripper this far above the canonical baseline
+GOAL_MARGIN = 0.20  # issues 13 and 14: every gripper this far above the canonical baseline
 GOAL_RAW = 0.50  # issue 13: mean success of one raw sample at oracle seeds
+GOAL_DELIVERED = {"oracle": 0.80, "label": 0.72}  # issue 14: what predict returns first
 ROW_ORDER = (
     "model, oracle seeds",
     "model, oracle seeds, best of 32 ranked",
     "model, label seeds",
     "model, label seeds, best of 32 ranked",
+    "model, oracle seeds, best of 32 by the verifier, refined",
+    "model, label seeds, best of 32 by the verifier, refined",
     "ground truth",
     "canonical baseline",
     "no guidance",
@@ -290,37 +292,36 @@ def _cell(e: dict | None) -> str:
 
 
 def goal_lines(rows: list) -> list[str]:
-    """Issue 8's goal checked on the oracle-seed rows (raw sample, and best of K ranked when
-    measured) against the canonical row."""
+    """The open issues' goals on the main rows: issue 13's on the raw sample at oracle
+    seeds (mean >= 50 %), issue 14's on what predict returns first (the rows ranked by the
+    verifier: mean >= 80 % with oracle seeds, >= 72 % with label seeds); each also asks every
+    gripper to be 20 points above the canonical baseline (an oracle-seed row)."""
     by = {name: rep for name, rep, _, abl in rows if not abl}
-    if "model, oracle seeds" not in by:
-        return _goal(rows, "model, oracle seeds")
-    out = _goal(rows, "model, oracle seeds", GOAL_RAW, "issue 13, one raw sample") + [""]
-    out += _goal(rows, "model, oracle seeds")
-    for name in sorted(n for n in by if n.startswith("model, oracle seeds, best of")):
-        out += [""] + [f"{line} (row `{name}`)" for line in _goal(rows, name)]
+    out = _goal(by, "model, oracle seeds", GOAL_RAW, "issue 13, one raw sample")
+    for seeder, goal in GOAL_DELIVERED.items():
+        prefix = f"model, {seeder} seeds, best of"
+        for name in sorted(n for n in by if n.startswith(prefix) and "verifier" in n):
+            out += [""] + _goal(by, name, goal, f"issue 14, `{name}`")
     return out
 
 
-def _goal(rows: list, row: str, goal: float = GOAL_MEAN, label: str = "") -> list[str]:
-    by = {name: rep for name, rep, _, abl in rows if not abl}
+def _goal(by: dict, row: str, goal: float, label: str) -> list[str]:
     model, floor = by.get(row), by.get("canonical baseline")
     if model is None:
         return [
-            "Goal (mean oracle-seed success >= 72 %, every gripper 20 points above the "
-            "canonical baseline): not measured yet (needs an `--seeder oracle` model run)."
+            f"Goal ({label}): not measured yet (needs a `seededgrasp eval --policy model "
+            "--seeder oracle` run)."
         ]
     rated = {g: e["rate"] for g, e in model["per_gripper"].items() if e.get("trials")}
     mean = sum(rated.values()) / len(rated) if rated else 0.0
     verdict = "met" if mean >= goal else f"missed by {_pct(goal - mean)} points"
-    tag = f" ({label})" if label else ""
     out = [
-        f"Goal 1{tag}, mean oracle-seed success over {len(rated)} gripper(s) >= "
+        f"Goal ({label}), mean success over {len(rated)} gripper(s) >= "
         f"{_pct(goal)} %: {_pct(mean)} % - **{verdict}**."
     ]
     if floor is None:
         return out + [
-            "Goal 2 (20 points above the canonical baseline): not measured yet "
+            "Every gripper 20 points above the canonical baseline: not measured yet "
             "(needs a `--policy canonical` run)."
         ]
     parts = []
@@ -333,8 +334,10 @@ def _goal(rows: list, row: str, goal: float = GOAL_MEAN, label: str = "") -> lis
         ok = "met" if gap >= GOAL_MARGIN else f"short by {_pct(GOAL_MARGIN - gap)}"
         parts.append(f"{g} {_pct(gap):s} points ({ok})")
     return out + [
-        f"Goal 2, every gripper >= {_pct(GOAL_MARGIN)} points above the canonical "
-        "baseline: " + "; ".join(parts) + "."
+        f"Every gripper >= {_pct(GOAL_MARGIN)} points above the canonical baseline "
+        "(its oracle-seed row): "
+        + "; ".join(parts)
+        + "."
     ]
 
 

@@ -23,7 +23,7 @@ def _entry(s: int, n: int) -> dict:
     return rate_entry(s, n)
 
 
-def _report(d: Path, policy: str, seeder: str, counts: dict, guidance=None) -> Path:
+def _report(d: Path, policy: str, seeder: str, counts: dict, guidance=None, **extra) -> Path:
     per = {g: _entry(*c) for g, c in counts.items()}
     rates = [e["rate"] for e in per.values() if e["trials"]]
     d.mkdir(parents=True)
@@ -37,6 +37,7 @@ def _report(d: Path, policy: str, seeder: str, counts: dict, guidance=None) -> P
                 "protocol": {"name": "lift"},
                 "per_gripper": per,
                 "mean_rate": float(np.mean(rates)),
+                **extra,
             }
         )
     )
@@ -99,6 +100,24 @@ def inputs(tmp_path):
             {"franka_panda": (0, 60), "allegro": (19, 60)},
         ),
         _report(tmp_path / "e_nog", "model", "oracle", two, guidance=1.0),
+        _report(
+            tmp_path / "e_deliv",
+            "model",
+            "label",
+            {"franka_panda": (50, 60), "allegro": (40, 60)},
+            samples=32,
+            refine=True,
+            verifier_used=True,
+        ),
+        _report(
+            tmp_path / "e_deliv_oracle",
+            "model",
+            "oracle",
+            {"franka_panda": (48, 60), "allegro": (42, 60)},
+            samples=32,
+            refine=True,
+            verifier_used=True,
+        ),
     ]
     abl = _report(tmp_path / "e_abl", "model", "oracle", {"franka_panda": (6, 60)})
     bench = {
@@ -203,6 +222,8 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert names == [
         "model, oracle seeds",
         "model, label seeds",
+        "model, oracle seeds, best of 32 by the verifier, refined",
+        "model, label seeds, best of 32 by the verifier, refined",
         "ground truth",
         "canonical baseline",
         "no guidance",
@@ -210,9 +231,21 @@ def test_every_section_comes_from_the_inputs(inputs):
     ]
     lo, hi = _entry(45, 60)["ci95"]
     assert f"75.0 ({100 * lo:.1f}-{100 * hi:.1f}, n=60)" in rows[0]
-    # goal: mean (75 + 50) / 2 = 62.5 -> missed by 9.5; gaps 75.0 and 18.3 points
-    assert "62.5 % - **missed by 9.5 points**" in md
+    # issue 13 (raw, oracle): mean (75 + 50) / 2 = 62.5 >= 50; gaps 75.0 and 18.3 points
+    assert (
+        "Goal (issue 13, one raw sample), mean success over 2 gripper(s) >= 50.0 %: 62.5 % - **met**"
+        in md
+    )
     assert "franka_panda 75.0 points (met)" in md and "allegro 18.3 points (short by 1.7)" in md
+    # issue 14 (delivered): oracle (80 + 70) / 2 = 75.0 < 80; label (83.3 + 66.7) / 2 >= 72
+    oracle = "model, oracle seeds, best of 32 by the verifier, refined"
+    assert f"`{oracle}`), mean success over 2 gripper(s) >= 80.0 %: 75.0 % - **missed by 5.0" in md
+    deliv = "model, label seeds, best of 32 by the verifier, refined"
+    assert (
+        f"Goal (issue 14, `{deliv}`), mean success over 2 gripper(s) >= 72.0 %: 75.0 % - **met**"
+        in md
+    )
+    assert "allegro 35.0 points (met)" in md
     assert (
         "| pixel_seeder_k1 | cpu-small, allegro | 0.3 | 38.2 | 0.0 | 1.7 | 41.1 (38.1) | 100.0 |"
         in md
@@ -228,8 +261,6 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert "Lifted **2 of 4**" in md and "| 1 | 025_mug | yes | no | no_contact |" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
-    # issue 13's goal on the raw sample row: 62.5 % >= 50 %
-    assert "Goal 1 (issue 13, one raw sample), mean oracle-seed success over 2 gripper(s)" in md
     assert "not measured yet" not in md.lower()
 
 

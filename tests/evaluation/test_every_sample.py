@@ -115,3 +115,24 @@ def test_the_report_names_the_verifier_actually_used(mini_data, tmp_path):
     assert verifier_used(c(samples=8, verifier="none")) is None
     assert verifier_used(c(samples=8, verifier="v.pt")) == "v.pt"
     assert verifier_used(c(samples=8)) is None  # auto, and no generator file to match a pin
+
+
+def test_the_report_records_the_refinement_it_measured(every, mini_data, tmp_path):
+    import dataclasses
+
+    from seededgrasp.predict.refine import RefineConfig
+
+    assert every[1]["refine_config"] is None  # not refined: nothing to record
+    cfg = EvalConfig(
+        data=mini_data,
+        out=tmp_path / "r",
+        policy="model",
+        checkpoint=tmp_path / "unused",
+        trials_per_scene=1,
+        refine=True,
+    )
+    summary = runner.evaluate(cfg, policy=ModelPolicy(three_kinds, 1), progress=False)
+    assert summary["refine_config"] == dataclasses.asdict(RefineConfig())
+    assert summary["refine_config"]["open_fraction"] == 1.0  # the measured default
+    saved = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert saved["refine_config"] == summary["refine_config"]

@@ -290,6 +290,9 @@ def collect(
         "trials_per_scene": cfg.trials_per_scene,
         "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
         "refine": cfg.refine if (policy_name or cfg.policy) == "model" else None,
+        "refine_config": _refine_config()
+        if cfg.refine and (policy_name or cfg.policy) == "model"
+        else None,
         "every_sample": cfg.every_sample,
         "targets": cfg.targets,
         "verifier": cfg.verifier if (policy_name or cfg.policy) == "model" else None,
@@ -303,3 +306,12 @@ def collect(
     summary = summarize(records, grippers, meta)
     write_report(summary, cfg.out)
     return summary
+
+
+def _refine_config() -> dict:
+    """The refinement's settings a model run used (so a report says which refine it measured)."""
+    import dataclasses
+
+    from seededgrasp.predict.refine import RefineConfig
+
+    return dataclasses.asdict(RefineConfig())
