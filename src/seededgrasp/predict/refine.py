@@ -2,7 +2,8 @@
 
 A generated grasp is contact-tight, so millimetres of error put a link inside the object
 or the table and the lift test fails before it closes. For each grasp: open the pre-shape
-part way toward the gripper's open joints, then move the hand back along its approach
+toward the gripper's open joints (all the way by default: closing from open holds more
+often than from the sampled joints, docs/predict.md), then move the hand back along its approach
 axis, in ``step`` increments up to ``max_backoff``, and keep the *first* offset at which
 it is free of the cloud (:func:`~seededgrasp.predict.rank.cloud_penetration`) and clear of
 the table plane: the pose closest to the predicted one, that is, the hand moved back in to
@@ -26,8 +27,9 @@ from seededgrasp.predict.rank import RankConfig, cloud_penetration, plane_height
 class RefineConfig:
     """Pre-shape and back-off of :func:`refine_grasps` (docs/predict.md)."""
 
-    open_fraction: float = 0.2
-    """Joints moved this far from the predicted toward the open joints (0: as predicted)."""
+    open_fraction: float = 1.0
+    """Joints moved this far from the predicted toward the open joints (0: as predicted;
+    1: fully open, measured best for every gripper, docs/predict.md)."""
     step: float = 0.0025
     """Back-off increment along the approach axis (m)."""
     max_backoff: float = 0.04
