@@ -335,9 +335,7 @@ def _goal(by: dict, row: str, goal: float, label: str) -> list[str]:
         parts.append(f"{g} {_pct(gap):s} points ({ok})")
     return out + [
         f"Every gripper >= {_pct(GOAL_MARGIN)} points above the canonical baseline "
-        "(its oracle-seed row): "
-        + "; ".join(parts)
-        + "."
+        "(its oracle-seed row): " + "; ".join(parts) + "."
     ]
 
 
