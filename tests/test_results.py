@@ -100,24 +100,19 @@ def inputs(tmp_path):
             {"franka_panda": (0, 60), "allegro": (19, 60)},
         ),
         _report(tmp_path / "e_nog", "model", "oracle", two, guidance=1.0),
+    ]
+    delivered = {"label": (50, 40), "oracle": (48, 42)}  # what predict returns, per seeder
+    evals += [
         _report(
-            tmp_path / "e_deliv",
+            tmp_path / f"e_deliv_{seeder}",
             "model",
-            "label",
-            {"franka_panda": (50, 60), "allegro": (40, 60)},
+            seeder,
+            {"franka_panda": (panda, 60), "allegro": (allegro, 60)},
             samples=32,
             refine=True,
             verifier_used=True,
-        ),
-        _report(
-            tmp_path / "e_deliv_oracle",
-            "model",
-            "oracle",
-            {"franka_panda": (48, 60), "allegro": (42, 60)},
-            samples=32,
-            refine=True,
-            verifier_used=True,
-        ),
+        )
+        for seeder, (panda, allegro) in delivered.items()
     ]
     abl = _report(tmp_path / "e_abl", "model", "oracle", {"franka_panda": (6, 60)})
     bench = {

@@ -279,6 +279,7 @@ def collect(
         done += 1
         records.extend(rec["trials"])
     protocol = make_protocol(cfg.protocol, cfg.lift, cfg.disturbance)
+    model = (policy_name or cfg.policy) == "model"
     meta = {
         "policy": policy_name or cfg.policy,
         "seeder": "none" if (policy_name or cfg.policy) == "ground-truth" else cfg.seeder,
@@ -286,16 +287,14 @@ def collect(
         "data": str(cfg.data),
         "checkpoint": str(cfg.checkpoint) if cfg.checkpoint else None,
         "guidance": cfg.guidance_weight,
-        "flow_step": cfg.flow_step if (policy_name or cfg.policy) == "model" else None,
+        "flow_step": cfg.flow_step if model else None,
         "trials_per_scene": cfg.trials_per_scene,
-        "samples": cfg.samples if (policy_name or cfg.policy) == "model" else None,
-        "refine": cfg.refine if (policy_name or cfg.policy) == "model" else None,
-        "refine_config": _refine_config()
-        if cfg.refine and (policy_name or cfg.policy) == "model"
-        else None,
+        "samples": cfg.samples if model else None,
+        "refine": cfg.refine if model else None,
+        "refine_config": _refine_config() if model and cfg.refine else None,
         "every_sample": cfg.every_sample,
         "targets": cfg.targets,
-        "verifier": cfg.verifier if (policy_name or cfg.policy) == "model" else None,
+        "verifier": cfg.verifier if model else None,
         "verifier_used": verifier_used(cfg) if policy_name in (None, "model") else None,
         "seed": cfg.seed,
         "protocol": protocol.params(),
