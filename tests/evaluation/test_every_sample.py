@@ -136,3 +136,33 @@ def test_the_report_records_the_refinement_it_measured(every, mini_data, tmp_pat
     assert summary["refine_config"]["open_fraction"] == 1.0  # the measured default
     saved = json.loads((tmp_path / "r" / "report.json").read_text())
     assert saved["refine_config"] == summary["refine_config"]
+
+
+def test_refinement_settings_reach_the_policy_the_report_and_the_resume_check(
+    every, mini_data, tmp_path, monkeypatch
+):
+    import dataclasses
+
+    from seededgrasp.errors import SeededGraspError
+    from seededgrasp.predict.refine import RefineConfig
+
+    half = RefineConfig(open_fraction=0.5)
+    seen = []
+    monkeypatch.setattr(runner, "make_policy", lambda name, **kw: seen.append(kw) or name)
+    monkeypatch.setattr(runner, "_policies", {})
+
+    def c(**kw):
+        base = dict(data=mini_data, out=tmp_path / "h", policy="model", checkpoint=tmp_path / "g")
+        return EvalConfig(**{**base, "trials_per_scene": 1, **kw})
+
+    runner.policy_for(c(refine=True, refinement=half))
+    runner.policy_for(c(refine=True))
+    runner.policy_for(c(refine=False, refinement=half))
+    assert [kw["refine"] for kw in seen] == [half, RefineConfig(), None]
+
+    summary = runner.evaluate(
+        c(refine=True, refinement=half), policy=ModelPolicy(three_kinds, 1), progress=False
+    )
+    assert summary["refine_config"] == dataclasses.asdict(half)
+    with pytest.raises(SeededGraspError, match="refinement differ"):
+        runner.evaluate(c(refine=True), policy=ModelPolicy(three_kinds, 1), progress=False)

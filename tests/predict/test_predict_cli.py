@@ -76,6 +76,24 @@ def test_json_output_and_file(checkpoint, scene, scene_file, tmp_path):
     assert [g["rank"] for g in out["grasps"]] == [0, 1, 2, 3]
 
 
+def test_refinement_flags_set_how_far_the_hand_opens(checkpoint, scene, scene_file):
+    from seededgrasp import grippers
+
+    p = scene.points[top_centre_index(scene, 2)]
+    seeder = "point:" + ",".join(f"{v:.6f}" for v in p)
+    base = ["--scene", scene_file, "--gripper", "allegro", "--seeder", seeder]
+    base += ["--prompt", "it", "--checkpoint", checkpoint, "--k", 4, "--json"]
+    joints = {}
+    for fraction in (1.0, 0.0):
+        r = predict(*base, "--refinement.open-fraction", fraction)
+        assert r.returncode == 0, r.stderr
+        out = json.loads(r.stdout)
+        joints[fraction] = np.array([list(g["joints"].values()) for g in out["grasps"]])
+    hand = grippers.load("allegro")
+    np.testing.assert_allclose(joints[1.0], np.broadcast_to(hand.open_joints, joints[1.0].shape))
+    assert np.abs(joints[0.0] - hand.open_joints).max() > 0.05  # the generator's own joints
+
+
 @pytest.fixture(scope="module")
 def clouds(tmp_path_factory):
     d = tmp_path_factory.mktemp("bad_clouds")
@@ -98,6 +116,7 @@ def clouds(tmp_path_factory):
         ("few", "at least 100 needed"),
         ("vlm_key", "GEMINI_API_KEY"),
         ("off_object", "seed off every object"),
+        ("refinement", "refinement open_fraction must be in [0, 1], got 2.0"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(case, match, checkpoint, scene_file, clouds):
@@ -116,6 +135,10 @@ def test_bad_input_is_one_line_exit_2(case, match, checkpoint, scene_file, cloud
             "allegro",
             "--seeder",
             "point:0.15,0.15,0",
+        ],
+        "refinement": [
+            *["--scene", clouds / "good.npy", "--gripper", "allegro", "--seeder", top],
+            *["--refinement.open-fraction", 2],
         ],
     }[case]
     assert_one_line_error(predict(*base, *args), match)

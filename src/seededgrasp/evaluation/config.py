@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from seededgrasp.errors import check
+from seededgrasp.predict.refine import RefineConfig
 
 PREGRASP_CHOICES = ("grasp", "open")
 
@@ -148,9 +149,12 @@ class EvalConfig:
     exactly what `seededgrasp predict --k K` returns first."""
     refine: bool = False
     """Model only: refine every sample against the scene cloud and the table before
-    ranking (open the pre-shape a little, back off along the approach until free;
+    ranking (open the pre-shape, back off along the approach until free;
     seededgrasp.predict.refine). Off here so --samples 1 stays the method's raw sample;
     predict refines by default, so give --refine to measure what it returns."""
+    refinement: RefineConfig = field(default_factory=RefineConfig)
+    """The refinement's settings with --refine (predict's defaults; e.g.
+    --refinement.open-fraction 0.5); recorded in the report."""
     targets: str = "ground-truth"
     """Which objects are trial targets: ``ground-truth`` (those with in-scene grasps for the
     gripper: every policy meets the same pairs as the ground-truth row) or ``visible``
@@ -264,6 +268,8 @@ class LanguageConfig:
     (as `seededgrasp eval --samples`)."""
     refine: bool = False
     """Model only: refine every sample against the cloud and table before ranking."""
+    refinement: RefineConfig = field(default_factory=RefineConfig)
+    """The refinement's settings with --refine (as `seededgrasp eval --refinement.*`)."""
     verifier: str = "auto"
     """Model only: auto | none | a verifier.pt (as `seededgrasp eval --verifier`)."""
     seed: int = 0

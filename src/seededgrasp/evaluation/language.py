@@ -151,11 +151,20 @@ def _grasp_policy(cfg: LanguageConfig):
     from seededgrasp.evaluation.policies import make_policy
 
     key = json.dumps(
-        [cfg.policy, str(cfg.checkpoint), cfg.guidance, cfg.samples, cfg.refine, cfg.verifier]
+        [
+            cfg.policy,
+            str(cfg.checkpoint),
+            cfg.guidance,
+            cfg.samples,
+            cfg.refine,
+            dataclasses.asdict(cfg.refinement),
+            cfg.verifier,
+        ]
     )
     if key not in _worker:
+        refine = cfg.refinement if cfg.refine else None
         extra = (
-            {"k": cfg.samples, "refine": cfg.refine, "verifier": cfg.verifier}
+            {"k": cfg.samples, "refine": refine, "verifier": cfg.verifier}
             if cfg.policy == "model"
             else {}
         )
@@ -329,6 +338,9 @@ def evaluate_language(
         checkpoint=str(cfg.checkpoint) if cfg.checkpoint else None,
         samples=cfg.samples if cfg.policy == "model" else None,
         refine=cfg.refine if cfg.policy == "model" else None,
+        refine_config=(
+            dataclasses.asdict(cfg.refinement) if cfg.policy == "model" and cfg.refine else None
+        ),
         verifier=cfg.verifier if cfg.policy == "model" else None,
         seed=cfg.seed,
         protocol={"name": "lift", **dataclasses.asdict(cfg.lift)},

@@ -24,6 +24,7 @@ import numpy as np
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.evaluation.seeding import SeedChoice
 from seededgrasp.grasps.world import Grasp
+from seededgrasp.predict.refine import RefineConfig
 from seededgrasp.registry import Registry
 
 Predictor = Callable[[Any, int, str, int, int], list[Grasp]]
@@ -177,23 +178,20 @@ class ModelPolicy:
 def checkpoint_predictor(
     checkpoint: str | Path,
     guidance: float | None = None,
-    refine: bool = False,
+    refine: RefineConfig | None = None,
     verifier: str | None = "auto",
     flow_step: float | None = None,
 ) -> Predictor:
     """A :data:`Predictor` from a training checkpoint through the same seam as ``predict``
     (:meth:`seededgrasp.predict.SeededGrasp.grasps_at`): K samples, refined against the
-    scene cloud and table with ``refine``, returned in the predict ranking's order (best
+    scene cloud and table with ``refine`` (its settings; None: raw), returned in the predict ranking's order (best
     first, by the verifier when one is loaded; K = 1 is the raw sample). ``guidance`` overrides the checkpoint's weight (1.0 =
     no classifier-free guidance), ``flow_step`` the sampler's Euler step."""
     import dataclasses
 
     from seededgrasp.predict.pipeline import SeededGrasp
-    from seededgrasp.predict.refine import RefineConfig
 
-    model = SeededGrasp.load(
-        checkpoint, refine=RefineConfig() if refine else None, verifier=verifier
-    )
+    model = SeededGrasp.load(checkpoint, refine=refine, verifier=verifier)
     if flow_step is not None:
         model.sampler.flow = dataclasses.replace(model.sampler.flow, step=flow_step)
 
@@ -216,7 +214,7 @@ def _model(
     guidance=None,
     predictor=None,
     k=1,
-    refine=False,
+    refine=None,
     verifier="auto",
     flow_step=None,
     **kw,

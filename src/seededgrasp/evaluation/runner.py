@@ -86,6 +86,7 @@ def policy_for(cfg: EvalConfig) -> Policy:
             cfg.standoff,
             cfg.samples,
             cfg.refine,
+            dataclasses.asdict(cfg.refinement),
             cfg.verifier,
             cfg.flow_step,
         ]
@@ -94,7 +95,7 @@ def policy_for(cfg: EvalConfig) -> Policy:
         extra = (
             {
                 "k": cfg.samples,
-                "refine": cfg.refine,
+                "refine": cfg.refinement if cfg.refine else None,
                 "verifier": cfg.verifier,
                 "flow_step": cfg.flow_step,
             }
@@ -291,7 +292,7 @@ def collect(
         "trials_per_scene": cfg.trials_per_scene,
         "samples": cfg.samples if model else None,
         "refine": cfg.refine if model else None,
-        "refine_config": _refine_config() if model and cfg.refine else None,
+        "refine_config": dataclasses.asdict(cfg.refinement) if model and cfg.refine else None,
         "every_sample": cfg.every_sample,
         "targets": cfg.targets,
         "verifier": cfg.verifier if model else None,
@@ -305,12 +306,3 @@ def collect(
     summary = summarize(records, grippers, meta)
     write_report(summary, cfg.out)
     return summary
-
-
-def _refine_config() -> dict:
-    """The refinement's settings a model run used (so a report says which refine it measured)."""
-    import dataclasses
-
-    from seededgrasp.predict.refine import RefineConfig
-
-    return dataclasses.asdict(RefineConfig())

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import json as _json
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.predict.refine import RefineConfig
 
 
 @dataclass
@@ -82,8 +83,10 @@ class PredictArgs:
     """Torch device of the model (cpu, cuda)."""
     refine: bool = True
     """Refine every sample against the cloud and the table before ranking (open the
-    pre-shape a little, back off along the approach until free; docs/predict.md);
+    pre-shape, back off along the approach until free; docs/predict.md);
     `--no-refine` ranks the raw samples."""
+    refinement: RefineConfig = field(default_factory=RefineConfig)
+    """The refinement's settings (e.g. --refinement.open-fraction 0.5; docs/predict.md)."""
     verifier: str = "auto"
     """Rank by a learned verifier's P(lift): auto (the shipped one when it was trained for
     this model), none (the geometric cost) or a verifier.pt (`seededgrasp verifier train`)."""
@@ -104,13 +107,11 @@ def run(args: PredictArgs) -> dict:
             for k, v in (("base_url", args.base_url), ("api_key", args.api_key))
             if v is not None
         }
-    from seededgrasp.predict.refine import RefineConfig
-
     model = SeededGrasp.load(
         args.checkpoint,
         args.device,
         cloud=CloudConfig(table_z=args.table_z, units=args.units),
-        refine=RefineConfig() if args.refine else None,
+        refine=args.refinement if args.refine else None,
         verifier=args.verifier,
     )
     scene, seeder, depth = args.scene, args.seeder, None

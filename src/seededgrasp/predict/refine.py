@@ -42,10 +42,21 @@ class RefineConfig:
     """... and every gripper point is this high above the table (m; the dataset's)."""
 
     def __post_init__(self) -> None:
-        check(0.0 <= self.open_fraction <= 1.0, "refine open_fraction must be in [0, 1]")
-        check(self.step > 0 and self.max_backoff >= 0, "refine step must be > 0, max_backoff >= 0")
-        check(self.points >= 1, "refine points must be >= 1")
-        check(self.max_penetration >= 0 and self.table_clearance >= 0, "refine bounds must be >= 0")
+        check(
+            0.0 <= self.open_fraction <= 1.0,
+            f"refinement open_fraction must be in [0, 1], got {self.open_fraction}",
+        )
+        check(
+            self.step > 0 and self.max_backoff >= 0,
+            f"refinement step must be > 0 and max_backoff >= 0 (m), got {self.step}, "
+            f"{self.max_backoff}",
+        )
+        check(self.points >= 1, f"refinement points must be >= 1, got {self.points}")
+        check(
+            self.max_penetration >= 0 and self.table_clearance >= 0,
+            f"refinement max_penetration and table_clearance must be >= 0 (m), got "
+            f"{self.max_penetration}, {self.table_clearance}",
+        )
 
 
 @dataclass

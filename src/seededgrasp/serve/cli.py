@@ -6,10 +6,11 @@ seededgrasp serve [--checkpoint C] [--port 8642] [--no-refine] [--max-body-mb 64
 from __future__ import annotations
 
 import ipaddress
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.predict.refine import RefineConfig
 
 
 @dataclass
@@ -30,6 +31,8 @@ class ServeConfig:
     refine: bool = True
     """Refine every sample against the cloud and table before ranking (as predict;
     `--no-refine` to turn it off)."""
+    refinement: RefineConfig = field(default_factory=RefineConfig)
+    """The refinement's settings (as predict --refinement.*)."""
     verifier: str = "auto"
     """auto | none | a verifier.pt: rank by the learned verifier (as predict --verifier)."""
     device: str = "cpu"
@@ -66,7 +69,6 @@ def is_loopback(host: str) -> bool:
 def build(cfg: ServeConfig):
     """The model loaded once and its ASGI app (size limit outermost)."""
     from seededgrasp.predict.pipeline import SeededGrasp
-    from seededgrasp.predict.refine import RefineConfig
     from seededgrasp.serve.app import BodyLimit, create_app
 
     if cfg.threads is not None:
@@ -76,7 +78,7 @@ def build(cfg: ServeConfig):
     model = SeededGrasp.load(
         cfg.checkpoint,
         cfg.device,
-        refine=RefineConfig() if cfg.refine else None,
+        refine=cfg.refinement if cfg.refine else None,
         verifier=cfg.verifier,
     )
     options = {"base_url": cfg.base_url} if cfg.base_url else None
