@@ -149,7 +149,7 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
         v = Verifier.load(args.verifier, checkpoint_sha256(record_checkpoint(folder)))
         cfg = json.loads((Path(folder) / "config.json").read_text())["config"]
         report = json.loads((Path(folder) / "report.json").read_text())
-        labels = read_labels([folder], v.grippers, v.cfg.hand_points, v.cfg.patch_points)
+        labels = read_labels([folder], v.cfg)
         for g in sorted(set(labels.gripper)):
             sub = labels.subset(np.flatnonzero(np.array(labels.gripper) == g))
             known = v.knows(g)

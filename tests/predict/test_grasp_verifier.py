@@ -41,7 +41,7 @@ def test_features_do_not_change_when_the_whole_scene_moves(scene):
     hand = load("robotiq_3finger")
     i, palm, rot, joints = _grasps(scene, hand, 5)
     args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
-    f0 = grasp_features(hand, GRIPPERS, palm, rot, joints, *args)
+    f0 = grasp_features(hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0))
     R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
     t = np.array([0.4, -1.0, 0.25])
     plane = np.asarray(scene.table_plane, np.float64)
@@ -56,12 +56,41 @@ def test_features_do_not_change_when_the_whole_scene_moves(scene):
         scene.normals @ R.T,
         moved_plane,
         scene.points[i] @ R.T + t,
+        closing=(0.5, 1.0),
     )
-    for k in ("hand", "patch", "extra"):
+    for k in Features.KEYS:
         np.testing.assert_allclose(getattr(f0, k), getattr(f1, k), atol=2e-4)
     assert f0.hand.shape == (5, 64, 6) and f0.patch.shape == (5, 128, 7)
+    assert f0.closing.shape == (5, 2, 64, 6)  # the hand at 0.5 and 1.0 of the way closed
     assert f0.extra.shape == (5, VerifierConfig().extra_dim)
     assert (f0.extra[:, -3:] == [0, 1, 0]).all()  # the gripper one-hot
+
+
+def test_the_closing_sweep_is_the_hand_moved_toward_its_closed_joints(scene):
+    """Each closing set is the hand's own features at joints that far from the grasp's
+    toward the closed joints; the Panda's closed fingers meet at its centre line."""
+    hand = load("franka_panda")
+    i, palm, rot, _ = _grasps(scene, hand, 4)
+    joints = np.broadcast_to(hand.open_joints, (4, hand.num_joints)).copy()
+    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
+    f = grasp_features(hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0))
+    for s, frac in enumerate((0.5, 1.0)):
+        moved = joints + frac * (hand.closed_joints - joints)
+        at = grasp_features(hand, GRIPPERS, palm, rot, moved, *args)
+        np.testing.assert_allclose(f.closing[:, s], at.hand, atol=1e-6)
+    assert f.closing.shape == (4, 2, 64, 6)
+    # the fingers slide along hand-frame y: closing moves their points in toward y = 0
+    width = [np.abs(x[..., 1]).mean() for x in (f.hand, f.closing[:, 0], f.closing[:, 1])]
+    assert width[0] > width[1] > width[2]
+
+
+def test_an_old_verifier_config_has_no_closing_sweep():
+    d = VerifierConfig().to_json()
+    assert d["closing"] == [0.5, 1.0]
+    del d["closing"]  # verifiers saved before the closing sweep
+    assert VerifierConfig.from_json(d).closing == ()
+    with pytest.raises(SeededGraspError, match="closing fractions"):
+        VerifierConfig(closing=(0.0,))
 
 
 def test_roc_auc_counts_the_ordered_pairs():
@@ -74,24 +103,30 @@ def test_roc_auc_counts_the_ordered_pairs():
     assert roc_auc(score, np.zeros(60, bool)) is None
 
 
-def _synthetic(n, seed):
-    """Random features; a grasp lifts iff its hand points are not deep in the cloud."""
+def _synthetic(n, seed, rule="hand"):
+    """Random features; a grasp lifts iff its hand points are not deep in the cloud (or,
+    ``rule="closing"``, iff its closed hand reaches into it)."""
     cfg = VerifierConfig(hand_points=8, patch_points=8, width=16, head=16)
     rng = np.random.default_rng(seed)
     hand = rng.normal(0, 1, (n, 8, 6)).astype(np.float32)
     patch = rng.normal(0, 1, (n, 8, 7)).astype(np.float32)
     extra = rng.normal(0, 1, (n, cfg.extra_dim)).astype(np.float32)
+    closing = rng.normal(0, 1, (n, 2, 8, 6)).astype(np.float32)
     ok = hand[:, :, 3].max(axis=1) < 1.2
+    if rule == "closing":  # lifts iff the closed hand reaches the cloud somewhere
+        ok = closing[:, 1, :, 3].max(axis=1) > 1.2
     trial = np.arange(n) // 8
-    return cfg, Labels(Features(hand, patch, extra), ok, trial, trial // 4, np.arange(n) % 8)
+    f = Features(hand, patch, extra, closing)
+    return cfg, Labels(f, ok, trial, trial // 4, np.arange(n) % 8)
 
 
-def test_fit_learns_a_separable_rule_and_picks_better_than_rank_zero():
-    cfg, labels = _synthetic(1600, 0)
+@pytest.mark.parametrize("rule", ["hand", "closing"])
+def test_fit_learns_a_separable_rule_and_picks_better_than_rank_zero(rule):
+    cfg, labels = _synthetic(1600, 0, rule)
     net, log = fit_verifier(
         labels, VerifierNet(cfg), VerifierTrainConfig(epochs=25, lr=3e-3), progress=False
     )
-    _, test = _synthetic(800, 1)
+    _, test = _synthetic(800, 1, rule)
     v = Verifier(net, "abc")
     m = selection_metrics(v.score_features(test.features), test)
     assert m["roc_auc"] > 0.9

@@ -9,9 +9,12 @@ the best of K can be picked. Inputs (built by :mod:`seededgrasp.predict.verify`)
   normals and distance to the seed;
 - ``extra`` (B, E): seed distance, approach cosine, deepest penetration, lowest point,
   the seed in the palm frame, the joints scaled to their limits (padded) and the gripper
-  one-hot.
+  one-hot;
+- ``closing`` (B, S, P, 6): the hand points again at S fractions of the way from the
+  grasp's joints to the closed joints, with the same per-point features: where the fingers
+  sweep when the lift test closes them (what the open pre-shape alone does not show).
 
-Two shared-MLP point encoders (max-pooled) and an MLP head give one logit per grasp.
+Shared-MLP point encoders (max-pooled) and an MLP head give one logit per grasp.
 """
 
 from __future__ import annotations
@@ -38,22 +41,30 @@ class VerifierConfig:
     patch_points: int = 128
     width: int = 128
     head: int = 256
+    closing: tuple[float, ...] = (0.5, 1.0)
+    """Fractions of the way to the closed joints at which the hand points are also shown
+    (() for none, as in verifiers saved before this field)."""
 
     def __post_init__(self) -> None:
         check(len(self.grippers) >= 1, "verifier needs at least one gripper")
         check(self.hand_points >= 1 and self.patch_points >= 1, "verifier point counts >= 1")
         check(self.width >= 8 and self.head >= 8, "verifier widths must be >= 8")
+        check(
+            all(0 < f <= 1 for f in self.closing),
+            f"verifier closing fractions must be in (0, 1], got {self.closing}",
+        )
 
     @property
     def extra_dim(self) -> int:
         return GLOBAL_FEATURES + MAX_JOINTS + len(self.grippers)
 
     def to_json(self) -> dict:
-        return {**asdict(self), "grippers": list(self.grippers)}
+        return {**asdict(self), "grippers": list(self.grippers), "closing": list(self.closing)}
 
     @classmethod
     def from_json(cls, d: dict) -> VerifierConfig:
-        return cls(**{**d, "grippers": tuple(d["grippers"])})
+        closing = tuple(d.get("closing", ()))  # files from before the closing sweep: none
+        return cls(**{**d, "grippers": tuple(d["grippers"]), "closing": closing})
 
 
 class PointEncoder(nn.Module):
@@ -81,16 +92,32 @@ class VerifierNet(nn.Module):
         self.cfg = cfg
         self.hand = PointEncoder(HAND_FEATURES, cfg.width)
         self.patch = PointEncoder(PATCH_FEATURES, cfg.width)
+        S = len(cfg.closing)  # the closing sets share one encoder, told apart by a one-hot
+        self.closing = PointEncoder(HAND_FEATURES + S, cfg.width) if S else None
         self.head = nn.Sequential(
-            nn.Linear(2 * cfg.width + cfg.extra_dim, cfg.head),
+            nn.Linear((2 + (S > 0)) * cfg.width + cfg.extra_dim, cfg.head),
             nn.GELU(),
             nn.Linear(cfg.head, cfg.head // 2),
             nn.GELU(),
             nn.Linear(cfg.head // 2, 1),
         )
 
-    def forward(self, hand: torch.Tensor, patch: torch.Tensor, extra: torch.Tensor):
-        h = self.hand(hand)  # (B, P, 6) -> (B, W)
-        p = self.patch(patch)  # (B, M, 7) -> (B, W)
-        z = torch.cat([h, p, extra], dim=-1)  # (B, 2W + E)
+    def forward(
+        self,
+        hand: torch.Tensor,
+        patch: torch.Tensor,
+        extra: torch.Tensor,
+        closing: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        parts = [self.hand(hand), self.patch(patch)]  # (B, P, 6), (B, M, 7) -> 2 x (B, W)
+        if self.closing is not None:
+            B, S, P, _ = closing.shape  # (B, S, P, 6)
+            which = (
+                torch.eye(S, dtype=closing.dtype, device=closing.device)
+                .view(1, S, 1, S)
+                .expand(B, S, P, S)
+            )
+            sets = torch.cat([closing, which], -1).reshape(B, S * P, -1)  # (B, S*P, 6 + S)
+            parts.append(self.closing(sets))  # (B, W)
+        z = torch.cat([*parts, extra], dim=-1)  # (B, (2 or 3) W + E)
         return self.head(z).squeeze(-1)  # (B,)

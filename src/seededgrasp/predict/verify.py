@@ -29,20 +29,49 @@ CM = 0.01
 
 @dataclass
 class Features:
-    """Verifier inputs for K grasps: hand (K, P, 6), patch (K, M, 7), extra (K, E)."""
+    """Verifier inputs for K grasps: hand (K, P, 6), patch (K, M, 7), extra (K, E) and the
+    closing sweep (K, S, P, 6) (S = 0 for a verifier without one)."""
 
     hand: np.ndarray
     patch: np.ndarray
     extra: np.ndarray
+    closing: np.ndarray
+
+    KEYS = ("hand", "patch", "extra", "closing")
 
     def __len__(self) -> int:
         return len(self.hand)
 
+    def __getitem__(self, idx) -> Features:
+        """The grasps ``idx`` (an index array or a slice)."""
+        return Features(*(getattr(self, k)[idx] for k in self.KEYS))
+
     @staticmethod
     def concat(parts: list[Features]) -> Features:
-        return Features(
-            *(np.concatenate([getattr(p, k) for p in parts]) for k in ("hand", "patch", "extra"))
-        )
+        return Features(*(np.concatenate([getattr(p, k) for p in parts]) for k in Features.KEYS))
+
+
+def _hand_features(gripper, palm, rot, joints, cloud, normals, table_plane, n, tree):
+    """Hand surface points (K, n, 6) in the palm frame with their signed depth behind the
+    cloud, distance to it and height above the table; also the depth and height (K, n)."""
+    band = RankConfig().lateral_band
+    K = len(palm)
+    pts = world_surface(gripper, palm, rot, joints, n, POINT_SEED)  # (K, n, 3)
+    off, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)  # (K*n,)
+    dist = np.linalg.norm(off, axis=1)
+    signed = np.where(lateral <= band, depth, np.minimum(depth, 0.0)).reshape(K, -1)
+    height = plane_height(pts, table_plane)  # (K, n)
+    local = np.einsum("kji,kpj->kpi", rot, pts - palm[:, None])  # (K, n, 3) palm frame
+    hand = np.concatenate(
+        [
+            local / (10 * CM),
+            np.clip(signed / CM, -3, 3)[..., None],
+            np.clip(dist.reshape(K, -1) / CM, 0, 5)[..., None],
+            np.clip(height / CM, -3, 10)[..., None],
+        ],
+        axis=-1,
+    )
+    return hand, signed, height
 
 
 def grasp_features(
@@ -58,9 +87,11 @@ def grasp_features(
     hand_points: int = 64,
     patch_points: int = 128,
     tree: cKDTree | None = None,
+    closing: tuple[float, ...] = (),
 ) -> Features:
     """The verifier's view of K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3),
-    joints (K, J)) on a cloud (N, 3) with normals, a table plane [a, b, c, d] and the seed."""
+    joints (K, J)) on a cloud (N, 3) with normals, a table plane [a, b, c, d] and the seed;
+    ``closing``: fractions of the way to the closed joints at which the hand is also shown."""
     from seededgrasp.model.verifier import MAX_JOINTS
 
     palm = np.asarray(palm, np.float64).reshape(-1, 3)
@@ -70,23 +101,14 @@ def grasp_features(
     cloud = np.asarray(cloud, np.float64)
     normals = np.asarray(normals, np.float64)
     tree = tree or cKDTree(cloud)
-    band = RankConfig().lateral_band
-
-    pts = world_surface(gripper, palm, rot, joints, hand_points, POINT_SEED)  # (K, P, 3)
-    off, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)  # (K*P,)
-    dist = np.linalg.norm(off, axis=1)
-    signed = np.where(lateral <= band, depth, np.minimum(depth, 0.0)).reshape(K, -1)
-    height = plane_height(pts, table_plane)  # (K, P)
-    local = np.einsum("kji,kpj->kpi", rot, pts - palm[:, None])  # (K, P, 3) palm frame
-    hand = np.concatenate(
-        [
-            local / (10 * CM),
-            np.clip(signed / CM, -3, 3)[..., None],
-            np.clip(dist.reshape(K, -1) / CM, 0, 5)[..., None],
-            np.clip(height / CM, -3, 10)[..., None],
-        ],
-        axis=-1,
-    )
+    view = (cloud, normals, table_plane, hand_points, tree)
+    hand, signed, height = _hand_features(gripper, palm, rot, joints, *view)  # (K, P, 6)
+    closed = np.asarray(gripper.closed_joints, np.float64)
+    sweep = [
+        _hand_features(gripper, palm, rot, joints + f * (closed - joints), *view)[0]
+        for f in closing
+    ]
+    sweep = np.stack(sweep, 1) if sweep else np.zeros((K, 0, hand_points, 6))  # (K, S, P, 6)
 
     m = min(patch_points, len(cloud))
     _, near = tree.query(palm, k=m)  # (K, M)
@@ -123,7 +145,7 @@ def grasp_features(
         axis=1,
     )
     f32 = np.float32
-    return Features(hand.astype(f32), patch.astype(f32), extra.astype(f32))
+    return Features(hand.astype(f32), patch.astype(f32), extra.astype(f32), sweep.astype(f32))
 
 
 class Verifier:
@@ -157,6 +179,7 @@ class Verifier:
             self.cfg.hand_points,
             self.cfg.patch_points,
             tree,
+            self.cfg.closing,
         )
 
     def score_features(self, f: Features, batch: int = 1024) -> np.ndarray:
@@ -167,9 +190,7 @@ class Verifier:
         with torch.inference_mode():
             for i in range(0, len(f), batch):
                 s = slice(i, i + batch)
-                logits = self.net(
-                    *(torch.from_numpy(getattr(f, k)[s]) for k in ("hand", "patch", "extra"))
-                )
+                logits = self.net(*(torch.from_numpy(getattr(f, k)[s]) for k in Features.KEYS))
                 out.append(torch.sigmoid(logits).numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 

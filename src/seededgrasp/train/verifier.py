@@ -15,12 +15,15 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.predict.verify import Features, Verifier, grasp_features
+
+if TYPE_CHECKING:  # the net's module imports torch: only where a verifier is fitted
+    from seededgrasp.model.verifier import VerifierConfig
 
 
 @dataclass(frozen=True)
@@ -68,9 +71,8 @@ class Labels:
 
     def subset(self, idx: np.ndarray) -> Labels:
         """The samples ``idx`` (e.g. one gripper's)."""
-        f = self.features
         return Labels(
-            Features(f.hand[idx], f.patch[idx], f.extra[idx]),
+            self.features[idx],
             self.success[idx],
             self.trial[idx],
             self.scene[idx],
@@ -116,10 +118,9 @@ def _grasp_arrays(samples: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return palm, rot, joints
 
 
-def read_labels(
-    folders: list[Path], grippers: tuple[str, ...], hand_points: int, patch_points: int
-) -> Labels:
-    """Every tested sample of the every-sample record folders, as verifier features."""
+def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
+    """Every tested sample of the every-sample record folders, as the features of a
+    verifier of config ``cfg`` (its grippers' records only)."""
     from scipy.spatial import cKDTree
 
     import seededgrasp.grippers as gr
@@ -137,7 +138,7 @@ def read_labels(
             if rec.get("status") != "done":
                 continue
             trials = [t for t in rec["trials"] if t.get("samples") and "seed" in t]
-            if not trials or rec["gripper"] not in grippers:
+            if not trials or rec["gripper"] not in cfg.grippers:
                 continue
             scene = load(data / "scenes" / rec["split"] / f"{rec['scene']}.npz")
             tree, plane = cKDTree(scene.points), scene_table_plane(scene)
@@ -148,7 +149,7 @@ def read_labels(
                 feats.append(
                     grasp_features(
                         hand,
-                        grippers,
+                        cfg.grippers,
                         palm,
                         rot,
                         joints,
@@ -156,9 +157,10 @@ def read_labels(
                         scene.normals,
                         plane,
                         seed,
-                        hand_points,
-                        patch_points,
+                        cfg.hand_points,
+                        cfg.patch_points,
                         tree,
+                        cfg.closing,
                     )
                 )
                 ok.extend(bool(s["success"]) for s in t["samples"])
@@ -261,7 +263,7 @@ def fit_verifier(
     check(len(tr) > 0, "no training samples left after holding out the validation scenes")
     train_trials = [tr[labels.trial[tr] == t] for t in np.unique(labels.trial[tr])]
     f = labels.features
-    X = [torch.from_numpy(getattr(f, k)) for k in ("hand", "patch", "extra")]
+    X = [torch.from_numpy(getattr(f, k)) for k in Features.KEYS]
     y = torch.from_numpy(labels.success.astype(np.float32))
     pos = float(y[tr].sum())
     pos_weight = torch.tensor(max(1.0, (len(tr) - pos) / max(pos, 1.0)))
@@ -326,7 +328,7 @@ def train_verifier(
     )
     grippers = tuple(load_checkpoint(next(iter(ckpts)))["grippers"])
     vcfg = VerifierConfig(grippers=grippers)
-    labels = read_labels(folders, grippers, vcfg.hand_points, vcfg.patch_points)
+    labels = read_labels(folders, vcfg)
     torch.manual_seed(cfg.seed)  # the initial weights too: same labels + seed, same verifier
     net, log = fit_verifier(labels, VerifierNet(vcfg), cfg, progress)
     info = {
