@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from seededgrasp.demo import DemoConfig, default_instruction, run_demo
+from seededgrasp.demo import DemoConfig, default_instruction, format_summary, run_demo
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.evaluation.protocols import FAILURE_KINDS
 from seededgrasp.pretrained import default as dm
@@ -119,6 +119,11 @@ def test_demo_with_a_model_prompt_and_gripper(no_default_model, demo_ckpt, tmp_p
     assert all(len(g["joints"]) == 2 for g in summary["grasps"])
     assert summary["successes"] == sum(g["lift"]["success"] for g in summary["grasps"])
     _check_files(out, summary)
+    # the terminal lines show the number the grasps were ordered by
+    geometric = format_summary(summary)
+    assert f"score {summary['grasps'][0]['score']:+.3f}" in geometric and "P(lift)" not in geometric
+    ranked = {**summary["grasps"][0], "ranked_by": "verifier", "p_lift": 0.7177}
+    assert "P(lift) 0.72" in format_summary({**summary, "grasps": [ranked]})
 
 
 def test_demo_cli_bad_gripper_is_one_line_exit_2(tmp_path):

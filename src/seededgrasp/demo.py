@@ -418,8 +418,13 @@ def format_summary(summary: dict) -> str:
     for g in summary["grasps"]:
         res = g["lift"]
         verdict = "SUCCESS" if res["success"] else f"failed: {res['failure']}"
+        rank = (  # the number the grasps were ordered by
+            f"P(lift) {g['p_lift']:.2f}"
+            if g.get("ranked_by") == "verifier" and g.get("p_lift") is not None
+            else f"score {g['score']:+.3f}"
+        )
         lines.append(
-            f"  {g['rank']}: {g['source']:9s} score {g['score']:+.3f}  palm "
+            f"  {g['rank']}: {g['source']:9s} {rank}  palm "
             f"({', '.join(f'{v:.3f}' for v in g['position'])})  -> {verdict}"
         )
     lines.append(
