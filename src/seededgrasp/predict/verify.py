@@ -189,8 +189,8 @@ class Verifier:
         out = []
         with torch.inference_mode():
             for i in range(0, len(f), batch):
-                s = slice(i, i + batch)
-                logits = self.net(*(torch.from_numpy(getattr(f, k)[s]) for k in Features.KEYS))
+                part = f[i : i + batch]
+                logits = self.net(*(torch.from_numpy(getattr(part, k)) for k in Features.KEYS))
                 out.append(torch.sigmoid(logits).numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
