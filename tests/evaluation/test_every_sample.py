@@ -104,6 +104,12 @@ def test_every_sample_is_for_the_model_policy(mini_data, tmp_path):
         EvalConfig(data=mini_data, out=tmp_path / "o", every_sample=True)
 
 
+def test_a_verifier_file_is_for_the_model_policy(mini_data, tmp_path):
+    with pytest.raises(SeededGraspError, match="--verifier v.pt ranks a model's samples"):
+        EvalConfig(data=mini_data, out=tmp_path / "o", verifier="v.pt")
+    assert EvalConfig(data=mini_data, out=tmp_path / "o", verifier="none").policy == "ground-truth"
+
+
 def test_the_report_names_the_verifier_actually_used(mini_data, tmp_path):
     from seededgrasp.evaluation.runner import verifier_used
 

@@ -132,3 +132,9 @@ def test_oracle_seeds_always_land_on_the_target(tmp_path):
     summary = evaluate_language(cfg, progress=False)
     assert summary["overall"]["recognition"] == 1.0
     assert summary["overall"]["recognised"] == 2
+
+
+def test_a_verifier_file_is_for_the_model_policy(tmp_path):
+    with pytest.raises(SeededGraspError, match="use it with --policy model"):
+        _cfg(tmp_path, verifier="v.pt")
+    assert _cfg(tmp_path, verifier="none").policy == "canonical"

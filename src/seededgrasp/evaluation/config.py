@@ -229,6 +229,11 @@ class EvalConfig:
             not self.every_sample or self.policy == "model",
             "--every-sample is for --policy model (the other policies give one grasp)",
         )
+        check(
+            self.verifier in ("auto", "none") or self.policy == "model",
+            f"--verifier {self.verifier} ranks a model's samples: use it with --policy model "
+            f"(the {self.policy} policy gives one grasp)",
+        )
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         check(
             self.standoff is None or self.standoff >= 0,
@@ -296,6 +301,11 @@ class LanguageConfig:
         check(
             self.policy != "model" or self.checkpoint is not None,
             "--policy model needs --checkpoint PATH",
+        )
+        check(
+            self.verifier in ("auto", "none") or self.policy == "model",
+            f"--verifier {self.verifier} ranks a model's samples: use it with --policy model "
+            f"(the {self.policy} policy gives one grasp)",
         )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
