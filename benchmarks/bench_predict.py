@@ -5,7 +5,7 @@ generated scene for K = 1 and K = 32 with the ``pixel:Y,X`` seeder (what a VLM s
 after its answer arrives: project the pixel onto the cloud), and with ``label`` (the
 sentence-embedding match) and on a user's 20k-point ``.npy`` cloud (``point:X,Y,Z``, cloud
 preparation included), and the delivered pipeline: the shipped model and verifier
-(``SeededGrasp.load()``), K = 32 refined and ranked, for the verifier's gripper. Torch uses ``--threads`` (2) threads.
+(``SeededGrasp.load()``), K = 32 refined and ranked, for each gripper the verifier knows. Torch uses ``--threads`` (2) threads.
 Targets (issues 6, 14): 100 ms for K = 1 and 300 ms for K = 32 with the pixel seeder, also
 with refinement and the verifier.
 
@@ -143,6 +143,12 @@ def main() -> None:
             f"median (refine {m['refine_ms']:.1f}, rank + verifier {m['rank_ms']:.1f})",
             flush=True,
         )
+        for other in knows[1:]:  # the hands cost more (more links to move and check)
+            m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", other, 32, args.repeats)
+            m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
+            m["model"], m["gripper"] = figures["pixel_seeder_k32_refine_verifier"]["model"], other
+            figures[f"pixel_seeder_k32_refine_verifier_{other}"] = m
+            print(f"  ... {other}: total {m['total_ms']:.1f} ms median", flush=True)
         # predict --k 128: the same pipeline with four times the samples (docs/RESULTS.md)
         m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", hand, 128, max(3, args.repeats // 2))
         m["model"], m["gripper"] = figures["pixel_seeder_k32_refine_verifier"]["model"], hand

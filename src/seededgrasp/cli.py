@@ -66,7 +66,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "verifier": (
         "seededgrasp.verifier_cli",
-        "the learned grasp verifier: train it on the generator's own lift-tested samples, evaluate, pin",
+        "the learned grasp verifier: train it on the generator's own lift-tested samples, evaluate, pin, combine",
     ),
     "demo": ("seededgrasp.demo", "run the main job on built-in defaults"),
 }

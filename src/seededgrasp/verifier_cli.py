@@ -5,7 +5,8 @@ generator's own K samples on TRAIN scenes (``seededgrasp eval --every-sample``, 
 refined, resumable folders under ``--out``), then fits the verifier on those labels and
 writes ``verifier.pt`` (pinned to the generator's SHA-256) and ``train.json``.
 ``evaluate`` scores a verifier on every-sample eval folders (ROC AUC, success of its
-top-1); ``pin`` ships one beside the default model (``pretrained/verifier.json``).
+top-1); ``pin`` ships one beside the default model (``pretrained/verifier.json``);
+``combine`` joins verifiers of one generator into an ensemble (mean logit).
 """
 
 from __future__ import annotations
@@ -47,9 +48,14 @@ class TrainVerifierArgs:
     labels: list[Path] = field(default_factory=list)
     """Existing every-sample eval folders to learn from instead of labelling anew."""
     epochs: int = 30
+    contact_steps: int | None = None
+    """Increments in which the hand is closed for the contact features (0: none; default:
+    VerifierConfig's, 8)."""
     listwise: float = 0.0
     """Weight of an extra per-seed listwise term (0: binary cross-entropy only)."""
     seed: int = 0
+    members: int = 1
+    """Nets in the verifier (seeds seed, seed + 1, ...), averaged by logit."""
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
@@ -57,6 +63,10 @@ class TrainVerifierArgs:
         check(bool(self.labels) or self.data is not None, "give --data DIR (or --labels DIR...)")
         check(self.max_scenes >= 1 and self.trials_per_scene >= 1, "counts must be >= 1")
         check(self.samples >= 2, f"--samples must be >= 2 to choose among, got {self.samples}")
+        check(
+            self.contact_steps is None or self.contact_steps >= 0,
+            f"--contact-steps must be >= 0, got {self.contact_steps}",
+        )
 
 
 def _label(args: TrainVerifierArgs, checkpoint: Path) -> list[Path]:
@@ -105,7 +115,11 @@ def train(args: TrainVerifierArgs) -> None:
             checkpoint = default_checkpoint()
         folders = _label(args, Path(checkpoint))
     v = train_verifier(
-        folders, VerifierTrainConfig(epochs=args.epochs, listwise=args.listwise, seed=args.seed)
+        folders,
+        VerifierTrainConfig(
+            epochs=args.epochs, listwise=args.listwise, seed=args.seed, members=args.members
+        ),
+        contact_steps=args.contact_steps,
     )
     path = v.save(args.out / "verifier.pt")
     last = v.info["train"]["epochs"]
@@ -233,4 +247,50 @@ def pin(args: PinVerifierArgs) -> None:
     print(f"pinned {dst} ({dst.stat().st_size} bytes) for generator {v.generator_sha256[:12]}...")
 
 
-COMMANDS = {"train": train, "evaluate": evaluate, "pin": pin}
+@dataclass
+class CombineVerifierArgs:
+    """Join verifiers of one generator and one config into one ensemble file."""
+
+    verifiers: list[Path]
+    out: Path
+
+
+def combine(args: CombineVerifierArgs) -> None:
+    """Their nets, averaged by logit; trained grippers: those every one was trained on."""
+    from seededgrasp.predict.verify import Verifier
+
+    check(len(args.verifiers) >= 2, "give two or more --verifiers to combine")
+    parts = [Verifier.load(p) for p in args.verifiers]
+    first = parts[0]
+    for path, v in zip(args.verifiers[1:], parts[1:], strict=True):
+        check(
+            v.generator_sha256 == first.generator_sha256,
+            f"{path} was trained for another generator than {args.verifiers[0]}; an ensemble "
+            "learns one generator's mistakes",
+        )
+        check(
+            v.cfg == first.cfg,
+            f"{path} has another config than {args.verifiers[0]} ({v.cfg} vs {first.cfg}); "
+            "the nets of one verifier share their features",
+        )
+    trained = set.intersection(*(set(v.info.get("trained_grippers", v.grippers)) for v in parts))
+    info = {
+        "trained_grippers": sorted(trained),
+        "samples": max(v.info.get("samples", 0) for v in parts),  # the largest member's
+        "positives": max(v.info.get("positives", 0) for v in parts),
+        "labels": sorted({str(f) for v in parts for f in v.info.get("labels", [])}),
+        "combined_from": [
+            {
+                "file": str(p),
+                "nets": len(v.nets),
+                **{k: v.info.get(k) for k in ("samples", "labels")},
+            }
+            for p, v in zip(args.verifiers, parts, strict=True)
+        ],
+    }
+    nets = [n for v in parts for n in v.nets]
+    path = Verifier(nets, first.generator_sha256, info).save(args.out)
+    print(f"verifier: {path} ({len(nets)} nets from {len(parts)} files)")
+
+
+COMMANDS = {"train": train, "evaluate": evaluate, "pin": pin, "combine": combine}

@@ -91,3 +91,72 @@ def test_the_same_labels_and_seed_give_the_same_verifier(labelled):
         a.net.state_dict().items(), b.net.state_dict().items(), strict=True
     ):
         assert ka == kb and va.equal(vb)
+
+
+def test_an_ensemble_averages_its_nets_logits_and_round_trips(labelled, tmp_path, capsys):
+    """--members 2 fits two nets (seeds 0 and 1); the file keeps both, and P(lift) is the
+    sigmoid of their mean logit. combine joins single-net files of one generator."""
+    import numpy as np
+    import torch
+
+    from seededgrasp.model.verifier import VerifierConfig
+    from seededgrasp.predict.verify import Features
+    from seededgrasp.train.verifier import read_labels
+
+    ckpt, labels = labelled
+    out = tmp_path / "ens"
+    args = ["verifier", "train", "--out", str(out), "--labels", str(labels), "--epochs", "2"]
+    with pytest.raises(SystemExit):
+        main([*args, "--members", "2"])
+    v = Verifier.load(out / "verifier.pt", checkpoint_sha256(ckpt))
+    assert len(v.nets) == 2 and len(v.info["members"]) == 1 and v.info["members"][0]["seed"] == 1
+    a, b = (dict(n.state_dict()) for n in v.nets)
+    assert any(not a[k].equal(b[k]) for k in a)  # two different fits
+    f = read_labels([labels], v.cfg).features
+    x = [torch.from_numpy(getattr(f, k)) for k in Features.KEYS]
+    with torch.inference_mode():
+        mean = torch.stack([n(*x) for n in v.nets]).mean(0)
+    np.testing.assert_allclose(v.score_features(f), torch.sigmoid(mean).numpy(), rtol=1e-5)
+
+    one = tmp_path / "one"
+    with pytest.raises(SystemExit):
+        main([*args[:2], "--out", str(one), *args[4:]])  # one net, seed 0: the first member
+    single = Verifier.load(one / "verifier.pt")
+    assert len(single.nets) == 1
+    with pytest.raises(SystemExit):
+        main(
+            [
+                "verifier",
+                "combine",
+                "--verifiers",
+                str(one / "verifier.pt"),
+                str(out / "verifier.pt"),
+                "--out",
+                str(tmp_path / "c.pt"),
+            ]
+        )
+    c = Verifier.load(tmp_path / "c.pt", checkpoint_sha256(ckpt))
+    assert len(c.nets) == 3 and c.knows("franka_panda")
+    for k, val in single.net.state_dict().items():
+        assert c.nets[0].state_dict()[k].equal(val)
+    # a verifier of another config does not join: one line, exit 2
+    other = Verifier(
+        [type(v.net)(VerifierConfig(grippers=v.cfg.grippers, contact_steps=0))],
+        v.generator_sha256,
+    ).save(tmp_path / "other.pt")
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main(
+            [
+                "verifier",
+                "combine",
+                "--verifiers",
+                str(other),
+                str(one / "verifier.pt"),
+                "--out",
+                str(tmp_path / "bad.pt"),
+            ]
+        )
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and "another config" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "bad.pt").exists()

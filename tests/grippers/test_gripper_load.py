@@ -116,3 +116,32 @@ def test_unknown_gripper_lists_valid_names():
 
 def test_load_is_cached():
     assert grippers.load("franka_panda") is grippers.load("franka_panda")
+
+
+def test_the_closing_path_moves_each_joint_at_its_own_rate_to_its_limit(gripper):
+    """Joint j's target moves |transfer_close_dir_j| x its range per unit time toward its
+    limit and stops there; fractions are of the time the slowest joint needs."""
+    q0 = gripper.open_joints[None]
+    d = gripper.transfer_close_dir
+    lo, hi = gripper.joint_limits.T
+    path = gripper.closing_path(q0, [0.0, 0.25, 0.5, 1.0])[0]  # (4, J)
+    np.testing.assert_allclose(path[0], q0[0])
+    goal = np.where(d > 0, hi, np.where(d < 0, lo, q0[0]))
+    np.testing.assert_allclose(path[-1], goal, atol=1e-12)
+    rate = np.abs(d) * (hi - lo)
+    t_end = np.max(np.abs(goal - q0[0])[d != 0] / rate[d != 0])
+    for row, f in zip(path[1:], (0.25, 0.5, 1.0), strict=True):
+        free = np.clip(q0[0] + np.sign(d) * rate * f * t_end, lo, hi)
+        np.testing.assert_allclose(row, free, atol=1e-12)
+    assert np.all(np.abs(path[1] - q0[0]) <= np.abs(path[2] - q0[0]) + 1e-12)  # monotone
+
+
+def test_the_allegros_closing_curls_every_finger_joint_not_only_the_knuckle():
+    """What the lift test does (transfer_close_dir) and the old linear sweep did not."""
+    allegro = grippers.load("allegro")
+    q = allegro.closing_path(allegro.open_joints[None], [0.5])[0, 0]
+    for finger in range(3):
+        flex = [4 * finger + 1, 4 * finger + 2, 4 * finger + 3]
+        assert np.all(q[flex] - allegro.open_joints[flex] > 0.3)
+    linear = allegro.open_joints + 0.5 * (allegro.closed_joints - allegro.open_joints)
+    assert np.allclose(linear[[2, 3, 6, 7]], allegro.open_joints[[2, 3, 6, 7]])  # stayed open

@@ -67,3 +67,14 @@ def test_allegro_wraps_a_box():
     result = grippers.close_fingers(model, data, hand, [box])
     assert result.ready and len(result.touching) >= g.contact_threshold
     assert np.isfinite(data.qpos).all()
+
+
+def test_the_closing_path_ends_where_the_lift_tests_closing_does_in_free_air(gripper):
+    """With nothing to touch, close_fingers drives every moving joint to its limit along
+    transfer_close_dir and leaves the others: the end of Gripper.closing_path."""
+    model, data, hand, _ = box_world(gripper, [0.01, 0.01, 0.01], [0.0, 0.0, 1.0])  # 1 m off
+    result = grippers.close_fingers(model, data, hand, [], max_time=3.0)
+    end = gripper.closing_path(gripper.open_joints[None], [1.0])[0, 0]
+    moving = gripper.transfer_close_dir != 0
+    np.testing.assert_allclose(result.joints[moving], end[moving], atol=0.06)
+    np.testing.assert_allclose(end[~moving], gripper.open_joints[~moving])

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.grippers import load
 from seededgrasp.model.checkpoint import checkpoint_sha256
-from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+from seededgrasp.model.verifier import CONTACT_FEATURES, VerifierConfig, VerifierNet
 from seededgrasp.predict import SeededGrasp
 from seededgrasp.predict.verify import Features, Verifier, grasp_features
 from seededgrasp.train.verifier import (
@@ -41,7 +41,9 @@ def test_features_do_not_change_when_the_whole_scene_moves(scene):
     hand = load("robotiq_3finger")
     i, palm, rot, joints = _grasps(scene, hand, 5)
     args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
-    f0 = grasp_features(hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0))
+    f0 = grasp_features(
+        hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0), contact_steps=4
+    )
     R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
     t = np.array([0.4, -1.0, 0.25])
     plane = np.asarray(scene.table_plane, np.float64)
@@ -57,13 +59,15 @@ def test_features_do_not_change_when_the_whole_scene_moves(scene):
         moved_plane,
         scene.points[i] @ R.T + t,
         closing=(0.5, 1.0),
+        contact_steps=4,
     )
     for k in Features.KEYS:
         np.testing.assert_allclose(getattr(f0, k), getattr(f1, k), atol=2e-4)
     assert f0.hand.shape == (5, 64, 6) and f0.patch.shape == (5, 128, 7)
     assert f0.closing.shape == (5, 2, 64, 6)  # the hand at 0.5 and 1.0 of the way closed
+    assert f0.contact.shape == (5, 64, CONTACT_FEATURES)  # where the closing hand stops
     assert f0.extra.shape == (5, VerifierConfig().extra_dim)
-    assert (f0.extra[:, -3:] == [0, 1, 0]).all()  # the gripper one-hot
+    assert (f0.extra[:, -8:-5] == [0, 1, 0]).all()  # the gripper one-hot, then the contacts
 
 
 def test_the_closing_sweep_is_the_hand_moved_toward_its_closed_joints(scene):
@@ -84,13 +88,40 @@ def test_the_closing_sweep_is_the_hand_moved_toward_its_closed_joints(scene):
     assert width[0] > width[1] > width[2]
 
 
-def test_an_old_verifier_config_has_no_closing_sweep():
+def test_an_old_verifier_config_has_no_closing_sweep_and_no_contacts():
     d = VerifierConfig().to_json()
-    assert d["closing"] == [0.5, 1.0]
-    del d["closing"]  # verifiers saved before the closing sweep
-    assert VerifierConfig.from_json(d).closing == ()
+    assert d["closing"] == [0.5, 1.0] and d["contact_steps"] == 8
+    assert d["closing_path"] == "lift"
+    del d["closing"], d["contact_steps"], d["closing_path"]  # saved before these fields
+    old = VerifierConfig.from_json(d)
+    assert old.closing == () and old.contact_steps == 0 and old.closing_path == "linear"
+    assert old.extra_dim == VerifierConfig().extra_dim - 5  # no contact summary
     with pytest.raises(SeededGraspError, match="closing fractions"):
         VerifierConfig(closing=(0.0,))
+    with pytest.raises(SeededGraspError, match="contact_steps must be >= 0, got -1"):
+        VerifierConfig(contact_steps=-1)
+    with pytest.raises(SeededGraspError, match="closing_path must be lift or linear"):
+        VerifierConfig(closing_path="fast")
+
+
+def test_the_allegros_closing_sweep_follows_the_lift_test_and_old_files_keep_theirs(scene):
+    """ "lift" shows the hand at Gripper.closing_path's joints (every finger joint curls, as
+    in the lift test); "linear", the path of verifiers saved before it, moves straight
+    toward closed_joints, and so a loaded old verifier scores as it was trained."""
+    hand = load("allegro")
+    i, palm, rot, _ = _grasps(scene, hand, 3)
+    joints = np.broadcast_to(hand.open_joints, (3, hand.num_joints)).copy()
+    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
+    lift = grasp_features(hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5,))
+    old = grasp_features(
+        hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5,), closing_path="linear"
+    )
+    on_path = hand.closing_path(joints, [0.5])[:, 0]
+    linear = joints + 0.5 * (hand.closed_joints - joints)
+    for f, q in ((lift, on_path), (old, linear)):
+        at = grasp_features(hand, GRIPPERS, palm, rot, q, *args)
+        np.testing.assert_allclose(f.closing[:, 0], at.hand, atol=1e-6)
+    assert not np.allclose(lift.closing, old.closing)
 
 
 def test_roc_auc_counts_the_ordered_pairs():
@@ -105,33 +136,39 @@ def test_roc_auc_counts_the_ordered_pairs():
 
 def _synthetic(n, seed, rule="hand"):
     """Random features; a grasp lifts iff its hand points are not deep in the cloud (or,
-    ``rule="closing"``, iff its closed hand reaches into it)."""
-    cfg = VerifierConfig(hand_points=8, patch_points=8, width=16, head=16)
+    ``rule="closing"``, iff its closed hand reaches into it; ``rule="contact"``, iff one of
+    its closing contacts has a large value in the touch column)."""
+    steps = 8 if rule == "contact" else 0  # the contact input only where the rule needs it
+    cfg = VerifierConfig(hand_points=8, patch_points=8, width=16, head=16, contact_steps=steps)
     rng = np.random.default_rng(seed)
     hand = rng.normal(0, 1, (n, 8, 6)).astype(np.float32)
     patch = rng.normal(0, 1, (n, 8, 7)).astype(np.float32)
     extra = rng.normal(0, 1, (n, cfg.extra_dim)).astype(np.float32)
     closing = rng.normal(0, 1, (n, 2, 8, 6)).astype(np.float32)
+    contact = rng.normal(0, 1, (n, 8 if steps else 0, 9)).astype(np.float32)
     ok = hand[:, :, 3].max(axis=1) < 1.2
     if rule == "closing":  # lifts iff the closed hand reaches the cloud somewhere
         ok = closing[:, 1, :, 3].max(axis=1) > 1.2
+    if rule == "contact":
+        ok = contact[:, :, 6].max(axis=1) > 1.2
     trial = np.arange(n) // 8
-    f = Features(hand, patch, extra, closing)
+    f = Features(hand, patch, extra, closing, contact)
     return cfg, Labels(f, ok, trial, trial // 4, np.arange(n) % 8)
 
 
-@pytest.mark.parametrize("rule", ["hand", "closing"])
-def test_fit_learns_a_separable_rule_and_picks_better_than_rank_zero(rule):
+@pytest.mark.parametrize(("rule", "epochs"), [("hand", 25), ("closing", 25), ("contact", 60)])
+def test_fit_learns_a_separable_rule_and_picks_better_than_rank_zero(rule, epochs):
+    """(The contact rule is learned more slowly: 0.76 AUC at 25 epochs, 0.99 at 60.)"""
     cfg, labels = _synthetic(1600, 0, rule)
     net, log = fit_verifier(
-        labels, VerifierNet(cfg), VerifierTrainConfig(epochs=25, lr=3e-3), progress=False
+        labels, VerifierNet(cfg), VerifierTrainConfig(epochs=epochs, lr=3e-3), progress=False
     )
     _, test = _synthetic(800, 1, rule)
     v = Verifier(net, "abc")
     m = selection_metrics(v.score_features(test.features), test)
     assert m["roc_auc"] > 0.9
     assert m["top1_success"] > m["raw_success"] + 0.2
-    assert log["val_scenes"] > 0 and len(log["epochs"]) == 25
+    assert log["val_scenes"] > 0 and len(log["epochs"]) == epochs
 
 
 def test_a_verifier_file_round_trips_and_refuses_another_generator(tmp_path):

@@ -157,6 +157,43 @@ class Gripper:
             return pts
         return pts, np.einsum("...ij,...j->...i", R, s.normal)
 
+    def closing_path(self, joints: np.ndarray, fractions) -> np.ndarray:
+        """The joints (K, S, J) the lift test's closing passes through from ``joints``
+        (K, J), at ``fractions`` (S,) of the time its slowest joint takes to reach its limit.
+
+        As :func:`~seededgrasp.grippers.sim.close_fingers` commands them, unobstructed: each
+        joint's target moves toward its limit at ``|transfer_close_dir|`` times its range
+        per unit time, and stops there; joints with direction 0 stay.
+        """
+        q0 = np.asarray(joints, np.float64)  # (K, J)
+        d = self.transfer_close_dir
+        lo, hi = self.joint_limits.T
+        goal = np.where(d > 0, hi, np.where(d < 0, lo, q0))  # (K, J)
+        rate = np.abs(d) * (hi - lo)  # (J,) per unit time
+        moving = rate > 0
+        t_end = np.max(np.abs(goal - q0)[:, moving] / rate[moving], axis=1, initial=0.0)  # (K,)
+        t = np.asarray(fractions, np.float64)[None, :, None] * t_end[:, None, None]  # (K, S, 1)
+        q = q0[:, None] + np.sign(d) * rate * t  # (K, S, J)
+        lower, upper = np.minimum(q0, goal)[:, None], np.maximum(q0, goal)[:, None]
+        return np.clip(q, lower, upper)
+
+    def surface_bodies(self, n: int, seed: int = 0) -> np.ndarray:
+        """Index into :attr:`body_names` of the body each of :meth:`surface_points`' points
+        lies on (n,)."""
+        return self._sample(n, seed).body
+
+    @cached_property
+    def body_chain(self) -> np.ndarray:
+        """(B, B) bool over :attr:`body_names`: ``[b, a]`` is true when ``a`` is ``b`` or one
+        of its ancestors (a finger link moves, and stops, with the links it hangs from)."""
+        ids = self._fk.bodies
+        chain = np.eye(len(ids), dtype=bool)
+        for i, b in enumerate(ids):
+            while b in self._fk.parent:
+                b = self._fk.parent[b]
+                chain[i, ids.index(b)] = True
+        return chain
+
     def point_cloud(self, n: int = 1024, seed: int = 0) -> np.ndarray:
         """The model's gripper cloud: ``n`` surface points, open configuration, palm frame."""
         return self.surface_points(self.open_joints, n, seed) - self.palm_point

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.predict.contacts import closing_contacts
 from seededgrasp.predict.rank import RankConfig, plane_height, surface_offsets, world_surface
 
 FORMAT = "seededgrasp-verifier/1"
@@ -29,15 +30,17 @@ CM = 0.01
 
 @dataclass
 class Features:
-    """Verifier inputs for K grasps: hand (K, P, 6), patch (K, M, 7), extra (K, E) and the
-    closing sweep (K, S, P, 6) (S = 0 for a verifier without one)."""
+    """Verifier inputs for K grasps: hand (K, P, 6), patch (K, M, 7), extra (K, E), the
+    closing sweep (K, S, P, 6) and the closing contacts (K, C, 9) (S, C = 0 for a verifier
+    without them)."""
 
     hand: np.ndarray
     patch: np.ndarray
     extra: np.ndarray
     closing: np.ndarray
+    contact: np.ndarray
 
-    KEYS = ("hand", "patch", "extra", "closing")
+    KEYS = ("hand", "patch", "extra", "closing", "contact")
 
     def __len__(self) -> int:
         return len(self.hand)
@@ -74,6 +77,18 @@ def _hand_features(gripper, palm, rot, joints, cloud, normals, table_plane, n, t
     return hand, signed, height
 
 
+def closing_joints(gripper, joints: np.ndarray, fractions, path: str = "lift") -> np.ndarray:
+    """Joints (K, S, J) at ``fractions`` of the way closed from ``joints`` (K, J): "lift",
+    the path the lift test's closing takes (:meth:`Gripper.closing_path`); "linear", straight
+    toward ``closed_joints`` (verifiers saved before the lift path: for the Allegro it
+    curls only the knuckles, while the lift test curls every finger joint)."""
+    if path == "lift":
+        return gripper.closing_path(joints, fractions)
+    closed = np.asarray(gripper.closed_joints, np.float64)
+    f = np.asarray(fractions, np.float64)[None, :, None]
+    return joints[:, None] + f * (closed - joints)[:, None]
+
+
 def grasp_features(
     gripper,
     gripper_names: tuple[str, ...],
@@ -88,11 +103,16 @@ def grasp_features(
     patch_points: int = 128,
     tree: cKDTree | None = None,
     closing: tuple[float, ...] = (),
+    contact_steps: int = 0,
+    closing_path: str = "lift",
 ) -> Features:
     """The verifier's view of K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3),
     joints (K, J)) on a cloud (N, 3) with normals, a table plane [a, b, c, d] and the seed;
-    ``closing``: fractions of the way to the closed joints at which the hand is also shown."""
-    from seededgrasp.model.verifier import MAX_JOINTS
+    ``closing``: fractions of the way closed at which the hand is also shown, along
+    ``closing_path`` (:func:`closing_joints`); ``contact_steps``: increments in which the
+    hand is closed to find where its fingers stop
+    (:func:`~seededgrasp.predict.contacts.closing_contacts`; 0: not shown)."""
+    from seededgrasp.model.verifier import CONTACT_FEATURES, MAX_JOINTS
 
     palm = np.asarray(palm, np.float64).reshape(-1, 3)
     K = len(palm)
@@ -103,11 +123,8 @@ def grasp_features(
     tree = tree or cKDTree(cloud)
     view = (cloud, normals, table_plane, hand_points, tree)
     hand, signed, height = _hand_features(gripper, palm, rot, joints, *view)  # (K, P, 6)
-    closed = np.asarray(gripper.closed_joints, np.float64)
-    sweep = [
-        _hand_features(gripper, palm, rot, joints + f * (closed - joints), *view)[0]
-        for f in closing
-    ]
+    at = closing_joints(gripper, joints, closing, closing_path)  # (K, S, J)
+    sweep = [_hand_features(gripper, palm, rot, at[:, s], *view)[0] for s in range(len(closing))]
     sweep = np.stack(sweep, 1) if sweep else np.zeros((K, 0, hand_points, 6))  # (K, S, P, 6)
 
     m = min(patch_points, len(cloud))
@@ -144,16 +161,42 @@ def grasp_features(
         ],
         axis=1,
     )
+    contact = np.zeros((K, 0, CONTACT_FEATURES))
+    if contact_steps:
+        contact, summary = closing_contacts(
+            gripper,
+            palm,
+            rot,
+            joints,
+            cloud,
+            normals,
+            table_plane,
+            hand_points,
+            POINT_SEED,
+            contact_steps,
+            tree=tree,
+        )  # (K, P, 9), (K, 5)
+        extra = np.concatenate([extra, summary], axis=1)
     f32 = np.float32
-    return Features(hand.astype(f32), patch.astype(f32), extra.astype(f32), sweep.astype(f32))
+    return Features(*(a.astype(f32) for a in (hand, patch, extra, sweep, contact)))
 
 
 class Verifier:
-    """A trained verifier net and the generator it belongs to; :meth:`score` -> P(lift)."""
+    """Trained verifier net(s) and the generator they belong to; :meth:`score` -> P(lift).
 
-    def __init__(self, net, generator_sha256: str | None, info: dict[str, Any] | None = None):
-        self.net = net.eval()
-        self.cfg = net.cfg
+    Several nets of one config (an ensemble, e.g. fits from different seeds) share the
+    features and average their logits (docs/verifier.md)."""
+
+    def __init__(
+        self, net, generator_sha256: str | None, info: dict[str, Any] | None = None
+    ) -> None:
+        self.nets = [n.eval() for n in (net if isinstance(net, list | tuple) else [net])]
+        self.net = self.nets[0]
+        self.cfg = self.net.cfg
+        check(
+            all(n.cfg == self.cfg for n in self.nets),
+            "the nets of one verifier must share one config (sizes, grippers, sweep, contacts)",
+        )
         self.generator_sha256 = generator_sha256
         self.info = info or {}
 
@@ -180,6 +223,8 @@ class Verifier:
             self.cfg.patch_points,
             tree,
             self.cfg.closing,
+            self.cfg.contact_steps,
+            self.cfg.closing_path,
         )
 
     def score_features(self, f: Features, batch: int = 1024) -> np.ndarray:
@@ -189,8 +234,8 @@ class Verifier:
         out = []
         with torch.inference_mode():
             for i in range(0, len(f), batch):
-                part = f[i : i + batch]
-                logits = self.net(*(torch.from_numpy(getattr(part, k)) for k in Features.KEYS))
+                x = [torch.from_numpy(getattr(f[i : i + batch], k)) for k in Features.KEYS]
+                logits = torch.stack([net(*x) for net in self.nets]).mean(0)  # (M, B) -> (B,)
                 out.append(torch.sigmoid(logits).numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
@@ -213,7 +258,8 @@ class Verifier:
             {
                 "format": FORMAT,
                 "config": self.cfg.to_json(),
-                "state": self.net.state_dict(),
+                "state": self.net.state_dict(),  # the first net (files before ensembles)
+                "more_states": [n.state_dict() for n in self.nets[1:]],
                 "generator_sha256": self.generator_sha256,
                 "info": self.info,
             },
@@ -238,8 +284,11 @@ class Verifier:
             d = torch.load(path, map_location="cpu", weights_only=True)
             if not isinstance(d, dict) or d.get("format") != FORMAT:
                 raise ValueError(f"not a {FORMAT} file")
-            net = VerifierNet(VerifierConfig.from_json(d["config"]))
-            net.load_state_dict(d["state"])
+            cfg = VerifierConfig.from_json(d["config"])
+            nets = []
+            for state in [d["state"], *d.get("more_states", [])]:
+                nets.append(VerifierNet(cfg))
+                nets[-1].load_state_dict(state)
         except SeededGraspError:
             raise
         except Exception as exc:  # a damaged or foreign file: one line, not a traceback
@@ -254,4 +303,4 @@ class Verifier:
                 f"this checkpoint ({generator_sha256[:12]}...); retrain it for this generator "
                 "(`seededgrasp verifier train --checkpoint ...`) or drop --verifier"
             )
-        return cls(net, pin, d.get("info") or {})
+        return cls(nets, pin, d.get("info") or {})

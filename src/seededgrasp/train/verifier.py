@@ -13,7 +13,7 @@ success of the top-1 among the K tested samples).
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -44,12 +44,16 @@ class VerifierTrainConfig:
     trials_per_batch: int = 8
     """With the listwise term: batches are whole trials (a seed's K samples), this many."""
     seed: int = 0
+    members: int = 1
+    """Nets fitted (seeds seed, seed + 1, ...: each its own held-out scenes and initial
+    weights) and averaged by logit: an ensemble."""
 
     def __post_init__(self) -> None:
         check(
             self.epochs >= 1 and self.trials_per_batch >= 1,
             "verifier epochs and trials per batch must be >= 1",
         )
+        check(self.members >= 1, f"verifier members must be >= 1, got {self.members}")
         check(self.listwise >= 0, "verifier listwise weight must be >= 0")
         check(self.lr > 0, "verifier lr must be > 0")
         check(0 <= self.val_fraction < 1, "verifier val_fraction must be in [0, 1)")
@@ -161,6 +165,8 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
                         cfg.patch_points,
                         tree,
                         cfg.closing,
+                        cfg.contact_steps,
+                        cfg.closing_path,
                     )
                 )
                 ok.extend(bool(s["success"]) for s in t["samples"])
@@ -310,9 +316,13 @@ def fit_verifier(
 
 
 def train_verifier(
-    folders: list[Path], cfg: VerifierTrainConfig | None = None, progress: bool = True
+    folders: list[Path],
+    cfg: VerifierTrainConfig | None = None,
+    progress: bool = True,
+    contact_steps: int | None = None,
 ) -> Verifier:
-    """A verifier for the generator the label folders were made with (all must share it)."""
+    """A verifier for the generator the label folders were made with (all must share it);
+    ``contact_steps``: the net's closing-contact input (0: none; None: the config's)."""
     import torch
 
     from seededgrasp.model.checkpoint import checkpoint_sha256, load_checkpoint
@@ -327,16 +337,23 @@ def train_verifier(
         "a verifier learns one generator's mistakes: label with one checkpoint",
     )
     grippers = tuple(load_checkpoint(next(iter(ckpts)))["grippers"])
-    vcfg = VerifierConfig(grippers=grippers)
+    steps = {} if contact_steps is None else {"contact_steps": contact_steps}
+    vcfg = VerifierConfig(grippers=grippers, **steps)
     labels = read_labels(folders, vcfg)
-    torch.manual_seed(cfg.seed)  # the initial weights too: same labels + seed, same verifier
-    net, log = fit_verifier(labels, VerifierNet(vcfg), cfg, progress)
+    nets, logs = [], []
+    for m in range(cfg.members):
+        member = replace(cfg, seed=cfg.seed + m)
+        torch.manual_seed(member.seed)  # the initial weights too: same labels + seed, same net
+        net, log = fit_verifier(labels, VerifierNet(vcfg), member, progress)
+        nets.append(net)
+        logs.append({**member.__dict__, **log})
     info = {
         "trained_grippers": sorted(set(labels.gripper)),
         "labels": [str(f) for f in folders],
         "generator": sorted(ckpts)[0],
         "samples": len(labels),
         "positives": int(labels.success.sum()),
-        "train": {**cfg.__dict__, **log},
+        "train": logs[0],
+        "members": logs[1:],
     }
-    return Verifier(net, shas.pop(), info)
+    return Verifier(nets, shas.pop(), info)

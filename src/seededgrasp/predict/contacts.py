@@ -1,0 +1,109 @@
+"""Where the closing fingers first touch the cloud: the contacts a grasp will squeeze with.
+
+The lift test closes the hand from its pre-shape, and a finger stops where it first meets
+the object or the table. Closing each grasp in ``steps`` increments along the lift test's
+path (:meth:`~seededgrasp.grippers.gripper.Gripper.closing_path`) against the observed
+cloud gives, per finger, the fraction of the way at which it
+stops, and per hand point, where it is then and whether it touches. The cloud normals at
+those contacts say whether they oppose each other (a squeeze that holds) or all push one
+way (a slip). Only the cloud, its normals and the table plane are used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from seededgrasp.predict.rank import RankConfig, plane_height, surface_offsets, world_surface
+
+CM = 0.01
+
+
+def finger_of_body(gripper) -> np.ndarray:
+    """Per body of ``gripper.body_names``, the finger it belongs to (the root's child it
+    hangs from, numbered from 0); -1 for the root, which does not move when closing."""
+    chain = gripper.body_chain  # (B, B): [b, a] a is b or an ancestor of b
+    tops = [b for b in range(1, len(chain)) if chain[b].sum() == 2]  # children of the root
+    finger = np.full(len(chain), -1)
+    for i, a in enumerate(tops):
+        finger[chain[:, a]] = i
+    return finger
+
+
+def closing_contacts(
+    gripper,
+    palm: np.ndarray,
+    rot: np.ndarray,
+    joints: np.ndarray,
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    table_plane: np.ndarray,
+    n: int,
+    seed: int,
+    steps: int = 8,
+    margin: float = 0.003,
+    band: float | None = None,
+    tree: cKDTree | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Close K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3), joints (K, J)) in
+    ``steps`` increments; a point touches when it is within ``margin`` of the cloud surface
+    (and ``band`` across it, default the ranking's lateral band) or of the table.
+
+    Returns per-point features (K, n, 9): palm-frame position (3) and cloud normal (3)
+    where its finger stops, whether it touches, the fraction of the way its finger closed,
+    its signed depth (cm); and per grasp (K, 5): the share of fingers that touch, the share
+    of points that touch, the imbalance of the contact normals (|mean|: 0 when they cancel),
+    the most opposed pair of them (min dot: -1 antipodal) and the share on the table."""
+    band = RankConfig().lateral_band if band is None else band
+    tree = tree or cKDTree(cloud)
+    K, S = len(palm), steps
+    frac = np.arange(1, S + 1) / S  # (S,)
+    q = gripper.closing_path(joints, frac)  # (K, S, J) as the lift test closes
+    rep = lambda a: np.repeat(a, S, axis=0)  # noqa: E731
+    pts = world_surface(gripper, rep(palm), rep(rot), q.reshape(K * S, -1), n, seed)
+    pts = pts.reshape(K, S, n, 3)  # (K, S, n, 3)
+    _, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)
+    depth, lateral = depth.reshape(K, S, n), lateral.reshape(K, S, n)
+    height = plane_height(pts, table_plane)  # (K, S, n)
+    touch = ((depth > -margin) & (lateral <= band)) | (height < margin)  # (K, S, n)
+
+    finger = finger_of_body(gripper)[gripper.surface_bodies(n, seed)]  # (n,) -1: palm
+    F = int(finger.max()) + 1
+    stop = np.zeros((K, n), int)  # the step at which each point's finger stops
+    stopped = np.zeros((K, F), bool)
+    for f in range(F):
+        on = finger == f
+        hit = touch[:, :, on].any(axis=2)  # (K, S)
+        stopped[:, f] = hit.any(axis=1)
+        stop[:, on] = np.where(stopped[:, f], hit.argmax(axis=1), S - 1)[:, None]
+    k_idx, p_idx = np.arange(K)[:, None], np.arange(n)[None, :]
+    at = pts[k_idx, stop, p_idx]  # (K, n, 3) each point where its finger stops
+    touching = touch[k_idx, stop, p_idx]  # (K, n)
+    signed = np.where(lateral <= band, depth, np.minimum(depth, 0.0))[k_idx, stop, p_idx]
+    _, near = tree.query(at.reshape(-1, 3))
+    nrm = normals[near].reshape(K, n, 3)  # (K, n, 3) outward cloud normals at the contacts
+    f_stop = np.where(finger >= 0, frac[stop], 0.0)  # (K, n)
+    local = np.einsum("kji,kpj->kpi", rot, at - palm[:, None])  # (K, n, 3) palm frame
+    points = np.concatenate(
+        [
+            local / (10 * CM),
+            np.einsum("kji,kpj->kpi", rot, nrm),
+            touching[..., None].astype(np.float64),
+            f_stop[..., None],
+            np.clip(signed / CM, -3, 3)[..., None],
+        ],
+        axis=-1,
+    )
+
+    count = touching.sum(axis=1)  # (K,)
+    w = touching[..., None] * nrm  # (K, n, 3) the contacts' normals, zero elsewhere
+    imbalance = np.where(count > 0, np.linalg.norm(w.sum(1), axis=1) / np.maximum(count, 1), 1)
+    dots = np.einsum("kpi,kqi->kpq", w, w)  # (K, n, n); pairs with a non-contact give 0
+    pair = touching[:, :, None] & touching[:, None, :]
+    opposed = np.where(pair, dots, np.inf).min(axis=(1, 2))
+    opposed = np.where(count >= 2, opposed, 1.0)
+    on_table = (touching & (height[k_idx, stop, p_idx] < margin)).sum(1) / np.maximum(count, 1)
+    summary = np.stack(
+        [stopped.mean(axis=1), count / n, imbalance, opposed, on_table], axis=1
+    )  # (K, 5)
+    return points, summary
