@@ -268,10 +268,12 @@ def combine(args: CombineVerifierArgs) -> None:
             f"{path} was trained for another generator than {args.verifiers[0]}; an ensemble "
             "learns one generator's mistakes",
         )
+        differ = [k for k in asdict(first.cfg) if getattr(v.cfg, k) != getattr(first.cfg, k)]
         check(
-            v.cfg == first.cfg,
-            f"{path} has another config than {args.verifiers[0]} ({v.cfg} vs {first.cfg}); "
-            "the nets of one verifier share their features",
+            not differ,
+            f"{path} has another config than {args.verifiers[0]} (it differs in "
+            f"{', '.join(differ)}); the nets of one verifier share their features: combine "
+            "verifiers trained with the same settings",
         )
     trained = set.intersection(*(set(v.info.get("trained_grippers", v.grippers)) for v in parts))
     info = {
