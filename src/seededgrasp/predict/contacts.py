@@ -14,7 +14,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from seededgrasp.predict.rank import RankConfig, plane_height, surface_offsets, world_surface
+from seededgrasp.predict.rank import (
+    RankConfig,
+    plane_height,
+    signed_depth,
+    surface_offsets,
+    world_surface,
+)
 
 CM = 0.01
 
@@ -79,7 +85,7 @@ def closing_contacts(
     k_idx, p_idx = np.arange(K)[:, None], np.arange(n)[None, :]
     at = pts[k_idx, stop, p_idx]  # (K, n, 3) each point where its finger stops
     touching = touch[k_idx, stop, p_idx]  # (K, n)
-    signed = np.where(lateral <= band, depth, np.minimum(depth, 0.0))[k_idx, stop, p_idx]
+    signed = signed_depth(depth, lateral, band)[k_idx, stop, p_idx]
     _, near = tree.query(at.reshape(-1, 3))
     nrm = normals[near].reshape(K, n, 3)  # (K, n, 3) outward cloud normals at the contacts
     f_stop = np.where(finger >= 0, frac[stop], 0.0)  # (K, n)

@@ -148,6 +148,12 @@ def surface_offsets(
     return off, depth, np.linalg.norm(off - depth[:, None] * nq, axis=1)
 
 
+def signed_depth(depth: np.ndarray, lateral: np.ndarray, band: float) -> np.ndarray:
+    """Depth behind the cloud (> 0) where a point lies within ``band`` across its nearest
+    cloud point's normal; farther across, only its distance in front (<= 0) counts."""
+    return np.where(lateral <= band, depth, np.minimum(depth, 0.0))
+
+
 def plane_height(pts: np.ndarray, plane: np.ndarray) -> np.ndarray:
     """Signed height (m) of points (..., 3) above the plane [a, b, c, d] (any scale)."""
     plane = np.asarray(plane, np.float64)

@@ -21,7 +21,13 @@ from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.predict.contacts import closing_contacts
-from seededgrasp.predict.rank import RankConfig, plane_height, surface_offsets, world_surface
+from seededgrasp.predict.rank import (
+    RankConfig,
+    plane_height,
+    signed_depth,
+    surface_offsets,
+    world_surface,
+)
 
 FORMAT = "seededgrasp-verifier/1"
 POINT_SEED = 7  # the hand points the verifier sees (fixed: same grasp -> same score)
@@ -62,7 +68,7 @@ def _hand_features(gripper, palm, rot, joints, cloud, normals, table_plane, n, t
     pts = world_surface(gripper, palm, rot, joints, n, POINT_SEED)  # (K, n, 3)
     off, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)  # (K*n,)
     dist = np.linalg.norm(off, axis=1)
-    signed = np.where(lateral <= band, depth, np.minimum(depth, 0.0)).reshape(K, -1)
+    signed = signed_depth(depth, lateral, band).reshape(K, -1)
     height = plane_height(pts, table_plane)  # (K, n)
     local = np.einsum("kji,kpj->kpi", rot, pts - palm[:, None])  # (K, n, 3) palm frame
     hand = np.concatenate(
