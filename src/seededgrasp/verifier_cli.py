@@ -51,6 +51,8 @@ class TrainVerifierArgs:
     contact_steps: int | None = None
     """Increments in which the hand is closed for the contact features (0: none; default:
     VerifierConfig's, 8)."""
+    hand_points: int | None = None
+    """Points posed on the hand for its features (default: VerifierConfig's, 64)."""
     listwise: float = 0.0
     """Weight of an extra per-seed listwise term (0: binary cross-entropy only)."""
     seed: int = 0
@@ -66,6 +68,10 @@ class TrainVerifierArgs:
         check(
             self.contact_steps is None or self.contact_steps >= 0,
             f"--contact-steps must be >= 0, got {self.contact_steps}",
+        )
+        check(
+            self.hand_points is None or self.hand_points >= 8,
+            f"--hand-points must be >= 8, got {self.hand_points}",
         )
 
 
@@ -120,6 +126,7 @@ def train(args: TrainVerifierArgs) -> None:
             epochs=args.epochs, listwise=args.listwise, seed=args.seed, members=args.members
         ),
         contact_steps=args.contact_steps,
+        hand_points=args.hand_points,
     )
     path = v.save(args.out / "verifier.pt")
     last = v.info["train"]["epochs"]

@@ -93,6 +93,28 @@ def test_the_same_labels_and_seed_give_the_same_verifier(labelled):
         assert ka == kb and va.equal(vb)
 
 
+def test_net_settings_from_the_command_line_reach_the_saved_config(labelled, tmp_path):
+    """--hand-points and --contact-steps set the saved net's features; the file scores
+    the labels' features of that config (one (S,) P(lift) per sample)."""
+    from seededgrasp.train.verifier import read_labels
+
+    ckpt, labels = labelled
+    out = tmp_path / "h"
+    with pytest.raises(SystemExit):
+        main(
+            [
+                "verifier", "train", "--out", str(out), "--labels", str(labels),
+                "--epochs", "1", "--hand-points", "16", "--contact-steps", "2",
+            ]
+        )  # fmt: skip
+    v = Verifier.load(out / "verifier.pt", checkpoint_sha256(ckpt))
+    assert (v.cfg.hand_points, v.cfg.contact_steps) == (16, 2)
+    f = read_labels([labels], v.cfg).features
+    assert f.hand.shape[1:] == (16, 6) and f.contact.shape[1] == 16
+    p = v.score_features(f)
+    assert p.shape == (4 * 6,) and ((p > 0) & (p < 1)).all()
+
+
 def test_an_ensemble_averages_its_nets_logits_and_round_trips(labelled, tmp_path, capsys):
     """--members 2 fits two nets (seeds 0 and 1); the file keeps both, and P(lift) is the
     sigmoid of their mean logit. combine joins single-net files of one generator."""

@@ -320,9 +320,11 @@ def train_verifier(
     cfg: VerifierTrainConfig | None = None,
     progress: bool = True,
     contact_steps: int | None = None,
+    hand_points: int | None = None,
 ) -> Verifier:
     """A verifier for the generator the label folders were made with (all must share it);
-    ``contact_steps``: the net's closing-contact input (0: none; None: the config's)."""
+    ``contact_steps``: the net's closing-contact input (0: none), ``hand_points``: points
+    posed on the hand (None: the config's)."""
     import torch
 
     from seededgrasp.model.checkpoint import checkpoint_sha256, load_checkpoint
@@ -337,8 +339,8 @@ def train_verifier(
         "a verifier learns one generator's mistakes: label with one checkpoint",
     )
     grippers = tuple(load_checkpoint(next(iter(ckpts)))["grippers"])
-    steps = {} if contact_steps is None else {"contact_steps": contact_steps}
-    vcfg = VerifierConfig(grippers=grippers, **steps)
+    given = {"contact_steps": contact_steps, "hand_points": hand_points}
+    vcfg = VerifierConfig(grippers=grippers, **{k: v for k, v in given.items() if v is not None})
     labels = read_labels(folders, vcfg)
     nets, logs = [], []
     for m in range(cfg.members):
