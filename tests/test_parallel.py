@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from seededgrasp.parallel import process_pool, threads_per_worker
+from seededgrasp.parallel import math_threads, process_pool, threads_per_worker
 
 
 def _threads(_: int) -> tuple[str | None, int]:
@@ -18,6 +18,16 @@ def test_threads_per_worker_splits_the_cores():
     assert threads_per_worker(4, cores=16) == 4
     assert threads_per_worker(3, cores=2) == 1  # never 0
     assert threads_per_worker(2) >= 1
+
+
+def test_numeric_work_uses_the_threads_it_was_given(monkeypatch):
+    """The cloud queries use a pool worker's share (OMP_NUM_THREADS), else every core."""
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    assert math_threads() == 3
+    monkeypatch.delenv("OMP_NUM_THREADS")
+    assert math_threads() == threads_per_worker(1)
+    monkeypatch.setenv("OMP_NUM_THREADS", "many")  # not a number: every core, no error
+    assert math_threads() == threads_per_worker(1)
 
 
 def test_workers_get_their_share_and_torch_uses_it(monkeypatch):

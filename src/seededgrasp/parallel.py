@@ -29,6 +29,15 @@ def threads_per_worker(workers: int, cores: int | None = None) -> int:
     return max(1, cores // max(1, workers))
 
 
+def math_threads() -> int:
+    """Threads this process's numeric work may use: ``OMP_NUM_THREADS`` when set (a pool
+    worker's share, or the user's choice), else every core."""
+    try:
+        return max(1, int(os.environ.get("OMP_NUM_THREADS", "")))
+    except ValueError:
+        return threads_per_worker(1)
+
+
 def _die_with_parent() -> None:
     """Linux: the kernel sends this process SIGTERM when its parent dies (even by SIGKILL)."""
     if sys.platform.startswith("linux"):

@@ -13,7 +13,8 @@ from seededgrasp.grippers import load
 from seededgrasp.model.checkpoint import checkpoint_sha256
 from seededgrasp.model.verifier import CONTACT_FEATURES, VerifierConfig, VerifierNet
 from seededgrasp.predict import SeededGrasp
-from seededgrasp.predict.verify import Features, Verifier, grasp_features
+from seededgrasp.predict.contacts import closing_contacts
+from seededgrasp.predict.verify import POINT_SEED, Features, Verifier, grasp_features
 from seededgrasp.train.verifier import (
     Labels,
     VerifierTrainConfig,
@@ -102,6 +103,34 @@ def test_an_old_verifier_config_has_no_closing_sweep_and_no_contacts():
         VerifierConfig(contact_steps=-1)
     with pytest.raises(SeededGraspError, match="closing_path must be lift or linear"):
         VerifierConfig(closing_path="fast")
+
+
+def test_one_shared_posing_gives_exactly_what_each_view_gives_alone(scene):
+    """The grasp, its closing sweep and the closing contacts are posed once together (the
+    sweep's 0.5 and 1.0 are contact steps 4 and 8): each view is bit for bit what it is
+    when computed on its own, so sharing the work changes no trained verifier's input."""
+    hand = load("allegro")
+    i, palm, rot, joints = _grasps(scene, hand, 4)
+    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
+    f = grasp_features(
+        hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0), contact_steps=8
+    )
+    alone = grasp_features(hand, GRIPPERS, palm, rot, joints, *args)
+    np.testing.assert_array_equal(f.hand, alone.hand)
+    np.testing.assert_array_equal(f.patch, alone.patch)
+    np.testing.assert_array_equal(f.extra[:, : alone.extra.shape[1]], alone.extra)
+    for s, frac in enumerate((0.5, 1.0)):
+        q = hand.closing_path(joints, [frac])[:, 0]
+        np.testing.assert_array_equal(
+            f.closing[:, s], grasp_features(hand, GRIPPERS, palm, rot, q, *args).hand
+        )
+    cloud, normals = (np.asarray(a, np.float64) for a in args[:2])  # as grasp_features has them
+    points, summary = closing_contacts(
+        hand, palm, rot, joints, cloud, normals, args[2], 64, POINT_SEED, 8
+    )
+    np.testing.assert_array_equal(f.contact, points.astype(np.float32))
+    np.testing.assert_array_equal(f.extra[:, -5:], summary.astype(np.float32))
+    assert f.contact[..., 6].any()  # some points touch: the contacts are not all empty
 
 
 def test_the_allegros_closing_sweep_follows_the_lift_test_and_old_files_keep_theirs(scene):

@@ -9,7 +9,14 @@ from predict_helpers import BOX_HALF, box_on_table, top_down
 import seededgrasp.grippers as grippers
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.geometry import pca_normals_curvature
-from seededgrasp.predict.rank import RankConfig, cloud_penetration, rank_grasps, world_surface
+from seededgrasp.predict.rank import (
+    THREADED_QUERY,
+    RankConfig,
+    cloud_penetration,
+    nearest_surface,
+    rank_grasps,
+    world_surface,
+)
 
 TABLE_PLANE = np.array([0.0, 0.0, 1.0, 0.0])
 
@@ -98,3 +105,21 @@ def test_table_violation_and_seed_agreement_lower_the_score(box_cloud):
 def test_rank_config_is_checked():
     with pytest.raises(SeededGraspError, match="w_pen"):
         RankConfig(w_pen=-1.0)
+
+
+def test_a_large_nearest_point_query_on_threads_matches_a_brute_force_search(monkeypatch):
+    """Over THREADED_QUERY points the query is split over the math threads; the nearest
+    cloud point, offset, depth and lateral distance are those of a brute-force search."""
+    rng = np.random.default_rng(3)
+    cloud = rng.normal(0, 0.05, (500, 3))
+    normals = rng.normal(size=(500, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    pts = rng.normal(0, 0.06, (THREADED_QUERY + 7, 3))
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    idx, off, depth, lateral = nearest_surface(pts, cloud, normals)
+    truth = np.argmin(((pts[:, None] - cloud[None]) ** 2).sum(-1), axis=1)  # (M,)
+    np.testing.assert_array_equal(idx, truth)
+    np.testing.assert_allclose(off, cloud[truth] - pts)
+    np.testing.assert_allclose(depth, np.einsum("ij,ij->i", cloud[truth] - pts, normals[truth]))
+    across = off - depth[:, None] * normals[truth]
+    np.testing.assert_allclose(lateral, np.linalg.norm(across, axis=1))

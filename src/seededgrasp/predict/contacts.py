@@ -11,14 +11,16 @@ way (a slip). Only the cloud, its normals and the table plane are used.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.predict.rank import (
     RankConfig,
+    nearest_surface,
     plane_height,
     signed_depth,
-    surface_offsets,
     world_surface,
 )
 
@@ -34,6 +36,65 @@ def finger_of_body(gripper) -> np.ndarray:
     for i, a in enumerate(tops):
         finger[chain[:, a]] = i
     return finger
+
+
+@dataclass
+class PosedHand:
+    """A hand's surface points at S joint sets of K grasps, each with its nearest cloud
+    point: one posing and one nearest-point query that the verifier's hand views and the
+    closing contacts share."""
+
+    pts: np.ndarray
+    """(K, S, n, 3) world positions."""
+    near: np.ndarray
+    """(K, S, n) index of each point's nearest cloud point."""
+    off: np.ndarray
+    """(K, S, n, 3) offset from each point to that cloud point."""
+    depth: np.ndarray
+    """(K, S, n) depth behind that cloud point along its normal (> 0: inside)."""
+    lateral: np.ndarray
+    """(K, S, n) distance across that normal."""
+    height: np.ndarray
+    """(K, S, n) height above the table plane."""
+
+    def take(self, sets) -> PosedHand:
+        """The joint sets ``sets`` (a list of indices) -> (K, len(sets), n, ...)."""
+        return PosedHand(*(getattr(self, k)[:, sets] for k in self.__dataclass_fields__))
+
+
+def pose_hand(
+    gripper,
+    palm: np.ndarray,
+    rot: np.ndarray,
+    joints: np.ndarray,
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    table_plane: np.ndarray,
+    n: int,
+    seed: int,
+    tree: cKDTree | None = None,
+) -> PosedHand:
+    """Pose ``n`` surface points (fixed ``seed``) at joint sets (K, S, J) of K grasps (palm
+    (K, 3), world-from-hand rotations (K, 3, 3)) and find their nearest cloud points."""
+    K, S = joints.shape[:2]
+    rep = lambda a: np.repeat(a, S, axis=0)  # noqa: E731
+    pts = world_surface(gripper, rep(palm), rep(rot), joints.reshape(K * S, -1), n, seed)
+    pts = pts.reshape(K, S, n, 3)  # (K, S, n, 3)
+    near, off, depth, lateral = nearest_surface(pts.reshape(-1, 3), cloud, normals, tree)
+    shape = (K, S, n)
+    return PosedHand(
+        pts,
+        near.reshape(shape),
+        off.reshape(*shape, 3),
+        depth.reshape(shape),
+        lateral.reshape(shape),
+        plane_height(pts, table_plane),
+    )
+
+
+def closing_fractions(steps: int) -> np.ndarray:
+    """The fractions of the way closed (S,) at which :func:`closing_contacts` looks."""
+    return np.arange(1, steps + 1) / steps
 
 
 def closing_contacts(
@@ -52,8 +113,26 @@ def closing_contacts(
     tree: cKDTree | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Close K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3), joints (K, J)) in
-    ``steps`` increments; a point touches when it is within ``margin`` of the cloud surface
-    (and ``band`` across it, default the ranking's lateral band) or of the table.
+    ``steps`` increments along the lift test's path and find where each finger stops
+    (:func:`contacts_of`, which has the outputs)."""
+    q = gripper.closing_path(joints, closing_fractions(steps))  # (K, S, J)
+    posed = pose_hand(gripper, palm, rot, q, cloud, normals, table_plane, n, seed, tree)
+    return contacts_of(gripper, palm, rot, normals, posed, seed, margin, band)
+
+
+def contacts_of(
+    gripper,
+    palm: np.ndarray,
+    rot: np.ndarray,
+    normals: np.ndarray,
+    posed: PosedHand,
+    seed: int,
+    margin: float = 0.003,
+    band: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the fingers stop, from the hand posed at the closing steps (K, S, n, ...) of
+    :func:`closing_fractions`; a point touches when it is within ``margin`` of the cloud
+    surface (and ``band`` across it, default the ranking's lateral band) or of the table.
 
     Returns per-point features (K, n, 9): palm-frame position (3) and cloud normal (3)
     where its finger stops, whether it touches, the fraction of the way its finger closed,
@@ -61,16 +140,9 @@ def closing_contacts(
     of points that touch, the imbalance of the contact normals (|mean|: 0 when they cancel),
     the most opposed pair of them (min dot: -1 antipodal) and the share on the table."""
     band = RankConfig().lateral_band if band is None else band
-    tree = tree or cKDTree(cloud)
-    K, S = len(palm), steps
-    frac = np.arange(1, S + 1) / S  # (S,)
-    q = gripper.closing_path(joints, frac)  # (K, S, J) as the lift test closes
-    rep = lambda a: np.repeat(a, S, axis=0)  # noqa: E731
-    pts = world_surface(gripper, rep(palm), rep(rot), q.reshape(K * S, -1), n, seed)
-    pts = pts.reshape(K, S, n, 3)  # (K, S, n, 3)
-    _, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)
-    depth, lateral = depth.reshape(K, S, n), lateral.reshape(K, S, n)
-    height = plane_height(pts, table_plane)  # (K, S, n)
+    pts, depth, lateral, height = posed.pts, posed.depth, posed.lateral, posed.height
+    K, S, n = depth.shape
+    frac = closing_fractions(S)  # (S,)
     touch = ((depth > -margin) & (lateral <= band)) | (height < margin)  # (K, S, n)
 
     finger = finger_of_body(gripper)[gripper.surface_bodies(n, seed)]  # (n,) -1: palm
@@ -86,8 +158,7 @@ def closing_contacts(
     at = pts[k_idx, stop, p_idx]  # (K, n, 3) each point where its finger stops
     touching = touch[k_idx, stop, p_idx]  # (K, n)
     signed = signed_depth(depth, lateral, band)[k_idx, stop, p_idx]
-    _, near = tree.query(at.reshape(-1, 3))
-    nrm = normals[near].reshape(K, n, 3)  # (K, n, 3) outward cloud normals at the contacts
+    nrm = normals[posed.near[k_idx, stop, p_idx]]  # (K, n, 3) outward normals at the contacts
     f_stop = np.where(finger >= 0, frac[stop], 0.0)  # (K, n)
     local = np.einsum("kji,kpj->kpi", rot, at - palm[:, None])  # (K, n, 3) palm frame
     points = np.concatenate(

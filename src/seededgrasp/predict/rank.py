@@ -32,6 +32,13 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import check
+from seededgrasp.parallel import math_threads
+
+THREADED_QUERY = 16384
+"""Points from which a nearest-point query is split over the process's math threads (the
+verifier's 9 x 32 x 128 posed points): below it, starting threads costs about what they
+save (2 threads on 2048 cloud points: 0.8 ms against 0.3 at 256 points, 8 against 9 ms at
+8192, 20 against 37 ms at 36864)."""
 
 
 @dataclass(frozen=True)
@@ -135,17 +142,26 @@ def cloud_penetration(
     return np.where(inside, depth, 0.0).reshape(K, n).max(axis=1)
 
 
-def surface_offsets(
+def nearest_surface(
     flat: np.ndarray, cloud: np.ndarray, normals: np.ndarray, tree: cKDTree | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For points (M, 3): the offset to the nearest cloud point q (M, 3), the depth behind
-    q along its normal (> 0: behind the surface) and the distance across it (M,)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For points (M, 3): the index of the nearest cloud point q (M,), the offset to it
+    (M, 3), the depth behind q along its normal (> 0: behind the surface) and the distance
+    across it (M,)."""
     tree = tree or cKDTree(cloud)
-    _, idx = tree.query(flat)
+    workers = math_threads() if len(flat) >= THREADED_QUERY else 1  # same result either way
+    _, idx = tree.query(flat, workers=workers)
     off = cloud[idx] - flat  # p -> q
     nq = normals[idx]
     depth = np.einsum("ij,ij->i", off, nq)
-    return off, depth, np.linalg.norm(off - depth[:, None] * nq, axis=1)
+    return idx, off, depth, np.linalg.norm(off - depth[:, None] * nq, axis=1)
+
+
+def surface_offsets(
+    flat: np.ndarray, cloud: np.ndarray, normals: np.ndarray, tree: cKDTree | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`nearest_surface` without the index: offset (M, 3), depth and lateral (M,)."""
+    return nearest_surface(flat, cloud, normals, tree)[1:]
 
 
 def signed_depth(depth: np.ndarray, lateral: np.ndarray, band: float) -> np.ndarray:

@@ -20,14 +20,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.predict.contacts import closing_contacts
-from seededgrasp.predict.rank import (
-    RankConfig,
-    plane_height,
-    signed_depth,
-    surface_offsets,
-    world_surface,
-)
+from seededgrasp.predict.contacts import PosedHand, closing_fractions, contacts_of, pose_hand
+from seededgrasp.predict.rank import RankConfig, signed_depth
 
 FORMAT = "seededgrasp-verifier/1"
 POINT_SEED = 7  # the hand points the verifier sees (fixed: same grasp -> same score)
@@ -60,22 +54,19 @@ class Features:
         return Features(*(np.concatenate([getattr(p, k) for p in parts]) for k in Features.KEYS))
 
 
-def _hand_features(gripper, palm, rot, joints, cloud, normals, table_plane, n, tree):
+def _hand_features(posed: PosedHand, palm: np.ndarray, rot: np.ndarray):
     """Hand surface points (K, n, 6) in the palm frame with their signed depth behind the
-    cloud, distance to it and height above the table; also the depth and height (K, n)."""
+    cloud, distance to it and height above the table, from the hand posed at one joint set
+    (K, 1, n, ...); also the depth and height (K, n)."""
     band = RankConfig().lateral_band
-    K = len(palm)
-    pts = world_surface(gripper, palm, rot, joints, n, POINT_SEED)  # (K, n, 3)
-    off, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)  # (K*n,)
-    dist = np.linalg.norm(off, axis=1)
-    signed = signed_depth(depth, lateral, band).reshape(K, -1)
-    height = plane_height(pts, table_plane)  # (K, n)
+    pts, off, height = posed.pts[:, 0], posed.off[:, 0], posed.height[:, 0]  # (K, n, ...)
+    signed = signed_depth(posed.depth[:, 0], posed.lateral[:, 0], band)  # (K, n)
     local = np.einsum("kji,kpj->kpi", rot, pts - palm[:, None])  # (K, n, 3) palm frame
     hand = np.concatenate(
         [
             local / (10 * CM),
             np.clip(signed / CM, -3, 3)[..., None],
-            np.clip(dist.reshape(K, -1) / CM, 0, 5)[..., None],
+            np.clip(np.linalg.norm(off, axis=-1) / CM, 0, 5)[..., None],
             np.clip(height / CM, -3, 10)[..., None],
         ],
         axis=-1,
@@ -127,10 +118,22 @@ def grasp_features(
     cloud = np.asarray(cloud, np.float64)
     normals = np.asarray(normals, np.float64)
     tree = tree or cKDTree(cloud)
-    view = (cloud, normals, table_plane, hand_points, tree)
-    hand, signed, height = _hand_features(gripper, palm, rot, joints, *view)  # (K, P, 6)
+    # every joint set the features look at, posed once: the grasp, its closing sweep and
+    # the contacts' closing steps (the sweep's 0.5 and 1.0 are steps 4 and 8 of 8)
+    sets = {("grasp", 0.0): joints}
     at = closing_joints(gripper, joints, closing, closing_path)  # (K, S, J)
-    sweep = [_hand_features(gripper, palm, rot, at[:, s], *view)[0] for s in range(len(closing))]
+    sets.update({(closing_path, f): at[:, s] for s, f in enumerate(closing)})
+    steps = closing_fractions(contact_steps)  # (C,), empty for none
+    on_path = gripper.closing_path(joints, steps)  # (K, C, J)
+    for s, f in enumerate(steps):
+        sets.setdefault(("lift", f), on_path[:, s])
+    keys = list(sets)
+    view = (cloud, normals, table_plane, hand_points, POINT_SEED, tree)
+    posed = pose_hand(gripper, palm, rot, np.stack(list(sets.values()), 1), *view)  # (K, U, P, ...)
+    hand, signed, height = _hand_features(posed.take([0]), palm, rot)  # (K, P, 6)
+    sweep = [
+        _hand_features(posed.take([keys.index((closing_path, f))]), palm, rot)[0] for f in closing
+    ]
     sweep = np.stack(sweep, 1) if sweep else np.zeros((K, 0, hand_points, 6))  # (K, S, P, 6)
 
     m = min(patch_points, len(cloud))
@@ -169,19 +172,9 @@ def grasp_features(
     )
     contact = np.zeros((K, 0, CONTACT_FEATURES))
     if contact_steps:
-        contact, summary = closing_contacts(
-            gripper,
-            palm,
-            rot,
-            joints,
-            cloud,
-            normals,
-            table_plane,
-            hand_points,
-            POINT_SEED,
-            contact_steps,
-            tree=tree,
-        )  # (K, P, 9), (K, 5)
+        closing_sets = posed.take([keys.index(("lift", f)) for f in steps])  # (K, C, P)
+        contact, summary = contacts_of(gripper, palm, rot, normals, closing_sets, POINT_SEED)
+        # (K, P, 9), (K, 5)
         extra = np.concatenate([extra, summary], axis=1)
     f32 = np.float32
     return Features(*(a.astype(f32) for a in (hand, patch, extra, sweep, contact)))
