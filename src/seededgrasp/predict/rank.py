@@ -137,7 +137,7 @@ def cloud_penetration(
 ) -> np.ndarray:
     """Deepest penetration (m) of each point set (K, n, 3) behind the cloud surface -> (K,)."""
     K, n, _ = pts.shape
-    _, depth, lateral = surface_offsets(pts.reshape(-1, 3), cloud, normals, tree)
+    _, _, depth, lateral = nearest_surface(pts.reshape(-1, 3), cloud, normals, tree)
     inside = (depth > 0) & (lateral <= lateral_band)
     return np.where(inside, depth, 0.0).reshape(K, n).max(axis=1)
 
@@ -155,13 +155,6 @@ def nearest_surface(
     nq = normals[idx]
     depth = np.einsum("ij,ij->i", off, nq)
     return idx, off, depth, np.linalg.norm(off - depth[:, None] * nq, axis=1)
-
-
-def surface_offsets(
-    flat: np.ndarray, cloud: np.ndarray, normals: np.ndarray, tree: cKDTree | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`nearest_surface` without the index: offset (M, 3), depth and lateral (M,)."""
-    return nearest_surface(flat, cloud, normals, tree)[1:]
 
 
 def signed_depth(depth: np.ndarray, lateral: np.ndarray, band: float) -> np.ndarray:
