@@ -94,3 +94,29 @@ def test_pose_to_matrix_batches_and_matches_make_transform():
             Ti, geometry.make_transform(geometry.quat_to_matrix(p[3:]), p[:3])
         )
     np.testing.assert_allclose(T[1], np.c_[np.eye(4)[:, :3], [1.0, 2.0, 3.0, 1.0]])
+
+
+def test_rotate_matches_a_matrix_product_with_broadcasting():
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(0)
+    R = Rotation.random(12, random_state=1).as_matrix().reshape(3, 4, 3, 3)
+    v = rng.normal(size=(4, 3))  # one vector per rotation of the last axis, shared over the first
+    expect = np.stack([[R[a, b] @ v[b] for b in range(4)] for a in range(3)])
+    np.testing.assert_allclose(geometry.rotate(R, v), expect, rtol=0, atol=1e-15)
+    many = rng.normal(size=(4, 50, 3))  # (K, n, 3) points under (K, 1, 3, 3) rotations
+    np.testing.assert_allclose(
+        geometry.rotate(R[0][:, None], many), np.einsum("kij,knj->kni", R[0], many), atol=1e-15
+    )
+
+
+def test_knn_graph_is_the_brute_force_neighbour_set_for_one_cloud_or_a_stack():
+    pts = np.random.default_rng(3).uniform(size=(2, 300, 3))
+    graph = geometry.knn_graph(pts, 16)
+    assert graph.shape == (2, 300, 16) and graph.dtype == np.int64
+    for b in range(2):
+        d = np.linalg.norm(pts[b][:, None] - pts[b][None], axis=-1)
+        brute = np.argsort(d, axis=1)[:, :16]
+        assert all(set(g) == set(r) for g, r in zip(graph[b], brute, strict=True))
+        assert (graph[b][:, 0] == np.arange(300)).all()  # itself first
+        np.testing.assert_array_equal(geometry.knn_graph(pts[b], 16), graph[b])

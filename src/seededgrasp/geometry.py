@@ -25,6 +25,16 @@ def check_points(points: np.ndarray, name: str = "points", min_points: int = 1) 
     return arr.astype(np.float64, copy=False)
 
 
+def knn_graph(points: np.ndarray, k: int) -> np.ndarray:
+    """Indices (..., N, k) int64 of each point's k nearest neighbours, itself included, for
+    one cloud (N, 3) or a stack (B, N, 3): the scene encoder's graph, in training (precomputed)
+    and at predict time alike."""
+    pts = np.asarray(points, np.float64)
+    if pts.ndim == 2:
+        return np.asarray(cKDTree(pts).query(pts, k=k)[1], np.int64).reshape(len(pts), k)
+    return np.stack([knn_graph(p, k) for p in pts])
+
+
 def pca_normals_curvature(
     points: np.ndarray,
     k: int = 16,
@@ -88,6 +98,18 @@ def farthest_point_sample(
     sub = np.ascontiguousarray(pts[pool], dtype=np.float32)
     picked = fpsample.fps_sampling(sub, n, start_idx=start)
     return pool[np.asarray(picked, dtype=np.int64)]
+
+
+def rotate(rot: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """``rot @ vec`` for rotations (..., 3, 3) and vectors (..., 3), broadcast; written out
+    over the three columns, which is several times faster than einsum or matmul on many
+    small matrices (the gripper's posed surface points)."""
+    vec = np.asarray(vec)
+    return (
+        rot[..., 0] * vec[..., 0, None]
+        + rot[..., 1] * vec[..., 1, None]
+        + rot[..., 2] * vec[..., 2, None]
+    )
 
 
 def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -225,6 +225,40 @@ def test_sampler_shapes_steps_and_limits():
         sampler.sample(xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), 0, "shadow_hand", k=1)
 
 
+def test_one_flow_time_for_all_rows_gives_each_rows_own_velocity():
+    """Sampling shares one t over the batch: it is embedded once and broadcast, and each row's
+    velocity equals the one computed for that row alone."""
+    net = make_net().eval()
+    xyz, nrm, cur, seed = scene(2)
+    with torch.no_grad():
+        mem = net.memory(net.robot_tokens()[[0, 2]], net.scene_tokens(xyz, nrm, cur, seed))
+        x, mask = torch.randn(6, 22), torch.ones(6, 16)  # 3 grasps on each of 2 conditions
+        t = torch.full((6,), 0.4)
+        batch = net.velocity(x, t, mask, mem)
+        alone = torch.cat(
+            [net.velocity(x[i : i + 1], t[:1], mask[:1], mem[i // 3 :][:1]) for i in range(6)]
+        )
+        mixed = net.velocity(x, torch.tensor([0.4, 0.4, 0.4, 0.4, 0.4, 0.7]), mask, mem)
+    torch.testing.assert_close(batch, alone, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(mixed[:5], batch[:5], rtol=1e-5, atol=1e-6)
+    assert (mixed[5] - batch[5]).abs().max() > 1e-4  # another time: another velocity
+
+
+def test_sampler_uses_the_training_knn_graph():
+    """At predict time the scene graph is the kd-tree graph the training data precomputes."""
+    from seededgrasp.geometry import knn_graph
+
+    net = make_net()
+    xyz, nrm, cur, seed = scene(1)
+    seen = []
+    orig = net.scene_tokens
+    net.scene_tokens = lambda *a: (seen.append(a[4]), orig(*a))[1]
+    _sampler(net).sample(
+        xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), int(seed[0]), "allegro", k=2
+    )
+    np.testing.assert_array_equal(seen[0][0].numpy(), knn_graph(xyz[0].numpy(), TINY.knn))
+
+
 def test_guidance_one_sampler_follows_the_conditional_field():
     net = make_net()
     xyz, nrm, cur, seed = scene(1)

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.geometry import rotate
 from seededgrasp.grippers.build import UrdfTree, build_spec
 from seededgrasp.grippers.config import GripperInfo
 from seededgrasp.grippers.kinematics import TreeFK, isaac_joint_order
@@ -152,10 +153,10 @@ class Gripper:
         T = np.stack([poses[name] for name in self.body_names], axis=-3)  # (..., K, 4, 4)
         Tp = T[..., s.body, :, :]  # (..., n, 4, 4)
         R, t = Tp[..., :3, :3], Tp[..., :3, 3]
-        pts = np.einsum("...ij,...j->...i", R, s.local) + t
+        pts = rotate(R, s.local) + t
         if not normals:
             return pts
-        return pts, np.einsum("...ij,...j->...i", R, s.normal)
+        return pts, rotate(R, s.normal)
 
     def closing_path(self, joints: np.ndarray, fractions) -> np.ndarray:
         """The joints (K, S, J) the lift test's closing passes through from ``joints``

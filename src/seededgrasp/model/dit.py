@@ -64,10 +64,11 @@ class DiTBlock(nn.Module):
         return out.reshape(n, T, H)  # (B*M, T, H)
 
     def forward(self, x: torch.Tensor, c: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
-        """x (B*M, T, H) grasp tokens, c (B*M, H) time embedding, memory (B, n_mem, H)."""
+        """x (B*M, T, H) grasp tokens, c (B*M, H) time embedding (or (1, H): one time for
+        all rows, broadcast), memory (B, n_mem, H)."""
         (sh1, sc1, g1, sh2, sc2, g2, sh3, sc3, g3) = self.adaLN_modulation(c).chunk(
             9, dim=-1
-        )  # 9 x (B, H)
+        )  # 9 x (B or 1, H)
         h = modulate(self.norm1(x), sh1, sc1)  # (B, T, H)
         x = x + g1[:, None] * self.attn(h, h, h, need_weights=False)[0]  # (B, T, H)
         h = modulate(self.norm2(x), sh2, sc2)  # (B, T, H)

@@ -14,6 +14,7 @@ import torch
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.flow.solver import euler_solve, guided_velocity
+from seededgrasp.geometry import knn_graph
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
 from seededgrasp.representation.spec import GripperSpec
@@ -86,7 +87,7 @@ class GraspSampler:
             )
         return self.net.cfg.grippers.index(name)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def sample_batch(
         self,
         scene_points: np.ndarray,
@@ -120,6 +121,7 @@ class GraspSampler:
             torch.as_tensor(nrm, dtype=dt, device=dev),
             torch.as_tensor(np.asarray(scene_curvature), dtype=dt, device=dev),
             torch.as_tensor(idx, device=dev),
+            torch.as_tensor(knn_graph(pts, self.net.cfg.knn), device=dev),  # as in training
         )  # (B, n_c, D)
         mem = self.net.memory(self._robot[gid], f_c)  # (B, n_mem, H), shared by K samples
         mask = torch.as_tensor(

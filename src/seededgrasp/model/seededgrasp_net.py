@@ -145,7 +145,9 @@ class SeededGraspNet(nn.Module):
             dim=1,
         )  # (B, 3, H)
         tokens = tokens + self.grasp_pos  # (B, 3, H)
-        c = self.t_embedder(t)  # (B, H)
+        if len(t) > 1 and bool((t == t[0]).all()):  # one flow time for all rows (sampling):
+            t = t[:1]  # its embedding and modulations are computed once and broadcast
+        c = self.t_embedder(t)  # (B or 1, H)
         for block in self.blocks:
             tokens = block(tokens, c, memory)  # (B, 3, H)
         tokens = self.final(tokens, c)  # (B, 3, H)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from seededgrasp.geometry import rotate
 from seededgrasp.predict.rank import (
     RankConfig,
     nearest_surface,
@@ -160,11 +161,12 @@ def contacts_of(
     signed = signed_depth(depth, lateral, band)[k_idx, stop, p_idx]
     nrm = normals[posed.near[k_idx, stop, p_idx]]  # (K, n, 3) outward normals at the contacts
     f_stop = np.where(finger >= 0, frac[stop], 0.0)  # (K, n)
-    local = np.einsum("kji,kpj->kpi", rot, at - palm[:, None])  # (K, n, 3) palm frame
+    inv = np.swapaxes(rot, 1, 2)[:, None]  # (K, 1, 3, 3) hand-from-world
+    local = rotate(inv, at - palm[:, None])  # (K, n, 3) palm frame
     points = np.concatenate(
         [
             local / (10 * CM),
-            np.einsum("kji,kpj->kpi", rot, nrm),
+            rotate(inv, nrm),
             touching[..., None].astype(np.float64),
             f_stop[..., None],
             np.clip(signed / CM, -3, 3)[..., None],
@@ -175,7 +177,7 @@ def contacts_of(
     count = touching.sum(axis=1)  # (K,)
     w = touching[..., None] * nrm  # (K, n, 3) the contacts' normals, zero elsewhere
     imbalance = np.where(count > 0, np.linalg.norm(w.sum(1), axis=1) / np.maximum(count, 1), 1)
-    dots = np.einsum("kpi,kqi->kpq", w, w)  # (K, n, n); pairs with a non-contact give 0
+    dots = w @ np.swapaxes(w, 1, 2)  # (K, n, n); pairs with a non-contact give 0
     pair = touching[:, :, None] & touching[:, None, :]
     opposed = np.where(pair, dots, np.inf).min(axis=(1, 2))
     opposed = np.where(count >= 2, opposed, 1.0)

@@ -60,7 +60,7 @@ def grasp_json(hand, batch, rank: int, pregrasp_m: float = PREGRASP_M) -> dict[s
         "sample": int(batch.sample[i]),
         "stage": batch.stage,
         "position": [float(v) for v in palm],
-        "quaternion": [float(v) for v in matrix_to_quat(rot)],
+        "quaternion": [float(v) for v in batch.quat[i]],
         "joints": {n: float(v) for n, v in zip(names, batch.joints[i], strict=True)},
         "T_root": T_root.tolist(),
         "T_palm": T_palm.tolist(),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.geometry import matrix_to_quat
 from seededgrasp.labels import TABLE
 from seededgrasp.predict.cloud import (
     CLOUD_SUFFIXES,
@@ -139,6 +141,11 @@ class GraspBatch:
     timings_ms: dict[str, float] = field(default_factory=dict)
     p_lift: np.ndarray | None = None
     """The verifier's P(lift) per grasp (ranked order) when one ranked them, else None."""
+
+    @cached_property
+    def quat(self) -> np.ndarray:
+        """Unit quaternions (K, 4) (w, x, y, z) of ``rot``, converted once for all K grasps."""
+        return matrix_to_quat(self.rot)
 
     @property
     def ranked_by(self) -> str:

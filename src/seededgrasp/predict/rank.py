@@ -32,6 +32,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import check
+from seededgrasp.geometry import rotate
 from seededgrasp.parallel import math_threads
 
 THREADED_QUERY = 16384
@@ -124,8 +125,8 @@ def world_surface(
     """Gripper surface points (K, n, 3) in the world: palm position (K, 3), world-from-hand
     rotation (K, 3, 3), joints (K, J)."""
     local = gripper.surface_points(np.asarray(joints, np.float64), n, seed)  # (K, n, 3) hand
-    origin = palm - np.einsum("kij,j->ki", rot, gripper.palm_point)  # hand frame origin
-    return np.einsum("kij,knj->kni", rot, local) + origin[:, None]
+    origin = palm - rotate(rot, np.asarray(gripper.palm_point, np.float64))  # hand frame origin
+    return rotate(rot[:, None], local) + origin[:, None]  # (K, n, 3)
 
 
 def cloud_penetration(

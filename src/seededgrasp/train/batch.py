@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 
 from seededgrasp.dataset.source import GraspSample
 from seededgrasp.flow.path import sample_time
+from seededgrasp.geometry import knn_graph
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.model.run_config import AugmentConfig
 from seededgrasp.model.sampler import start_vectors
@@ -57,7 +57,7 @@ def make_batch(
     f32 = torch.float32
     out = {}
     if knn is not None:
-        out["scene_knn"] = torch.as_tensor(np.stack([cKDTree(p).query(p, k=knn)[1] for p in pts]))
+        out["scene_knn"] = torch.as_tensor(knn_graph(np.stack(pts), knn))
     return out | {
         "x0": torch.as_tensor(np.stack(x0s), dtype=f32),
         "x1": torch.as_tensor(np.stack(x1s), dtype=f32),

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 
 from seededgrasp.dataset.source import NUM_SEEDS, GraspSource
 from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.geometry import knn_graph
 from seededgrasp.io import atomic_path
 from seededgrasp.representation.spec import MAX_JOINTS, GripperSpec
 from seededgrasp.representation.vector import pose_to_vector
@@ -156,9 +156,7 @@ def _unpack(z, path: Path, knn: int | None) -> tuple[TensorData, dict[str, Gripp
     k = int(z["knn_k"]) if knn is None else knn
     pts = z["xyz"]
     check(bool(np.isfinite(pts).all()), f"{path}: scene clouds hold NaN or inf")
-    values["knn"] = torch.as_tensor(
-        np.stack([cKDTree(p).query(p, k=k)[1] for p in pts]).astype(np.int32)
-    )
+    values["knn"] = torch.as_tensor(knn_graph(pts, k).astype(np.int32))
     grippers = tuple(str(g) for g in z["grippers"])
     specs = {
         g: GripperSpec(name=g, **{n: z[f"spec.{g}.{n}"] for n in SPEC_ARRAYS}) for g in grippers
@@ -234,7 +232,7 @@ def load_split(
     cell_gripper = group_gripper[cell_start]
     gripper_cell_start, gripper_cell_len = _ranges(cell_gripper, len(grippers))
     pts = np.stack(xyz)
-    graphs = np.stack([cKDTree(p).query(p, k=knn)[1] for p in pts]).astype(np.int32)
+    graphs = knn_graph(pts, knn).astype(np.int32)
     f32 = torch.float32
     cat = np.concatenate
     return TensorData(
