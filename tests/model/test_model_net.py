@@ -226,20 +226,23 @@ def test_sampler_shapes_steps_and_limits():
 
 
 def test_one_flow_time_for_all_rows_gives_each_rows_own_velocity():
-    """Sampling shares one t over the batch: it is embedded once and broadcast, and each row's
-    velocity equals the one computed for that row alone."""
+    """Sampling passes one t (shape (1,)) for the whole batch: it is embedded once and
+    broadcast, and each row's velocity equals the one with that time per row, or for that
+    row alone."""
     net = make_net().eval()
     xyz, nrm, cur, seed = scene(2)
     with torch.no_grad():
         mem = net.memory(net.robot_tokens()[[0, 2]], net.scene_tokens(xyz, nrm, cur, seed))
         x, mask = torch.randn(6, 22), torch.ones(6, 16)  # 3 grasps on each of 2 conditions
         t = torch.full((6,), 0.4)
-        batch = net.velocity(x, t, mask, mem)
+        batch = net.velocity(x, t[:1], mask, mem)
+        per_row = net.velocity(x, t, mask, mem)
         alone = torch.cat(
             [net.velocity(x[i : i + 1], t[:1], mask[:1], mem[i // 3 :][:1]) for i in range(6)]
         )
         mixed = net.velocity(x, torch.tensor([0.4, 0.4, 0.4, 0.4, 0.4, 0.7]), mask, mem)
     torch.testing.assert_close(batch, alone, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(batch, per_row, rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(mixed[:5], batch[:5], rtol=1e-5, atol=1e-6)
     assert (mixed[5] - batch[5]).abs().max() > 1e-4  # another time: another velocity
 

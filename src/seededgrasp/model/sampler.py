@@ -132,7 +132,7 @@ class GraspSampler:
         if w == 1.0:
 
             def velocity(xt: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-                return self.net.velocity(xt, t, mask, mem)  # (B*K, 22)
+                return self.net.velocity(xt, t[:1], mask, mem)  # (B*K, 22); one t per step
         else:
             mem2, mask2 = (
                 torch.cat([mem, mem]),
@@ -142,8 +142,8 @@ class GraspSampler:
 
             def velocity(xt: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
                 v = self.net.velocity(
-                    torch.cat([xt, xt]), torch.cat([t, t]), mask2, mem2, drop
-                )  # (2BK, 22)
+                    torch.cat([xt, xt]), t[:1], mask2, mem2, drop
+                )  # (2BK, 22); the step's one flow time for every row
                 return guided_velocity(v[:n], v[n:], w)  # (B*K, 22)
 
         counter = []

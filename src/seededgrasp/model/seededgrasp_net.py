@@ -126,7 +126,8 @@ class SeededGraspNet(nn.Module):
         memory: torch.Tensor,
         drop: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """v (B*M, 22) at grasps x (B*M, 22), times t (B*M,), joint masks (B*M, 16), with
+        """v (B*M, 22) at grasps x (B*M, 22), times t (B*M,) (or (1,): one time for every row,
+        as in sampling, embedded once), joint masks (B*M, 16), with
         memory (B, n_mem, H) shared by the M rows of each condition (M = 1: one each);
         ``drop`` (B,) True replaces a condition by the learnt null tokens (classifier-free
         guidance)."""
@@ -145,9 +146,7 @@ class SeededGraspNet(nn.Module):
             dim=1,
         )  # (B, 3, H)
         tokens = tokens + self.grasp_pos  # (B, 3, H)
-        if len(t) > 1 and bool((t == t[0]).all()):  # one flow time for all rows (sampling):
-            t = t[:1]  # its embedding and modulations are computed once and broadcast
-        c = self.t_embedder(t)  # (B or 1, H)
+        c = self.t_embedder(t)  # (B or 1, H); one time (sampling) is embedded once, broadcast
         for block in self.blocks:
             tokens = block(tokens, c, memory)  # (B, 3, H)
         tokens = self.final(tokens, c)  # (B, 3, H)

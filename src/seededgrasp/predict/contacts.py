@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from seededgrasp.geometry import rotate
 from seededgrasp.predict.rank import (
     RankConfig,
     nearest_surface,
@@ -161,12 +160,11 @@ def contacts_of(
     signed = signed_depth(depth, lateral, band)[k_idx, stop, p_idx]
     nrm = normals[posed.near[k_idx, stop, p_idx]]  # (K, n, 3) outward normals at the contacts
     f_stop = np.where(finger >= 0, frac[stop], 0.0)  # (K, n)
-    inv = np.swapaxes(rot, 1, 2)[:, None]  # (K, 1, 3, 3) hand-from-world
-    local = rotate(inv, at - palm[:, None])  # (K, n, 3) palm frame
+    local = (at - palm[:, None]) @ rot  # (K, n, 3) palm frame
     points = np.concatenate(
         [
             local / (10 * CM),
-            rotate(inv, nrm),
+            nrm @ rot,
             touching[..., None].astype(np.float64),
             f_stop[..., None],
             np.clip(signed / CM, -3, 3)[..., None],

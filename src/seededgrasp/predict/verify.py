@@ -20,7 +20,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.geometry import rotate
 from seededgrasp.predict.contacts import PosedHand, closing_fractions, contacts_of, pose_hand
 from seededgrasp.predict.rank import RankConfig, signed_depth
 
@@ -62,7 +61,7 @@ def _hand_features(posed: PosedHand, palm: np.ndarray, rot: np.ndarray):
     band = RankConfig().lateral_band
     pts, off, height = posed.pts[:, 0], posed.off[:, 0], posed.height[:, 0]  # (K, n, ...)
     signed = signed_depth(posed.depth[:, 0], posed.lateral[:, 0], band)  # (K, n)
-    local = rotate(np.swapaxes(rot, 1, 2)[:, None], pts - palm[:, None])  # (K, n, 3) palm frame
+    local = (pts - palm[:, None]) @ rot  # (K, n, 3) palm frame
     hand = np.concatenate(
         [
             local / (10 * CM),
@@ -141,9 +140,8 @@ def grasp_features(
     _, near = tree.query(palm, k=m)  # (K, M)
     near = np.asarray(near).reshape(K, m)
     seed_point = np.asarray(seed_point, np.float64)
-    inv = np.swapaxes(rot, 1, 2)[:, None]  # (K, 1, 3, 3) hand-from-world
-    p_local = rotate(inv, cloud[near] - palm[:, None])  # (K, M, 3)
-    n_local = rotate(inv, normals[near])
+    p_local = (cloud[near] - palm[:, None]) @ rot  # (K, M, 3) palm frame
+    n_local = normals[near] @ rot
     to_seed = np.linalg.norm(cloud[near] - seed_point, axis=-1, keepdims=True)
     patch = np.concatenate(
         [p_local / (10 * CM), n_local, np.clip(to_seed / (5 * CM), 0, 5)], axis=-1
