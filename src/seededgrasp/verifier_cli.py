@@ -260,10 +260,36 @@ class CombineVerifierArgs:
 
     verifiers: list[Path]
     out: Path
+    grippers: list[str] = field(default_factory=list)
+    """Per --verifiers file, the grippers its nets score: ``all`` or names joined by commas
+    (e.g. ``all all allegro``: the third file's nets join the ensemble for the Allegro
+    only). Default: every net scores every gripper."""
+
+
+def _scopes(args: CombineVerifierArgs, grippers: tuple[str, ...]) -> list[tuple[str, ...] | None]:
+    """The --grippers of each file: None (all) or the names, checked against ``grippers``."""
+    if not args.grippers:
+        return [None] * len(args.verifiers)
+    check(
+        len(args.grippers) == len(args.verifiers),
+        f"--grippers has {len(args.grippers)} entries for {len(args.verifiers)} --verifiers; "
+        "give one per file (all, or names joined by commas)",
+    )
+    scopes = []
+    for entry in args.grippers:
+        names = tuple(n.strip() for n in entry.split(",") if n.strip())
+        bad = [n for n in names if n not in grippers]
+        check(
+            entry.strip() == "all" or (names and not bad),
+            f"--grippers entry {entry!r}: use all or names from {', '.join(grippers)}",
+        )
+        scopes.append(None if entry.strip() == "all" else names)
+    return scopes
 
 
 def combine(args: CombineVerifierArgs) -> None:
-    """Their nets, averaged by logit; trained grippers: those every one was trained on."""
+    """Their nets, averaged by logit; a gripper is known when every net that scores it was
+    trained on it."""
     from seededgrasp.predict.verify import Verifier
 
     check(len(args.verifiers) >= 2, "give two or more --verifiers to combine")
@@ -282,7 +308,17 @@ def combine(args: CombineVerifierArgs) -> None:
             f"{', '.join(differ)}); the nets of one verifier share their features: combine "
             "verifiers trained with the same settings",
         )
-    trained = set.intersection(*(set(v.info.get("trained_grippers", v.grippers)) for v in parts))
+    scopes = _scopes(args, first.grippers)
+    trained = {
+        g
+        for g in first.grippers
+        if any(s is None or g in s for s in scopes)
+        and all(
+            g in v.info.get("trained_grippers", v.grippers)
+            for v, s in zip(parts, scopes, strict=True)
+            if s is None or g in s
+        )
+    }
     info = {
         "trained_grippers": sorted(trained),
         "samples": max(v.info.get("samples", 0) for v in parts),  # the largest member's
@@ -292,13 +328,19 @@ def combine(args: CombineVerifierArgs) -> None:
             {
                 "file": str(p),
                 "nets": len(v.nets),
+                "grippers": "all" if s is None else list(s),
                 **{k: v.info.get(k) for k in ("samples", "labels")},
             }
-            for p, v in zip(args.verifiers, parts, strict=True)
+            for p, v, s in zip(args.verifiers, parts, scopes, strict=True)
         ],
     }
     nets = [n for v in parts for n in v.nets]
-    path = Verifier(nets, first.generator_sha256, info).save(args.out)
+    net_grippers = [
+        s if s is not None else g
+        for v, s in zip(parts, scopes, strict=True)
+        for g in v.net_grippers
+    ]
+    path = Verifier(nets, first.generator_sha256, info, net_grippers).save(args.out)
     print(f"verifier: {path} ({len(nets)} nets from {len(parts)} files)")
 
 

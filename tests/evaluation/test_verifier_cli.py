@@ -182,3 +182,37 @@ def test_an_ensemble_averages_its_nets_logits_and_round_trips(labelled, tmp_path
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and "another config" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "bad.pt").exists()
+
+
+def test_combine_scopes_a_files_nets_to_the_grippers_named(labelled, tmp_path, capsys):
+    """--grippers all franka_panda: the second file's nets join for the Panda only; a
+    gripper no net scores is not known; bad entries are one line, exit 2, no file."""
+    import numpy as np
+
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+    from seededgrasp.train.verifier import read_labels
+
+    ckpt, labels = labelled
+    sha = checkpoint_sha256(ckpt)
+    trained = {"trained_grippers": ["allegro", "franka_panda"]}
+    a = Verifier(VerifierNet(VerifierConfig()), sha, trained).save(tmp_path / "a.pt")
+    b = Verifier([VerifierNet(VerifierConfig())] * 2, sha, trained).save(tmp_path / "b.pt")
+    out = tmp_path / "c.pt"
+    args = ["verifier", "combine", "--verifiers", str(a), str(b), "--out", str(out)]
+    with pytest.raises(SystemExit):
+        main([*args, "--grippers", "all", "franka_panda"])
+    c = Verifier.load(out, sha)
+    assert c.net_grippers == [None, ("franka_panda",), ("franka_panda",)]
+    assert c.knows("franka_panda") and c.knows("allegro") and not c.knows("robotiq_3finger")
+    info = c.info["combined_from"]
+    assert [m["grippers"] for m in info] == ["all", ["franka_panda"]]
+    f = read_labels([labels], c.cfg).features  # the Panda's samples: all three nets
+    three = Verifier([*Verifier.load(a).nets, *Verifier.load(b).nets], sha)
+    np.testing.assert_array_equal(c.score_features(f), three.score_features(f))
+    for bad, says in ((["all", "pandas"], "use all or names"), (["all"], "one per file")):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as e:
+            main([*args[:-1], str(tmp_path / "bad.pt"), "--grippers", *bad])
+        err = capsys.readouterr().err.strip()
+        assert e.value.code == 2 and says in err and len(err.splitlines()) == 1
+        assert not (tmp_path / "bad.pt").exists()

@@ -219,6 +219,43 @@ def test_a_verifier_file_round_trips_and_refuses_another_generator(tmp_path):
         Verifier.load(tmp_path / "none.pt")
 
 
+def test_a_net_scoped_to_one_gripper_counts_only_for_its_grasps(tmp_path):
+    """net_grippers: the third net scores the Allegro's grasps only. Each grasp's P(lift) is
+    the sigmoid of the mean logit of the nets that score its gripper (read from the
+    features' one-hot); the scopes round-trip through the file."""
+    import torch
+
+    from seededgrasp.model.verifier import GLOBAL_FEATURES, MAX_JOINTS
+
+    cfg, labels = _synthetic(48, 3)
+    f = labels.features
+    start = GLOBAL_FEATURES + MAX_JOINTS
+    f.extra[:, start : start + 3] = 0.0
+    which = np.arange(48) % 3  # rows of the three grippers, interleaved
+    f.extra[np.arange(48), start + which] = 1.0
+    torch.manual_seed(0)
+    nets = [VerifierNet(cfg) for _ in range(3)]
+    v = Verifier(nets, "a" * 64, None, [None, None, ("allegro",)])
+    assert v.members("allegro") == [0, 1, 2] and v.members("franka_panda") == [0, 1]
+    x = [torch.from_numpy(getattr(f, k)) for k in Features.KEYS]
+    with torch.inference_mode():
+        logits = torch.stack([n(*x) for n in nets]).numpy()  # (3, 48)
+    want = np.where(which == 2, logits.mean(0), logits[:2].mean(0))
+    got = v.score_features(f)
+    np.testing.assert_allclose(got, 1 / (1 + np.exp(-want)), rtol=1e-5)
+    pair = Verifier(nets[:2], "a" * 64)  # without the third net: the others' scores
+    np.testing.assert_array_equal(got[which < 2], pair.score_features(f[which < 2]))
+    back = Verifier.load(v.save(tmp_path / "scoped.pt"), "a" * 64)
+    assert back.net_grippers == [None, None, ("allegro",)]
+    np.testing.assert_array_equal(back.score_features(f), got)
+    only = Verifier(nets[2:], "a" * 64, None, [("allegro",)])
+    assert only.knows("allegro") and not only.knows("franka_panda")
+    with pytest.raises(SeededGraspError, match="verifier's grippers are"):
+        Verifier(nets[:1], "a" * 64, None, [("pandas",)])
+    with pytest.raises(SeededGraspError, match="one per net"):
+        Verifier(nets[:2], "a" * 64, None, [None])
+
+
 def test_the_seam_ranks_by_p_lift_for_the_grippers_it_knows(checkpoint, scene, tmp_path):
     import torch
 

@@ -184,10 +184,16 @@ class Verifier:
     """Trained verifier net(s) and the generator they belong to; :meth:`score` -> P(lift).
 
     Several nets of one config (an ensemble, e.g. fits from different seeds) share the
-    features and average their logits (docs/verifier.md)."""
+    features and average their logits (docs/verifier.md). ``net_grippers`` gives, per net,
+    the grippers it scores (None: all): a net fitted with more of one gripper's labels can
+    join the ensemble for that gripper only."""
 
     def __init__(
-        self, net, generator_sha256: str | None, info: dict[str, Any] | None = None
+        self,
+        net,
+        generator_sha256: str | None,
+        info: dict[str, Any] | None = None,
+        net_grippers: list[tuple[str, ...] | None] | None = None,
     ) -> None:
         self.nets = [n.eval() for n in (net if isinstance(net, list | tuple) else [net])]
         self.net = self.nets[0]
@@ -196,6 +202,19 @@ class Verifier:
             all(n.cfg == self.cfg for n in self.nets),
             "the nets of one verifier must share one config (sizes, grippers, sweep, contacts)",
         )
+        scopes = list(net_grippers) if net_grippers is not None else [None] * len(self.nets)
+        check(
+            len(scopes) == len(self.nets),
+            f"net_grippers has {len(scopes)} entries for {len(self.nets)} nets; give one per net",
+        )
+        self.net_grippers = [None if s is None else tuple(s) for s in scopes]
+        for s in self.net_grippers:
+            bad = sorted(set(s or ()) - set(self.cfg.grippers))
+            check(
+                not bad,
+                f"verifier nets cannot score {', '.join(bad)}: the verifier's grippers are "
+                f"{', '.join(self.cfg.grippers)}",
+            )
         self.generator_sha256 = generator_sha256
         self.info = info or {}
 
@@ -203,9 +222,15 @@ class Verifier:
     def grippers(self) -> tuple[str, ...]:
         return self.cfg.grippers
 
+    def members(self, gripper: str) -> list[int]:
+        """Indices of the nets that score ``gripper``'s grasps."""
+        return [i for i, s in enumerate(self.net_grippers) if s is None or gripper in s]
+
     def knows(self, gripper: str) -> bool:
-        """Whether the verifier was trained on this gripper's grasps (else: geometric ranking)."""
-        return gripper in self.info.get("trained_grippers", self.cfg.grippers)
+        """Whether the verifier was trained on this gripper's grasps and has a net for it
+        (else: geometric ranking)."""
+        trained = gripper in self.info.get("trained_grippers", self.cfg.grippers)
+        return trained and bool(self.members(gripper))
 
     def features(self, gripper, palm, rot, joints, cloud, normals, plane, seed_point, tree=None):
         return grasp_features(
@@ -227,14 +252,31 @@ class Verifier:
         )
 
     def score_features(self, f: Features, batch: int = 1024) -> np.ndarray:
-        """P(lift) (K,) for precomputed features."""
+        """P(lift) (K,) for precomputed features: the mean logit of the nets that score each
+        grasp's gripper (read from the features' gripper one-hot)."""
+        from seededgrasp.model.verifier import GLOBAL_FEATURES, MAX_JOINTS
+
+        if all(s is None for s in self.net_grippers):
+            return self._score(f, list(range(len(self.nets))), batch)
+        start = GLOBAL_FEATURES + MAX_JOINTS
+        which = np.argmax(f.extra[:, start : start + len(self.grippers)], axis=1)  # (K,)
+        out = np.zeros(len(f))
+        for g in np.unique(which):
+            rows = np.flatnonzero(which == g)
+            members = self.members(self.grippers[g])
+            check(bool(members), f"no verifier net scores {self.grippers[g]} grasps")
+            out[rows] = self._score(f[rows], members, batch)
+        return out
+
+    def _score(self, f: Features, members: list[int], batch: int) -> np.ndarray:
         import torch
 
+        nets = [self.nets[i] for i in members]
         out = []
         with torch.inference_mode():
             for i in range(0, len(f), batch):
                 x = [torch.from_numpy(getattr(f[i : i + batch], k)) for k in Features.KEYS]
-                logits = torch.stack([net(*x) for net in self.nets]).mean(0)  # (M, B) -> (B,)
+                logits = torch.stack([net(*x) for net in nets]).mean(0)  # (M, B) -> (B,)
                 out.append(torch.sigmoid(logits).numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
@@ -259,6 +301,7 @@ class Verifier:
                 "config": self.cfg.to_json(),
                 "state": self.net.state_dict(),  # the first net (files before ensembles)
                 "more_states": [n.state_dict() for n in self.nets[1:]],
+                "net_grippers": [None if g is None else list(g) for g in self.net_grippers],
                 "generator_sha256": self.generator_sha256,
                 "info": self.info,
             },
@@ -302,4 +345,4 @@ class Verifier:
                 f"this checkpoint ({generator_sha256[:12]}...); retrain it for this generator "
                 "(`seededgrasp verifier train --checkpoint ...`) or drop --verifier"
             )
-        return cls(nets, pin, d.get("info") or {})
+        return cls(nets, pin, d.get("info") or {}, d.get("net_grippers"))
