@@ -64,6 +64,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "seededgrasp.evaluation.cli:main_language",
         "language test: seed recognition and grasp success per prompt kind (easy/difficult)",
     ),
+    "eval-retest": (
+        "seededgrasp.evaluation.cli:main_retest",
+        "how repeatable the lift test is: an every-sample eval's samples tested again, as is and moved",
+    ),
     "verifier": (
         "seededgrasp.verifier_cli",
         "the learned grasp verifier: train it on the generator's own lift-tested samples, evaluate, pin, combine",

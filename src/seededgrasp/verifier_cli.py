@@ -150,13 +150,46 @@ class EvaluateVerifierArgs:
     """`seededgrasp eval --every-sample` folders (same generator as the verifier)."""
     out: Path | None = None
     """Write the metrics JSON here (default: print only)."""
+    retests: list[Path] = field(default_factory=list)
+    """`seededgrasp eval-retest` folders of some of the --records folders: for those, what
+    the verifier's picks are (lifted in every test, flaky, in none)."""
+
+
+def _retest_row(retests: dict, folder: Path, gripper: str, score, sub) -> dict | None:
+    """The verifier's picks on a folder's retested trials of ``gripper`` (None: not retested)."""
+    import numpy as np
+
+    from seededgrasp.evaluation.retest import pick_kinds
+
+    tr = retests.get(Path(folder).resolve(), {}).get(gripper)
+    if tr is None or not tr.first:
+        return None
+    trials = [np.flatnonzero(sub.trial == t) for t in dict.fromkeys(sub.trial.tolist())]
+    check(
+        len(trials) >= len(tr.first)
+        and all(np.array_equal(sub.success[a], f) for a, f in zip(trials, tr.first, strict=False)),
+        f"the retests of {folder} ({gripper}) do not line up with its records; retest the "
+        "folder again into a new --out",
+    )
+    picks = [int(np.argmax(score[a])) for a in trials[: len(tr.first)]]
+    first = [f[p] for f, p in zip(tr.first, picks, strict=True)]
+    return {
+        "trials": len(tr.first),
+        "top1_success": float(np.mean(first)),
+        "informed_top1": float(
+            np.mean([f[p] for f, p in zip(tr.first, tr.informed_picks(), strict=True)])
+        ),
+        "picks": pick_kinds(tr, picks),
+    }
 
 
 def evaluate(args: EvaluateVerifierArgs) -> None:
     """Per folder and gripper: ROC AUC and success of the verifier's top-1 among each trial's
-    K, beside the geometric ranking's first, a raw sample and pass@k (the folder's report)."""
+    K, beside the geometric ranking's first, a raw sample and pass@k (the folder's report);
+    with --retests, what its picks are on the retested trials."""
     import numpy as np
 
+    from seededgrasp.evaluation.retest import read_folder
     from seededgrasp.model.checkpoint import checkpoint_sha256
     from seededgrasp.predict.verify import Verifier
     from seededgrasp.train.verifier import read_labels, record_checkpoint, selection_metrics
@@ -165,6 +198,10 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
         raise SeededGraspError(
             f"verifier {args.verifier} does not exist; train one with `seededgrasp verifier train`"
         )
+    retests = {}
+    for r in args.retests:
+        src, trials = read_folder(r)
+        retests[src.resolve()] = trials
     rows = []
     for folder in args.records:
         v = Verifier.load(args.verifier, checkpoint_sha256(record_checkpoint(folder)))
@@ -183,6 +220,9 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
                 **{k: cfg.get(k) for k in ("split", "seeder", "samples", "refine", "targets")},
                 pass_at=report["per_gripper"].get(g, {}).get("pass_at"),
             )
+            retested = _retest_row(retests, folder, g, score, sub) if known else None
+            if retested is not None:
+                m["retest"] = retested
             rows.append(m)
             auc = "-" if m["roc_auc"] is None else f"{m['roc_auc']:.3f}"
             print(
@@ -191,6 +231,14 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
                 f", raw {100 * m['raw_success']:.1f} %, pass@K {100 * m['pass_at_k']:.1f} % "
                 f"({m['trials']} trials)"
             )
+            if retested is not None:
+                k = retested["picks"]
+                print(
+                    f"  retested {retested['trials']} trials: top-1 "
+                    f"{100 * retested['top1_success']:.1f} %, its picks lift in every test "
+                    f"{k['robust']}, in some {k['flaky']}, in none {k['fails']}; a ranker that "
+                    f"knew each sample's rate {100 * retested['informed_top1']:.1f} %"
+                )
     if args.out is not None:
         write_json(
             args.out,

@@ -216,3 +216,24 @@ def test_combine_scopes_a_files_nets_to_the_grippers_named(labelled, tmp_path, c
         err = capsys.readouterr().err.strip()
         assert e.value.code == 2 and says in err and len(err.splitlines()) == 1
         assert not (tmp_path / "bad.pt").exists()
+
+
+def test_evaluate_with_retests_says_what_the_verifiers_picks_are(labelled, tmp_path):
+    """With exact retests (shift 0) a pick either lifts every time or never, so the robust
+    picks are the top-1's lifts, and the informed top-1 is pass@K."""
+    from seededgrasp.evaluation.retest import RetestConfig, retest
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+
+    ckpt, labels = labelled
+    v = Verifier(VerifierNet(VerifierConfig()), checkpoint_sha256(ckpt)).save(tmp_path / "v.pt")
+    retest(RetestConfig(labels, tmp_path / "r", shifts=(0.0,)), progress=False)
+    out = tmp_path / "sel.json"
+    args = ["--verifier", str(v), "--records", str(labels), "--retests", str(tmp_path / "r")]
+    with pytest.raises(SystemExit):
+        main(["verifier", "evaluate", *args, "--out", str(out)])
+    (row,) = json.loads(out.read_text())["rows"]
+    r = row["retest"]
+    assert r["trials"] == row["trials"] and r["top1_success"] == row["top1_success"]
+    assert r["picks"]["flaky"] == 0 and r["picks"]["robust"] + r["picks"]["fails"] == r["trials"]
+    assert r["picks"]["robust"] == round(r["top1_success"] * r["trials"])
+    assert r["informed_top1"] == pytest.approx(row["pass_at_k"])

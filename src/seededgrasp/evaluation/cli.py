@@ -1,10 +1,11 @@
-"""``seededgrasp eval`` and ``seededgrasp eval-language``: thin wrappers that print reports."""
+"""``seededgrasp eval``, ``eval-language`` and ``eval-retest``: thin wrappers that print reports."""
 
 from __future__ import annotations
 
 import json
 
 from seededgrasp.evaluation.config import EvalConfig, LanguageConfig
+from seededgrasp.evaluation.retest import RetestConfig
 
 
 def main_eval(cfg: EvalConfig) -> None:
@@ -30,3 +31,16 @@ def main_language(cfg: LanguageConfig) -> None:
     else:
         print(language_markdown(summary).rstrip())
         print(f"\nreport: {cfg.out / LANGUAGE_MD} (and language.json)")
+
+
+def main_retest(cfg: RetestConfig) -> None:
+    """How repeatable the lift test is: every sample of an every-sample eval folder tested
+    again, as is and with its palm moved (resumable); what that leaves for a ranker."""
+    from seededgrasp.evaluation.retest import SUMMARY, markdown, retest
+
+    summary = retest(cfg, progress=not cfg.json)
+    if cfg.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(markdown(summary))
+        print(f"\nsummary: {cfg.out / SUMMARY}")
