@@ -10,15 +10,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from eval_helpers import top_down
+from eval_helpers import three_kinds, top_down
 
 from seededgrasp.dataset import schema
 from seededgrasp.dataset.store import write_shard
+from seededgrasp.evaluation import runner
+from seededgrasp.evaluation.config import EvalConfig
+from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.grippers import load
 from seededgrasp.scenes import load as load_scene
 from seededgrasp.scenes.drop import DropConfig
 from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
 from seededgrasp.scenes.scene import Scene
+from shared_helpers import tiny_checkpoint
 
 GRIPPER = "franka_panda"
 
@@ -142,3 +146,24 @@ def mini_copy(mini_data, tmp_path) -> Path:
     dst = tmp_path / "data"
     shutil.copytree(mini_data, dst)
     return dst
+
+
+@pytest.fixture(scope="module")
+def labelled(mini_data, tmp_path_factory):
+    """An every-sample eval folder (4 samples per trial, 3 trials per eval scene) of a tiny
+    generator whose samples are :func:`three_kinds`: (checkpoint, folder)."""
+    root = tmp_path_factory.mktemp("vlabels")
+    ckpt = tiny_checkpoint(root / "gen.pt")
+    out = root / "labels"
+    cfg = EvalConfig(
+        data=mini_data,
+        out=out,
+        policy="model",
+        checkpoint=ckpt,
+        split="eval",
+        trials_per_scene=3,
+        samples=4,
+        every_sample=True,
+    )
+    runner.evaluate(cfg, policy=ModelPolicy(three_kinds, 4), progress=False)
+    return ckpt, out

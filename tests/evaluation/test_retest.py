@@ -10,13 +10,11 @@ import json
 
 import numpy as np
 import pytest
-from eval_helpers import three_kinds
 
 from seededgrasp.cli import main
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.evaluation import runner
 from seededgrasp.evaluation.config import EvalConfig
-from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.evaluation.retest import (
     RetestConfig,
     RetestTrials,
@@ -25,27 +23,13 @@ from seededgrasp.evaluation.retest import (
     read_folder,
     retest,
 )
-from shared_helpers import tiny_checkpoint
 
 
 @pytest.fixture(scope="module")
-def every_sample(mini_data, tmp_path_factory):
-    root = tmp_path_factory.mktemp("retest")
-    ckpt = tiny_checkpoint(root / "gen.pt")
-    out = root / "labels"
-    cfg = EvalConfig(
-        data=mini_data,
-        out=out,
-        policy="model",
-        checkpoint=ckpt,
-        gripper="franka_panda",
-        split="eval",
-        trials_per_scene=2,
-        samples=4,
-        every_sample=True,
-    )
-    report = runner.evaluate(cfg, policy=ModelPolicy(three_kinds, 4), progress=False)
-    return out, report
+def every_sample(labelled):
+    """The shared every-sample folder and its eval report."""
+    folder = labelled[1]
+    return folder, json.loads((folder / "report.json").read_text())
 
 
 def test_the_same_grasp_again_gives_the_same_outcome_and_a_far_one_nothing(every_sample, tmp_path):

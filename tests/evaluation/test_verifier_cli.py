@@ -14,26 +14,6 @@ from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.model.checkpoint import checkpoint_sha256
 from seededgrasp.predict.verify import Verifier
-from shared_helpers import tiny_checkpoint
-
-
-@pytest.fixture(scope="module")
-def labelled(mini_data, tmp_path_factory):
-    root = tmp_path_factory.mktemp("vlabels")
-    ckpt = tiny_checkpoint(root / "gen.pt")
-    out = root / "labels"
-    cfg = EvalConfig(
-        data=mini_data,
-        out=out,
-        policy="model",
-        checkpoint=ckpt,
-        split="eval",
-        trials_per_scene=3,
-        samples=4,
-        every_sample=True,
-    )
-    runner.evaluate(cfg, policy=ModelPolicy(three_kinds, 4), progress=False)
-    return ckpt, out
 
 
 def test_train_then_evaluate(labelled, tmp_path, capsys):

@@ -2,8 +2,9 @@
 for a ranker?
 
 Every sample of an every-sample eval folder (``seededgrasp eval --every-sample``) is
-lift-tested again, in a fresh world, once per ``shift``: with its palm moved by that
-distance (m) in a seeded random direction (0: the same grasp again). One record per
+lift-tested again (in the scene's world, built once per scene as eval does), once per
+``shift``: with its palm moved by that distance (m) in a seeded random direction (0: the
+same grasp again). One record per
 (gripper, scene) under ``out/records/``, written atomically, so a rerun resumes. The summary
 per gripper:
 
@@ -71,15 +72,19 @@ class RetestConfig:
         )
 
 
-def source_config(folder: Path) -> dict[str, Any]:
-    """The eval config of an every-sample folder (one-line error for any other folder)."""
+def _config(folder: Path, what: str, make: str) -> dict[str, Any]:
+    """The config saved in ``folder`` (one-line error naming the command that makes one)."""
     try:
-        cfg = json.loads((Path(folder) / "config.json").read_text())["config"]
+        return json.loads((Path(folder) / "config.json").read_text())["config"]
     except (OSError, ValueError, KeyError):
         raise SeededGraspError(
-            f"{folder} is not an eval folder (no readable config.json); make one with "
-            "`seededgrasp eval --every-sample --out DIR`"
+            f"{folder} is not {what} (no readable config.json); make one with `{make}`"
         ) from None
+
+
+def source_config(folder: Path) -> dict[str, Any]:
+    """The eval config of an every-sample folder (one-line error for any other folder)."""
+    cfg = _config(folder, "an eval folder", "seededgrasp eval --every-sample --out DIR")
     check(
         bool(cfg.get("every_sample")),
         f"{folder} was not evaluated with --every-sample: its records hold one grasp per "
@@ -231,13 +236,7 @@ def read_trials(results: list[Path], shifts: tuple[float, ...]) -> dict[str, Ret
 
 def read_folder(out: Path) -> tuple[Path, dict[str, RetestTrials]]:
     """A retest folder -> the every-sample folder it retested and its trials per gripper."""
-    try:
-        cfg = json.loads((Path(out) / "config.json").read_text())["config"]
-    except (OSError, ValueError, KeyError):
-        raise SeededGraspError(
-            f"{out} is not a retest folder (no readable config.json); make one with "
-            "`seededgrasp eval-retest --records DIR --out OUT`"
-        ) from None
+    cfg = _config(out, "a retest folder", "seededgrasp eval-retest --records DIR --out OUT")
     files = sorted((Path(out) / RECORDS_DIR).glob("*/*/*.json"))
     return Path(cfg["records"]), read_trials(files, tuple(cfg["shifts"]))
 
