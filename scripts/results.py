@@ -479,6 +479,55 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
     return lines + [""]
 
 
+def retest_section(path: Path | None, selection: Path | None = None) -> list[str]:
+    """The lift test's repeatability on an every-sample folder (``seededgrasp eval-retest``)
+    and, from the selection JSON's rows of that folder, what the verifier's picks are."""
+    lines = ["## How repeatable the lift test is", ""]
+    if path is None or not path.is_file():
+        return lines + [
+            f"{NOT_YET} `seededgrasp eval-retest --records E --out R` on an every-sample "
+            "folder, `seededgrasp verifier evaluate ... --retests R --out selection.json`, "
+            "then `make results` with `--retest R/retest.json`.",
+            "",
+        ]
+    d = json.loads(path.read_text())
+    rows = (
+        json.loads(selection.read_text()).get("rows", [])
+        if selection and selection.is_file()
+        else []
+    )
+    name = Path(d.get("records", "")).name
+    picked = {
+        r["gripper"]: r["retest"] for r in rows if "retest" in r and Path(r["folder"]).name == name
+    }
+    moved = ", ".join("as is" if x == 0 else f"{1e3 * x:g} mm" for x in d.get("shifts", []))
+    lines += [
+        f"From `{_show(path)}` (`seededgrasp eval-retest --records {name}`): every sample of "
+        f"the every-sample folder `{name}` lift-tested again, once per retest (palm moved: "
+        f"{moved}; a seeded random direction). Agree = the retest's outcome is the first "
+        "test's; flaky = the tests of a sample disagree; robust pass@K = trials with a sample "
+        "that lifted in every test; informed top-1 = the first-test success of the sample "
+        "with the best rate over the moved retests (a ranker that knew how well each grasp "
+        "holds); the verifier's picks (`verifier evaluate --retests`): lifted in every test "
+        "/ in some / in none.",
+        "",
+        "| gripper | trials | samples | lift % | agree % per retest | flaky % | pass@K | "
+        "robust pass@K | informed top-1 | verifier top-1 | verifier picks |",
+        "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---|",
+    ]
+    for g, r in d.get("per_gripper", {}).items():
+        v = picked.get(g)
+        top = _pct(v["top1_success"]) if v else "-"
+        kinds = " / ".join(str(v["picks"][k]) for k in ("robust", "flaky", "fails")) if v else "-"
+        lines.append(
+            f"| {g} | {r['trials']} | {r['samples']} | {_pct(r['success'])} | "
+            + " / ".join(_pct(a) for a in r["agree"])
+            + f" | {_pct(r['flaky'])} | {_pct(r['pass_at_k'])} | {_pct(r['robust_pass_at_k'])} "
+            f"| {_pct(r['informed_top1'])} | {top} | {kinds} |"
+        )
+    return lines + [""]
+
+
 def demo_section(path: Path | None) -> list[str]:
     """How often the demo's delivered grasp lifts, one row per demo seed."""
     lines = ["## The demo on 10 seeds", ""]
@@ -682,6 +731,7 @@ def build(args: argparse.Namespace) -> str:
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
     lines += selection_section(args.selection, args.pin)
+    lines += retest_section(args.retest, args.selection)
     lines += demo_section(args.demo_runs)
     lines += curve_section(args.curve, args.curve_eval)
     lines += latency_section(args.predict_bench)
@@ -741,6 +791,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         type=Path,
         default=None,
         help="a `seededgrasp verifier evaluate --out` JSON (the selection table)",
+    )
+    p.add_argument(
+        "--retest",
+        type=Path,
+        default=None,
+        help="a `seededgrasp eval-retest` retest.json (the lift test's repeatability)",
     )
     p.add_argument(
         "--curve-eval",
@@ -834,6 +890,9 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
     if args.selection is not None and args.selection.is_file():
         shutil.copy2(args.selection, tmp / "selection.json")
         man["selection"] = "selection.json"
+    if args.retest is not None and args.retest.is_file():
+        shutil.copy2(args.retest, tmp / "retest.json")
+        man["retest"] = "retest.json"
     (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
     if (dest / "README.md").is_file():  # the folder's own description stays
         shutil.copy2(dest / "README.md", tmp / "README.md")
@@ -860,6 +919,7 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.curve = src / man["curve"] if man.get("curve") else None
     args.curve_eval = [(int(e["step"]), src / e["dir"]) for e in man.get("curve_evals", [])]
     args.selection = src / man["selection"] if man.get("selection") else None
+    args.retest = src / man["retest"] if man.get("retest") else None
     args.demo_runs = src / man["demo_runs"] if man.get("demo_runs") else None
 
 

@@ -180,6 +180,10 @@ def inputs(tmp_path):
                  failure=None if i % 2 == 0 else "no_contact") for i in range(4)]  # fmt: skip
     demo = {"gripper": "franka_panda", "seeder": "label", "stage": "refined", "runs": runs}
     (tmp_path / "demo_runs.json").write_text(json.dumps(demo))
+    rt = {"trials": 4, "samples": 128, "success": 0.25, "agree": [1.0, 0.9], "flaky": 0.05,
+          "pass_at_k": 0.5, "robust_pass_at_k": 0.25, "informed_top1": 0.5}  # fmt: skip
+    retest = {"records": "/x/sel", "shifts": [0.0, 1e-3], "per_gripper": {"franka_panda": rt}}
+    (tmp_path / "retest.json").write_text(json.dumps(retest))
     return tmp_path, run, evals, abl
 
 
@@ -201,6 +205,8 @@ def test_every_section_comes_from_the_inputs(inputs):
         str(tmp / "selection.json"),
         "--demo-runs",
         str(tmp / "demo_runs.json"),
+        "--retest",
+        str(tmp / "retest.json"),
         "--out",
         str(out),
     ]
@@ -254,6 +260,9 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert "oracle seeds, refine yes: 40.0 % vs 45.0 % - **missed by 5.0 points**" in md
     assert "franka_panda: the best pass@K of these rows is 50.0 % (K = 32), below the goal" in md
     assert "Lifted **2 of 4**" in md and "| 1 | 025_mug | yes | no | no_contact |" in md
+    assert (
+        "| franka_panda | 4 | 128 | 25.0 | 100.0 / 90.0 | 5.0 | 50.0 | 25.0 | 50.0 | - | - |" in md
+    )
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
     assert "not measured yet" not in md.lower()
@@ -276,9 +285,10 @@ def test_missing_inputs_say_how_to_make_them(tmp_path):
         ]
     )
     md = out.read_text()
-    assert md.count("Not measured yet") == 8
+    assert md.count("Not measured yet") == 9
     for cmd in (
         "seededgrasp verifier evaluate",
+        "seededgrasp eval-retest",
         "seededgrasp demo --seed",
         "benchmarks/bench_model.py",
         "seededgrasp dataset build",
@@ -321,6 +331,8 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
             str(tmp / "selection.json"),
             "--demo-runs",
             str(tmp / "demo_runs.json"),
+            "--retest",
+            str(tmp / "retest.json"),
             "--save-inputs",
             str(saved),
             "--out",
@@ -391,3 +403,49 @@ def test_selection_rows_of_another_generator_say_so(tmp_path):
     assert f"not the shipped one (`{'cd' * 8}...`" in text
     pin.write_text(json.dumps({"file": "m.pt", "size": 1, "sha256": "ab" * 32}))
     assert "not the shipped one" not in "\n".join(results.selection_section(sel, pin))
+
+
+def test_the_retest_table_comes_from_retest_json_and_the_verifiers_rows(tmp_path):
+    """One row per gripper from retest.json; the verifier's top-1 and picks from the
+    selection rows of the retested folder only; "not measured yet" without the file."""
+    rt = tmp_path / "retest.json"
+    per = {
+        "success": 0.3125,
+        "agree": [1.0, 0.975, 0.92],
+        "flaky": 0.125,
+        "pass_at_k": 0.95,
+        "robust_pass_at_k": 0.9,
+        "informed_top1": 0.925,
+    }
+    rt.write_text(
+        json.dumps(
+            {
+                "records": "/x/sel-oracle",
+                "shifts": [0.0, 1e-6, 1e-3],
+                "per_gripper": {"allegro": {"trials": 40, "samples": 1280, **per}},
+            }
+        )
+    )
+    sel = tmp_path / "selection.json"
+    picks = {"top1_success": 0.775, "picks": {"robust": 29, "flaky": 3, "fails": 8}}
+    other = {**picks, "top1_success": 0.5}
+    sel.write_text(
+        json.dumps(
+            {
+                "rows": [
+                    {"folder": "/y/sel-label", "gripper": "allegro", "retest": other},
+                    {"folder": "/y/sel-oracle", "gripper": "allegro", "retest": picks},
+                ]
+            }
+        )
+    )
+    text = "\n".join(results.retest_section(rt, sel))
+    assert "palm moved: as is, 0.001 mm, 1 mm" in text
+    row = next(line for line in text.splitlines() if line.startswith("| allegro"))
+    assert row == (
+        "| allegro | 40 | 1280 | 31.2 | 100.0 / 97.5 / 92.0 | 12.5 | 95.0 | 90.0 | 92.5 | "
+        "77.5 | 29 / 3 / 8 |"
+    )
+    bare = "\n".join(results.retest_section(rt, None))
+    assert "| 92.5 | - | - |" in bare
+    assert results.NOT_YET in "\n".join(results.retest_section(None))
