@@ -164,14 +164,19 @@ def _retest_row(retests: dict, folder: Path, gripper: str, score, sub) -> dict |
     tr = retests.get(Path(folder).resolve(), {}).get(gripper)
     if tr is None or not tr.first:
         return None
-    trials = [np.flatnonzero(sub.trial == t) for t in dict.fromkeys(sub.trial.tolist())]
+    rows: dict[tuple[str, int], list[int]] = {}
+    for i, key in enumerate(sub.origin):
+        rows.setdefault(key, []).append(i)
+    trials = [np.array(rows.get(k, []), int) for k in tr.keys]
     check(
-        len(trials) >= len(tr.first)
-        and all(np.array_equal(sub.success[a], f) for a, f in zip(trials, tr.first, strict=False)),
-        f"the retests of {folder} ({gripper}) do not line up with its records; retest the "
-        "folder again into a new --out",
+        all(
+            len(a) == len(f) and np.array_equal(sub.success[a], f)
+            for a, f in zip(trials, tr.first, strict=True)
+        ),
+        f"the retests of {folder} ({gripper}) do not match its records (other trials or "
+        "outcomes); retest the folder again into a new --out",
     )
-    picks = [int(np.argmax(score[a])) for a in trials[: len(tr.first)]]
+    picks = [int(np.argmax(score[a])) for a in trials]
     first = [f[p] for f, p in zip(tr.first, picks, strict=True)]
     return {
         "trials": len(tr.first),

@@ -217,3 +217,11 @@ def test_evaluate_with_retests_says_what_the_verifiers_picks_are(labelled, tmp_p
     assert r["picks"]["flaky"] == 0 and r["picks"]["robust"] + r["picks"]["fails"] == r["trials"]
     assert r["picks"]["robust"] == round(r["top1_success"] * r["trials"])
     assert r["informed_top1"] == pytest.approx(row["pass_at_k"])
+    # a retest still under way (its first scene not done yet) scores the trials it has
+    first = sorted((tmp_path / "r" / "records").glob("*/*/*.json"))[0]
+    gone = len(json.loads(first.read_text())["trials"])
+    first.unlink()
+    with pytest.raises(SystemExit):
+        main(["verifier", "evaluate", *args, "--out", str(out)])
+    (part,) = json.loads(out.read_text())["rows"]
+    assert part["retest"]["trials"] == r["trials"] - gone and gone > 0

@@ -69,6 +69,7 @@ class Labels:
     scene: np.ndarray  # (S,) int, one id per (record folder, scene)
     rank: np.ndarray  # (S,) position in the predict ranking (0 = what predict returned)
     gripper: list[str] = field(default_factory=list)  # per sample
+    origin: list[tuple[str, int]] = field(default_factory=list)  # per sample: (scene, trial)
 
     def __len__(self) -> int:
         return len(self.success)
@@ -82,6 +83,7 @@ class Labels:
             self.scene[idx],
             self.rank[idx],
             [self.gripper[i] for i in idx] if self.gripper else [],
+            [self.origin[i] for i in idx] if self.origin else [],
         )
 
 
@@ -131,7 +133,7 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
     from seededgrasp.predict.pipeline import scene_table_plane
     from seededgrasp.scenes import load
 
-    feats, ok, trial_id, scene_id, rank, names = [], [], [], [], [], []
+    feats, ok, trial_id, scene_id, rank, names, origin = [], [], [], [], [], [], []
     n_trial = n_scene = 0
     hands: dict[str, Any] = {}
     for folder in folders:
@@ -174,6 +176,7 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
                 scene_id.extend([n_scene] * len(t["samples"]))
                 rank.extend(range(len(t["samples"])))
                 names.extend([rec["gripper"]] * len(t["samples"]))
+                origin.extend([(rec["scene"], int(t["trial"]))] * len(t["samples"]))
                 n_trial += 1
             n_scene += 1
     check(bool(feats), f"no labelled samples in {', '.join(map(str, folders))}")
@@ -184,6 +187,7 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
         np.array(scene_id),
         np.array(rank),
         names,
+        origin,
     )
 
 
