@@ -83,3 +83,26 @@ def test_os_error_lines_name_path_and_fix(exc):
     assert "\n" not in line and ";" in line
     if exc.filename:
         assert line.startswith(exc.filename)
+
+
+def test_an_interrupt_stops_with_one_line_even_when_a_torn_object_fails_at_exit():
+    """A stop (Ctrl-C, or SIGTERM turned into one) can cut an object off mid-construction,
+    e.g. a ZipFile inside an .npz read, whose __del__ then fails at exit; the command still
+    ends with "interrupted" and exit 130, no traceback."""
+    code = """
+import sys
+from seededgrasp import cli
+
+class Torn:
+    def __del__(self):
+        raise AttributeError("_writing")  # what an interrupted ZipFile.__init__ leaves
+
+def run(argv):
+    cli._keep = Torn()
+    raise KeyboardInterrupt
+
+cli.run = run
+cli.main(["eval"])
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 130 and r.stderr.strip() == "interrupted", r.stderr

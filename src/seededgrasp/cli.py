@@ -145,6 +145,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         # an interrupted zarr read can leave an asyncio future whose (expected) error
         # nobody retrieves; asyncio would print its traceback at exit: the stop is clean
         logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+        # ... and an object the stop cut off mid-construction (a ZipFile inside an .npz
+        # read) can fail in its __del__; Python would print that as a traceback at exit
+        sys.unraisablehook = lambda _: None
         print("interrupted", file=sys.stderr)
         code = 130
     except BrokenPipeError:  # e.g. `seededgrasp ... | head`
