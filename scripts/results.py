@@ -525,6 +525,12 @@ def retest_section(path: Path | None, selection: Path | None = None) -> list[str
             + f" | {_pct(r['flaky'])} | {_pct(r['pass_at_k'])} | {_pct(r['robust_pass_at_k'])} "
             f"| {_pct(r['informed_top1'])} | {top} | {kinds} |"
         )
+    if not picked:
+        lines += [
+            "",
+            f"(verifier columns `-`: the selection JSON has no `--retests` rows of `{name}`, "
+            "e.g. when it measures another generator's samples than this folder holds.)",
+        ]
     return lines + [""]
 
 

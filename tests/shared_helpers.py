@@ -22,14 +22,21 @@ TINY_MODEL = ModelConfig(
 )
 
 
-def tiny_checkpoint(path: Path) -> Path:
-    """An untrained tiny model saved as a real checkpoint (weights do not matter here)."""
+def tiny_checkpoint(path: Path, seed: int = 0) -> Path:
+    """An untrained tiny model saved as a real checkpoint (weights do not matter here;
+    ``seed``: its initial weights, so another seed is another generator)."""
     from seededgrasp.model.checkpoint import save_checkpoint
     from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.train.loop import build
 
     cfg = TrainConfig(
-        preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1, val_every=0
+        preset="tiny",
+        model=TINY_MODEL,
+        batch_size=4,
+        steps=1,
+        warmup_steps=1,
+        val_every=0,
+        seed=seed,
     )
     net, specs, norm = build(cfg)
     return save_checkpoint(path, net, None, cfg, norm, specs, 0)

@@ -446,6 +446,7 @@ def test_the_retest_table_comes_from_retest_json_and_the_verifiers_rows(tmp_path
         "| allegro | 40 | 1280 | 31.2 | 100.0 / 97.5 / 92.0 | 12.5 | 95.0 | 90.0 | 92.5 | "
         "77.5 | 29 / 3 / 8 |"
     )
+    assert "verifier columns `-`" not in text
     bare = "\n".join(results.retest_section(rt, None))
-    assert "| 92.5 | - | - |" in bare
+    assert "| 92.5 | - | - |" in bare and "no `--retests` rows of `sel-oracle`" in bare
     assert results.NOT_YET in "\n".join(results.retest_section(None))

@@ -309,7 +309,7 @@ def pin(args: PinVerifierArgs) -> None:
 
 @dataclass
 class CombineVerifierArgs:
-    """Join verifiers of one generator and one config into one ensemble file."""
+    """Join verifiers of one config (and one generator, or --generator) into one ensemble."""
 
     verifiers: list[Path]
     out: Path
@@ -317,6 +317,11 @@ class CombineVerifierArgs:
     """Per --verifiers file, the grippers its nets score: ``all`` or names joined by commas
     (e.g. ``all all allegro``: the third file's nets join the ensemble for the Allegro
     only). Default: every net scores every gripper."""
+    generator: Path | None = None
+    """The generator (checkpoint) the ensemble is for, when the files were trained for
+    different ones: after a fine-tune, nets fitted on the previous generator's samples
+    (the lift test's labels stay true) join nets fitted on this one's. At least one file
+    must be trained for it. Default: every file's generator, which must be one."""
 
 
 def _scopes(args: CombineVerifierArgs, grippers: tuple[str, ...]) -> list[tuple[str, ...] | None]:
@@ -348,11 +353,26 @@ def combine(args: CombineVerifierArgs) -> None:
     check(len(args.verifiers) >= 2, "give two or more --verifiers to combine")
     parts = [Verifier.load(p) for p in args.verifiers]
     first = parts[0]
+    pin = first.generator_sha256
+    if args.generator is not None:
+        from seededgrasp.model.checkpoint import checkpoint_file, checkpoint_sha256
+
+        check(
+            checkpoint_file(args.generator).is_file(),
+            f"--generator {args.generator} is not a checkpoint (a .pt file or a run folder)",
+        )
+        pin = checkpoint_sha256(args.generator)
+        check(
+            any(v.generator_sha256 == pin for v in parts),
+            f"none of --verifiers was trained for {args.generator}; fit one on its samples "
+            "(`seededgrasp verifier train --checkpoint ...`) and combine it with the others",
+        )
     for path, v in zip(args.verifiers[1:], parts[1:], strict=True):
         check(
-            v.generator_sha256 == first.generator_sha256,
+            args.generator is not None or v.generator_sha256 == first.generator_sha256,
             f"{path} was trained for another generator than {args.verifiers[0]}; an ensemble "
-            "learns one generator's mistakes",
+            "learns one generator's mistakes (give --generator CKPT to join nets of an earlier "
+            "generator to one trained for CKPT)",
         )
         differ = [k for k in asdict(first.cfg) if getattr(v.cfg, k) != getattr(first.cfg, k)]
         check(
@@ -382,6 +402,7 @@ def combine(args: CombineVerifierArgs) -> None:
                 "file": str(p),
                 "nets": len(v.nets),
                 "grippers": "all" if s is None else list(s),
+                "generator_sha256": v.generator_sha256,
                 **{k: v.info.get(k) for k in ("samples", "labels")},
             }
             for p, v, s in zip(args.verifiers, parts, scopes, strict=True)
@@ -393,7 +414,7 @@ def combine(args: CombineVerifierArgs) -> None:
         for v, s in zip(parts, scopes, strict=True)
         for g in v.net_grippers
     ]
-    path = Verifier(nets, first.generator_sha256, info, net_grippers).save(args.out)
+    path = Verifier(nets, pin, info, net_grippers).save(args.out)
     print(f"verifier: {path} ({len(nets)} nets from {len(parts)} files)")
 
 

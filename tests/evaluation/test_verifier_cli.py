@@ -14,6 +14,7 @@ from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.model.checkpoint import checkpoint_sha256
 from seededgrasp.predict.verify import Verifier
+from shared_helpers import tiny_checkpoint
 
 
 def test_train_then_evaluate(labelled, tmp_path, capsys):
@@ -196,6 +197,44 @@ def test_combine_scopes_a_files_nets_to_the_grippers_named(labelled, tmp_path, c
         err = capsys.readouterr().err.strip()
         assert e.value.code == 2 and says in err and len(err.splitlines()) == 1
         assert not (tmp_path / "bad.pt").exists()
+
+
+def test_combine_for_a_fine_tuned_generator_joins_nets_of_the_one_before(
+    labelled, tmp_path, capsys
+):
+    """Files trained for two generators are refused, unless --generator names the one the
+    ensemble is for and some file was trained for it; the pin is then that generator's."""
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+
+    ckpt, _ = labelled
+    tuned = tiny_checkpoint(tmp_path / "tuned.pt", seed=1)
+    old, new = checkpoint_sha256(ckpt), checkpoint_sha256(tuned)
+    assert old != new
+    a = Verifier(VerifierNet(VerifierConfig()), old).save(tmp_path / "a.pt")
+    b = Verifier(VerifierNet(VerifierConfig()), new).save(tmp_path / "b.pt")
+    out = tmp_path / "c.pt"
+    args = ["verifier", "combine", "--verifiers", str(a), str(b), "--out", str(out)]
+    for extra, says in (([], "--generator CKPT"), (["--generator", str(ckpt)], None)):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as e:
+            main([*args, *extra])
+        if says:  # two generators, none named: one line, exit 2, no file
+            err = capsys.readouterr().err.strip()
+            assert e.value.code == 2 and says in err and len(err.splitlines()) == 1
+            assert not out.exists()
+    assert Verifier.load(out, old).generator_sha256 == old  # --generator the first one's
+    with pytest.raises(SystemExit):
+        main([*args, "--generator", str(tuned)])
+    c = Verifier.load(out, new)
+    assert len(c.nets) == 2
+    assert [m["generator_sha256"] for m in c.info["combined_from"]] == [old, new]
+    other = tiny_checkpoint(tmp_path / "other.pt", seed=2)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main([*args[:-1], str(tmp_path / "d.pt"), "--generator", str(other)])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and "none of --verifiers was trained for" in err
+    assert not (tmp_path / "d.pt").exists()
 
 
 def test_evaluate_with_retests_says_what_the_verifiers_picks_are(labelled, tmp_path):

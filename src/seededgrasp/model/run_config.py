@@ -60,6 +60,13 @@ class TrainConfig:
     test closes from wherever the hand is placed."""
     target_backoff: float = 0.0
     """... and the palm backed off this far (m) along the approach axis (0: the method's)."""
+    init: str = ""
+    """Checkpoint whose sampling weights (and normaliser) start the run: a fine-tune with a
+    fresh optimiser and schedule ("": random initial weights)."""
+    lifted: tuple[str, ...] = ()
+    """Every-sample eval folders on train scenes: train on the generator's own samples that
+    lifted there instead of the dataset's ground truth (self-training, train/lifted.py;
+    empty: the ground truth)."""
     lr: float = 3e-4
     weight_decay: float = 0.0
     warmup_steps: int = 500  # linear warm-up, then the schedule
@@ -132,8 +139,9 @@ def config_from_dict(d: dict) -> TrainConfig:
     model["edge_channels"] = tuple(model["edge_channels"])
     model["grippers"] = tuple(model["grippers"])
     rest = {k: v for k, v in d.items() if k not in ("model", "flow", "augment")}
-    if "half_turn_grippers" in rest:
-        rest["half_turn_grippers"] = tuple(rest["half_turn_grippers"])
+    for key in ("half_turn_grippers", "lifted"):
+        if key in rest:
+            rest[key] = tuple(rest[key])
     return TrainConfig(
         model=ModelConfig(**model),
         flow=FlowConfig(**d["flow"]),

@@ -59,6 +59,12 @@ class TrainArgs:
     """Train on pre-grasps: joints this fraction of the way to open (0: exact)."""
     target_backoff: float | None = None
     """... and the palm this far (m) back along the approach (0: exact)."""
+    init: str | None = None
+    """Start from this checkpoint's sampling weights with a fresh optimiser and schedule (a
+    fine-tune; same --config and model switches)."""
+    lifted: tuple[str, ...] | None = None
+    """Every-sample eval folders on DATA's train scenes: train on the generator's own samples
+    that lifted there (self-training; with --init, the generator that made them)."""
     pack: Path | None = None
     """Write the training split of DATA as one .npz to PACK (train later with `--data PACK.npz`,
     e.g. on a GPU machine) and exit."""

@@ -20,11 +20,16 @@ import numpy as np
 import torch
 
 from seededgrasp.dataset.source import GraspSource
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.flow.path import interpolate, target_velocity
 from seededgrasp.geometry import pca_normals_curvature
 from seededgrasp.io import save_config, write_text
-from seededgrasp.model.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from seededgrasp.model.checkpoint import (
+    CHECKPOINT_NAME,
+    load_checkpoint,
+    sampling_weights,
+    save_checkpoint,
+)
 from seededgrasp.model.run_config import TrainConfig, config_to_dict
 from seededgrasp.model.seededgrasp_net import SeededGraspNet, count_parameters
 from seededgrasp.representation.spec import GripperSpec, gripper_spec
@@ -33,6 +38,7 @@ from seededgrasp.rng import rng_for
 from seededgrasp.train import distributed
 from seededgrasp.train.data import open_source
 from seededgrasp.train.ema import ema_of, ema_state, load_ema_state
+from seededgrasp.train.lifted import lifted_split
 from seededgrasp.train.loss import flow_loss
 from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.tensors import PACKED_SUFFIX, TensorData, load_packed, load_split
@@ -95,9 +101,30 @@ def open_split(
     data: str | GraspSource, cfg: TrainConfig, specs: dict[str, GripperSpec], progress: bool
 ) -> TensorData:
     """The training split in memory from a dataset folder, ``synthetic`` or a source
-    (a packed ``.npz`` is read by :func:`load_packed`, with its own gripper specs)."""
+    (a packed ``.npz`` is read by :func:`load_packed`, with its own gripper specs); with
+    ``cfg.lifted``, the generator's lifting samples on the folder's train scenes."""
+    if cfg.lifted:
+        check(
+            isinstance(data, str) and Path(data).is_dir(),
+            f"--lifted trains on the label folders' scenes: give their dataset folder as --data, "
+            f"not {data}",
+        )
+        return lifted_split(list(cfg.lifted), data, specs, cfg.model.grippers, cfg.model.knn)
     source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
     return load_split(source, specs, cfg.model.grippers, cfg.model.knn, progress=progress)
+
+
+def init_weights(net: SeededGraspNet, cfg: TrainConfig) -> GraspNormalizer:
+    """Load ``cfg.init``'s sampling weights into ``net`` (a fine-tune's start); returns the
+    normaliser they were trained with."""
+    ckpt = load_checkpoint(cfg.init)
+    check(
+        ckpt["config"]["model"] == config_to_dict(cfg)["model"],
+        f"--init {cfg.init} has another network (model config) than this run's; fine-tune "
+        "with the same --config and model switches it was trained with",
+    )
+    net.load_state_dict(sampling_weights(ckpt))
+    return GraspNormalizer.from_state_dict(ckpt["normalizer"])
 
 
 def lr_at(cfg: TrainConfig, step: int) -> float:
@@ -192,6 +219,11 @@ def _packed_split(
     """A packed ``.npz`` split and the gripper specs it was packed with (else ``None``s)."""
     if not is_packed(data):
         return None, None
+    check(
+        not cfg.lifted,
+        f"{data} is a packed split already (pack with --lifted to train on lifted samples); "
+        "drop --lifted",
+    )
     split, specs = load_packed(data, cfg.model.knn)
     if split.grippers != tuple(cfg.model.grippers):
         raise SeededGraspError(
@@ -270,6 +302,8 @@ def train(
     saved_ema = None
     if resume and ckpt_path.exists():
         start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt)
+    elif cfg.init:
+        normalizer = init_weights(net, cfg)
     net.to(info.device)
     ema = ema_of(net, cfg.ema_decay)
     load_ema_state(ema, saved_ema)

@@ -165,6 +165,11 @@ def _unpack(z, path: Path, knn: int | None) -> tuple[TensorData, dict[str, Gripp
     return data, specs
 
 
+Group = tuple[int, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""One group's rows: (gripper id, scene index, key within the scene, palm (M, 3), Euler
+angles (M, 3), joints (M, 16), seed indices (M, 8)); groups are ordered by these first three."""
+
+
 def load_split(
     source: GraspSource,
     specs: dict[str, GripperSpec],
@@ -183,7 +188,7 @@ def load_split(
     order = list(dict.fromkeys(s for g in used for s in source.scenes(g)))  # first-seen order
     scene_index: dict[str, int] = {}
     xyz, nrm, cur = [], [], []
-    recs: list[tuple[int, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    recs: list[Group] = []
     it = order
     if progress:
         from tqdm import tqdm
@@ -215,6 +220,20 @@ def load_split(
                         np.asarray(block.seed_indices, np.int64),
                     )
                 )
+    return assemble(recs, list(scene_index), xyz, nrm, cur, grippers, knn)
+
+
+def assemble(
+    recs: list[Group],
+    scene_ids: list[str],
+    xyz: list[np.ndarray],
+    nrm: list[np.ndarray],
+    cur: list[np.ndarray],
+    grippers: tuple[str, ...],
+    knn: int,
+) -> TensorData:
+    """The :class:`TensorData` layout (module docstring) of grasp groups on scenes: groups
+    sorted, cells and each gripper's cells as ranges, the scenes' k-NN graphs built."""
     n_points = {len(p) for p in xyz}
     if len(n_points) != 1:
         raise SeededGraspError(f"training scenes have different point counts: {sorted(n_points)}")
@@ -237,7 +256,7 @@ def load_split(
     cat = np.concatenate
     return TensorData(
         grippers=tuple(grippers),
-        scene_ids=list(scene_index),
+        scene_ids=list(scene_ids),
         xyz=torch.as_tensor(pts, dtype=f32),
         normals=torch.as_tensor(np.stack(nrm), dtype=f32),
         curvature=torch.as_tensor(np.stack(cur), dtype=f32),

@@ -1,0 +1,95 @@
+"""Self-training targets: the generator's own samples that lifted, as a training split.
+
+``seededgrasp eval --split train --every-sample`` lift-tests every one of the K grasps the
+generator proposes at a seed (the verifier's labels, docs/verifier.md). The samples that
+lifted are grasps the lift test confirms for that (scene, seed, gripper): :func:`lifted_split`
+makes each trial one group of the :class:`~seededgrasp.train.tensors.TensorData` layout, its
+lifting samples the targets and the trial's seed every row's seed. Fine-tuning a generator
+on them (``seededgrasp train --init CKPT --lifted FOLDER ...``) is rejection-sampling
+self-training: the flow is pulled toward the modes that hold (docs/model.md).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from seededgrasp.dataset.source import NUM_SEEDS
+from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.representation.spec import GripperSpec
+from seededgrasp.representation.vector import pose_to_vector
+from seededgrasp.train.tensors import Group, TensorData, assemble
+
+
+def _folder_data(folder: Path) -> Path:
+    """The dataset an every-sample eval folder was run on (its config.json)."""
+    try:
+        cfg = json.loads((folder / "config.json").read_text())["config"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise SeededGraspError(
+            f"{folder} is not an eval folder (no readable config.json: {exc}); label with "
+            "`seededgrasp eval --split train --policy model --every-sample --out DIR`"
+        ) from None
+    check(
+        bool(cfg.get("every_sample")),
+        f"{folder} was not evaluated with --every-sample: its records hold one grasp per trial; "
+        "label with `seededgrasp eval --split train --policy model --every-sample`",
+    )
+    check(
+        cfg.get("split") == "train",
+        f"{folder} holds {cfg.get('split')}-split trials: training on them would leak the test "
+        "scenes; label train scenes (`seededgrasp eval --split train --every-sample`)",
+    )
+    return Path(cfg["data"])
+
+
+def lifted_split(
+    folders: list[str | Path],
+    data: str | Path,
+    specs: dict[str, GripperSpec],
+    grippers: tuple[str, ...],
+    knn: int,
+) -> TensorData:
+    """The lifting samples of every-sample eval folders on ``data``'s train scenes, one group
+    per trial (grippers outside ``grippers`` are left out)."""
+    from seededgrasp.scenes import load
+    from seededgrasp.train.verifier import _grasp_arrays
+
+    check(bool(folders), "no --lifted folders given")
+    scene_index: dict[str, int] = {}
+    xyz, nrm, cur = [], [], []
+    groups: list[Group] = []
+    for folder in map(Path, folders):
+        made_on = _folder_data(folder)
+        check(
+            made_on.resolve() == Path(data).resolve(),
+            f"{folder} was labelled on {made_on}, not on {data}; train with --data {made_on}",
+        )
+        for path in sorted((folder / "records").glob("*/*/*.json")):
+            rec = json.loads(path.read_text())
+            if rec.get("status") != "done" or rec["gripper"] not in grippers:
+                continue
+            for t in rec["trials"]:
+                ok = [s for s in t.get("samples") or [] if s["success"]]
+                if not ok or "seed" not in t:
+                    continue
+                name = rec["scene"]
+                if name not in scene_index:
+                    scene = load(Path(data) / "scenes" / "train" / f"{name}.npz")
+                    scene_index[name] = len(xyz)
+                    xyz.append(scene.points.astype(np.float32))
+                    nrm.append(scene.normals.astype(np.float32))
+                    cur.append(scene.curvature.astype(np.float32))
+                palm, rot, joints = _grasp_arrays(ok)
+                spec = specs[rec["gripper"]]
+                vec = pose_to_vector(palm, rot, joints, np.zeros(3), spec)  # (M, 22) world palm
+                seeds = np.full((len(ok), NUM_SEEDS), int(t["seed"]["index"]), np.int64)
+                gid, sid = grippers.index(rec["gripper"]), scene_index[name]
+                groups.append((gid, sid, len(groups), vec[:, :3], vec[:, 3:6], vec[:, 6:], seeds))
+    check(
+        bool(groups),
+        f"no lifting samples of {', '.join(grippers)} in {', '.join(map(str, folders))}",
+    )
+    return assemble(groups, list(scene_index), xyz, nrm, cur, grippers, knn)
