@@ -875,7 +875,7 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
         for i, (name, d) in enumerate(items):
             if not (d / "report.json").is_file():
                 continue
-            base = re.sub(r"^(\d\d-)+", "", d.name)  # one index prefix, not one per save
+            base = re.sub(r"^(\d+-)+", "", d.name)  # one index prefix, not one per save
             sub = f"{key}/{i:02d}-{base}"
             (tmp / sub).mkdir(parents=True)
             for f in ("report.json", "config.json"):
