@@ -11,32 +11,22 @@ self-training: the flow is pulled toward the modes that hold (docs/model.md).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from seededgrasp.dataset.source import NUM_SEEDS
-from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.errors import check
 from seededgrasp.representation.spec import GripperSpec
 from seededgrasp.representation.vector import pose_to_vector
 from seededgrasp.train.tensors import Group, TensorData, assemble
+from seededgrasp.train.verifier import every_sample_config, labelled_trials, record_grasps
 
 
 def _folder_data(folder: Path) -> Path:
-    """The dataset an every-sample eval folder was run on (its config.json)."""
-    try:
-        cfg = json.loads((folder / "config.json").read_text())["config"]
-    except (OSError, ValueError, KeyError) as exc:
-        raise SeededGraspError(
-            f"{folder} is not an eval folder (no readable config.json: {exc}); label with "
-            "`seededgrasp eval --split train --policy model --every-sample --out DIR`"
-        ) from None
-    check(
-        bool(cfg.get("every_sample")),
-        f"{folder} was not evaluated with --every-sample: its records hold one grasp per trial; "
-        "label with `seededgrasp eval --split train --policy model --every-sample`",
-    )
+    """The dataset an every-sample eval folder on train scenes was run on."""
+    how = "label with `seededgrasp eval --split train --policy model --every-sample --out DIR`"
+    cfg = every_sample_config(folder, how)
     check(
         cfg.get("split") == "train",
         f"{folder} holds {cfg.get('split')}-split trials: training on them would leak the test "
@@ -55,7 +45,6 @@ def lifted_split(
     """The lifting samples of every-sample eval folders on ``data``'s train scenes, one group
     per trial (grippers outside ``grippers`` are left out)."""
     from seededgrasp.scenes import load
-    from seededgrasp.train.verifier import _grasp_arrays
 
     check(bool(folders), "no --lifted folders given")
     scene_index: dict[str, int] = {}
@@ -67,13 +56,10 @@ def lifted_split(
             made_on.resolve() == Path(data).resolve(),
             f"{folder} was labelled on {made_on}, not on {data}; train with --data {made_on}",
         )
-        for path in sorted((folder / "records").glob("*/*/*.json")):
-            rec = json.loads(path.read_text())
-            if rec.get("status") != "done" or rec["gripper"] not in grippers:
-                continue
-            for t in rec["trials"]:
-                ok = [s for s in t.get("samples") or [] if s["success"]]
-                if not ok or "seed" not in t:
+        for rec, trials in labelled_trials(folder, grippers):
+            for t in trials:
+                ok = [s for s in t["samples"] if s["success"]]
+                if not ok:
                     continue
                 name = rec["scene"]
                 if name not in scene_index:
@@ -82,7 +68,7 @@ def lifted_split(
                     xyz.append(scene.points.astype(np.float32))
                     nrm.append(scene.normals.astype(np.float32))
                     cur.append(scene.curvature.astype(np.float32))
-                palm, rot, joints = _grasp_arrays(ok)
+                palm, rot, joints = record_grasps(ok)
                 spec = specs[rec["gripper"]]
                 vec = pose_to_vector(palm, rot, joints, np.zeros(3), spec)  # (M, 22) world palm
                 seeds = np.full((len(ok), NUM_SEEDS), int(t["seed"]["index"]), np.int64)

@@ -87,19 +87,45 @@ class Labels:
         )
 
 
-def record_checkpoint(folder: Path) -> Path:
-    """The generator checkpoint an eval record folder was made with (its config.json)."""
+LABEL_HOW = "make labels with `seededgrasp eval --policy model --every-sample --out DIR`"
+
+
+def every_sample_config(folder: Path, how: str = LABEL_HOW) -> dict[str, Any]:
+    """The config an ``--every-sample`` eval folder was run with (its config.json); a
+    one-line error ending in ``how`` (the command that makes one) for any other folder."""
     try:
         cfg = json.loads((Path(folder) / "config.json").read_text())["config"]
     except (OSError, ValueError, KeyError) as exc:
         raise SeededGraspError(
-            f"{folder} is not an eval folder (no readable config.json: {exc}); make labels "
-            "with `seededgrasp eval --policy model --every-sample --out DIR`"
+            f"{folder} is not an eval folder (no readable config.json: {exc}); {how}"
         ) from None
     check(
-        bool(cfg.get("every_sample")) and cfg.get("checkpoint"),
-        f"{folder} was not evaluated with --policy model --every-sample; its records hold one "
-        "grasp per trial, not the K labelled samples the verifier learns from",
+        bool(cfg.get("every_sample")),
+        f"{folder} was not evaluated with --every-sample: its records hold one grasp per "
+        f"trial, not the K tested samples of each seed; {how}",
+    )
+    return cfg
+
+
+def labelled_trials(folder: Path, grippers: tuple[str, ...]):
+    """(record, trials) of each finished record of ``grippers`` in an every-sample folder,
+    its trials those with tested samples and a seed (records in file-name order)."""
+    for path in sorted((Path(folder) / "records").glob("*/*/*.json")):
+        rec = json.loads(path.read_text())
+        if rec.get("status") != "done" or rec["gripper"] not in grippers:
+            continue
+        trials = [t for t in rec["trials"] if t.get("samples") and "seed" in t]
+        if trials:
+            yield rec, trials
+
+
+def record_checkpoint(folder: Path) -> Path:
+    """The generator checkpoint an eval record folder was made with (its config.json)."""
+    cfg = every_sample_config(folder)
+    check(
+        bool(cfg.get("checkpoint")),
+        f"{folder} was not evaluated with --policy model --every-sample; its records hold no "
+        "generator's samples for the verifier to learn from",
     )
     path = Path(cfg["checkpoint"])
     check(
@@ -115,7 +141,8 @@ def record_checkpoint(folder: Path) -> Path:
     return path
 
 
-def _grasp_arrays(samples: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def record_grasps(samples: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Palms (K, 3), world-from-hand rotations (K, 3, 3) and joints (K, J) of tested samples."""
     from seededgrasp.geometry import quat_to_matrix
 
     palm = np.array([s["grasp"]["palm_pos"] for s in samples], np.float64)
@@ -138,19 +165,13 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
     hands: dict[str, Any] = {}
     for folder in folders:
         folder = Path(folder)
-        data = Path(json.loads((folder / "config.json").read_text())["config"]["data"])
-        for path in sorted((folder / "records").glob("*/*/*.json")):
-            rec = json.loads(path.read_text())
-            if rec.get("status") != "done":
-                continue
-            trials = [t for t in rec["trials"] if t.get("samples") and "seed" in t]
-            if not trials or rec["gripper"] not in cfg.grippers:
-                continue
+        data = Path(every_sample_config(folder)["data"])
+        for rec, trials in labelled_trials(folder, cfg.grippers):
             scene = load(data / "scenes" / rec["split"] / f"{rec['scene']}.npz")
             tree, plane = cKDTree(scene.points), scene_table_plane(scene)
             hand = hands.setdefault(rec["gripper"], gr.load(rec["gripper"]))
             for t in trials:
-                palm, rot, joints = _grasp_arrays(t["samples"])
+                palm, rot, joints = record_grasps(t["samples"])
                 seed = scene.points[int(t["seed"]["index"])]
                 feats.append(
                     grasp_features(
