@@ -4,6 +4,7 @@ here, checked, for resuming or for inference (:func:`load_sampler`)."""
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,7 @@ import numpy as np
 import torch
 
 from seededgrasp.errors import SeededGraspError, missing_path
-from seededgrasp.io import atomic_path
+from seededgrasp.io import write_bytes
 from seededgrasp.model.run_config import TrainConfig, config_from_dict, config_to_dict
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
@@ -58,9 +59,16 @@ def save_checkpoint(
         "rng": {"torch": torch.get_rng_state()},
         "extra": extra or {},
     }
-    with atomic_path(path) as tmp:
-        torch.save(payload, tmp)
-    return Path(path)
+    return write_torch(path, payload)
+
+
+def write_torch(path: str | Path, obj: Any) -> Path:
+    """``torch.save`` of ``obj`` to ``path``, atomically and byte for byte the same for the
+    same ``obj``: saved through a buffer, since a file name (the atomic write's random temp
+    name) would be written into the archive's record names and change the SHA-256 pins."""
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    return write_bytes(path, buf.getvalue())
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:

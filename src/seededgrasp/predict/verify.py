@@ -288,14 +288,10 @@ class Verifier:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the verifier atomically (weights, config, generator pin, training info)."""
-        import io
+        from seededgrasp.model.checkpoint import write_torch
 
-        import torch
-
-        from seededgrasp.io import write_bytes
-
-        buf = io.BytesIO()
-        torch.save(
+        return write_torch(
+            Path(path),
             {
                 "format": FORMAT,
                 "config": self.cfg.to_json(),
@@ -305,9 +301,7 @@ class Verifier:
                 "generator_sha256": self.generator_sha256,
                 "info": self.info,
             },
-            buf,
         )
-        return write_bytes(Path(path), buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike, generator_sha256: str | None = None) -> Verifier:

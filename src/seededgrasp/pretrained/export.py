@@ -12,16 +12,14 @@ import json
 import os
 from pathlib import Path
 
-import torch
-
 from seededgrasp.errors import SeededGraspError, missing_path
-from seededgrasp.io import atomic_path, write_json
+from seededgrasp.io import write_json
 
 
 def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> dict:
     """Write the sampling-only copy of checkpoint ``src`` to ``dst``; return its facts."""
     from seededgrasp.assets.manifest import sha256_file
-    from seededgrasp.model.checkpoint import load_checkpoint, sampling_weights
+    from seededgrasp.model.checkpoint import load_checkpoint, sampling_weights, write_torch
 
     ckpt = load_checkpoint(src)
     weights = sampling_weights(ckpt)
@@ -42,8 +40,7 @@ def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> d
     }
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(dst) as tmp:
-        torch.save(payload, tmp)
+    write_torch(dst, payload)
     return {
         "file": str(dst),
         "size": dst.stat().st_size,
