@@ -244,7 +244,9 @@ def test_a_net_scoped_to_one_gripper_counts_only_for_its_grasps(tmp_path):
     got = v.score_features(f)
     np.testing.assert_allclose(got, 1 / (1 + np.exp(-want)), rtol=1e-5)
     pair = Verifier(nets[:2], "a" * 64)  # without the third net: the others' scores
-    np.testing.assert_array_equal(got[which < 2], pair.score_features(f[which < 2]))
+    # to float32 rounding: a batch of 32 rows may take another matmul kernel than 48 (seen
+    # on an Intel Xeon: 1 ulp); the third net counting would move them by ~1e-2
+    np.testing.assert_allclose(got[which < 2], pair.score_features(f[which < 2]), rtol=1e-6)
     back = Verifier.load(v.save(tmp_path / "scoped.pt"), "a" * 64)
     assert back.net_grippers == [None, None, ("allegro",)]
     np.testing.assert_array_equal(back.score_features(f), got)
