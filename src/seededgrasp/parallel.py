@@ -49,6 +49,25 @@ def _die_with_parent() -> None:
             pass
 
 
+class _Terminated(SystemExit):
+    """SIGTERM in a worker: unwinds the running task, so its atomic writes remove their temp
+    files (a SystemExit, so an idle worker exits without a traceback)."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM kills at once
+    raise _Terminated(128 + signum)
+
+
+def _call(fn, /, *args, **kwargs):
+    """A task in a worker; after a SIGTERM has unwound it, the worker exits (the pool's
+    loop would otherwise report the task and wait for the next one)."""
+    try:
+        return fn(*args, **kwargs)
+    except _Terminated as stop:
+        os._exit(int(stop.code))
+
+
 def _init_worker(threads: int) -> None:
     # a user's OMP_NUM_THREADS wins and also fills the unset others (torch follows MKL's)
     n = os.environ.get("OMP_NUM_THREADS") or str(threads)
@@ -56,13 +75,18 @@ def _init_worker(threads: int) -> None:
         os.environ.setdefault(var, n)
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 class Pool(ProcessPoolExecutor):
     """A spawn pool that stops its workers at once when its ``with`` block ends in an
     exception (Ctrl-C, SIGTERM turned into KeyboardInterrupt, an error): queued tasks are
-    cancelled and running ones killed; their outputs are written atomically, so nothing
-    half-written is left and a rerun redoes them."""
+    cancelled and running ones stopped by SIGTERM, which unwinds them (their atomic writes
+    remove their temp files) before the worker exits; nothing half-written is left and a
+    rerun redoes them."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        return super().submit(_call, fn, *args, **kwargs)
 
     def __exit__(self, exc_type, exc, tb) -> bool:
         if exc_type is None:
