@@ -104,6 +104,23 @@ def test_two_workers_give_the_same_trials_as_one(mini_data, gt_run, tmp_path):
     assert outcome(records(tmp_path / "w2")) == outcome(records(out))
 
 
+def test_scene_windows_are_shards_of_one_eval(mini_data, gt_run, tmp_path):
+    out, first = gt_run
+    shard = tmp_path / "shards"
+    part = runner.evaluate(cfg(mini_data, shard, first_scene=1, max_scenes=1), progress=False)
+    assert part["jobs"]["planned"] == 1
+    assert {r["scene"] for r in records(shard)} == {"eval/scene_00001"}
+    whole = runner.evaluate(cfg(mini_data, shard), progress=False)  # runs the other scene only
+    assert outcome(records(shard)) == outcome(records(out))
+    counts = [
+        {k: s["per_gripper"]["franka_panda"][k] for k in ("trials", "successes")}
+        for s in (whole, first)
+    ]
+    assert counts[0] == counts[1] and whole["failures"] == first["failures"]
+    with pytest.raises(SeededGraspError, match="from --first-scene 2 on"):
+        runner.evaluate(cfg(mini_data, tmp_path / "none", first_scene=2), progress=False)
+
+
 def test_canonical_policy_uses_oracle_seeds_on_the_target(mini_data, tmp_path):
     summary = runner.evaluate(cfg(mini_data, tmp_path / "can", policy="canonical"), progress=False)
     recs = records(tmp_path / "can")

@@ -133,8 +133,12 @@ class EvalConfig:
     """Root seed of every trial's random choices."""
     workers: int = 1
     """Processes (spawned); the results do not depend on it."""
+    first_scene: int = 0
+    """Skip the split's first N scenes (sorted by name). With --max-scenes it picks a window:
+    windows run on several machines into one folder are shards of one eval (records do not
+    depend on the window), and a run without them then only collects the report."""
     max_scenes: int | None = None
-    """Evaluate only the first N scenes of the split (quick looks)."""
+    """Evaluate only the first N scenes of the split (from --first-scene; quick looks)."""
     guidance: float | None = None
     """Model only: classifier-free guidance weight (default: the checkpoint's, 1.1)."""
     no_guidance: bool = False
@@ -197,6 +201,7 @@ class EvalConfig:
             self.max_scenes is None or self.max_scenes >= 1,
             f"--max-scenes must be >= 1, got {self.max_scenes}",
         )
+        check(self.first_scene >= 0, f"--first-scene must be >= 0, got {self.first_scene}")
         check(
             self.policy != "model" or self.checkpoint is not None,
             "--policy model needs --checkpoint PATH (written by `seededgrasp train`)",

@@ -26,7 +26,13 @@ from seededgrasp.evaluation.trials import TrialPlan, run_trials
 from seededgrasp.io import save_config, write_json
 
 RECORDS_DIR = "records"
-_NOT_RESULTS = ("out", "workers", "json", "max_scenes")  # fields that never change a result
+_NOT_RESULTS = (
+    "out",
+    "workers",
+    "json",
+    "first_scene",
+    "max_scenes",
+)  # fields that never change a result
 
 
 def record_path(out: Path, gripper: str, split: str, scene: str) -> Path:
@@ -172,9 +178,10 @@ def _job(args: tuple[EvalConfig, str, str, str]) -> dict[str, Any]:
 
 
 def plan_jobs(cfg: EvalConfig, grippers: list[str]) -> list[tuple[str, str, str]]:
-    """(gripper, split, scene) for every scene file of the split (first ``max_scenes``)."""
+    """(gripper, split, scene) for the split's scene files in the window ``first_scene``,
+    ``max_scenes``."""
     folder = cfg.data / "scenes" / cfg.split
-    names = sorted(p.name[: -len(".npz")] for p in folder.glob("scene_*.npz"))
+    names = sorted(p.name[: -len(".npz")] for p in folder.glob("scene_*.npz"))[cfg.first_scene :]
     if cfg.max_scenes is not None:
         names = names[: cfg.max_scenes]
     return [(g, cfg.split, n) for g in grippers for n in names]
@@ -207,7 +214,8 @@ def evaluate(
 
     grippers = resolve_grippers(cfg)
     jobs = plan_jobs(cfg, grippers)
-    check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}")
+    past = f" from --first-scene {cfg.first_scene} on" if cfg.first_scene else ""
+    check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}{past}")
     _check_resume(cfg)
     todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
     if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
