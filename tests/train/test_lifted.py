@@ -10,6 +10,7 @@ import pytest
 import torch
 from train_tiny_setup import tiny_config
 
+from seededgrasp.errors import SeededGraspError
 from seededgrasp.geometry import matrix_to_quat
 from seededgrasp.grippers import load as load_gripper
 from seededgrasp.model.checkpoint import load_checkpoint, sampling_weights
@@ -153,3 +154,36 @@ def test_a_fine_tune_starts_from_the_init_checkpoints_sampling_weights(labelled,
     assert 0 < dist(trained) < 0.1 * dist(fresh)
     with pytest.raises(Exception, match="packed split already"):
         train(cfg, str(tmp_path / "x.npz"), tmp_path / "run2", progress=False)
+
+
+def test_lifted_top_keeps_the_lifts_the_verifier_scores_highest(labelled, tmp_path):
+    from seededgrasp.model.run_config import TrainConfig
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+    from seededgrasp.predict.pipeline import scene_table_plane
+    from seededgrasp.predict.verify import Verifier
+    from seededgrasp.scenes import load
+    from seededgrasp.train.verifier import record_grasps
+
+    data, folder, trials = labelled
+    specs = _specs()
+    torch.manual_seed(0)
+    path = Verifier(VerifierNet(VerifierConfig()), None).save(tmp_path / "v.pt")
+    split = lifted_split([folder], data, specs, TINY_MODEL.grippers, 16, top=1, verifier=path)
+    assert split.group_len.tolist() == [1, 1]  # trial 0's two lifts -> its best; trial 2's one
+    ok = [s for s in trials[0]["samples"] if s["success"]]
+    scene = load(data / "scenes" / "train" / "scene_00000.npz")
+    p = Verifier.load(path).score(
+        load_gripper(GRIPPER),
+        *record_grasps(ok),
+        scene.points,
+        scene.normals,
+        scene_table_plane(scene),
+        scene.points[trials[0]["seed"]["index"]],
+    )
+    assert p[0] != p[1]
+    r = int(split.group_start[0])
+    vec = torch.cat([split.palm[r], split.euler[r], split.joints[r]]).double().numpy()
+    palm, _, _ = vector_to_pose(vec, np.zeros(3), specs[GRIPPER])
+    np.testing.assert_allclose(palm, ok[int(np.argmax(p))]["grasp"]["palm_pos"], atol=1e-5)
+    with pytest.raises(SeededGraspError, match="--lifted-verifier"):
+        TrainConfig(lifted_top=2)

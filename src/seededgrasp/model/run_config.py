@@ -67,6 +67,11 @@ class TrainConfig:
     """Every-sample eval folders on train scenes: train on the generator's own samples that
     lifted there instead of the dataset's ground truth (self-training, train/lifted.py;
     empty: the ground truth)."""
+    lifted_top: int = 0
+    """With ``lifted``: keep per trial only the lifting samples ``lifted_verifier`` scores
+    highest, this many (0: every lifting sample): targets like the grasps predict delivers."""
+    lifted_verifier: str = ""
+    """The verifier.pt that ranks the lifting samples for ``lifted_top``."""
     lr: float = 3e-4
     weight_decay: float = 0.0
     warmup_steps: int = 500  # linear warm-up, then the schedule
@@ -103,6 +108,12 @@ class TrainConfig:
             "train.weight_decay, warmup_steps, val_every and snapshot_every must be >= 0",
         )
         check(self.grad_clip > 0, "train.grad_clip must be > 0")
+        check(self.lifted_top >= 0, f"train.lifted_top must be >= 0, got {self.lifted_top}")
+        check(
+            not self.lifted_top or (self.lifted and self.lifted_verifier),
+            "--lifted-top ranks the --lifted samples: give --lifted FOLDER and "
+            "--lifted-verifier verifier.pt too",
+        )
         check(
             self.grasps_per_scene >= 1,
             f"train.grasps_per_scene must be >= 1, got {self.grasps_per_scene}",

@@ -65,6 +65,10 @@ class TrainArgs:
     lifted: tuple[str, ...] | None = None
     """Every-sample eval folders on DATA's train scenes: train on the generator's own samples
     that lifted there (self-training; with --init, the generator that made them)."""
+    lifted_top: int | None = None
+    """Per trial, keep the N lifting samples --lifted-verifier scores highest (default: all)."""
+    lifted_verifier: str | None = None
+    """verifier.pt ranking the lifting samples for --lifted-top."""
     pack: Path | None = None
     """Write the training split of DATA as one .npz to PACK (train later with `--data PACK.npz`,
     e.g. on a GPU machine) and exit."""

@@ -41,11 +41,15 @@ def lifted_split(
     specs: dict[str, GripperSpec],
     grippers: tuple[str, ...],
     knn: int,
+    top: int = 0,
+    verifier: str | Path | None = None,
 ) -> TensorData:
     """The lifting samples of every-sample eval folders on ``data``'s train scenes, one group
-    per trial (grippers outside ``grippers`` are left out)."""
+    per trial (grippers outside ``grippers`` are left out); with ``top``, only the ``top``
+    of each trial that ``verifier`` scores highest."""
     from seededgrasp.scenes import load
 
+    rank = None if not top else _Ranker(Path(verifier), data)
     check(bool(folders), "no --lifted folders given")
     scene_index: dict[str, int] = {}
     xyz, nrm, cur = [], [], []
@@ -68,6 +72,8 @@ def lifted_split(
                     xyz.append(scene.points.astype(np.float32))
                     nrm.append(scene.normals.astype(np.float32))
                     cur.append(scene.curvature.astype(np.float32))
+                if rank is not None and len(ok) > top:
+                    ok = rank.best(ok, top, rec, int(t["seed"]["index"]))
                 palm, rot, joints = record_grasps(ok)
                 spec = specs[rec["gripper"]]
                 vec = pose_to_vector(palm, rot, joints, np.zeros(3), spec)  # (M, 22) world palm
@@ -79,3 +85,46 @@ def lifted_split(
         f"no lifting samples of {', '.join(grippers)} in {', '.join(map(str, folders))}",
     )
     return assemble(groups, list(scene_index), xyz, nrm, cur, grippers, knn)
+
+
+class _Ranker:
+    """Scores a trial's lifting samples with a verifier (scene geometry cached per scene)."""
+
+    def __init__(self, path: Path, data: str | Path) -> None:
+        from seededgrasp.predict.verify import Verifier
+
+        self.verifier, self.data, self.scene = Verifier.load(path), Path(data), None
+        self.hands: dict = {}
+
+    def best(self, samples: list[dict], top: int, rec: dict, seed_index: int) -> list[dict]:
+        from scipy.spatial import cKDTree
+
+        import seededgrasp.grippers as gr
+        from seededgrasp.predict.pipeline import scene_table_plane
+        from seededgrasp.scenes import load
+
+        if self.scene is None or self.scene[0] != rec["scene"]:
+            scene = load(self.data / "scenes" / "train" / f"{rec['scene']}.npz")
+            self.scene = (rec["scene"], scene, cKDTree(scene.points), scene_table_plane(scene))
+        _, scene, tree, plane = self.scene
+        check(
+            self.verifier.knows(rec["gripper"]),
+            f"--lifted-verifier has no net for {rec['gripper']}; give one trained on its grasps",
+        )
+        palm, rot, joints = record_grasps(samples)
+        if rec["gripper"] not in self.hands:
+            self.hands[rec["gripper"]] = gr.load(rec["gripper"])
+        hand = self.hands[rec["gripper"]]
+        p = self.verifier.score(
+            hand,
+            palm,
+            rot,
+            joints,
+            scene.points,
+            scene.normals,
+            plane,
+            scene.points[seed_index],
+            tree,
+        )  # (M,) P(lift)
+        keep = np.sort(np.argsort(-p, kind="stable")[:top])
+        return [samples[i] for i in keep]

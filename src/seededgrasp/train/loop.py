@@ -109,7 +109,15 @@ def open_split(
             f"--lifted trains on the label folders' scenes: give their dataset folder as --data, "
             f"not {data}",
         )
-        return lifted_split(list(cfg.lifted), data, specs, cfg.model.grippers, cfg.model.knn)
+        return lifted_split(
+            list(cfg.lifted),
+            data,
+            specs,
+            cfg.model.grippers,
+            cfg.model.knn,
+            top=cfg.lifted_top,
+            verifier=cfg.lifted_verifier or None,
+        )
     source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
     return load_split(source, specs, cfg.model.grippers, cfg.model.knn, progress=progress)
 
