@@ -111,20 +111,9 @@ class _Ranker:
             self.verifier.knows(rec["gripper"]),
             f"--lifted-verifier has no net for {rec['gripper']}; give one trained on its grasps",
         )
-        palm, rot, joints = record_grasps(samples)
         if rec["gripper"] not in self.hands:
             self.hands[rec["gripper"]] = gr.load(rec["gripper"])
-        hand = self.hands[rec["gripper"]]
-        p = self.verifier.score(
-            hand,
-            palm,
-            rot,
-            joints,
-            scene.points,
-            scene.normals,
-            plane,
-            scene.points[seed_index],
-            tree,
-        )  # (M,) P(lift)
+        view = (scene.points, scene.normals, plane, scene.points[seed_index], tree)
+        p = self.verifier.score(self.hands[rec["gripper"]], *record_grasps(samples), *view)  # (M,)
         keep = np.sort(np.argsort(-p, kind="stable")[:top])
         return [samples[i] for i in keep]
