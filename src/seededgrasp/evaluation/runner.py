@@ -26,13 +26,8 @@ from seededgrasp.evaluation.trials import TrialPlan, run_trials
 from seededgrasp.io import save_config, write_json
 
 RECORDS_DIR = "records"
-_NOT_RESULTS = (
-    "out",
-    "workers",
-    "json",
-    "first_scene",
-    "max_scenes",
-)  # fields that never change a result
+# fields that never change a result (a scene window's records are the whole run's)
+_NOT_RESULTS = ("out", "workers", "json", "first_scene", "max_scenes")
 
 
 def record_path(out: Path, gripper: str, split: str, scene: str) -> Path:
