@@ -194,10 +194,26 @@ def test_presets_and_parameter_counts():
     assert count_parameters(SeededGraspNet(small)) < count_parameters(SeededGraspNet(paper))
 
 
-def _sampler(net, guidance=1.1, noise=0.1):
+def _sampler(net, guidance=1.1, noise=0.1, exact_first=True):
     specs = {g: gripper_spec(g, TINY.gripper_points) for g in GRIPPER_NAMES}
     norm = GraspNormalizer.for_grippers(list(specs.values()))
-    return GraspSampler(net, norm, FlowConfig(guidance=guidance, x0_noise=noise), specs)
+    flow = FlowConfig(guidance=guidance, x0_noise=noise, exact_first=exact_first)
+    return GraspSampler(net, norm, flow, specs)
+
+
+def test_the_first_start_is_the_exact_canonical_grasp_and_the_rest_are_unchanged():
+    """Sample 0 of K integrates from the method's fixed canonical start (so it is the K = 1
+    sample, whatever the spread); samples 1.. keep the same spread starts as without it."""
+    net = make_net()
+    xyz, nrm, cur, seed = scene(1)
+    args = (xyz[0].numpy(), nrm[0].numpy(), cur[0].numpy(), int(seed[0]), "allegro")
+    exact = _sampler(net).sample(*args, k=4, seed=5)
+    spread = _sampler(net, exact_first=False).sample(*args, k=4, seed=5)
+    fixed = _sampler(net, noise=0.0).sample(*args, k=1, seed=9)  # every start canonical
+    np.testing.assert_allclose(exact.palm_position[0], fixed.palm_position[0], atol=1e-6)
+    np.testing.assert_allclose(exact.joints[0], fixed.joints[0], atol=1e-6)
+    np.testing.assert_allclose(exact.palm_position[1:], spread.palm_position[1:], atol=1e-6)
+    assert np.abs(spread.palm_position[0] - exact.palm_position[0]).max() > 1e-4
 
 
 def test_sampler_shapes_steps_and_limits():

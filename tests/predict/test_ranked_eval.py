@@ -87,3 +87,35 @@ def test_a_flow_step_that_does_not_divide_the_unit_interval_is_refused(tmp_path)
     with pytest.raises(SeededGraspError, match="--flow-step must divide"):
         EvalConfig(data=tmp_path, out=tmp_path / "o", flow_step=0.3)
     assert EvalConfig(data=tmp_path, out=tmp_path / "o", flow_step=0.05).flow_step == 0.05
+
+
+def test_x0_noise_zero_starts_every_sample_at_the_canonical_grasp(tmp_path, scene):
+    import pytest
+    import torch
+
+    from seededgrasp.errors import SeededGraspError
+    from seededgrasp.model.checkpoint import save_checkpoint
+    from seededgrasp.model.run_config import TrainConfig
+    from seededgrasp.train.loop import build
+    from shared_helpers import TINY_MODEL
+
+    cfg = TrainConfig(
+        preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1, val_every=0
+    )
+    net, specs, norm = build(cfg)
+    torch.manual_seed(0)
+    for head in net.heads:  # zero-initialised: give the field a velocity to integrate
+        torch.nn.init.normal_(head.weight, std=0.5)
+    checkpoint = save_checkpoint(tmp_path / "checkpoint.pt", net, None, cfg, norm, specs, 0)
+    seed_index = int(np.flatnonzero(scene.labels == 0)[0])
+    fixed = checkpoint_predictor(checkpoint, verifier="none", x0_noise=0.0)
+    got = fixed(scene, seed_index, "allegro", 4, 3)
+    palms = np.stack([g.palm_pos for g in got])  # (4, 3): one ODE from one start
+    assert np.abs(palms - palms[0]).max() < 1e-9
+    assert (
+        np.abs(got[0].palm_pos - fixed(scene, seed_index, "allegro", 1, 7)[0].palm_pos).max() < 1e-9
+    )
+    spread = checkpoint_predictor(checkpoint, verifier="none")(scene, seed_index, "allegro", 4, 3)
+    assert np.ptp(np.stack([g.palm_pos for g in spread]), axis=0).max() > 1e-4  # 0.1: K grasps
+    with pytest.raises(SeededGraspError, match="--x0-noise must be >= 0"):
+        EvalConfig(data=tmp_path, out=tmp_path / "o", x0_noise=-0.1)

@@ -146,6 +146,13 @@ class EvalConfig:
     flow_step: float | None = None
     """Model only: Euler step of the sampler (default: the checkpoint's, 0.2 = the method's 5
     steps; 0.05 = 20 steps)."""
+    x0_noise: float | None = None
+    """Model only: std of the start's Gaussian spread around the canonical grasp, in
+    normalised units (default: the checkpoint's, 0.1; 0 = the method's fixed canonical start
+    for all K, so they are one grasp). Start 0 has no spread unless --spread-first."""
+    spread_first: bool = False
+    """Model only: give start 0 of K the spread too (the sampler before the exact first
+    start: its raw sample began at a noisy start; for ablations)."""
     samples: int = 1
     """Model only: grasps sampled per trial. 1 tests the raw sample (the method's number);
     K > 1 tests the first of K by the predict ranking (the verifier's P(lift), or cloud
@@ -220,6 +227,10 @@ class EvalConfig:
                 f"--flow-step must divide [0, 1] into whole steps (e.g. 0.2, 0.1), "
                 f"got {self.flow_step}",
             )
+        check(
+            self.x0_noise is None or self.x0_noise >= 0,
+            f"--x0-noise must be >= 0 (0 = the fixed canonical start), got {self.x0_noise}",
+        )
         check(
             self.targets in ("ground-truth", "visible"),
             f"--targets must be ground-truth or visible, got {self.targets!r}",

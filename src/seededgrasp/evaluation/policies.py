@@ -181,19 +181,28 @@ def checkpoint_predictor(
     refine: RefineConfig | None = None,
     verifier: str | None = "auto",
     flow_step: float | None = None,
+    x0_noise: float | None = None,
+    spread_first: bool = False,
 ) -> Predictor:
     """A :data:`Predictor` from a training checkpoint through the same seam as ``predict``
     (:meth:`seededgrasp.predict.SeededGrasp.grasps_at`): K samples, refined against the
     scene cloud and table with ``refine`` (its settings; None: raw), returned in the predict ranking's order (best
     first, by the verifier when one is loaded; K = 1 is the raw sample). ``guidance`` overrides the checkpoint's weight (1.0 =
-    no classifier-free guidance), ``flow_step`` the sampler's Euler step."""
+    no classifier-free guidance), ``flow_step`` the sampler's Euler step, ``x0_noise`` the
+    spread of its starts around the canonical grasp; ``spread_first`` spreads start 0 too."""
     import dataclasses
 
     from seededgrasp.predict.pipeline import SeededGrasp
 
     model = SeededGrasp.load(checkpoint, refine=refine, verifier=verifier)
-    if flow_step is not None:
-        model.sampler.flow = dataclasses.replace(model.sampler.flow, step=flow_step)
+    overrides = {
+        "step": flow_step,
+        "x0_noise": x0_noise,
+        "exact_first": False if spread_first else None,
+    }
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    if overrides:
+        model.sampler.flow = dataclasses.replace(model.sampler.flow, **overrides)
 
     def predict(scene, seed_index, gripper, k, seed):
         b = model.grasps_at(scene, seed_index, gripper, k=k, seed=seed, guidance=guidance)
@@ -217,6 +226,8 @@ def _model(
     refine=None,
     verifier="auto",
     flow_step=None,
+    x0_noise=None,
+    spread_first=False,
     **kw,
 ) -> ModelPolicy:
     if predictor is None:
@@ -225,7 +236,9 @@ def _model(
                 "the model policy needs --checkpoint PATH (a file or folder "
                 "written by `seededgrasp train`)"
             )
-        predictor = checkpoint_predictor(checkpoint, guidance, refine, verifier, flow_step)
+        predictor = checkpoint_predictor(
+            checkpoint, guidance, refine, verifier, flow_step, x0_noise, spread_first
+        )
     return ModelPolicy(predictor, k)
 
 

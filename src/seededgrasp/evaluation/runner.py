@@ -90,6 +90,8 @@ def policy_for(cfg: EvalConfig) -> Policy:
             dataclasses.asdict(cfg.refinement),
             cfg.verifier,
             cfg.flow_step,
+            cfg.x0_noise,
+            cfg.spread_first,
         ]
     )
     if key not in _policies:
@@ -99,6 +101,8 @@ def policy_for(cfg: EvalConfig) -> Policy:
                 "refine": cfg.refinement if cfg.refine else None,
                 "verifier": cfg.verifier,
                 "flow_step": cfg.flow_step,
+                "x0_noise": cfg.x0_noise,
+                "spread_first": cfg.spread_first,
             }
             if cfg.policy == "model"
             else {}

@@ -108,6 +108,7 @@ class FlowConfig:
     step: float = 0.2  # forward Euler step from t = 0 to 1 (5 steps)
     standoff: float = 0.06  # metres from the seed along its normal to the canonical palm
     x0_noise: float = 0.1  # std of Gaussian noise on the normalised canonical grasp
+    exact_first: bool = True  # sampling: start 0 of K is the exact canonical grasp (the method's)
     trans_bound: float = 0.15  # +- metres of palm minus seed mapped to [-1, 1]
     weight_trans: float = 0.4  # loss weights
     weight_rot: float = 0.04

@@ -46,8 +46,10 @@ def start_vectors(
     flow: FlowConfig,
     k: int,
     rng: np.random.Generator,
+    exact: int = 0,
 ) -> np.ndarray:
-    """Normalised start grasps (B, K, 22): canonical grasp per seed + x0_noise Gaussian."""
+    """Normalised start grasps (B, K, 22): canonical grasp per seed + x0_noise Gaussian,
+    except the first ``exact`` starts of each seed, which are the canonical grasp itself."""
     out = []
     for p, n, spec in zip(seed_points, seed_normals, specs, strict=True):
         palm, rot, joints = canonical_grasp(p, n, spec, flow.standoff)
@@ -57,6 +59,7 @@ def start_vectors(
             * flow.x0_noise
             * np.r_[np.ones(6), normalizer.masks[spec.name]]
         )
+        noise[:exact] = 0.0  # drawn all the same: the other starts do not depend on `exact`
         out.append(x0[None] + noise)  # (K, 22)
     return np.stack(out)  # (B, K, 22)
 
@@ -112,8 +115,15 @@ class GraspSampler:
         specs = [self.specs[g] for g in grippers]
         seeds, seed_n = pts[np.arange(B), idx], nrm[np.arange(B), idx]  # (B, 3)
         x0 = start_vectors(
-            seeds, seed_n, specs, self.normalizer, self.flow, k, np.random.default_rng(seed)
-        )
+            seeds,
+            seed_n,
+            specs,
+            self.normalizer,
+            self.flow,
+            k,
+            np.random.default_rng(seed),
+            exact=int(self.flow.exact_first),
+        )  # (B, K, 22): start 0 the method's fixed canonical grasp, the rest spread around it
         if self._robot is None:
             self._robot = self.net.robot_tokens()  # (G, n_r, D)
         f_c = self.net.scene_tokens(
