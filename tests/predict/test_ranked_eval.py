@@ -49,9 +49,8 @@ def test_samples_flag_is_checked(tmp_path):
         )
 
 
-def test_flow_step_sets_the_euler_steps_of_the_evaluated_sampler(tmp_path, scene):
-    import dataclasses
-
+def _moving_checkpoint(tmp_path):
+    """A tiny checkpoint whose velocity field is not zero (its heads start at zero)."""
     import torch
 
     from seededgrasp.model.checkpoint import save_checkpoint
@@ -66,7 +65,13 @@ def test_flow_step_sets_the_euler_steps_of_the_evaluated_sampler(tmp_path, scene
     torch.manual_seed(0)
     for head in net.heads:  # zero-initialised: give the field a velocity to integrate
         torch.nn.init.normal_(head.weight, std=0.5)
-    checkpoint = save_checkpoint(tmp_path / "checkpoint.pt", net, None, cfg, norm, specs, 0)
+    return save_checkpoint(tmp_path / "checkpoint.pt", net, None, cfg, norm, specs, 0)
+
+
+def test_flow_step_sets_the_euler_steps_of_the_evaluated_sampler(tmp_path, scene):
+    import dataclasses
+
+    checkpoint = _moving_checkpoint(tmp_path)
     seed_index = int(np.flatnonzero(scene.labels == 0)[0])
     got = checkpoint_predictor(checkpoint, flow_step=0.5)(scene, seed_index, "allegro", 1, 3)
     sampler = load_sampler(checkpoint)
@@ -91,22 +96,10 @@ def test_a_flow_step_that_does_not_divide_the_unit_interval_is_refused(tmp_path)
 
 def test_x0_noise_zero_starts_every_sample_at_the_canonical_grasp(tmp_path, scene):
     import pytest
-    import torch
 
     from seededgrasp.errors import SeededGraspError
-    from seededgrasp.model.checkpoint import save_checkpoint
-    from seededgrasp.model.run_config import TrainConfig
-    from seededgrasp.train.loop import build
-    from shared_helpers import TINY_MODEL
 
-    cfg = TrainConfig(
-        preset="tiny", model=TINY_MODEL, batch_size=4, steps=1, warmup_steps=1, val_every=0
-    )
-    net, specs, norm = build(cfg)
-    torch.manual_seed(0)
-    for head in net.heads:  # zero-initialised: give the field a velocity to integrate
-        torch.nn.init.normal_(head.weight, std=0.5)
-    checkpoint = save_checkpoint(tmp_path / "checkpoint.pt", net, None, cfg, norm, specs, 0)
+    checkpoint = _moving_checkpoint(tmp_path)
     seed_index = int(np.flatnonzero(scene.labels == 0)[0])
     fixed = checkpoint_predictor(checkpoint, verifier="none", x0_noise=0.0)
     got = fixed(scene, seed_index, "allegro", 4, 3)
