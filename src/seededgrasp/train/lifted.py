@@ -49,7 +49,7 @@ def lifted_split(
     of each trial that ``verifier`` scores highest."""
     from seededgrasp.scenes import load
 
-    rank = None if not top else _Ranker(Path(verifier), data)
+    rank = None if not top else _Ranker(Path(verifier))
     check(bool(folders), "no --lifted folders given")
     scene_index: dict[str, int] = {}
     xyz, nrm, cur = [], [], []
@@ -72,8 +72,10 @@ def lifted_split(
                     xyz.append(scene.points.astype(np.float32))
                     nrm.append(scene.normals.astype(np.float32))
                     cur.append(scene.curvature.astype(np.float32))
+                    if rank is not None:
+                        rank.add_scene(name, scene)
                 if rank is not None and len(ok) > top:
-                    ok = rank.best(ok, top, rec, int(t["seed"]["index"]))
+                    ok = rank.best(ok, top, rec["gripper"], name, int(t["seed"]["index"]))
                 palm, rot, joints = record_grasps(ok)
                 spec = specs[rec["gripper"]]
                 vec = pose_to_vector(palm, rot, joints, np.zeros(3), spec)  # (M, 22) world palm
@@ -88,32 +90,41 @@ def lifted_split(
 
 
 class _Ranker:
-    """Scores a trial's lifting samples with a verifier (scene geometry cached per scene)."""
+    """Scores a trial's lifting samples with a verifier; each scene's geometry (cloud,
+    normals, table plane, k-d tree) is taken once from the scene the split loads."""
 
-    def __init__(self, path: Path, data: str | Path) -> None:
+    def __init__(self, path: Path) -> None:
         from seededgrasp.predict.verify import Verifier
 
-        self.verifier, self.data, self.scene = Verifier.load(path), Path(data), None
+        self.verifier = Verifier.load(path)
         self.hands: dict = {}
+        self.views: dict[str, tuple] = {}
 
-    def best(self, samples: list[dict], top: int, rec: dict, seed_index: int) -> list[dict]:
+    def add_scene(self, name: str, scene) -> None:
         from scipy.spatial import cKDTree
 
-        import seededgrasp.grippers as gr
         from seededgrasp.predict.pipeline import scene_table_plane
-        from seededgrasp.scenes import load
 
-        if self.scene is None or self.scene[0] != rec["scene"]:
-            scene = load(self.data / "scenes" / "train" / f"{rec['scene']}.npz")
-            self.scene = (rec["scene"], scene, cKDTree(scene.points), scene_table_plane(scene))
-        _, scene, tree, plane = self.scene
-        check(
-            self.verifier.knows(rec["gripper"]),
-            f"--lifted-verifier has no net for {rec['gripper']}; give one trained on its grasps",
+        self.views[name] = (
+            scene.points,
+            scene.normals,
+            scene_table_plane(scene),
+            cKDTree(scene.points),
         )
-        if rec["gripper"] not in self.hands:
-            self.hands[rec["gripper"]] = gr.load(rec["gripper"])
-        view = (scene.points, scene.normals, plane, scene.points[seed_index], tree)
-        p = self.verifier.score(self.hands[rec["gripper"]], *record_grasps(samples), *view)  # (M,)
+
+    def best(
+        self, samples: list[dict], top: int, gripper: str, scene: str, seed_index: int
+    ) -> list[dict]:
+        import seededgrasp.grippers as gr
+
+        check(
+            self.verifier.knows(gripper),
+            f"--lifted-verifier has no net for {gripper}; give one trained on its grasps",
+        )
+        if gripper not in self.hands:
+            self.hands[gripper] = gr.load(gripper)
+        points, normals, plane, tree = self.views[scene]
+        view = (points, normals, plane, points[seed_index], tree)
+        p = self.verifier.score(self.hands[gripper], *record_grasps(samples), *view)  # (M,)
         keep = np.sort(np.argsort(-p, kind="stable")[:top])
         return [samples[i] for i in keep]
