@@ -153,6 +153,10 @@ class EvaluateVerifierArgs:
     retests: list[Path] = field(default_factory=list)
     """`seededgrasp eval-retest` folders of some of the --records folders: for those, what
     the verifier's picks are (lifted in every test, flaky, in none)."""
+    compare: list[Path] = field(default_factory=list)
+    """Other verifiers (candidate ensembles) scored on the same samples, each as
+    --verifier is (a folder's features are computed once per verifier config); their rows
+    go under ``compared`` in the JSON."""
 
 
 def _retest_row(retests: dict, folder: Path, gripper: str, score, sub) -> dict | None:
@@ -207,47 +211,77 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
     for r in args.retests:
         src, trials = read_folder(r)
         retests[src.resolve()] = trials
-    rows = []
+    for path in args.compare:
+        if not Path(path).is_file():
+            raise SeededGraspError(f"--compare verifier {path} does not exist")
+    rows: list[dict] = []
+    compared: dict[str, list[dict]] = {str(c): [] for c in args.compare}
     for folder in args.records:
-        v = Verifier.load(args.verifier, checkpoint_sha256(record_checkpoint(folder)))
+        sha = checkpoint_sha256(record_checkpoint(folder))
+        v = Verifier.load(args.verifier, sha)
+        others = [(str(c), Verifier.load(c, sha)) for c in args.compare]
         cfg = json.loads((Path(folder) / "config.json").read_text())["config"]
         report = json.loads((Path(folder) / "report.json").read_text())
         labels = read_labels([folder], v.cfg)
-        for g in sorted(set(labels.gripper)):
-            sub = labels.subset(np.flatnonzero(np.array(labels.gripper) == g))
-            known = v.knows(g)
-            score = v.score_features(sub.features) if known else -sub.rank.astype(float)
-            m = selection_metrics(score, sub)
-            m.update(
-                folder=str(folder),
-                gripper=g,
-                ranked_by="verifier" if known else "geometry",
-                **{k: cfg.get(k) for k in ("split", "seeder", "samples", "refine", "targets")},
-                pass_at=report["per_gripper"].get(g, {}).get("pass_at"),
-            )
-            retested = _retest_row(retests, folder, g, score, sub) if known else None
-            if retested is not None:
-                m["retest"] = retested
-            rows.append(m)
-            auc = "-" if m["roc_auc"] is None else f"{m['roc_auc']:.3f}"
-            print(
-                f"{folder} {g}: AUC {auc}, top-1 by {m['ranked_by']} "
-                f"{100 * m['top1_success']:.1f} %, by geometry {100 * m['rank0_success']:.1f} %"
-                f", raw {100 * m['raw_success']:.1f} %, pass@K {100 * m['pass_at_k']:.1f} % "
-                f"({m['trials']} trials)"
-            )
-            if retested is not None:
-                k = retested["picks"]
-                print(
-                    f"  retested {retested['trials']} trials: top-1 "
-                    f"{100 * retested['top1_success']:.1f} %, its picks lift in every test "
-                    f"{k['robust']}, in some {k['flaky']}, in none {k['fails']}; a ranker that "
-                    f"knew each sample's rate {100 * retested['informed_top1']:.1f} %"
+        features = {json.dumps(v.cfg.to_json()): labels}  # one feature pass per net config
+        for name, c in [(None, v), *others]:
+            key = json.dumps(c.cfg.to_json())
+            if key not in features:
+                features[key] = read_labels([folder], c.cfg)
+            every = features[key]
+            for g in sorted(set(every.gripper)):
+                sub = every.subset(np.flatnonzero(np.array(every.gripper) == g))
+                known = c.knows(g)
+                score = c.score_features(sub.features) if known else -sub.rank.astype(float)
+                m = selection_metrics(score, sub)
+                m.update(
+                    folder=str(folder),
+                    gripper=g,
+                    ranked_by="verifier" if known else "geometry",
+                    **{k: cfg.get(k) for k in ("split", "seeder", "samples", "refine", "targets")},
+                    pass_at=report["per_gripper"].get(g, {}).get("pass_at"),
                 )
+                retested = (
+                    _retest_row(retests, folder, g, score, sub) if known and name is None else None
+                )
+                if retested is not None:
+                    m["retest"] = retested
+                (rows if name is None else compared[name]).append(m)
+                auc = "-" if m["roc_auc"] is None else f"{m['roc_auc']:.3f}"
+                print(
+                    ("" if name is None else f"[{name}] ")
+                    + f"{folder} {g}: AUC {auc}, top-1 by {m['ranked_by']} "
+                    f"{100 * m['top1_success']:.1f} %, by geometry "
+                    f"{100 * m['rank0_success']:.1f} %, raw {100 * m['raw_success']:.1f} %, "
+                    f"pass@K {100 * m['pass_at_k']:.1f} % ({m['trials']} trials)"
+                )
+                if retested is not None:
+                    k = retested["picks"]
+                    print(
+                        f"  retested {retested['trials']} trials: top-1 "
+                        f"{100 * retested['top1_success']:.1f} %, its picks lift in every "
+                        f"test {k['robust']}, in some {k['flaky']}, in none {k['fails']}; a "
+                        f"ranker that knew each sample's rate "
+                        f"{100 * retested['informed_top1']:.1f} %"
+                    )
     if args.out is not None:
         write_json(
             args.out,
-            {"verifier": str(args.verifier), "info": _info(args.verifier), "rows": rows},
+            {
+                "verifier": str(args.verifier),
+                "info": _info(args.verifier),
+                "rows": rows,
+                **(
+                    {
+                        "compared": [
+                            {"verifier": name, "info": _info(Path(name)), "rows": r}
+                            for name, r in compared.items()
+                        ]
+                    }
+                    if compared
+                    else {}
+                ),
+            },
         )
 
 

@@ -264,3 +264,48 @@ def test_evaluate_with_retests_says_what_the_verifiers_picks_are(labelled, tmp_p
         main(["verifier", "evaluate", *args, "--out", str(out)])
     (part,) = json.loads(out.read_text())["rows"]
     assert part["retest"]["trials"] == r["trials"] - gone and gone > 0
+
+
+def test_compare_scores_candidates_on_the_same_samples_as_evaluating_each(
+    labelled, tmp_path, capsys
+):
+    """--compare B A: B's rows are what evaluating B alone gives, A's are the main rows; a
+    missing candidate is one line, exit 2, before any work."""
+    _, labels = labelled
+    files = {}
+    for name, seed in (("a", 0), ("b", 3)):
+        out = tmp_path / name
+        args = ["--out", str(out), "--labels", str(labels), "--epochs", "2", "--seed", str(seed)]
+        with pytest.raises(SystemExit):
+            main(["verifier", "train", *args])
+        files[name] = str(out / "verifier.pt")
+
+    def evaluate(*args):
+        out = tmp_path / f"m{len(list(tmp_path.glob('m*.json')))}.json"
+        with pytest.raises(SystemExit) as e:
+            main(["verifier", "evaluate", "--records", str(labels), "--out", str(out), *args])
+        assert e.value.code in (0, None)
+        return json.loads(out.read_text())
+
+    both = evaluate("--verifier", files["a"], "--compare", files["b"], files["a"])
+    alone = evaluate("--verifier", files["b"])
+    assert "compared" not in alone
+    by = {c["verifier"]: c["rows"] for c in both["compared"]}
+    assert by[files["b"]] == alone["rows"] and by[files["a"]] == both["rows"]
+    assert both["compared"][0]["info"]["size_bytes"] > 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main(
+            [
+                "verifier",
+                "evaluate",
+                "--verifier",
+                files["a"],
+                "--records",
+                str(labels),
+                "--compare",
+                str(tmp_path / "nope.pt"),
+            ]
+        )
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and "nope.pt does not exist" in err and len(err.splitlines()) == 1

@@ -79,41 +79,33 @@ _object_sets: dict[str, Any] = {}
 
 
 def policy_for(cfg: EvalConfig) -> Policy:
+    """The config's policy, built once per process for each distinct set of its options."""
+    options: dict[str, Any] = {
+        "checkpoint": cfg.checkpoint,
+        "guidance": cfg.guidance_weight,
+        "standoff": cfg.standoff,
+    }
+    if cfg.policy == "model":
+        options.update(
+            k=cfg.samples,
+            refine=cfg.refinement if cfg.refine else None,
+            verifier=cfg.verifier,
+            flow_step=cfg.flow_step,
+            x0_noise=cfg.x0_noise,
+            spread_first=cfg.spread_first,
+        )
     key = json.dumps(
         [
             cfg.policy,
-            str(cfg.checkpoint),
-            cfg.guidance_weight,
-            cfg.standoff,
-            cfg.samples,
-            cfg.refine,
-            dataclasses.asdict(cfg.refinement),
-            cfg.verifier,
-            cfg.flow_step,
-            cfg.x0_noise,
-            cfg.spread_first,
-        ]
+            {
+                k: dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v
+                for k, v in options.items()
+            },
+        ],
+        default=str,
     )
     if key not in _policies:
-        extra = (
-            {
-                "k": cfg.samples,
-                "refine": cfg.refinement if cfg.refine else None,
-                "verifier": cfg.verifier,
-                "flow_step": cfg.flow_step,
-                "x0_noise": cfg.x0_noise,
-                "spread_first": cfg.spread_first,
-            }
-            if cfg.policy == "model"
-            else {}
-        )
-        _policies[key] = make_policy(
-            cfg.policy,
-            checkpoint=cfg.checkpoint,
-            guidance=cfg.guidance_weight,
-            standoff=cfg.standoff,
-            **extra,
-        )
+        _policies[key] = make_policy(cfg.policy, **options)
     return _policies[key]
 
 
