@@ -211,9 +211,6 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
     for r in args.retests:
         src, trials = read_folder(r)
         retests[src.resolve()] = trials
-    for path in args.compare:
-        if not Path(path).is_file():
-            raise SeededGraspError(f"--compare verifier {path} does not exist")
     rows: list[dict] = []
     compared: dict[str, list[dict]] = {str(c): [] for c in args.compare}
     for folder in args.records:
@@ -222,8 +219,7 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
         others = [(str(c), Verifier.load(c, sha)) for c in args.compare]
         cfg = json.loads((Path(folder) / "config.json").read_text())["config"]
         report = json.loads((Path(folder) / "report.json").read_text())
-        labels = read_labels([folder], v.cfg)
-        features = {json.dumps(v.cfg.to_json()): labels}  # one feature pass per net config
+        features: dict = {}  # one feature pass per net config
         for name, c in [(None, v), *others]:
             key = json.dumps(c.cfg.to_json())
             if key not in features:

@@ -94,16 +94,7 @@ def policy_for(cfg: EvalConfig) -> Policy:
             x0_noise=cfg.x0_noise,
             spread_first=cfg.spread_first,
         )
-    key = json.dumps(
-        [
-            cfg.policy,
-            {
-                k: dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v
-                for k, v in options.items()
-            },
-        ],
-        default=str,
-    )
+    key = json.dumps([cfg.policy, options], default=repr)  # dataclasses by their fields
     if key not in _policies:
         _policies[key] = make_policy(cfg.policy, **options)
     return _policies[key]
