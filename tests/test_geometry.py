@@ -53,7 +53,7 @@ def test_check_points_rejects_bad_input():
         geometry.check_points(np.zeros((5, 2)))
     bad = np.zeros((5, 3))
     bad[2, 1] = np.nan
-    with pytest.raises(SeededGraspError, match="1 points with NaN"):
+    with pytest.raises(SeededGraspError, match="1 point with NaN"):
         geometry.check_points(bad)
     with pytest.raises(SeededGraspError, match="at least 100"):
         geometry.check_points(np.zeros((5, 3)), min_points=100)

@@ -21,7 +21,8 @@ def check_points(points: np.ndarray, name: str = "points", min_points: int = 1) 
         raise SeededGraspError(f"{name} has {arr.shape[0]} points; at least {min_points} needed")
     if not np.isfinite(arr).all():
         bad = int((~np.isfinite(arr)).any(axis=1).sum())
-        raise SeededGraspError(f"{name} has {bad} points with NaN or inf; remove them first")
+        noun = "point" if bad == 1 else "points"
+        raise SeededGraspError(f"{name} has {bad} {noun} with NaN or inf; remove them first")
     return arr.astype(np.float64, copy=False)
 
 

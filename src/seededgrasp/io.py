@@ -11,6 +11,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from seededgrasp.errors import SeededGraspError
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
@@ -37,6 +39,14 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def png_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` if it names a .png file, else a one-line error (PNG bytes in a .txt help no one)."""
+    out = Path(path)
+    if out.suffix.lower() != ".png":
+        raise SeededGraspError(f"{out}: this writes a PNG image; give a path ending in .png")
+    return out
 
 
 def write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:

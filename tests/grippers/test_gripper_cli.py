@@ -32,6 +32,19 @@ def test_show_prints_joints_and_writes_png(tmp_path, capsys):
     assert np.abs(left - right).mean() > 0.1  # open and closed differ
 
 
+def test_show_refuses_an_out_path_that_is_not_a_png(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-c", "from seededgrasp.cli import main; main()", "grippers", "show"]
+        + ["allegro", "--out", "x.txt"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
+    assert "ending in .png" in r.stderr and not (tmp_path / "x.txt").exists()
+
+
 def test_cli_import_does_not_render():
     code = (
         "import sys, seededgrasp.grippers.cli; "

@@ -148,3 +148,16 @@ def test_fuzzed_checkpoint_files_are_one_error_line(tmp_path, data):
         load_checkpoint(path)
     except SeededGraspError as exc:
         assert "\n" not in str(exc) and str(path) in str(exc)
+
+
+@pytest.mark.parametrize(
+    ("name", "match"),
+    [("gpu", "unknown device 'gpu'"), ("meta", "is not supported"), ("cuda:0", "no usable CUDA")],
+)
+def test_a_device_this_torch_cannot_use_is_a_one_line_error(name, match):
+    if name.startswith("cuda") and torch.cuda.is_available():  # a GPU machine: it loads there
+        assert load_sampler(SHIPPED, name).device.type == "cuda"
+        return
+    with pytest.raises(SeededGraspError, match=match) as err:
+        load_sampler(SHIPPED, name)
+    assert "\n" not in str(err.value) and "cpu" in str(err.value)

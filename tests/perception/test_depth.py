@@ -122,6 +122,13 @@ def test_bad_intrinsics_are_one_line_errors(tmp_path, text, match):
         read_intrinsics(tmp_path / "k.json")
 
 
+def test_an_image_given_as_intrinsics_is_a_one_line_error(tmp_path):
+    Image.fromarray(np.zeros((4, 4), np.uint8)).save(tmp_path / "bev.png")  # a binary file
+    with pytest.raises(SeededGraspError, match="is not a text file") as err:
+        read_intrinsics(tmp_path / "bev.png")
+    assert "\n" not in str(err.value) and "JSON or YAML" in str(err.value)
+
+
 def test_depth_files(tmp_path):
     mm = np.array([[0, 1000], [1500, 65535]], np.uint16)
     Image.fromarray(mm).save(tmp_path / "d.png")

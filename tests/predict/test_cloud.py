@@ -10,7 +10,13 @@ import trimesh
 from predict_helpers import BOX_HALF, bev_camera, box_on_table
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.predict.cloud import CloudConfig, load_cloud, prepare_cloud, read_points
+from seededgrasp.predict.cloud import (
+    CloudConfig,
+    load_cloud,
+    prepare_cloud,
+    read_camera,
+    read_points,
+)
 from seededgrasp.seeders.simple import PixelSeeder, PointSeeder
 
 
@@ -156,3 +162,46 @@ def test_missing_camera_or_image_is_refused(tmp_path):
     with pytest.raises(SeededGraspError, match="a cloud must be"):
         (tmp_path / "c.xyz").write_text("1 2 3")
         load_cloud(tmp_path / "c.xyz")
+    cam = bev_camera()
+    T = cam.T_world_cam.copy()
+    T[:3, :3] *= 2.0  # a scaled rotation: not a camera pose
+    (tmp_path / "cam.json").write_text(json.dumps({"K": cam.K.tolist(), "T_world_cam": T.tolist()}))
+    with pytest.raises(SeededGraspError, match="is not a rotation"):
+        read_camera(tmp_path / "cam.json", cam.width, cam.height)
+
+
+def _with_floor(cloud: np.ndarray, z: float = -0.75, n: int = 6000) -> np.ndarray:
+    rng = np.random.default_rng(3)  # a room's floor below the table, wider than it
+    return np.concatenate([cloud, np.c_[rng.uniform(-0.5, 0.5, (n, 2)), np.full(n, z)]])
+
+
+def _box_seen_from_above() -> np.ndarray:
+    """A segmented box as a top-down camera sees it: its top face, a few side points."""
+    rng = np.random.default_rng(4)
+    top = np.c_[rng.uniform(-0.04, 0.04, (3000, 2)), np.full(3000, 0.06)]
+    side = np.c_[np.full(100, 0.04), rng.uniform(-0.04, 0.04, 100), rng.uniform(0, 0.06, 100)]
+    return np.concatenate([top, side])
+
+
+@pytest.mark.parametrize(
+    ("case", "match"),
+    [
+        ("floor", "above the table found at z = -0.750"),
+        ("box_only", "stand above the table found at z = 0.060"),
+        ("table_z_low", "above the table given as --table-z"),
+        ("table_z_high", "below the table given as --table-z"),
+    ],
+)
+def test_a_table_the_objects_cannot_stand_on_is_refused_with_the_fix(case, match):
+    scene = box_on_table(seed=2)
+    cloud, cfg = {
+        "floor": (_with_floor(scene), CloudConfig()),
+        "box_only": (_box_seen_from_above(), CloudConfig()),  # a segmented object alone
+        "table_z_low": (scene + [0, 0, 0.75], CloudConfig(table_z=0.0)),
+        "table_z_high": (scene, CloudConfig(table_z=2 * BOX_HALF[2])),
+    }[case]
+    with pytest.raises(SeededGraspError, match=match) as err:
+        prepare_cloud(cloud, cfg)
+    msg = str(err.value)
+    assert "\n" not in msg and ("--table-z" in msg)
+    assert prepare_cloud(scene).table_plane[3] == pytest.approx(0.0, abs=0.003)  # as it is

@@ -142,3 +142,32 @@ def test_bad_input_is_one_line_exit_2(case, match, checkpoint, scene_file, cloud
         ],
     }[case]
     assert_one_line_error(predict(*base, *args), match)
+
+
+def test_html_view_of_a_scene_file_and_of_a_users_cloud(
+    checkpoint, scene, scene_file, clouds, tmp_path
+):
+    top = f"point:0,0,{2 * BOX_HALF[2]}"
+    p = scene.points[top_centre_index(scene, 2)]
+    inputs = {
+        "scene": [scene_file, "point:" + ",".join(f"{v:.6f}" for v in p)],
+        "cloud": [clouds / "good.npy", top],
+    }
+    for name, (path, seeder) in inputs.items():
+        html, out = tmp_path / f"{name}.html", tmp_path / f"{name}.json"
+        r = predict(
+            *["--scene", path, "--gripper", "franka_panda", "--seeder", seeder],
+            *["--prompt", "it", "--checkpoint", checkpoint, "--k", 3, "--top", 2],
+            *["--out", out, "--html", html],
+        )
+        assert r.returncode == 0, r.stderr
+        text = html.read_text()
+        assert "plotly" in text.lower() and "rank 1 (" in text  # the cloud and both grasps
+        saved = json.loads(out.read_text())
+        assert saved["scene"] == str(path) and len(saved["grasps"]) == 2
+        assert "p_lift" in r.stdout  # the table's P(lift) column
+    r = predict(
+        *["--depth", clouds / "good.npy", "--intrinsics", clouds / "good.npy"],
+        *["--bev-image", clouds / "good.npy", "--gripper", "allegro", "--checkpoint", checkpoint],
+    )
+    assert_one_line_error(r, "with --depth, give the registered colour image as --rgb")

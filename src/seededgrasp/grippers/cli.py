@@ -53,8 +53,10 @@ def show(
         height: height of one view in pixels.
     """
     from seededgrasp import grippers
+    from seededgrasp.io import png_path
 
     g = grippers.load(name)
+    out = None if out is None else png_path(out)  # refused before the work, not after
     np.set_printoptions(precision=4, suppress=True)
     print(f"gripper {g.name} ({g.info.source}): {g.num_joints} joints, hand frame = {g.root_body}")
     print(joint_table(g))

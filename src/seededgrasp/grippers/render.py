@@ -14,7 +14,7 @@ import numpy as np
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.grippers.gripper import Gripper
-from seededgrasp.io import atomic_path
+from seededgrasp.io import atomic_path, png_path
 
 # (azimuth, elevation) in degrees of the free camera, one row of the picture each
 VIEWS = ((135.0, -25.0), (45.0, -60.0))
@@ -101,7 +101,7 @@ def save_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:
     """Write ``image`` as PNG atomically."""
     from PIL import Image
 
-    out = Path(path)
+    out = png_path(path)
     with atomic_path(out) as tmp:
         Image.fromarray(image).save(tmp, format="PNG")
     return out

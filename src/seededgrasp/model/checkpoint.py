@@ -220,8 +220,27 @@ def build_net(ckpt: dict[str, Any], where: str | Path = "the checkpoint") -> See
     return net
 
 
+def torch_device(name: str | torch.device) -> torch.device:
+    """``name`` as a device this torch can use, or a one-line error saying which can."""
+    try:
+        device = torch.device(name)
+    except (RuntimeError, TypeError):
+        raise SeededGraspError(f"unknown device {name!r}; use cpu, cuda or cuda:N") from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise SeededGraspError(
+            f"device {name!r}: this torch has no usable CUDA (a CPU build, or no GPU); "
+            "use --device cpu"
+        )
+    if device.type == "mps" and not torch.backends.mps.is_available():
+        raise SeededGraspError(f"device {name!r}: this torch has no usable MPS; use --device cpu")
+    if device.type not in ("cpu", "cuda", "mps"):
+        raise SeededGraspError(f"device {name!r} is not supported; use cpu, cuda or mps")
+    return device
+
+
 def load_sampler(path: str | Path, device: str | torch.device = "cpu") -> GraspSampler:
     """A ready :class:`GraspSampler` from a checkpoint file or run folder."""
+    device = torch_device(device)
     ckpt = load_checkpoint(path)
     net = build_net(ckpt, path).to(device)
     return GraspSampler(

@@ -79,7 +79,12 @@ def intrinsics_from_dict(d: dict, where: str = "intrinsics") -> Intrinsics:
 def _read_mapping(path: Path, what: str) -> object:
     if not path.is_file():
         raise SeededGraspError(f"no {what} file at {path}")
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise SeededGraspError(
+            f"{path} is not a text file; the {what} is a JSON or YAML file"
+        ) from None
     try:
         if path.suffix.lower() in (".yaml", ".yml"):
             import yaml

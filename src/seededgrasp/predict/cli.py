@@ -25,8 +25,8 @@ class PredictArgs:
     gripper: str
     """franka_panda, robotiq_3finger, allegro (or a user gripper the model knows)."""
     scene: Path | None = None
-    """A scene file (.npz from `seededgrasp scenes generate`) or your cloud (.ply, or .npy
-    (N, 3)) in a world frame with z up, metres. Or give --depth and --intrinsics."""
+    """A scene file (.npz from `seededgrasp scenes generate`) or your cloud (.ply, .pcd or
+    .npy (N, 3)) in a world frame with z up, metres. Or give --depth and --intrinsics."""
     prompt: str = ""
     """The instruction, e.g. "the red mug" (not needed with point:/pixel: seeds or --mask)."""
     depth: Path | None = None
@@ -50,7 +50,8 @@ class PredictArgs:
     """label, point:X,Y,Z, pixel:Y,X, oracle, vlm:gemini, vlm:openai, vlm:qwen, vlm:vllm,
     vlm:ollama (vlm:PROVIDER/MODEL picks a model)."""
     checkpoint: Path | None = None
-    """Run folder or checkpoint.pt of a trained model (required until a default ships)."""
+    """Run folder or checkpoint.pt of a trained model (default: the shipped model,
+    `seededgrasp.pretrained.default_checkpoint()`)."""
     k: int = 32
     """Grasps sampled in one batch."""
     top: int = 5
@@ -95,7 +96,7 @@ class PredictArgs:
 def run(args: PredictArgs) -> dict:
     """Run the prediction and return its JSON dict."""
     from seededgrasp.predict.cloud import CloudConfig
-    from seededgrasp.predict.pipeline import SeededGrasp
+    from seededgrasp.predict.pipeline import SeededGrasp, resolve_scene
 
     if args.top < 1:
         raise SeededGraspError(f"--top must be >= 1, got {args.top}")
@@ -121,7 +122,14 @@ def run(args: PredictArgs) -> dict:
         extra = [f for f in ("intrinsics", "extrinsics", "rgb", "mask") if getattr(args, f)]
         if extra or args.frame != "base":
             raise SeededGraspError(f"--{extra[0] if extra else 'frame'} goes with --depth")
+        # loaded here once, so that the view below draws the cloud predict used
+        scene = resolve_scene(args.scene, model.cloud_cfg, args.bev_image, args.camera)
     else:
+        if args.bev_image is not None or args.camera is not None:
+            raise SeededGraspError(
+                "--bev-image/--camera go with a --scene cloud; with --depth, give the "
+                "registered colour image as --rgb"
+            )
         from seededgrasp.predict.depth_input import load_depth_scene
 
         if args.units != "m":
@@ -152,12 +160,12 @@ def run(args: PredictArgs) -> dict:
         top=min(args.top, args.k),
         seed=args.seed,
         seeder_options=options,
-        bev_image=args.bev_image,
-        camera=args.camera,
         pregrasp_m=args.pregrasp_m,
     )
     out = pred.to_json()
-    if depth is not None:
+    if depth is None:
+        out["scene"] = str(args.scene)
+    else:
         out["scene"] = str(args.depth)
         out = depth_output(out, depth.cloud.frame, depth.cloud.T_world_cam, args.frame)
     if args.html is not None:
@@ -189,13 +197,19 @@ def write_view(path: Path, model, scene, pred) -> Path:
     from seededgrasp.viz import write_scene_html
 
     hand = model.gripper(pred.gripper)
-    labels = [f"rank {g['rank']} (score {g['score']:.3f})" for g in pred.grasps]
+    labels = [
+        f"rank {g['rank']} ("
+        + (f"P(lift) {g['p_lift']:.2f}, " if "p_lift" in g else "")
+        + f"score {g['score']:.3f})"
+        for g in pred.grasps
+    ]
     title = f"{pred.gripper}: {pred.instruction or pred.seed.seeder}"
     return write_scene_html(path, scene, pred.grasps, hand, pred.seed, title, labels=labels)
 
 
 def check_outputs(args: PredictArgs) -> None:
-    """Refuse a bad output path before any work: a folder, a missing parent, a wrong suffix."""
+    """Refuse a bad output path before any work: a folder, a parent that is a file, a wrong
+    suffix (a missing parent folder is created when the file is written)."""
     for flag, path, suffixes in (
         ("out", args.out, (".json", ".npz")),
         ("html", args.html, (".html", ".htm")),
@@ -221,14 +235,15 @@ def format_table(out: dict) -> str:
         f"gripper {out['gripper']}; seed {s['seeder']} on {s['object_name'] or s['object']}"
         f" at ({', '.join(f'{v:.3f}' for v in s['point'])}) m"
         + (f", pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else ""),
-        f"{'rank':>4}  {'score':>7}  {'free':>4}  {'pen mm':>6}  {'table mm':>8}  "
+        f"{'rank':>4}  {'p_lift':>6}  {'score':>7}  {'free':>4}  {'pen mm':>6}  {'table mm':>8}  "
         f"position (m)              quaternion (w x y z)",
     ]
     for g in out["grasps"]:
         pos = " ".join(f"{v:+.3f}" for v in g["position"])
         quat = " ".join(f"{v:+.3f}" for v in g["quaternion"])
+        p = f"{g['p_lift']:>6.3f}" if "p_lift" in g else f"{'-':>6}"  # no verifier: no P(lift)
         lines.append(
-            f"{g['rank']:>4}  {g['score']:>7.3f}  {'yes' if g['collision_free'] else 'no':>4}"
+            f"{g['rank']:>4}  {p}  {g['score']:>7.3f}  {'yes' if g['collision_free'] else 'no':>4}"
             f"  {1e3 * g['penetration_m']:>6.1f}  {1e3 * g['table_height_m']:>8.1f}  "
             f"{pos}  {quat}"
         )

@@ -64,6 +64,15 @@ class CloudConfig:
     a metre across, so a wider one is almost surely in other units."""
     min_extent: float = 0.02
     """Refuse a cloud narrower than this (m): too small to hold a graspable object."""
+    max_below_share: float = 0.1
+    """Refuse a cloud with more than this share of its points over 3 cm below the table: a
+    floor or a wall in the cloud, a z axis that is not up, or a --table-z too high."""
+    max_object_height: float = 0.6
+    """Refuse a cloud whose 95th-percentile height above the table exceeds this (m): the
+    table found is a floor below the real one (or --table-z is too low)."""
+    min_object_points: int = 20
+    """Refuse a cloud with fewer points than this (of ``num_points``) above the table: no
+    object stands on it, or the cloud has no table (a segmented object alone)."""
 
     def __post_init__(self) -> None:
         check(self.num_points >= MIN_POINTS, f"num_points must be >= {MIN_POINTS}")
@@ -75,6 +84,9 @@ class CloudConfig:
         check(self.table_z is None or np.isfinite(self.table_z), "table_z must be finite")
         check(self.units in UNITS, f"units must be one of {', '.join(UNITS)}, got {self.units!r}")
         check(0 < self.min_extent < self.max_extent, "need 0 < min_extent < max_extent (m)")
+        check(0 <= self.max_below_share <= 1, "max_below_share must be in [0, 1]")
+        check(self.max_object_height > 0, "max_object_height must be > 0 m")
+        check(self.min_object_points >= 1, "min_object_points must be >= 1")
 
 
 def read_points(path: str | Path) -> np.ndarray:
@@ -137,6 +149,11 @@ def read_camera(path: str | Path, width: int, height: int) -> Camera:
     check(
         K.shape == (3, 3) and T.shape == (4, 4) and np.isfinite(K).all() and np.isfinite(T).all(),
         f"{path}: 'K' must be 3x3 and 'T_world_cam' 4x4, finite",
+    )
+    R = T[:3, :3]
+    check(
+        np.allclose(R @ R.T, np.eye(3), atol=1e-4) and np.linalg.det(R) > 0,
+        f"{path}: the 3x3 block of 'T_world_cam' is not a rotation (orthonormal, det +1)",
     )
     return Camera("bev", int(width), int(height), K, T)
 
@@ -353,7 +370,12 @@ def check_scale(pts: np.ndarray, cfg: CloudConfig, name: str = "cloud") -> None:
         fits = [(abs(np.log(extent * f)), u) for u, f in (("mm", 1e-3), ("cm", 1e-2))]
         fits = [(d, u) for d, u in fits if cfg.min_extent <= extent * UNITS[u] <= cfg.max_extent]
         guess = min(fits)[1] if fits else None  # the unit that makes it nearest a metre
-        hint = f"if it is in {guess}, pass --units {guess}" if guess else "crop it to the table"
+        hint = (
+            f"if it is in {guess}, pass --units {guess} (units={guess!r}: CloudConfig in "
+            "Python, the request's field in serve)"
+            if guess
+            else "crop it to the table"
+        )
         given = "" if cfg.units == "m" else f" (read as {cfg.units})"
         raise SeededGraspError(
             f"{name} spans {extent:.3g} m{given}, more than {cfg.max_extent:g} m (a table "
@@ -363,6 +385,33 @@ def check_scale(pts: np.ndarray, cfg: CloudConfig, name: str = "cloud") -> None:
         raise SeededGraspError(
             f"{name} spans only {1000 * extent:.3g} mm (under {1000 * cfg.min_extent:g} mm): "
             "give coordinates in metres (or --units cm / mm to scale them)"
+        )
+
+
+BELOW_TABLE = 0.03
+"""Points more than this (m) below the table count against ``max_below_share``."""
+
+
+def check_table(pts: np.ndarray, table_z: float, cfg: CloudConfig, name: str = "cloud") -> None:
+    """Refuse a table that cannot be the one the objects stand on, naming what to fix."""
+    how = "given as --table-z" if cfg.table_z is not None else "found"
+    fix = (
+        "check --table-z (the table top's height in the cloud's frame)"
+        if cfg.table_z is not None
+        else "crop the cloud to the table and what stands on it, with z up (or give --table-z)"
+    )
+    below = float(np.mean(pts[:, 2] < table_z - BELOW_TABLE))
+    if below > cfg.max_below_share:
+        raise SeededGraspError(
+            f"{name}: {100 * below:.0f}% of its points lie over {100 * BELOW_TABLE:.0f} cm "
+            f"below the table {how} at z = {table_z:.3f} m (a floor, a wall, or z not up): {fix}"
+        )
+    height = float(np.percentile(pts[:, 2] - table_z, 95))
+    if height > cfg.max_object_height:
+        raise SeededGraspError(
+            f"{name}: 5% of its points stand over {height:.2f} m above the table {how} at "
+            f"z = {table_z:.3f} m (objects on a table are under {cfg.max_object_height:g} m; "
+            f"is that a floor below the table?): {fix}"
         )
 
 
@@ -398,6 +447,7 @@ def prepare_cloud(
     if len(pts) > cfg.dense_points:
         pts = pts[farthest_point_sample(pts, cfg.dense_points, seed=cfg.seed)]
     table_z = estimate_table_z(pts) if cfg.table_z is None else float(cfg.table_z)
+    check_table(pts, table_z, cfg, name)
     on_table = pts[:, 2] <= table_z + cfg.table_band
     if camera is not None:
         view = np.broadcast_to(camera.position, pts.shape)
@@ -409,6 +459,14 @@ def prepare_cloud(
             normals[side], curvature[side] = _normals(pts[side], view[side], cfg.normal_k)
     keep = _split_sample(on_table, pts, cfg.num_points, cfg.table_fraction, cfg.seed)
     pts, normals, curvature, on_table = pts[keep], normals[keep], curvature[keep], on_table[keep]
+    above = int((~on_table).sum())
+    if above < cfg.min_object_points:
+        raise SeededGraspError(
+            f"{name}: only {above} of its {len(pts)} points stand above the table "
+            f"{'given as --table-z' if cfg.table_z is not None else 'found'} at z = "
+            f"{table_z:.3f} m: nothing on it to grasp; give the whole scene, the table "
+            "included, with z up (a segmented object alone is not enough), or check --table-z"
+        )
     labels = object_labels(pts, on_table, cfg.object_radius)
     return CloudScene(pts, normals, curvature, labels, table_z, bev_rgb, camera, path)
 

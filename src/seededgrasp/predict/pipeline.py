@@ -85,7 +85,7 @@ def check_seeder_fits(scene, seeder) -> None:
     if kind in NEEDS_BEV and not scene.has_bev:
         raise SeededGraspError(
             f"the {kind} seeder needs a BEV image: pass --bev-image and "
-            "--camera with the cloud, or use --seeder point:X,Y,Z"
+            "--camera with a cloud (--rgb with --depth), or use --seeder point:X,Y,Z"
         )
 
 

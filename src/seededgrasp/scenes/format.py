@@ -97,7 +97,7 @@ def read_scene(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
             path,
             f"is not a .npz archive ({_what_it_is(path)}); a scene comes from "
             "`seededgrasp scenes generate`, your own cloud goes to `seededgrasp predict "
-            "--scene CLOUD.ply|.npy`",
+            "--scene CLOUD.ply|.pcd|.npy`",
         )
     try:
         with np.load(path, allow_pickle=False) as npz:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seededgrasp.io import atomic_path
+from seededgrasp.io import atomic_path, png_path
 from seededgrasp.scenes.scene import Scene
 
 TABLE_RGB = (0.6, 0.6, 0.6)
@@ -21,6 +21,7 @@ def point_colours(scene: Scene) -> np.ndarray:
 
 def render_figure(scene: Scene, out: str | os.PathLike[str], dpi: int = 110) -> Path:
     """Write the overview PNG of ``scene`` to ``out`` (atomically) and return its path."""
+    out = png_path(out)
     import matplotlib
 
     matplotlib.use("Agg")
