@@ -29,7 +29,9 @@ class TrainVerifierArgs:
     data: Path | None = None
     """Dataset folder whose TRAIN scenes are lift-tested (not needed with --labels)."""
     checkpoint: Path | None = None
-    """The generator (run folder or checkpoint.pt) the verifier is for; default: shipped."""
+    """The generator (run folder or checkpoint.pt) the verifier is for; default: shipped.
+    With --labels made by several generators (a fine-tune's and its predecessors'), the
+    one to pin; it must have made one of them."""
     gripper: str = "all"
     """Grippers to label (a name or all of the dataset's)."""
     max_scenes: int = 150
@@ -127,6 +129,7 @@ def train(args: TrainVerifierArgs) -> None:
         ),
         contact_steps=args.contact_steps,
         hand_points=args.hand_points,
+        generator=Path(args.checkpoint) if args.labels and args.checkpoint else None,
     )
     path = v.save(args.out / "verifier.pt")
     last = v.info["train"]["epochs"]

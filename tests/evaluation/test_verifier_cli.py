@@ -309,3 +309,48 @@ def test_compare_scores_candidates_on_the_same_samples_as_evaluating_each(
         )
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and "nope.pt does not exist" in err and len(err.splitlines()) == 1
+
+
+def test_labels_of_several_generators_train_one_verifier_pinned_to_the_named_one(
+    labelled, tmp_path, capsys
+):
+    """A fine-tune's verifier may learn from its predecessors' labels too: refused without
+    --checkpoint, pinned to it with, refused for a generator that labelled none; a scene's
+    samples from every folder share one held-out id."""
+    import shutil
+
+    import numpy as np
+
+    from seededgrasp.model.verifier import VerifierConfig
+    from seededgrasp.train.verifier import read_labels
+
+    ckpt, labels = labelled
+    tuned = tiny_checkpoint(tmp_path / "tuned.pt", seed=1)
+    theirs = tmp_path / "labels-tuned"  # the same trials, as if the fine-tune had made them
+    shutil.copytree(labels, theirs)
+    cfg = json.loads((theirs / "config.json").read_text())
+    cfg["config"]["checkpoint"] = str(tuned)
+    (theirs / "config.json").write_text(json.dumps(cfg))
+    out = tmp_path / "v"
+    args = ["verifier", "train", "--out", str(out), "--labels", str(labels), str(theirs)]
+    args += ["--epochs", "2"]
+    for extra, says in (([], "--checkpoint"), (["--checkpoint", str(tmp_path / "o.pt")], None)):
+        if extra:
+            tiny_checkpoint(tmp_path / "o.pt", seed=2)
+            says = "none of the label folders was made with"
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as e:
+            main([*args, *extra])
+        err = capsys.readouterr().err.strip()
+        assert e.value.code == 2 and says in err and len(err.splitlines()) == 1, err
+        assert not (out / "verifier.pt").exists()
+    with pytest.raises(SystemExit) as e:
+        main([*args, "--checkpoint", str(tuned)])
+    assert e.value.code in (0, None)
+    v = Verifier.load(out / "verifier.pt", checkpoint_sha256(tuned))
+    assert v.info["samples"] == 2 * 4 * 6 and v.info["generator"] == str(tuned)
+    both = read_labels([labels, theirs], VerifierConfig(grippers=("franka_panda",)))
+    one = read_labels([labels], VerifierConfig(grippers=("franka_panda",)))
+    half = len(one)
+    assert np.array_equal(both.scene[:half], both.scene[half:])  # same scenes, same ids
+    assert np.array_equal(both.scene[:half], one.scene)

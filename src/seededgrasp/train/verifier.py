@@ -66,7 +66,8 @@ class Labels:
     features: Features
     success: np.ndarray  # (S,) bool
     trial: np.ndarray  # (S,) int, one id per (record folder, scene, trial)
-    scene: np.ndarray  # (S,) int, one id per (record folder, scene)
+    scene: np.ndarray  # (S,) int, one id per scene (dataset, split, name): all its folders'
+    # and grippers' samples together, so a held-out scene is unseen by every gripper
     rank: np.ndarray  # (S,) position in the predict ranking (0 = what predict returned)
     gripper: list[str] = field(default_factory=list)  # per sample
     origin: list[tuple[str, int]] = field(default_factory=list)  # per sample: (scene, trial)
@@ -160,8 +161,8 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
     from seededgrasp.predict.pipeline import scene_table_plane
     from seededgrasp.scenes import load
 
-    feats, ok, trial_id, scene_id, rank, names, origin = [], [], [], [], [], [], []
-    n_trial = n_scene = 0
+    feats, ok, trial_id, scene_key, rank, names, origin = [], [], [], [], [], [], []
+    n_trial = 0
     hands: dict[str, Any] = {}
     for folder in folders:
         folder = Path(folder)
@@ -194,18 +195,18 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
                 )
                 ok.extend(bool(s["success"]) for s in t["samples"])
                 trial_id.extend([n_trial] * len(t["samples"]))
-                scene_id.extend([n_scene] * len(t["samples"]))
+                scene_key.extend([(str(data), rec["split"], rec["scene"])] * len(t["samples"]))
                 rank.extend(range(len(t["samples"])))
                 names.extend([rec["gripper"]] * len(t["samples"]))
                 origin.extend([(rec["scene"], int(t["trial"]))] * len(t["samples"]))
                 n_trial += 1
-            n_scene += 1
     check(bool(feats), f"no labelled samples in {', '.join(map(str, folders))}")
+    ids = {k: i for i, k in enumerate(sorted(set(scene_key)))}  # ids in scene-name order
     return Labels(
         Features.concat(feats),
         np.array(ok, bool),
         np.array(trial_id),
-        np.array(scene_id),
+        np.array([ids[k] for k in scene_key]),
         np.array(rank),
         names,
         origin,
@@ -346,10 +347,14 @@ def train_verifier(
     progress: bool = True,
     contact_steps: int | None = None,
     hand_points: int | None = None,
+    generator: Path | None = None,
 ) -> Verifier:
     """A verifier for the generator the label folders were made with (all must share it);
-    ``contact_steps``: the net's closing-contact input (0: none), ``hand_points``: points
-    posed on the hand (None: the config's)."""
+    with ``generator``, folders of several generators (a fine-tune's own and those of the
+    generators before it: the lift test's labels stay true whoever proposed a grasp), pinned
+    to ``generator``, which must have made one of them. ``contact_steps``: the net's
+    closing-contact input (0: none), ``hand_points``: points posed on the hand (None: the
+    config's)."""
     import torch
 
     from seededgrasp.model.checkpoint import checkpoint_sha256, load_checkpoint
@@ -358,11 +363,22 @@ def train_verifier(
     cfg = cfg or VerifierTrainConfig()
     ckpts = {str(record_checkpoint(f)) for f in folders}
     shas = {checkpoint_sha256(c) for c in ckpts}
-    check(
-        len(shas) == 1,
-        f"the label folders were made with different generators ({', '.join(sorted(ckpts))}); "
-        "a verifier learns one generator's mistakes: label with one checkpoint",
-    )
+    if generator is None:
+        check(
+            len(shas) == 1,
+            f"the label folders were made with different generators "
+            f"({', '.join(sorted(ckpts))}); a verifier learns one generator's mistakes: label "
+            "with one checkpoint, or name the one it is for with --checkpoint",
+        )
+    else:
+        pin = checkpoint_sha256(generator)
+        check(
+            pin in shas,
+            f"none of the label folders was made with {generator} (they were made with "
+            f"{', '.join(sorted(ckpts))}); label it once: a verifier must see its own "
+            "generator's samples",
+        )
+        ckpts, shas = {str(generator)}, {pin}
     grippers = tuple(load_checkpoint(next(iter(ckpts)))["grippers"])
     given = {"contact_steps": contact_steps, "hand_points": hand_points}
     vcfg = VerifierConfig(grippers=grippers, **{k: v for k, v in given.items() if v is not None})
