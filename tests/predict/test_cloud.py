@@ -166,7 +166,7 @@ def test_missing_camera_or_image_is_refused(tmp_path):
     T = cam.T_world_cam.copy()
     T[:3, :3] *= 2.0  # a scaled rotation: not a camera pose
     (tmp_path / "cam.json").write_text(json.dumps({"K": cam.K.tolist(), "T_world_cam": T.tolist()}))
-    with pytest.raises(SeededGraspError, match="is not a rotation"):
+    with pytest.raises(SeededGraspError, match="is not a rigid motion"):
         read_camera(tmp_path / "cam.json", cam.width, cam.height)
 
 
@@ -205,3 +205,20 @@ def test_a_table_the_objects_cannot_stand_on_is_refused_with_the_fix(case, match
     msg = str(err.value)
     assert "\n" not in msg and ("--table-z" in msg)
     assert prepare_cloud(scene).table_plane[3] == pytest.approx(0.0, abs=0.003)  # as it is
+
+
+def test_a_floor_seen_past_the_tables_edge_is_dropped_not_refused():
+    """A tilted depth camera sees some floor beyond the table: a small share of the pixels
+    but a large area, most of the points after thinning. Those points are dropped; only a
+    cloud mostly below its table is refused, naming the table's source and its fix."""
+    rng = np.random.default_rng(5)
+    table = np.c_[rng.uniform(-0.4, 0.4, (20000, 2)), np.zeros(20000)]
+    box = box_on_table(n_table=0, n_box=5000, seed=6)
+    far = np.c_[rng.uniform(-1.5, 1.5, (6000, 1)), rng.uniform(0.6, 3.0, (6000, 1))]
+    floor = np.c_[far, np.full(6000, -0.75)]  # 19 % of the points, 90 % of the area
+    scene = prepare_cloud(np.concatenate([table, box, floor]), CloudConfig(table_z=0.0))
+    assert scene.points[:, 2].min() >= -0.03 and (scene.labels >= 0).sum() > 1000
+    mostly_floor = np.concatenate([table[:2000], box, np.repeat(floor, 3, axis=0)])
+    with pytest.raises(SeededGraspError, match="below the table of the RANSAC table frame") as e:
+        prepare_cloud(mostly_floor, CloudConfig(table_z=0.0), table_source="ransac")
+    assert "--extrinsics" in str(e.value) and "\n" not in str(e.value)

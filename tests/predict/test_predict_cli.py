@@ -165,7 +165,13 @@ def test_html_view_of_a_scene_file_and_of_a_users_cloud(
         assert "plotly" in text.lower() and "rank 1 (" in text  # the cloud and both grasps
         saved = json.loads(out.read_text())
         assert saved["scene"] == str(path) and len(saved["grasps"]) == 2
-        assert "p_lift" in r.stdout  # the table's P(lift) column
+        assert saved["timings_ms"]["scene"] > 0  # the preparation of the cloud is counted
+    from seededgrasp.predict.cli import format_table
+
+    rows = format_table(saved).splitlines()[2:4]  # no verifier ranked them: no P(lift)
+    assert all(r.split()[1] == "-" for r in rows) and "P(lift)" in format_table(saved)
+    saved["grasps"][0]["p_lift"] = 0.734
+    assert format_table(saved).splitlines()[2].split()[1] == "0.734"
     r = predict(
         *["--depth", clouds / "good.npy", "--intrinsics", clouds / "good.npy"],
         *["--bev-image", clouds / "good.npy", "--gripper", "allegro", "--checkpoint", checkpoint],

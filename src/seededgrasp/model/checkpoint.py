@@ -222,19 +222,24 @@ def build_net(ckpt: dict[str, Any], where: str | Path = "the checkpoint") -> See
 
 def torch_device(name: str | torch.device) -> torch.device:
     """``name`` as a device this torch can use, or a one-line error saying which can."""
+    valid = "use cpu, cuda, cuda:N or mps"
     try:
         device = torch.device(name)
     except (RuntimeError, TypeError):
-        raise SeededGraspError(f"unknown device {name!r}; use cpu, cuda or cuda:N") from None
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise SeededGraspError(
-            f"device {name!r}: this torch has no usable CUDA (a CPU build, or no GPU); "
-            "use --device cpu"
-        )
-    if device.type == "mps" and not torch.backends.mps.is_available():
+        raise SeededGraspError(f"unknown device {name!r}; {valid}") from None
+    if device.type == "cuda":
+        n = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if n == 0:
+            raise SeededGraspError(
+                f"device {name!r}: this torch has no usable CUDA (a CPU build, or no GPU); "
+                "use --device cpu"
+            )
+        if device.index is not None and device.index >= n:
+            raise SeededGraspError(f"device {name!r}: this machine has {n} GPU(s), cuda:0..{n - 1}")
+    elif device.type == "mps" and not torch.backends.mps.is_available():
         raise SeededGraspError(f"device {name!r}: this torch has no usable MPS; use --device cpu")
-    if device.type not in ("cpu", "cuda", "mps"):
-        raise SeededGraspError(f"device {name!r} is not supported; use cpu, cuda or mps")
+    elif device.type not in ("cpu", "mps"):
+        raise SeededGraspError(f"device {name!r} is not supported; {valid}")
     return device
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json as _json
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -123,7 +124,9 @@ def run(args: PredictArgs) -> dict:
         if extra or args.frame != "base":
             raise SeededGraspError(f"--{extra[0] if extra else 'frame'} goes with --depth")
         # loaded here once, so that the view below draws the cloud predict used
+        t0 = time.perf_counter()
         scene = resolve_scene(args.scene, model.cloud_cfg, args.bev_image, args.camera)
+        prepare_ms = 1e3 * (time.perf_counter() - t0)
     else:
         if args.bev_image is not None or args.camera is not None:
             raise SeededGraspError(
@@ -165,6 +168,8 @@ def run(args: PredictArgs) -> dict:
     out = pred.to_json()
     if depth is None:
         out["scene"] = str(args.scene)
+        t = out["timings_ms"]  # the scene's preparation, done above, counts as predict's
+        t["scene"], t["total"] = t["scene"] + prepare_ms, t["total"] + prepare_ms
     else:
         out["scene"] = str(args.depth)
         out = depth_output(out, depth.cloud.frame, depth.cloud.T_world_cam, args.frame)
@@ -235,13 +240,13 @@ def format_table(out: dict) -> str:
         f"gripper {out['gripper']}; seed {s['seeder']} on {s['object_name'] or s['object']}"
         f" at ({', '.join(f'{v:.3f}' for v in s['point'])}) m"
         + (f", pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else ""),
-        f"{'rank':>4}  {'p_lift':>6}  {'score':>7}  {'free':>4}  {'pen mm':>6}  {'table mm':>8}  "
+        f"{'rank':>4}  {'P(lift)':>7}  {'score':>7}  {'free':>4}  {'pen mm':>6}  {'table mm':>8}  "
         f"position (m)              quaternion (w x y z)",
     ]
     for g in out["grasps"]:
         pos = " ".join(f"{v:+.3f}" for v in g["position"])
         quat = " ".join(f"{v:+.3f}" for v in g["quaternion"])
-        p = f"{g['p_lift']:>6.3f}" if "p_lift" in g else f"{'-':>6}"  # no verifier: no P(lift)
+        p = f"{g['p_lift']:>7.3f}" if "p_lift" in g else f"{'-':>7}"  # no verifier: no P(lift)
         lines.append(
             f"{g['rank']:>4}  {p}  {g['score']:>7.3f}  {'yes' if g['collision_free'] else 'no':>4}"
             f"  {1e3 * g['penetration_m']:>6.1f}  {1e3 * g['table_height_m']:>8.1f}  "

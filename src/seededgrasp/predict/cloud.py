@@ -64,9 +64,10 @@ class CloudConfig:
     a metre across, so a wider one is almost surely in other units."""
     min_extent: float = 0.02
     """Refuse a cloud narrower than this (m): too small to hold a graspable object."""
-    max_below_share: float = 0.1
-    """Refuse a cloud with more than this share of its points over 3 cm below the table: a
-    floor or a wall in the cloud, a z axis that is not up, or a --table-z too high."""
+    max_below_share: float = 0.5
+    """Refuse a cloud with more than this share of its input points over 3 cm below the
+    table (a z axis that is not up, a --table-z too high); fewer are dropped (a floor seen
+    past the table's edge)."""
     max_object_height: float = 0.6
     """Refuse a cloud whose 95th-percentile height above the table exceeds this (m): the
     table found is a floor below the real one (or --table-z is too low)."""
@@ -152,8 +153,10 @@ def read_camera(path: str | Path, width: int, height: int) -> Camera:
     )
     R = T[:3, :3]
     check(
-        np.allclose(R @ R.T, np.eye(3), atol=1e-4) and np.linalg.det(R) > 0,
-        f"{path}: the 3x3 block of 'T_world_cam' is not a rotation (orthonormal, det +1)",
+        np.allclose(R @ R.T, np.eye(3), atol=1e-4)
+        and np.linalg.det(R) > 0
+        and np.allclose(T[3], [0, 0, 0, 1]),
+        f"{path}: 'T_world_cam' is not a rigid motion (a rotation, det +1, over the row 0 0 0 1)",
     )
     return Camera("bev", int(width), int(height), K, T)
 
@@ -389,24 +392,48 @@ def check_scale(pts: np.ndarray, cfg: CloudConfig, name: str = "cloud") -> None:
 
 
 BELOW_TABLE = 0.03
-"""Points more than this (m) below the table count against ``max_below_share``."""
+"""Points more than this (m) below the table are dropped (a floor, a wall's foot); their
+share of the input counts against ``max_below_share``."""
+
+TABLE_SOURCES = {
+    "found": (
+        "found",
+        "crop the cloud to the table and what stands on it, with z up (or give --table-z)",
+    ),
+    "cli": ("given as --table-z", "check --table-z (the table top's height in the cloud's frame)"),
+    "request": ("given as the request's table_z", "check the request's table_z"),
+    "ransac": (
+        "of the RANSAC table frame",
+        "the depth image's largest plane was taken for the table; give --extrinsics (the "
+        "camera pose in a z-up base frame) and, if needed, --table-z",
+    ),
+}
+"""Where a cloud's table height came from: (how the messages name it, the fix they give)."""
 
 
-def check_table(pts: np.ndarray, table_z: float, cfg: CloudConfig, name: str = "cloud") -> None:
-    """Refuse a table that cannot be the one the objects stand on, naming what to fix."""
-    how = "given as --table-z" if cfg.table_z is not None else "found"
-    fix = (
-        "check --table-z (the table top's height in the cloud's frame)"
-        if cfg.table_z is not None
-        else "crop the cloud to the table and what stands on it, with z up (or give --table-z)"
-    )
-    below = float(np.mean(pts[:, 2] < table_z - BELOW_TABLE))
+def table_words(cfg: CloudConfig, source: str | None) -> tuple[str, str]:
+    """(how, fix) for messages about the table: ``source`` a key of TABLE_SOURCES, or None
+    for "found" when the table was estimated and "cli" when ``cfg.table_z`` was set."""
+    key = source or ("cli" if cfg.table_z is not None else "found")
+    if key not in TABLE_SOURCES:
+        raise ValueError(f"unknown table source {key!r}; valid: {', '.join(TABLE_SOURCES)}")
+    return TABLE_SOURCES[key]
+
+
+def check_table(
+    raw: np.ndarray, pts: np.ndarray, table_z: float, cfg: CloudConfig, name: str, source=None
+) -> None:
+    """Refuse a table that cannot be the one the objects stand on, naming what to fix:
+    most of the input ``raw`` below it, or the thinned ``pts`` standing far above it."""
+    how, fix = table_words(cfg, source)
+    below = float(np.mean(raw[:, 2] < table_z - BELOW_TABLE))
     if below > cfg.max_below_share:
         raise SeededGraspError(
             f"{name}: {100 * below:.0f}% of its points lie over {100 * BELOW_TABLE:.0f} cm "
             f"below the table {how} at z = {table_z:.3f} m (a floor, a wall, or z not up): {fix}"
         )
-    height = float(np.percentile(pts[:, 2] - table_z, 95))
+    up = pts[pts[:, 2] >= table_z - BELOW_TABLE, 2] - table_z
+    height = float(np.percentile(up, 95)) if len(up) else 0.0
     if height > cfg.max_object_height:
         raise SeededGraspError(
             f"{name}: 5% of its points stand over {height:.2f} m above the table {how} at "
@@ -422,10 +449,13 @@ def prepare_cloud(
     camera: Camera | None = None,
     path: Path | None = None,
     name: str = "cloud",
+    table_source: str | None = None,
 ) -> CloudScene:
-    """Check the cloud; find the table; PCA normals/curvature per side (table, objects) on
-    the dense cloud, oriented toward the camera (else upward); FPS to ``num_points`` with the
-    table share of generated scenes; object labels (see the module docstring)."""
+    """Check the cloud; find the table (refused when no table can hold the objects: see
+    :func:`check_table`) and drop what lies below it; PCA normals/curvature per side (table,
+    objects) on the dense cloud, oriented toward the camera (else upward); FPS to
+    ``num_points`` with the table share of generated scenes; object labels (see the module
+    docstring). ``table_source``: where ``cfg.table_z`` came from, for the messages."""
     cfg = cfg or CloudConfig()
     arr = np.asarray(points)
     if not np.issubdtype(arr.dtype, np.number):
@@ -442,12 +472,14 @@ def prepare_cloud(
             bev_rgb.shape[:2] == (camera.height, camera.width),
             "the camera's width/height must match the BEV image",
         )
+    raw = pts
     if len(pts) > 2 * cfg.dense_points:  # a depth image: O(N) voxel thinning first
         pts = pts[voxel_thin(pts, cfg.dense_points)]
     if len(pts) > cfg.dense_points:
         pts = pts[farthest_point_sample(pts, cfg.dense_points, seed=cfg.seed)]
     table_z = estimate_table_z(pts) if cfg.table_z is None else float(cfg.table_z)
-    check_table(pts, table_z, cfg, name)
+    check_table(raw, pts, table_z, cfg, name, table_source)
+    pts = pts[pts[:, 2] >= table_z - BELOW_TABLE]  # a floor seen past the table's edge
     on_table = pts[:, 2] <= table_z + cfg.table_band
     if camera is not None:
         view = np.broadcast_to(camera.position, pts.shape)
@@ -461,11 +493,11 @@ def prepare_cloud(
     pts, normals, curvature, on_table = pts[keep], normals[keep], curvature[keep], on_table[keep]
     above = int((~on_table).sum())
     if above < cfg.min_object_points:
+        how, fix = table_words(cfg, table_source)
         raise SeededGraspError(
-            f"{name}: only {above} of its {len(pts)} points stand above the table "
-            f"{'given as --table-z' if cfg.table_z is not None else 'found'} at z = "
-            f"{table_z:.3f} m: nothing on it to grasp; give the whole scene, the table "
-            "included, with z up (a segmented object alone is not enough), or check --table-z"
+            f"{name}: only {above} of its {len(pts)} points stand above the table {how} at "
+            f"z = {table_z:.3f} m: nothing on it to grasp (a segmented object alone, without "
+            f"its table, is not enough): {fix}"
         )
     labels = object_labels(pts, on_table, cfg.object_radius)
     return CloudScene(pts, normals, curvature, labels, table_z, bev_rgb, camera, path)

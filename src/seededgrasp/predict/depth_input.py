@@ -71,6 +71,7 @@ def depth_scene(
     mask: np.ndarray | None = None,
     cfg: CloudConfig | None = None,
     source: Path | None = None,
+    table_source: str | None = None,
 ) -> DepthScene:
     """The scene from a depth image in metres (H, W), its intrinsics, the camera pose in the
     base frame (None: the RANSAC table frame), a registered colour image (H, W, 3) and a
@@ -81,6 +82,7 @@ def depth_scene(
     cfg = dataclasses.replace(cfg or CloudConfig(), units="m")  # depth is read in metres
     if cfg.table_z is None and cloud.table_z is not None:
         cfg = dataclasses.replace(cfg, table_z=cloud.table_z)
+        table_source = "ransac"
     cam = None
     if rgb is not None:
         check(
@@ -103,5 +105,5 @@ def depth_scene(
         centre = seg[top].mean(axis=0)
         seed = seg[np.argmin(np.linalg.norm(seg - centre, axis=1))]
     name = f"depth {source.name}" if source is not None else "depth image"
-    scene = prepare_cloud(cloud.points, cfg, rgb, cam, source, name=name)
+    scene = prepare_cloud(cloud.points, cfg, rgb, cam, source, name=name, table_source=table_source)
     return DepthScene(scene, cloud, seed)

@@ -163,12 +163,21 @@ def answer(model, req: Any, seeder_options: dict[str, Any] | None = None) -> dic
     r = parse(req)
     cfg = dataclasses.replace(model.cloud_cfg, table_z=r["table_z"], units=r["units"])
     seeder, depth = r["seeder"], None
+    table = "request" if r["table_z"] is not None else None  # names the fix in messages
     if "cloud" in r:
-        scene = prepare_cloud(r["cloud"], cfg, name="request cloud")
+        scene = prepare_cloud(r["cloud"], cfg, name="request cloud", table_source=table)
     else:
         from seededgrasp.predict.depth_input import depth_scene
 
-        depth = depth_scene(r["depth"], r["intrinsics"], r["extrinsics"], r["rgb"], r["mask"], cfg)
+        depth = depth_scene(
+            r["depth"],
+            r["intrinsics"],
+            r["extrinsics"],
+            r["rgb"],
+            r["mask"],
+            cfg,
+            table_source=table,
+        )
         scene = depth.scene
         if depth.mask_seed is not None:
             seeder = "point:" + ",".join(f"{v:.6f}" for v in depth.mask_seed)

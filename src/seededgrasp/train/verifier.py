@@ -195,7 +195,9 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
                 )
                 ok.extend(bool(s["success"]) for s in t["samples"])
                 trial_id.extend([n_trial] * len(t["samples"]))
-                scene_key.extend([(str(data), rec["split"], rec["scene"])] * len(t["samples"]))
+                scene_key.extend(
+                    [(str(data.resolve()), rec["split"], rec["scene"])] * len(t["samples"])
+                )
                 rank.extend(range(len(t["samples"])))
                 names.extend([rec["gripper"]] * len(t["samples"]))
                 origin.extend([(rec["scene"], int(t["trial"]))] * len(t["samples"]))
