@@ -54,12 +54,12 @@ def test_registry_lists_valid_names():
 @pytest.mark.parametrize(
     "make, reason",
     [
-        (lambda t: t / "a_folder", "give a file path, not a folder"),
+        (lambda t: t / "a_folder.png", "give a file path, not a folder"),
         (lambda t: t / "a_file" / "x.png", "a part of the path is a file"),
     ],
 )
 def test_an_os_error_at_the_output_is_one_line_exit_2(tmp_path, make, reason):
-    (tmp_path / "a_folder").mkdir()
+    (tmp_path / "a_folder.png").mkdir()  # a folder named like the PNG it should be
     (tmp_path / "a_file").write_text("x")
     out = make(tmp_path)
     r = _run("grippers", "show", "franka_panda", "--out", str(out))
