@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json as _json
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -97,7 +96,7 @@ class PredictArgs:
 def run(args: PredictArgs) -> dict:
     """Run the prediction and return its JSON dict."""
     from seededgrasp.predict.cloud import CloudConfig
-    from seededgrasp.predict.pipeline import SeededGrasp, resolve_scene
+    from seededgrasp.predict.pipeline import SeededGrasp
 
     if args.top < 1:
         raise SeededGraspError(f"--top must be >= 1, got {args.top}")
@@ -123,10 +122,6 @@ def run(args: PredictArgs) -> dict:
         extra = [f for f in ("intrinsics", "extrinsics", "rgb", "mask") if getattr(args, f)]
         if extra or args.frame != "base":
             raise SeededGraspError(f"--{extra[0] if extra else 'frame'} goes with --depth")
-        # loaded here once, so that the view below draws the cloud predict used
-        t0 = time.perf_counter()
-        scene = resolve_scene(args.scene, model.cloud_cfg, args.bev_image, args.camera)
-        prepare_ms = 1e3 * (time.perf_counter() - t0)
     else:
         if args.bev_image is not None or args.camera is not None:
             raise SeededGraspError(
@@ -163,18 +158,16 @@ def run(args: PredictArgs) -> dict:
         top=min(args.top, args.k),
         seed=args.seed,
         seeder_options=options,
+        bev_image=args.bev_image,
+        camera=args.camera,
         pregrasp_m=args.pregrasp_m,
     )
     out = pred.to_json()
-    if depth is None:
-        out["scene"] = str(args.scene)
-        t = out["timings_ms"]  # the scene's preparation, done above, counts as predict's
-        t["scene"], t["total"] = t["scene"] + prepare_ms, t["total"] + prepare_ms
-    else:
+    if depth is not None:
         out["scene"] = str(args.depth)
         out = depth_output(out, depth.cloud.frame, depth.cloud.T_world_cam, args.frame)
     if args.html is not None:
-        write_view(args.html, model, scene, pred)
+        write_view(args.html, model, pred.cloud, pred)
     return out
 
 

@@ -104,6 +104,9 @@ class Prediction:
     checkpoint: str | None = None
     frame: str = "world"
     extra: dict[str, Any] = field(default_factory=dict)
+    cloud: Any = field(default=None, repr=False)
+    """The loaded scene (Scene or CloudScene) the grasps were predicted on, for views such as
+    ``predict --html``; not part of the JSON."""
 
     def to_json(self) -> dict[str, Any]:
         """The documented output (docs/predict.md)."""
@@ -354,6 +357,7 @@ class SeededGrasp:
             k,
             scene_label,
             self.checkpoint,
+            cloud=scene,
         )
 
 
