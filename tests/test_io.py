@@ -39,10 +39,17 @@ class _Cfg:
 
 
 def test_save_config_round_trips_values(tmp_path):
+    import mujoco  # imported before the save: its release is recorded
+
+    import seededgrasp
+
     path = io.save_config(_Cfg(name="run"), tmp_path)
     data = json.loads(path.read_text())
     assert data["type"] == "_Cfg"
     assert data["config"] == {"name": "run", "out": "/tmp/o", "sizes": [1, 2], "nested": {"k": 0.5}}
+    # the releases that made the output, of the packages this process has imported
+    assert data["versions"]["mujoco"] == mujoco.__version__
+    assert data["versions"]["seededgrasp"] == seededgrasp.__version__
 
 
 def test_atomic_write_uses_umask_mode(tmp_path):

@@ -77,9 +77,28 @@ def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     return write_text(path, json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n")
 
 
+VERSIONED = ("seededgrasp", "mujoco", "torch", "numpy")
+"""Packages whose release changes what a run computes (MuJoCo's physics, above all:
+docs/dataset.md, "Which MuJoCo")."""
+
+
+def versions() -> dict[str, str]:
+    """The releases of :data:`VERSIONED` that this process has imported (none is imported
+    here, so recording them costs nothing)."""
+    import sys
+
+    return {n: str(sys.modules[n].__version__) for n in VERSIONED if n in sys.modules}
+
+
 def save_config(cfg: Any, out_dir: str | os.PathLike[str], name: str = "config.json") -> Path:
-    """Write the resolved config (a dataclass) as JSON into ``out_dir``."""
-    payload = {"type": type(cfg).__qualname__, "module": type(cfg).__module__, "config": cfg}
+    """Write the resolved config (a dataclass) as JSON into ``out_dir``, with the releases
+    (:func:`versions`) that made the output."""
+    payload = {
+        "type": type(cfg).__qualname__,
+        "module": type(cfg).__module__,
+        "config": cfg,
+        "versions": versions(),
+    }
     return write_json(Path(out_dir) / name, payload)
 
 

@@ -12,7 +12,19 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from seededgrasp.errors import check
+from seededgrasp.errors import SeededGraspError, check
+
+
+def check_same_physics(recorded: str | None, what: str, fix: str) -> None:
+    """Refuse to add to an output (``what``) made under another MuJoCo release than this
+    one (``recorded``; None: made before releases were recorded, nothing to compare).
+    A release can change every simulated result (docs/dataset.md, "Which MuJoCo")."""
+    if recorded is not None and recorded != mujoco.__version__:
+        raise SeededGraspError(
+            f"{what} was simulated with MuJoCo {recorded} and this is MuJoCo "
+            f"{mujoco.__version__}: resuming would mix their physics; install "
+            f"mujoco=={recorded} (constraints.txt) or {fix}"
+        )
 
 
 @dataclass

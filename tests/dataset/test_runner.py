@@ -224,6 +224,22 @@ def test_rebuilding_with_another_recipe_is_refused(built_copy):
         build(other, built_copy, backend="inline", progress=False)
 
 
+def test_resuming_with_another_mujoco_is_refused(built_copy):
+    import mujoco
+
+    meta = built_copy / "dataset.json"
+    desc = json.loads(meta.read_text())
+    assert desc["mujoco"] == mujoco.__version__  # recorded at the build's start
+    build(standin_recipe(), built_copy, backend="inline", progress=False)  # same: resumes
+    meta.write_text(json.dumps({**desc, "mujoco": "0.0.1"}))
+    with pytest.raises(SeededGraspError, match=r"simulated with MuJoCo 0\.0\.1") as err:
+        build(standin_recipe(), built_copy, backend="inline", progress=False)
+    assert "install mujoco==0.0.1" in str(err.value) and "\n" not in str(err.value)
+    del desc["mujoco"]  # a dataset from before the field: nothing to compare, it resumes
+    meta.write_text(json.dumps(desc))
+    build(standin_recipe(), built_copy, backend="inline", progress=False)
+
+
 def test_missing_task_function_fails_early_with_a_clear_message(tmp_path):
     recipe = dataclasses.replace(
         standin_recipe(),

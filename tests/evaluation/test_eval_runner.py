@@ -89,6 +89,21 @@ def test_other_settings_in_the_same_folder_are_refused(mini_data, gt_run):
         runner.evaluate(EvalConfig(data=mini_data, out=out, trials_per_scene=N + 1), progress=False)
 
 
+def test_resuming_under_another_mujoco_is_refused(mini_data, gt_run, tmp_path):
+    import shutil
+
+    import mujoco
+
+    out = tmp_path / "copy"
+    shutil.copytree(gt_run[0], out)
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["versions"]["mujoco"] == mujoco.__version__  # the physics of its trials
+    (out / "config.json").write_text(json.dumps({**saved, "versions": {"mujoco": "0.0.1"}}))
+    with pytest.raises(SeededGraspError, match=r"simulated with MuJoCo 0\.0\.1") as err:
+        runner.evaluate(cfg(mini_data, out), progress=False)
+    assert "install mujoco==0.0.1" in str(err.value) and "\n" not in str(err.value)
+
+
 def test_an_unreadable_scene_is_reported_and_skipped(mini_copy, tmp_path):
     (mini_copy / "scenes" / "eval" / "scene_00000.npz").write_bytes(b"not a scene")
     summary = runner.evaluate(cfg(mini_copy, tmp_path / "out"), progress=False)

@@ -137,6 +137,10 @@ def _describe(recipe: Recipe) -> tuple[dict[str, Any], Any]:
 
 def prepare(recipe: Recipe, root: Path) -> list[list[Task]]:
     """Write (or check) dataset.json, config.json and plan.json; return the stages."""
+    import mujoco
+
+    from seededgrasp.sim import check_same_physics
+
     desc, split = _describe(recipe)
     meta_file = root / schema.DATASET_FILE
     if meta_file.exists():
@@ -158,7 +162,9 @@ def prepare(recipe: Recipe, root: Path) -> list[list[Task]]:
                 f"{root} was built with another recipe (fields {diff} "
                 "differ); rerun with the same settings or use a new --out"
             )
+        check_same_physics(old.get("mujoco"), str(root), "build into a new --out")
     else:
+        desc["mujoco"] = mujoco.__version__  # the physics of its scenes and transfer
         desc["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         write_json(meta_file, desc)
         save_config(recipe, root)

@@ -261,10 +261,14 @@ def summarize_language(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _check_resume(cfg: LanguageConfig) -> None:
+    from seededgrasp.sim import check_same_physics
+
     path = cfg.out / "config.json"
     if not path.is_file():
         return
-    old = json.loads(path.read_text()).get("config", {})
+    saved = json.loads(path.read_text())
+    check_same_physics(saved.get("versions", {}).get("mujoco"), str(cfg.out), "use a new --out")
+    old = saved.get("config", {})
     new = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
     for k in ("out", "workers", "json"):
         old.pop(k, None)

@@ -161,10 +161,14 @@ def _job(args: tuple[RetestConfig, Path]) -> Path:
 
 
 def _check_resume(cfg: RetestConfig) -> None:
+    from seededgrasp.sim import check_same_physics
+
     path = cfg.out / "config.json"
     if not path.is_file():
         return
-    old = json.loads(path.read_text()).get("config", {})
+    saved = json.loads(path.read_text())
+    check_same_physics(saved.get("versions", {}).get("mujoco"), str(cfg.out), "use a new --out")
+    old = saved.get("config", {})
     new = json.loads(json.dumps(asdict(cfg), default=str))
     keys = ("records", "shifts", "seed")
     changed = [k for k in keys if old.get(k) != new.get(k)]

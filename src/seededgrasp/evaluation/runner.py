@@ -55,9 +55,13 @@ def _check_resume(cfg: EvalConfig) -> None:
     if not path.is_file():
         return
     try:
-        old = json.loads(path.read_text()).get("config", {})
+        saved = json.loads(path.read_text())
     except ValueError:
         return
+    old = saved.get("config", {})
+    from seededgrasp.sim import check_same_physics
+
+    check_same_physics(saved.get("versions", {}).get("mujoco"), str(cfg.out), "use a new --out")
     for k in _NOT_RESULTS:
         old.pop(k, None)
     if old.get("checkpoint"):  # folders written before checkpoints were recorded absolute
