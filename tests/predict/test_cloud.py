@@ -157,7 +157,7 @@ def test_bad_clouds_are_refused(arr, match):
 
 def test_missing_camera_or_image_is_refused(tmp_path):
     np.save(tmp_path / "c.npy", box_on_table())
-    with pytest.raises(SeededGraspError, match="needs --bev-image"):
+    with pytest.raises(SeededGraspError, match="needs the BEV image it took"):
         load_cloud(tmp_path / "c.npy", camera=tmp_path / "cam.json")
     with pytest.raises(SeededGraspError, match="a cloud must be"):
         (tmp_path / "c.xyz").write_text("1 2 3")

@@ -168,10 +168,15 @@ def test_html_view_of_a_scene_file_and_of_a_users_cloud(
         assert saved["timings_ms"]["scene"] > 0  # the preparation of the cloud is counted
     from seededgrasp.predict.cli import format_table
 
-    rows = format_table(saved).splitlines()[2:4]  # no verifier ranked them: no P(lift)
-    assert all(r.split()[1] == "-" for r in rows) and "P(lift)" in format_table(saved)
+    def rows(out):  # the lines under the table's header
+        lines = format_table(out).splitlines()
+        return lines[[i for i, r in enumerate(lines) if "P(lift)" in r][0] + 1 :]
+
+    assert all(r.split()[1] == "-" for r in rows(saved)[:2])  # no verifier ranked them
     saved["grasps"][0]["p_lift"] = 0.734
-    assert format_table(saved).splitlines()[2].split()[1] == "0.734"
+    assert rows(saved)[0].split()[1] == "0.734"
+    saved["seed"]["explanation"] = "instruction matched 'box' (cosine 0.61)"
+    assert format_table(saved).splitlines()[1] == "  why: instruction matched 'box' (cosine 0.61)"
     r = predict(
         *["--depth", clouds / "good.npy", "--intrinsics", clouds / "good.npy"],
         *["--bev-image", clouds / "good.npy", "--gripper", "allegro", "--checkpoint", checkpoint],

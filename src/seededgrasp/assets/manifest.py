@@ -267,7 +267,9 @@ def verify(
     """
     root = Path(root)
     if not root.is_dir():
-        raise SeededGraspError(f"asset root {root} is not a folder; pass --root DIR")
+        raise SeededGraspError(
+            f"asset root {root} is not a folder; give the assets folder (--root DIR)"
+        )
     man = manifest or load()
     report = VerifyReport(root)
     for e in man.select(only):

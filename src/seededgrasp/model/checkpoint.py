@@ -232,12 +232,14 @@ def torch_device(name: str | torch.device) -> torch.device:
         if n == 0:
             raise SeededGraspError(
                 f"device {name!r}: this torch has no usable CUDA (a CPU build, or no GPU); "
-                "use --device cpu"
+                "use device cpu (--device cpu)"
             )
         if device.index is not None and device.index >= n:
             raise SeededGraspError(f"device {name!r}: this machine has {n} GPU(s), cuda:0..{n - 1}")
     elif device.type == "mps" and not torch.backends.mps.is_available():
-        raise SeededGraspError(f"device {name!r}: this torch has no usable MPS; use --device cpu")
+        raise SeededGraspError(
+            f"device {name!r}: this torch has no usable MPS; use device cpu (--device cpu)"
+        )
     elif device.type not in ("cpu", "mps"):
         raise SeededGraspError(f"device {name!r} is not supported; {valid}")
     return device

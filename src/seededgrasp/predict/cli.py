@@ -233,6 +233,7 @@ def format_table(out: dict) -> str:
         f"gripper {out['gripper']}; seed {s['seeder']} on {s['object_name'] or s['object']}"
         f" at ({', '.join(f'{v:.3f}' for v in s['point'])}) m"
         + (f", pixel ({s['pixel'][0]:.0f}, {s['pixel'][1]:.0f})" if s["pixel"] else ""),
+        *([f"  why: {s['explanation']}"] if s.get("explanation") else []),
         f"{'rank':>4}  {'P(lift)':>7}  {'score':>7}  {'free':>4}  {'pen mm':>6}  {'table mm':>8}  "
         f"position (m)              quaternion (w x y z)",
     ]

@@ -517,6 +517,6 @@ def load_cloud(
     cam = None
     if camera is not None:
         if img is None:
-            raise SeededGraspError("--camera needs --bev-image (the image it took)")
+            raise SeededGraspError("a camera (--camera) needs the BEV image it took (--bev-image)")
         cam = read_camera(camera, img.shape[1], img.shape[0])
     return prepare_cloud(raw, cfg, img, cam, path, name=f"cloud {path.name}")

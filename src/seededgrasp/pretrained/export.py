@@ -58,7 +58,9 @@ def read_pin(pin: str | Path, out: str | Path) -> dict:
     if not pin.is_file():
         raise SeededGraspError(f"no pin file at {pin} ({missing_path(pin, 'file')}); {fix}")
     if pin.resolve() == Path(out).resolve():
-        raise SeededGraspError(f"--pin {pin} is the --out file; give the pin JSON beside it")
+        raise SeededGraspError(
+            f"the pin {pin} (--pin) is the output file (--out); give the pin JSON beside it"
+        )
     try:
         doc = json.loads(pin.read_text())
     except (UnicodeDecodeError, ValueError) as exc:

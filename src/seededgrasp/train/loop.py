@@ -302,7 +302,9 @@ def train(
     info = distributed.setup()
     ckpt_path = out / CHECKPOINT_NAME
     if ckpt_path.exists() and not resume:
-        raise SeededGraspError(f"{ckpt_path} exists; pass --resume to continue or pick a new --out")
+        raise SeededGraspError(
+            f"{ckpt_path} exists; resume it (--resume) or pick a new output folder (--out)"
+        )
     split, pack_specs = _packed_split(data, cfg)
     net, specs, normalizer = build(cfg, pack_specs)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
@@ -405,7 +407,9 @@ def train(
             step += 1
             loss = terms["total"].item()
             if not np.isfinite(loss):
-                raise SeededGraspError(f"the loss became {loss} at step {step}; lower --lr")
+                raise SeededGraspError(
+                    f"the loss became {loss} at step {step}; lower the learning rate (--lr)"
+                )
             result.losses.append(loss)
             result.end_step = step
             if bar is not None:
