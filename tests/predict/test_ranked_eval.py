@@ -105,9 +105,10 @@ def test_x0_noise_zero_starts_every_sample_at_the_canonical_grasp(tmp_path, scen
     got = fixed(scene, seed_index, "allegro", 4, 3)
     palms = np.stack([g.palm_pos for g in got])  # (4, 3): one ODE from one start
     assert np.abs(palms - palms[0]).max() < 1e-9
-    assert (
-        np.abs(got[0].palm_pos - fixed(scene, seed_index, "allegro", 1, 7)[0].palm_pos).max() < 1e-9
-    )
+    # Another batch size and seed, the same start: float32 sums in another order (a 1e-8 m
+    # difference seen on an AMD EPYC), far below the spread start's > 1e-4 below.
+    alone = fixed(scene, seed_index, "allegro", 1, 7)[0].palm_pos
+    assert np.abs(got[0].palm_pos - alone).max() < 1e-6
     spread = checkpoint_predictor(checkpoint, verifier="none")(scene, seed_index, "allegro", 4, 3)
     assert np.ptp(np.stack([g.palm_pos for g in spread]), axis=0).max() > 1e-4  # 0.1: K grasps
     with pytest.raises(SeededGraspError, match="--x0-noise must be >= 0"):
