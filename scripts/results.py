@@ -536,18 +536,25 @@ def retest_section(path: Path | None, selection: Path | None = None) -> list[str
 
 
 def demo_section(path: Path | None) -> list[str]:
-    """How often the demo's delivered grasp lifts, one row per demo seed."""
+    """How often the demo's delivered grasp lifts, one row per demo seed, per gripper
+    (`scripts/demo_runs.py` writes one block per gripper; an older file holds one)."""
     lines = ["## The demo on 10 seeds", ""]
     if path is None or not path.is_file():
         return lines + [
-            f"{NOT_YET} `for s in 0 1 ... 9; do seededgrasp demo --seed $s --out demo/s$s; "
-            "done`, then collect the summaries into demo_runs.json.",
+            f"{NOT_YET} `python scripts/demo_runs.py --out demo_runs` (the demo on seeds "
+            "0-9 per gripper), then `make results` with its demo_runs.json.",
             "",
         ]
     d = json.loads(path.read_text())
+    for block in d.get("grippers", [d]):
+        lines += _demo_block(path, block)
+    return lines
+
+
+def _demo_block(path: Path, d: dict) -> list[str]:
     runs = d.get("runs", [])
     won = sum(bool(r["success"]) for r in runs)
-    lines += [
+    lines = [
         f"From `{_show(path)}`: `seededgrasp demo --gripper {d.get('gripper')} --seed S --lift 1`"
         f" (seeder {d.get('seeder')}; the delivered grasp: what predict returns first, "
         f"stage {d.get('stage')}, ranked by {d.get('ranked_by')}). Lifted **{won} of "
@@ -849,6 +856,28 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
 MANIFEST = "inputs.json"
 
 
+def _origin(path: Path | None) -> str:
+    """Where an input came from: for a copy inside a saved-inputs folder (re-saving some
+    inputs of an earlier page beside new ones), the source its manifest records."""
+    if path is None:
+        return "None"
+    path = Path(path).resolve()
+    for folder in path.parents:
+        if (folder / MANIFEST).is_file():
+            man = json.loads((folder / MANIFEST).read_text())
+            rel = path.relative_to(folder).as_posix()
+            items = [e for k in ("evals", "ablations", "curve_evals") for e in man.get(k, [])]
+            for e in items:
+                if e["dir"] == rel:
+                    return e["source"]
+            if rel == man.get("run"):
+                return man.get("sources", {}).get("run", str(path))
+            if rel == man.get("dataset"):
+                return man.get("sources", {}).get("dataset", str(path))
+            break
+    return str(path)
+
+
 def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
     """Copy the inputs of this page into ``dest`` (replacing what was there) + a manifest."""
     stats, _ = dataset_stats(args.dataset, args.dataset_stats)
@@ -860,7 +889,10 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
         "ablations": [],
         "curve": None,
         "curve_evals": [],
-        "sources": {"dataset": str(args.dataset_stats or args.dataset), "run": str(args.run)},
+        "sources": {
+            "dataset": _origin(args.dataset_stats or args.dataset),
+            "run": _origin(args.run),
+        },
     }
     if stats is not None:
         (tmp / "dataset_stats.json").write_text(json.dumps(stats, indent=1))
@@ -882,7 +914,8 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
             for f in ("report.json", "config.json"):
                 if (d / f).is_file():
                     shutil.copy2(d / f, tmp / sub / f)
-            man[key].append({"dir": sub, "source": str(d), **({"name": name} if name else {})})
+            entry = {"dir": sub, "source": _origin(d), **({"name": name} if name else {})}
+            man[key].append(entry)
     for step, d in args.curve_eval:
         if (d / "report.json").is_file():
             sub = f"curve_evals/{step:07d}"
@@ -890,7 +923,7 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
             for f in ("report.json", "config.json"):
                 if (d / f).is_file():
                     shutil.copy2(d / f, tmp / sub / f)
-            man["curve_evals"].append({"step": step, "dir": sub, "source": str(d)})
+            man["curve_evals"].append({"step": step, "dir": sub, "source": _origin(d)})
     if args.demo_runs is not None and args.demo_runs.is_file():
         shutil.copy2(args.demo_runs, tmp / "demo_runs.json")
         man["demo_runs"] = "demo_runs.json"

@@ -289,7 +289,7 @@ def test_missing_inputs_say_how_to_make_them(tmp_path):
     for cmd in (
         "seededgrasp verifier evaluate",
         "seededgrasp eval-retest",
-        "seededgrasp demo --seed",
+        "scripts/demo_runs.py",
         "benchmarks/bench_model.py",
         "seededgrasp dataset build",
         "seededgrasp train",
@@ -450,3 +450,44 @@ def test_the_retest_table_comes_from_retest_json_and_the_verifiers_rows(tmp_path
     bare = "\n".join(results.retest_section(rt, None))
     assert "| 92.5 | - | - |" in bare and "no `--retests` rows of `sel-oracle`" in bare
     assert results.NOT_YET in "\n".join(results.retest_section(None))
+
+
+def test_demo_runs_one_block_per_gripper(tmp_path):
+    """scripts/demo_runs.py's form: a block per gripper, each with its own count."""
+
+    def block(g, wins):
+        runs = [dict(seed=i, target="025_mug", seed_on_target=True, success=i < wins,
+                     failure=None if i < wins else "slipped_during_lift")
+                for i in range(3)]  # fmt: skip
+        return {"gripper": g, "seeder": "label", "stage": "refined", "ranked_by": "verifier",
+                "runs": runs}  # fmt: skip
+
+    path = tmp_path / "demo_runs.json"
+    path.write_text(json.dumps({"grippers": [block("allegro", 1), block("franka_panda", 3)]}))
+    md = "\n".join(results.demo_section(path))
+    assert md.count("Lifted **") == 2
+    assert "--gripper allegro --seed S" in md and "Lifted **1 of 3**" in md
+    assert "--gripper franka_panda --seed S" in md and "Lifted **3 of 3**" in md
+    assert "| 2 | 025_mug | yes | no | slipped_during_lift |" in md
+
+
+def test_resaving_saved_inputs_keeps_their_sources(tmp_path):
+    """Refreshing some rows: the saved copies passed back in keep the source their manifest
+    recorded (not the path of the copy), and the new row names its own folder."""
+    old = _report(tmp_path / "runs" / "gt", "ground-truth", "oracle", {"franka_panda": (9, 10)})
+    abl = _report(tmp_path / "runs" / "abl", "model", "oracle", {"franka_panda": (1, 10)})
+    saved, out = tmp_path / "results", tmp_path / "RESULTS.md"
+    results.main(["--eval", str(old), "--ablation", f"A={abl}", "--save-inputs", str(saved),
+                  "--out", str(out)])  # fmt: skip
+    new = _report(tmp_path / "runs" / "raw", "model", "oracle", {"franka_panda": (5, 10)})
+    man = json.loads((saved / "inputs.json").read_text())
+    copies = [saved / e["dir"] for e in man["evals"]]
+    (abl_copy,) = [saved / e["dir"] for e in man["ablations"]]
+    results.main(["--eval", *map(str, copies), str(new), "--ablation", f"A={abl_copy}",
+                  "--save-inputs", str(saved), "--out", str(out)])  # fmt: skip
+    man = json.loads((saved / "inputs.json").read_text())
+    assert [e["source"] for e in man["evals"]] == [str(old.resolve()), str(new.resolve())]
+    assert man["ablations"][0]["source"] == str(abl.resolve())
+    assert man["ablations"][0]["name"] == "A"
+    md = out.read_text()
+    assert "ground truth" in md and "90.0" in md and "50.0" in md
