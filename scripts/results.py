@@ -246,7 +246,16 @@ def _val_gap(rows: list[dict]) -> list[str]:
 
 # evaluation -----------------------------------------------------------------------------
 def row_name(report: dict) -> str:
-    """What an eval run measured, from its own report."""
+    """What an eval run measured, from its own report; targets other than the default
+    (objects with ground-truth grasps) are named, so such a row is never a goal's row."""
+    name = _row_name(report)
+    targets = report.get("targets") or "ground-truth"
+    if targets == "visible":
+        return name + ", every visible object a target"
+    return name if targets == "ground-truth" else f"{name}, targets {targets}"
+
+
+def _row_name(report: dict) -> str:
     policy, seeder = report.get("policy"), report.get("seeder")
     if policy == "ground-truth":
         return "ground truth"
@@ -296,7 +305,11 @@ def goal_lines(rows: list) -> list[str]:
     seeds (mean >= 50 %), issue 14's on what predict returns first (the rows ranked by the
     verifier: mean >= 80 % with oracle seeds, >= 72 % with label seeds); each also asks every
     gripper to be 20 points above the canonical baseline (an oracle-seed row)."""
-    by = {name: rep for name, rep, _, abl in rows if not abl}
+    by = {
+        name: rep
+        for name, rep, _, abl in rows
+        if not abl and (rep.get("targets") or "ground-truth") == "ground-truth"
+    }
     out = _goal(by, "model, oracle seeds", GOAL_RAW, "issue 13, one raw sample")
     for seeder, goal in GOAL_DELIVERED.items():
         prefix = f"model, {seeder} seeds, best of"
