@@ -463,22 +463,33 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
             + f" | {ratio:.2f} |"
         )
     lines.append("")
+    # The goals are set on the default split, whose targets have ground-truth grasps; rows
+    # with other targets (every visible object) are reported beside them, never as a goal.
+    default = [
+        r for r in d.get("rows", []) if (r.get("targets") or "ground-truth") == "ground-truth"
+    ]
     for r in d.get("rows", []):
         if r.get("ranked_by") != "verifier" or not r.get("pass_at_k"):
             continue
         want = 0.9 * r["pass_at_k"]
         got = r["top1_success"]
-        verdict = "met" if got >= want else f"missed by {_pct(want - got)} points"
-        lines.append(
-            f"- Goal (issue 14) top-1 >= 0.9 x pass@{r.get('samples')}, {r['gripper']}, "
-            f"{r.get('seeder')} seeds, refine {'yes' if r.get('refine') else 'no'}: "
-            f"{_pct(got)} % vs {_pct(want)} % - **{verdict}**."
+        what = (
+            f"top-1 >= 0.9 x pass@{r.get('samples')}, {r['gripper']}, "
+            f"{r.get('seeder')} seeds, refine {'yes' if r.get('refine') else 'no'}"
         )
+        if r not in default:
+            lines.append(
+                f"- Not a goal row (targets {r.get('targets')}): {what}: {_pct(got)} % vs "
+                f"{_pct(want)} %."
+            )
+            continue
+        verdict = "met" if got >= want else f"missed by {_pct(want - got)} points"
+        lines.append(f"- Goal (issue 14) {what}: {_pct(got)} % vs {_pct(want)} % - **{verdict}**.")
     for seeder, goal in (("oracle", 0.80), ("label", 0.72)):
-        for g in dict.fromkeys(r["gripper"] for r in d.get("rows", [])):
+        for g in dict.fromkeys(r["gripper"] for r in default):
             ceil = [
                 (r["pass_at_k"], r.get("samples"))
-                for r in d.get("rows", [])
+                for r in default
                 if r.get("seeder") == seeder and r["gripper"] == g
             ]
             if not ceil:

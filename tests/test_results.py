@@ -507,3 +507,22 @@ def test_visible_target_rows_are_named_and_not_goal_rows(tmp_path):
     goals = "\n".join(results.goal_lines(rows))
     assert f"`{base}`), mean success over 1 gripper(s) >= 72.0 %: 80.0 %" in goals
     assert "visible" not in goals
+
+
+def test_selection_goal_lines_read_only_the_default_targets(tmp_path):
+    """A selection row over every visible object is shown and said not to be a goal row;
+    the goal and ceiling lines come from the ground-truth-target rows alone."""
+    row = dict(gripper="allegro", seeder="label", samples=32, refine=True, trials=10,
+               raw_success=0.3, rank0_success=0.2, top1_success=0.85, roc_auc=0.9,
+               pass_at_k=0.9, ranked_by="verifier", pass_at={"32": 0.9})  # fmt: skip
+    vis = dict(row, targets="visible", top1_success=0.5, pass_at_k=0.6, pass_at={"32": 0.6})
+    sel = tmp_path / "selection.json"
+    sel.write_text(json.dumps({"verifier": "v.pt", "info": {}, "rows": [row, vis]}))
+    text = "\n".join(results.selection_section(sel))
+    assert "| allegro | label | visible | 32 | yes | 10 |" in text
+    assert "- Goal (issue 14) top-1 >= 0.9 x pass@32, allegro, label seeds, refine yes: " \
+           "85.0 % vs 81.0 % - **met**." in text  # fmt: skip
+    assert "- Not a goal row (targets visible): top-1 >= 0.9 x pass@32, allegro, label " \
+           "seeds, refine yes: 50.0 % vs 54.0 %." in text  # fmt: skip
+    assert text.count("- Goal (issue 14)") == 1
+    assert "the best pass@K of these rows is 90.0 %" in text

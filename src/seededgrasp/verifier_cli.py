@@ -415,13 +415,21 @@ def combine(args: CombineVerifierArgs) -> None:
             "verifiers trained with the same settings",
         )
     scopes = _scopes(args, first.grippers)
+    # A file's entry narrows what each of its nets scores (an ensemble's nets may already
+    # be scoped); a net left with no gripper would score nothing and is left out.
+    kept = [
+        (n, v, g if s is None else s if g is None else tuple(x for x in g if x in s))
+        for v, s in zip(parts, scopes, strict=True)
+        for n, g in zip(v.nets, v.net_grippers, strict=True)
+    ]
+    kept = [(n, v, g) for n, v, g in kept if g is None or g]
     trained = {
         g
         for g in first.grippers
-        if any(s is None or g in s for s in scopes)
+        if any(s is None or g in s for _, _, s in kept)
         and all(
             g in v.info.get("trained_grippers", v.grippers)
-            for v, s in zip(parts, scopes, strict=True)
+            for _, v, s in kept
             if s is None or g in s
         )
     }
@@ -433,7 +441,7 @@ def combine(args: CombineVerifierArgs) -> None:
         "combined_from": [
             {
                 "file": str(p),
-                "nets": len(v.nets),
+                "nets": sum(1 for _, w, _ in kept if w is v),
                 "grippers": "all" if s is None else list(s),
                 "generator_sha256": v.generator_sha256,
                 **{k: v.info.get(k) for k in ("samples", "labels")},
@@ -441,13 +449,9 @@ def combine(args: CombineVerifierArgs) -> None:
             for p, v, s in zip(args.verifiers, parts, scopes, strict=True)
         ],
     }
-    nets = [n for v in parts for n in v.nets]
-    net_grippers = [
-        s if s is not None else g
-        for v, s in zip(parts, scopes, strict=True)
-        for g in v.net_grippers
-    ]
-    path = Verifier(nets, pin, info, net_grippers).save(args.out)
+    check(bool(kept), "--grippers leaves no net that scores any gripper; widen an entry")
+    nets = [n for n, _, _ in kept]
+    path = Verifier(nets, pin, info, [g for _, _, g in kept]).save(args.out)
     print(f"verifier: {path} ({len(nets)} nets from {len(parts)} files)")
 
 

@@ -199,6 +199,33 @@ def test_combine_scopes_a_files_nets_to_the_grippers_named(labelled, tmp_path, c
         assert not (tmp_path / "bad.pt").exists()
 
 
+def test_combine_narrows_the_scopes_an_ensemble_already_has(labelled, tmp_path):
+    """An entry narrows each net's own scope, never widens it: an Allegro-only net of an
+    ensemble stays Allegro-only under ``franka_panda,allegro`` and is left out under
+    ``franka_panda`` (it would score nothing), so the Panda's ensemble is unchanged."""
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+
+    ckpt, _ = labelled
+    sha = checkpoint_sha256(ckpt)
+    trained = {"trained_grippers": ["allegro", "franka_panda"]}
+    nets = [VerifierNet(VerifierConfig()) for _ in range(2)]
+    a = Verifier(nets, sha, trained, [None, ("allegro",)]).save(tmp_path / "a.pt")
+    b = Verifier(VerifierNet(VerifierConfig()), sha, trained).save(tmp_path / "b.pt")
+    for entry, want, n_a in (
+        ("franka_panda,allegro", [("franka_panda", "allegro"), ("allegro",), None], 2),
+        ("franka_panda", [("franka_panda",), None], 1),
+    ):
+        out = tmp_path / f"c{n_a}.pt"
+        with pytest.raises(SystemExit) as e:
+            main(["verifier", "combine", "--verifiers", str(a), str(b), "--out", str(out),
+                  "--grippers", entry, "all"])  # fmt: skip
+        assert e.value.code == 0
+        c = Verifier.load(out, sha)
+        assert c.net_grippers == want
+        assert c.members("franka_panda") == [0, len(want) - 1]
+        assert [m["nets"] for m in c.info["combined_from"]] == [n_a, 1]
+
+
 def test_combine_for_a_fine_tuned_generator_joins_nets_of_the_one_before(
     labelled, tmp_path, capsys
 ):
