@@ -245,11 +245,17 @@ def _val_gap(rows: list[dict]) -> list[str]:
 
 
 # evaluation -----------------------------------------------------------------------------
+def _targets(report: dict) -> str:
+    """An eval report's or selection row's targets; the goals' split is "ground-truth" (the
+    objects with ground-truth grasps), and files from before the field mean that."""
+    return report.get("targets") or "ground-truth"
+
+
 def row_name(report: dict) -> str:
     """What an eval run measured, from its own report; targets other than the default
     (objects with ground-truth grasps) are named, so such a row is never a goal's row."""
     name = _row_name(report)
-    targets = report.get("targets") or "ground-truth"
+    targets = _targets(report)
     if targets == "visible":
         return name + ", every visible object a target"
     return name if targets == "ground-truth" else f"{name}, targets {targets}"
@@ -305,11 +311,7 @@ def goal_lines(rows: list) -> list[str]:
     seeds (mean >= 50 %), issue 14's on what predict returns first (the rows ranked by the
     verifier: mean >= 80 % with oracle seeds, >= 72 % with label seeds); each also asks every
     gripper to be 20 points above the canonical baseline (an oracle-seed row)."""
-    by = {
-        name: rep
-        for name, rep, _, abl in rows
-        if not abl and (rep.get("targets") or "ground-truth") == "ground-truth"
-    }
+    by = {name: rep for name, rep, _, abl in rows if not abl and _targets(rep) == "ground-truth"}
     out = _goal(by, "model, oracle seeds", GOAL_RAW, "issue 13, one raw sample")
     for seeder, goal in GOAL_DELIVERED.items():
         prefix = f"model, {seeder} seeds, best of"
@@ -465,9 +467,7 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
     lines.append("")
     # The goals are set on the default split, whose targets have ground-truth grasps; rows
     # with other targets (every visible object) are reported beside them, never as a goal.
-    default = [
-        r for r in d.get("rows", []) if (r.get("targets") or "ground-truth") == "ground-truth"
-    ]
+    default = [r for r in d.get("rows", []) if _targets(r) == "ground-truth"]
     for r in d.get("rows", []):
         if r.get("ranked_by") != "verifier" or not r.get("pass_at_k"):
             continue

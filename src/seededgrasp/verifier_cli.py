@@ -378,6 +378,15 @@ def _scopes(args: CombineVerifierArgs, grippers: tuple[str, ...]) -> list[tuple[
     return scopes
 
 
+def _narrow(net: tuple[str, ...] | None, entry: tuple[str, ...] | None) -> tuple[str, ...] | None:
+    """A net's grippers under a file's --grippers entry (None: all): the two intersected."""
+    if entry is None:
+        return net
+    if net is None:
+        return entry
+    return tuple(g for g in net if g in entry)
+
+
 def combine(args: CombineVerifierArgs) -> None:
     """Their nets, averaged by logit; a gripper is known when every net that scores it was
     trained on it."""
@@ -418,11 +427,12 @@ def combine(args: CombineVerifierArgs) -> None:
     # A file's entry narrows what each of its nets scores (an ensemble's nets may already
     # be scoped); a net left with no gripper would score nothing and is left out.
     kept = [
-        (n, v, g if s is None else s if g is None else tuple(x for x in g if x in s))
+        (n, v, _narrow(g, s))
         for v, s in zip(parts, scopes, strict=True)
         for n, g in zip(v.nets, v.net_grippers, strict=True)
+        if _narrow(g, s) != ()
     ]
-    kept = [(n, v, g) for n, v, g in kept if g is None or g]
+    check(bool(kept), "--grippers leaves no net that scores any gripper; widen an entry")
     trained = {
         g
         for g in first.grippers
@@ -449,7 +459,6 @@ def combine(args: CombineVerifierArgs) -> None:
             for p, v, s in zip(args.verifiers, parts, scopes, strict=True)
         ],
     }
-    check(bool(kept), "--grippers leaves no net that scores any gripper; widen an entry")
     nets = [n for n, _, _ in kept]
     path = Verifier(nets, pin, info, [g for _, _, g in kept]).save(args.out)
     print(f"verifier: {path} ({len(nets)} nets from {len(parts)} files)")

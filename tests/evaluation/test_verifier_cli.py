@@ -199,7 +199,7 @@ def test_combine_scopes_a_files_nets_to_the_grippers_named(labelled, tmp_path, c
         assert not (tmp_path / "bad.pt").exists()
 
 
-def test_combine_narrows_the_scopes_an_ensemble_already_has(labelled, tmp_path):
+def test_combine_narrows_the_scopes_an_ensemble_already_has(labelled, tmp_path, capsys):
     """An entry narrows each net's own scope, never widens it: an Allegro-only net of an
     ensemble stays Allegro-only under ``franka_panda,allegro`` and is left out under
     ``franka_panda`` (it would score nothing), so the Panda's ensemble is unchanged."""
@@ -224,6 +224,12 @@ def test_combine_narrows_the_scopes_an_ensemble_already_has(labelled, tmp_path):
         assert c.net_grippers == want
         assert c.members("franka_panda") == [0, len(want) - 1]
         assert [m["nets"] for m in c.info["combined_from"]] == [n_a, 1]
+    only = Verifier(nets[0], sha, trained, [("allegro",)]).save(tmp_path / "only.pt")
+    with pytest.raises(SystemExit) as e:
+        main(["verifier", "combine", "--verifiers", str(only), str(only), "--out",
+              str(tmp_path / "x.pt"), "--grippers", "franka_panda", "franka_panda"])  # fmt: skip
+    assert e.value.code == 2 and "leaves no net" in capsys.readouterr().err
+    assert not (tmp_path / "x.pt").exists()
 
 
 def test_combine_for_a_fine_tuned_generator_joins_nets_of_the_one_before(
