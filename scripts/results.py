@@ -501,6 +501,33 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
                 f"these rows is {_pct(best)} % (K = {k}), {note} the goal"
                 + (": no choice among those samples can reach it." if best < goal else ".")
             )
+    return lines + [""] + misses_table(d.get("rows", []))
+
+
+def misses_table(rows: list[dict]) -> list[str]:
+    """Where the verifier's top-1 misses: by failure, and the objects with the most misses
+    (rows of selection JSONs from before `top1_misses` are left out)."""
+    rows = [r for r in rows if r.get("ranked_by") == "verifier" and r.get("top1_misses")]
+    if not rows:
+        return []
+    lines = [
+        "Where the verifier's top-1 misses (the same rows; per object: misses of its trials, "
+        "all of which had a lifting sample unless said):",
+        "",
+        "| gripper | seeds | targets | misses | by failure | objects with the most misses |",
+        "|---|---|---|---:|---|---|",
+    ]
+    for r in rows:
+        m = r["top1_misses"]
+        kinds = ", ".join(f"{k} {n}" for k, n in sorted(m["failures"].items(), key=lambda x: -x[1]))
+        objs = ", ".join(
+            f"{o} {n} of {t}" + ("" if ok == t else f" ({t - ok} without one)")
+            for o, n, t, ok in m["objects"][:3]
+        )
+        lines.append(
+            f"| {r['gripper']} | {r.get('seeder')} | {_targets(r)} | {m['misses']} of "
+            f"{r['trials']} | {kinds or '-'} | {objs or '-'} |"
+        )
     return lines + [""]
 
 

@@ -526,3 +526,24 @@ def test_selection_goal_lines_read_only_the_default_targets(tmp_path):
            "seeds, refine yes: 50.0 % vs 54.0 %." in text  # fmt: skip
     assert text.count("- Goal (issue 14)") == 1
     assert "the best pass@K of these rows is 90.0 %" in text
+
+
+def test_the_selection_section_says_where_the_top1_misses(tmp_path):
+    """A row with `top1_misses` gets a line of the misses table (objects with the most
+    misses first, and how many of their trials had no lifting sample); a row from before
+    the field gets none."""
+    row = dict(gripper="allegro", seeder="oracle", samples=32, refine=True, trials=72,
+               raw_success=0.5, rank0_success=0.4, top1_success=0.8, roc_auc=0.8,
+               pass_at_k=0.98, ranked_by="verifier", pass_at={"32": 0.98})  # fmt: skip
+    miss = {"misses": 14, "failures": {"no_contact": 4, "slipped_during_lift": 10},
+            "objects": [["051_large_clamp", 5, 7, 7], ["010_potted_meat_can", 4, 18, 17]]}  # fmt: skip
+    old = dict(row, gripper="franka_panda")
+    sel = tmp_path / "selection.json"
+    sel.write_text(json.dumps({"verifier": "v.pt", "info": {},
+                               "rows": [dict(row, top1_misses=miss), old]}))  # fmt: skip
+    text = "\n".join(results.selection_section(sel))
+    assert "| allegro | oracle | ground-truth | 14 of 72 | slipped_during_lift 10, no_contact 4 " \
+           "| 051_large_clamp 5 of 7, 010_potted_meat_can 4 of 18 (1 without one) |" in text  # fmt: skip
+    assert "| franka_panda | oracle | ground-truth | " not in text.split("top-1 misses")[-1]
+    sel.write_text(json.dumps({"verifier": "v.pt", "info": {}, "rows": [old]}))
+    assert "top-1 misses" not in "\n".join(results.selection_section(sel))

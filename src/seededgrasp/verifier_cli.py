@@ -254,6 +254,9 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
                     f"{100 * m['rank0_success']:.1f} %, raw {100 * m['raw_success']:.1f} %, "
                     f"pass@K {100 * m['pass_at_k']:.1f} % ({m['trials']} trials)"
                 )
+                miss = m.get("top1_misses")
+                if miss and miss["misses"] and m["ranked_by"] == "verifier":
+                    print(f"  top-1 misses: {_misses(miss)}")
                 if retested is not None:
                     k = retested["picks"]
                     print(
@@ -282,6 +285,13 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
                 ),
             },
         )
+
+
+def _misses(miss: dict, objects: int = 3) -> str:
+    """One line: the top-1's misses by failure, and the objects with the most of them."""
+    kinds = ", ".join(f"{k} {n}" for k, n in sorted(miss["failures"].items(), key=lambda x: -x[1]))
+    most = ", ".join(f"{o} {n} of {t}" for o, n, t, _ in miss["objects"][:objects])
+    return f"{miss['misses']} ({kinds}); most on {most} trials"
 
 
 def _info(path: Path) -> dict:

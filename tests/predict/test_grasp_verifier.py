@@ -334,3 +334,26 @@ def test_listwise_loss_is_minus_log_the_mass_on_the_lifting_samples():
     want = -np.log(p1[0] + p1[2])  # the second trial has no lifting sample: left out
     assert float(listwise_loss(logits, y, [3, 2])) == pytest.approx(want, rel=1e-6)
     assert float(listwise_loss(logits[3:], y[3:], [2])) == 0.0
+
+
+def test_selection_metrics_say_what_the_top1_misses_fail_by_and_on_which_objects():
+    """Three trials of four samples: the score picks sample 0 of each. Trial 0 (a clamp)
+    picks a slip though sample 1 lifts, trial 1 (a clamp) a lift, trial 2 (a can) a
+    no-contact among samples none of which lift."""
+    cfg, labels = _synthetic(12, 4)
+    labels.success[:] = [0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0]
+    labels.trial[:] = np.repeat([0, 1, 2], 4)
+    labels.failure.extend(["slipped_during_lift", None, "no_contact", "no_contact"])
+    labels.failure.extend([None, "no_contact", "no_contact", "no_contact"])
+    labels.failure.extend(["no_contact", "slipped_during_lift", "no_contact", "no_contact"])
+    labels.target.extend(["clamp"] * 8 + ["can"] * 4)
+    score = np.tile([1.0, 0.5, 0.2, 0.1], 3)
+    m = selection_metrics(score, labels)
+    assert m["top1_success"] == pytest.approx(1 / 3)
+    miss = m["top1_misses"]
+    assert miss["misses"] == 2
+    assert miss["failures"] == {"slipped_during_lift": 1, "no_contact": 1}
+    # [object, misses, trials, trials with a lifting sample], most misses first, then by name
+    assert miss["objects"] == [["can", 1, 1, 0], ["clamp", 1, 2, 2]]
+    labels.target.clear()  # labels without targets (synthetic, or old): no such entry
+    assert "top1_misses" not in selection_metrics(score, labels)

@@ -71,6 +71,8 @@ class Labels:
     rank: np.ndarray  # (S,) position in the predict ranking (0 = what predict returned)
     gripper: list[str] = field(default_factory=list)  # per sample
     origin: list[tuple[str, int]] = field(default_factory=list)  # per sample: (scene, trial)
+    failure: list[str | None] = field(default_factory=list)  # per sample: its lift failure
+    target: list[str] = field(default_factory=list)  # per sample: its trial's target object
 
     def __len__(self) -> int:
         return len(self.success)
@@ -85,6 +87,8 @@ class Labels:
             self.rank[idx],
             [self.gripper[i] for i in idx] if self.gripper else [],
             [self.origin[i] for i in idx] if self.origin else [],
+            [self.failure[i] for i in idx] if self.failure else [],
+            [self.target[i] for i in idx] if self.target else [],
         )
 
 
@@ -162,6 +166,7 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
     from seededgrasp.scenes import load
 
     feats, ok, trial_id, scene_key, rank, names, origin = [], [], [], [], [], [], []
+    failure, target = [], []
     n_trial = 0
     hands: dict[str, Any] = {}
     for folder in folders:
@@ -201,6 +206,8 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
                 rank.extend(range(len(t["samples"])))
                 names.extend([rec["gripper"]] * len(t["samples"]))
                 origin.extend([(rec["scene"], int(t["trial"]))] * len(t["samples"]))
+                failure.extend(s.get("failure") for s in t["samples"])
+                target.extend([str(t.get("object"))] * len(t["samples"]))
                 n_trial += 1
     check(bool(feats), f"no labelled samples in {', '.join(map(str, folders))}")
     ids = {k: i for i, k in enumerate(sorted(set(scene_key)))}  # ids in scene-name order
@@ -212,6 +219,8 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
         np.array(rank),
         names,
         origin,
+        failure,
+        target,
     )
 
 
@@ -230,16 +239,18 @@ def roc_auc(score: np.ndarray, label: np.ndarray) -> float | None:
 def selection_metrics(score: np.ndarray, labels: Labels) -> dict[str, Any]:
     """How well ``score`` picks among each trial's samples: ROC AUC over all samples,
     success of its top-1 per trial, of the predict ranking's first (rank 0), of a raw
-    sample (mean), and pass@K (any sample lifts)."""
-    top, first, any_ok, raw = [], [], [], []
+    sample (mean), and pass@K (any sample lifts); with the labels' failures and targets,
+    what the top-1's misses are (:func:`top1_misses`)."""
+    top, first, any_ok, raw, picks = [], [], [], [], []
     for t in np.unique(labels.trial):
         idx = np.flatnonzero(labels.trial == t)
         ok = labels.success[idx]
-        top.append(bool(ok[int(np.argmax(score[idx]))]))
+        picks.append(int(idx[int(np.argmax(score[idx]))]))
+        top.append(bool(labels.success[picks[-1]]))
         first.append(bool(ok[labels.rank[idx] == 0].any()))
         any_ok.append(bool(ok.any()))
         raw.append(float(ok.mean()))
-    return {
+    out = {
         "samples": len(labels),
         "positives": int(labels.success.sum()),
         "trials": len(top),
@@ -249,6 +260,28 @@ def selection_metrics(score: np.ndarray, labels: Labels) -> dict[str, Any]:
         "raw_success": float(np.mean(raw)),
         "pass_at_k": float(np.mean(any_ok)),
     }
+    if labels.failure and labels.target:
+        out["top1_misses"] = top1_misses(np.array(picks), labels)
+    return out
+
+
+def top1_misses(picks: np.ndarray, labels: Labels) -> dict[str, Any]:
+    """What the picked samples (one per trial) that failed failed by, and on which target
+    objects: ``objects`` lists [object, misses, trials, trials with a lifting sample], most
+    misses first (ties by name); where a ranker's misses concentrate."""
+    failures: dict[str, int] = {}
+    per: dict[str, list[int]] = {}
+    for j in picks:
+        obj = labels.target[j]
+        row = per.setdefault(obj, [0, 0, 0])
+        row[1] += 1
+        row[2] += bool(labels.success[labels.trial == labels.trial[j]].any())
+        if not labels.success[j]:
+            row[0] += 1
+            kind = labels.failure[j] or "unknown"
+            failures[kind] = failures.get(kind, 0) + 1
+    objects = sorted(([k, *v] for k, v in per.items() if v[0]), key=lambda r: (-r[1], r[0]))
+    return {"misses": int(sum(r[1] for r in objects)), "failures": failures, "objects": objects}
 
 
 def listwise_loss(logits, y, sizes: list[int]):
