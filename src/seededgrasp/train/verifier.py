@@ -358,7 +358,9 @@ def fit_verifier(
             net.eval()
             with torch.inference_mode():
                 s = torch.sigmoid(net(*(x[va] for x in X))).numpy()
-            entry.update(selection_metrics(s, labels.subset(va)))
+            metrics = selection_metrics(s, labels.subset(va))
+            metrics.pop("top1_misses", None)  # per epoch, only the figures (train.json stays small)
+            entry.update(metrics)
             key = entry["roc_auc"] if entry["roc_auc"] is not None else -entry["train_loss"]
         else:
             key = -entry["train_loss"]
