@@ -261,21 +261,21 @@ def selection_metrics(score: np.ndarray, labels: Labels) -> dict[str, Any]:
         "pass_at_k": float(np.mean(any_ok)),
     }
     if labels.failure and labels.target:
-        out["top1_misses"] = top1_misses(np.array(picks), labels)
+        out["top1_misses"] = top1_misses(np.array(picks), np.array(any_ok), labels)
     return out
 
 
-def top1_misses(picks: np.ndarray, labels: Labels) -> dict[str, Any]:
-    """What the picked samples (one per trial) that failed failed by, and on which target
-    objects: ``objects`` lists [object, misses, trials, trials with a lifting sample], most
-    misses first (ties by name); where a ranker's misses concentrate."""
+def top1_misses(picks: np.ndarray, lifts: np.ndarray, labels: Labels) -> dict[str, Any]:
+    """What the picked samples (one per trial; ``lifts``: whether the trial has a lifting
+    sample) that failed failed by, and on which target objects: ``objects`` lists [object,
+    misses, trials, trials with a lifting sample], most misses first (ties by name); where a
+    ranker's misses concentrate."""
     failures: dict[str, int] = {}
     per: dict[str, list[int]] = {}
-    for j in picks:
-        obj = labels.target[j]
-        row = per.setdefault(obj, [0, 0, 0])
+    for j, lifted in zip(picks, lifts, strict=True):
+        row = per.setdefault(labels.target[j], [0, 0, 0])
         row[1] += 1
-        row[2] += bool(labels.success[labels.trial == labels.trial[j]].any())
+        row[2] += bool(lifted)
         if not labels.success[j]:
             row[0] += 1
             kind = labels.failure[j] or "unknown"
