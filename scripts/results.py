@@ -247,8 +247,11 @@ def _val_gap(rows: list[dict]) -> list[str]:
 # evaluation -----------------------------------------------------------------------------
 def _targets(report: dict) -> str:
     """An eval report's or selection row's targets; the goals' split is "ground-truth" (the
-    objects with ground-truth grasps), and files from before the field mean that."""
-    return report.get("targets") or "ground-truth"
+    objects with ground-truth grasps), and files from before the field mean that; a run
+    narrowed to some objects (``--objects``) names them, so it is never a goal's row."""
+    targets = report.get("targets") or "ground-truth"
+    objects = report.get("objects") or []
+    return f"{targets} on {', '.join(objects)}" if objects else targets
 
 
 def row_name(report: dict) -> str:

@@ -493,20 +493,23 @@ def test_resaving_saved_inputs_keeps_their_sources(tmp_path):
     assert "ground truth" in md and "90.0" in md and "50.0" in md
 
 
-def test_visible_target_rows_are_named_and_not_goal_rows(tmp_path):
+def test_visible_or_narrowed_target_rows_are_named_and_not_goal_rows(tmp_path):
     """An eval over every visible object is its own row; the goal lines keep reading the
     default split's (ground-truth targets) rows."""
     common = {"samples": 32, "refine": True, "verifier_used": True}
     gt = _report(tmp_path / "a", "model", "label", {"allegro": (8, 10)}, **common)
     vis = _report(tmp_path / "b", "model", "label", {"allegro": (5, 10)}, targets="visible",
                   **common)  # fmt: skip
-    rows, _ = results.read_evals([gt, vis], [])
+    one = _report(tmp_path / "c", "model", "label", {"allegro": (1, 10)},
+                  objects=["050_medium_clamp"], **common)  # fmt: skip
+    rows, _ = results.read_evals([gt, vis, one], [])
     names = [r[0] for r in rows]
     base = "model, label seeds, best of 32 by the verifier, refined"
-    assert names == [base, base + ", every visible object a target"]
+    narrowed = base + ", targets ground-truth on 050_medium_clamp"
+    assert names == [base, base + ", every visible object a target", narrowed]
     goals = "\n".join(results.goal_lines(rows))
     assert f"`{base}`), mean success over 1 gripper(s) >= 72.0 %: 80.0 %" in goals
-    assert "visible" not in goals
+    assert "visible" not in goals and "clamp" not in goals
 
 
 def test_selection_goal_lines_read_only_the_default_targets(tmp_path):

@@ -46,10 +46,19 @@ class TrainVerifierArgs:
     targets: str = "ground-truth"
     """ground-truth | visible (for grippers the dataset has no in-scene grasps for; with
     --seeder label)."""
+    objects: list[str] = field(default_factory=list)
+    """Only these object ids are labelling targets (e.g. the train objects shaped like those
+    the verifier gets wrong); empty: every target."""
     workers: int = 1
     labels: list[Path] = field(default_factory=list)
     """Existing every-sample eval folders to learn from instead of labelling anew."""
     epochs: int = 30
+    lr: float = 1e-3
+    """AdamW learning rate (cosine-annealed over the epochs); lower for a fine-tune."""
+    init: Path | None = None
+    """Fine-tune this verifier.pt (e.g. the shipped one) on the labels instead of fitting new
+    nets: each net learns the labels of the grippers it scores, and keeps its weights
+    unless an epoch beats them on held-out scenes. Same size, same features."""
     contact_steps: int | None = None
     """Increments in which the hand is closed for the contact features (0: none; default:
     VerifierConfig's, 8)."""
@@ -94,6 +103,7 @@ def _label(args: TrainVerifierArgs, checkpoint: Path) -> list[Path]:
                 gripper=args.gripper,
                 seeder=args.seeder,
                 targets=args.targets,
+                objects=tuple(args.objects),
                 split="train",
                 trials_per_scene=args.trials_per_scene,
                 max_scenes=args.max_scenes,
@@ -125,11 +135,16 @@ def train(args: TrainVerifierArgs) -> None:
     v = train_verifier(
         folders,
         VerifierTrainConfig(
-            epochs=args.epochs, listwise=args.listwise, seed=args.seed, members=args.members
+            epochs=args.epochs,
+            lr=args.lr,
+            listwise=args.listwise,
+            seed=args.seed,
+            members=args.members,
         ),
         contact_steps=args.contact_steps,
         hand_points=args.hand_points,
         generator=Path(args.checkpoint) if args.labels and args.checkpoint else None,
+        init=args.init,
     )
     path = v.save(args.out / "verifier.pt")
     last = v.info["train"]["epochs"]
@@ -238,6 +253,7 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
                     gripper=g,
                     ranked_by="verifier" if known else "geometry",
                     **{k: cfg.get(k) for k in ("split", "seeder", "samples", "refine", "targets")},
+                    objects=cfg.get("objects") or [],
                     pass_at=report["per_gripper"].get(g, {}).get("pass_at"),
                 )
                 retested = (

@@ -317,3 +317,50 @@ def test_visible_targets_need_no_ground_truth(mini_data, tmp_path):
         assert all(r["seed_on_target"] for r in recs if r["scene"] == f"eval/{name}")
     with pytest.raises(SeededGraspError, match="--targets visible"):
         cfg(mini_data, tmp_path / "x", policy="canonical", targets="visible")  # oracle seeds
+
+
+def test_objects_narrow_the_targets_and_scenes_without_them_give_none(
+    mini_data, mini_copy, gt_run, tmp_path
+):
+    """``--objects``: only those ids are targets (every trial of a scene goes to them); a
+    scene without them records why it has no trials; an id not in the split is refused."""
+    out, _ = gt_run
+    by_scene: dict[str, set[str]] = {}
+    for r in records(out):
+        by_scene.setdefault(r["scene"], set()).add(r["object"])
+    only = sorted(by_scene["eval/scene_00000"])[0]
+    summary = runner.evaluate(cfg(mini_data, tmp_path / "one", objects=(only,)), progress=False)
+    recs = records(tmp_path / "one")
+    assert recs and {r["object"] for r in recs} == {only}
+    for scene in by_scene:
+        n = sum(r["scene"] == scene for r in recs)
+        assert n == (N if only in by_scene[scene] else 0)
+    if not all(only in objs for objs in by_scene.values()):
+        notes = [
+            json.loads(p.read_text())["note"]
+            for p in (tmp_path / "one" / "records").rglob("*.json")
+        ]
+        assert f"no franka_panda ground-truth grasps on {only} in this scene" in notes
+    assert summary["objects"] == [only]
+    assert f"Targets: only {only}." in (tmp_path / "one" / REPORT_MD).read_text()
+    desc = json.loads((mini_copy / "dataset.json").read_text())
+    desc["splits"]["eval"]["object_ids"] = sorted(set().union(*by_scene.values()))
+    (mini_copy / "dataset.json").write_text(json.dumps(desc))
+    with pytest.raises(SeededGraspError, match="no_such_thing not in the eval split") as err:
+        runner.evaluate(cfg(mini_copy, tmp_path / "typo", objects=("no_such_thing",)))
+    assert only in str(err.value) and not (tmp_path / "typo").exists()
+
+
+def test_a_folder_from_before_objects_still_resumes(mini_data, gt_run, tmp_path, monkeypatch):
+    import shutil
+
+    out = tmp_path / "old"
+    shutil.copytree(gt_run[0], out)
+    saved = json.loads((out / "config.json").read_text())
+    del saved["config"]["objects"]
+    (out / "config.json").write_text(json.dumps(saved))
+    calls = []
+    real = runner.run_job
+    monkeypatch.setattr(runner, "run_job", lambda *a, **k: calls.append(a[1:]) or real(*a, **k))
+    again = runner.evaluate(cfg(mini_data, out), progress=False)  # not refused: resumed
+    assert calls == [] and again["per_gripper"]["franka_panda"]["trials"] == 2 * N

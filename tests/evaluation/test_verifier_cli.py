@@ -387,3 +387,42 @@ def test_labels_of_several_generators_train_one_verifier_pinned_to_the_named_one
     half = len(one)
     assert np.array_equal(both.scene[:half], both.scene[half:])  # same scenes, same ids
     assert np.array_equal(both.scene[:half], one.scene)
+
+
+def test_init_fine_tunes_a_verifiers_own_nets_and_refuses_what_it_cannot_keep(
+    labelled, tmp_path, capsys
+):
+    """--init: the file's two nets, trained further on the labels (same scopes, same
+    config, a record of what it started from); --members or another generator's file is
+    one line, exit 2, and no file."""
+    ckpt, labels = labelled
+    args = ["verifier", "train", "--labels", str(labels), "--epochs", "2"]
+    with pytest.raises(SystemExit):
+        main([*args, "--out", str(tmp_path / "ens"), "--members", "2", "--hand-points", "16"])
+    start = tmp_path / "ens" / "verifier.pt"
+    with pytest.raises(SystemExit) as e:
+        main([*args, "--out", str(tmp_path / "ft"), "--init", str(start), "--lr", "1e-4"])
+    assert e.value.code in (0, None)
+    v0, v = (
+        Verifier.load(p, checkpoint_sha256(ckpt)) for p in (start, tmp_path / "ft" / "verifier.pt")
+    )
+    assert len(v.nets) == 2 and v.cfg == v0.cfg and v.net_grippers == v0.net_grippers
+    info = json.loads((tmp_path / "ft" / "train.json").read_text())
+    assert info["fine_tuned_from"]["file"] == str(start) and info["samples"] == 2 * 4 * 6
+    assert info["args"]["lr"] == 1e-4 and [n["tuned"] for n in info["nets"]] == [True, True]
+    assert [n["epochs"][0]["epoch"] for n in info["nets"]] == [0, 0]  # the start, scored
+    for bad, why in (
+        (["--members", "2"], "leave out"),
+        (["--hand-points", "32"], "leave out"),
+    ):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as e:
+            main([*args, "--out", str(tmp_path / "x"), "--init", str(start), *bad])
+        err = capsys.readouterr().err.strip()
+        assert e.value.code == 2 and why in err and len(err.splitlines()) == 1
+    other = Verifier(v0.nets, "b" * 64).save(tmp_path / "other.pt")
+    with pytest.raises(SystemExit) as e:
+        main([*args, "--out", str(tmp_path / "x"), "--init", str(other)])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and "trained for generator" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x" / "verifier.pt").exists()

@@ -18,6 +18,7 @@ from seededgrasp.predict.verify import POINT_SEED, Features, Verifier, grasp_fea
 from seededgrasp.train.verifier import (
     Labels,
     VerifierTrainConfig,
+    fine_tune,
     fit_verifier,
     roc_auc,
     selection_metrics,
@@ -357,3 +358,61 @@ def test_selection_metrics_say_what_the_top1_misses_fail_by_and_on_which_objects
     assert miss["objects"] == [["can", 1, 1, 0], ["clamp", 1, 2, 2]]
     labels.target.clear()  # labels without targets (synthetic, or old): no such entry
     assert "top1_misses" not in selection_metrics(score, labels)
+
+
+def _for(labels: Labels, gripper: str) -> Labels:
+    labels.gripper = [gripper] * len(labels)
+    return labels
+
+
+def test_a_fine_tune_learns_new_labels_with_the_nets_that_score_them():
+    """A verifier fitted on one rule, fine-tuned on Allegro labels of another: the net that
+    scores every gripper learns the new rule, the Panda-only net is left bit for bit, and
+    the file keeps its scopes. (AUC after 40 epochs: 0.99 from three initial seeds.)"""
+    import torch
+
+    torch.manual_seed(0)  # the nets' initial weights, whatever ran before
+    cfg, old = _synthetic(1600, 0, "hand")
+    a, _ = fit_verifier(old, VerifierNet(cfg), VerifierTrainConfig(epochs=10), progress=False)
+    b = VerifierNet(cfg)
+    start = Verifier([a, b], "a" * 64, {"trained_grippers": ["franka_panda"], "samples": 1600},
+                     [None, ("franka_panda",)])  # fmt: skip
+    _, new = _synthetic(1600, 4, "closing")
+    _, test = _synthetic(800, 5, "closing")
+    before = roc_auc(start._score(test.features, [0], 256), test.success)
+    tuned = fine_tune(
+        start, _for(new, "allegro"), VerifierTrainConfig(epochs=40, lr=3e-3), progress=False
+    )
+    after = roc_auc(tuned._score(test.features, [0], 256), test.success)
+    assert before < 0.7 < 0.9 < after
+    assert tuned.net_grippers == [None, ("franka_panda",)]
+    for k, v in b.state_dict().items():
+        assert tuned.nets[1].state_dict()[k].equal(v)
+    assert [n["tuned"] for n in tuned.info["nets"]] == [True, False]
+    assert tuned.info["trained_grippers"] == ["allegro", "franka_panda"]
+    assert tuned.info["samples"] == 3200 and tuned.info["fine_tune_samples"] == 1600
+    with pytest.raises(SeededGraspError, match="no net of the verifier scores robotiq"):
+        fine_tune(Verifier([b], "a" * 64, None, [("allegro",)]), _for(new, "robotiq_3finger"),
+                  VerifierTrainConfig(epochs=1), progress=False)  # fmt: skip
+
+
+def test_a_fine_tune_keeps_the_start_when_no_epoch_beats_it_held_out():
+    """An absurd learning rate wrecks every epoch: the held-out AUC of the start (epoch 0)
+    stays the best, so the net comes back as it went in."""
+    import torch
+
+    torch.manual_seed(0)
+    cfg, old = _synthetic(1600, 0, "hand")
+    fit = VerifierTrainConfig(epochs=25, lr=3e-3)
+    a, _ = fit_verifier(old, VerifierNet(cfg), fit, progress=False)
+    start = Verifier([a], "a" * 64, {"samples": 1600})
+    state = {k: v.clone() for k, v in a.state_dict().items()}
+    _, more = _synthetic(800, 6, "hand")
+    tuned = fine_tune(
+        start, _for(more, "allegro"), VerifierTrainConfig(epochs=2, lr=50.0), progress=False
+    )
+    log = tuned.info["nets"][0]
+    assert log["best_epoch"] == 0 and log["epochs"][0]["roc_auc"] > 0.9
+    assert all(e["roc_auc"] < log["epochs"][0]["roc_auc"] for e in log["epochs"][1:])
+    for k, v in state.items():
+        assert tuned.nets[0].state_dict()[k].equal(v)

@@ -171,6 +171,10 @@ class EvalConfig:
     gripper: every policy meets the same pairs as the ground-truth row) or ``visible``
     (every object with at least 20 cloud points: for a dataset that lacks a gripper's
     in-scene grasps; needs a seeder other than oracle, e.g. label)."""
+    objects: tuple[str, ...] = ()
+    """Only these object ids (e.g. 050_medium_clamp) are trial targets; the rest stay in the
+    scene as clutter. Scenes without them give no trials. Empty: every target. For labels on
+    the shapes a verifier gets wrong, or a look at one object."""
     verifier: str = "auto"
     """Model only, K > 1: rank by a learned verifier's P(lift): ``auto`` (the shipped one
     when it was trained for --checkpoint, as predict does), ``none`` (geometric ranking) or

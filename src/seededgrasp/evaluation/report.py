@@ -116,7 +116,8 @@ def markdown(summary: dict[str, Any]) -> str:
         "",
         f"Split `{summary.get('split')}` of `{summary.get('data')}`; protocol "
         f"`{p.get('name')}`; {summary.get('trials_per_scene')} trials per scene; seed "
-        f"{summary.get('seed')}.",
+        f"{summary.get('seed')}."
+        + (f" Targets: only {', '.join(summary['objects'])}." if summary.get("objects") else ""),
         "",
         "| gripper | trials | successes | rate % | 95% CI % | skipped |",
         "|---|---:|---:|---:|---|---:|",

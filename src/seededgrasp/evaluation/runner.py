@@ -64,6 +64,7 @@ def _check_resume(cfg: EvalConfig) -> None:
     check_same_physics(saved.get("versions", {}).get("mujoco"), str(cfg.out), "use a new --out")
     for k in _NOT_RESULTS:
         old.pop(k, None)
+    old.setdefault("objects", [])  # folders written before --objects: every target
     if old.get("checkpoint"):  # folders written before checkpoints were recorded absolute
         old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
     if old != fingerprint(cfg):
@@ -137,13 +138,15 @@ def run_job(
         job = Job(scene, split, scene_name, gripper, gt, cfg.data, _seen_objects(cfg.data))
         policy = policy or policy_for(cfg)
         protocol = make_protocol(cfg.protocol, cfg.lift, cfg.disturbance)
-        plan = TrialPlan(cfg.seed, cfg.trials_per_scene, cfg.seeder, cfg.every_sample, cfg.targets)
+        plan = TrialPlan(
+            cfg.seed, cfg.trials_per_scene, cfg.seeder, cfg.every_sample, cfg.targets, cfg.objects
+        )
         trials = run_trials(job, policy, protocol, plan, objects=_objects(scene))
         rec = {
             **head,
             "status": "done",
             "trials": trials,
-            "note": None if trials else f"no {gripper} ground-truth grasps in this scene",
+            "note": None if trials else _no_trials(cfg, gripper),
         }
     except SeededGraspError as exc:
         rec = {**head, "status": "error", "error": str(exc)}
@@ -157,6 +160,30 @@ def run_job(
     rec["seconds"] = time.perf_counter() - t0
     write_json(path, rec)
     return rec
+
+
+def _no_trials(cfg: EvalConfig, gripper: str) -> str:
+    what = f"no {gripper} ground-truth grasps" if cfg.targets == "ground-truth" else "no target"
+    return what + (f" on {', '.join(cfg.objects)}" if cfg.objects else "") + " in this scene"
+
+
+def _check_objects(cfg: EvalConfig) -> None:
+    """--objects must name objects of the split (a typo would give an empty eval)."""
+    if not cfg.objects:
+        return
+    try:
+        desc = json.loads((cfg.data / "dataset.json").read_text())
+        known = list(desc["splits"][cfg.split]["object_ids"])
+    except (OSError, ValueError, KeyError, TypeError):
+        known = []
+    if not known:  # a dataset without the list: scenes without the objects give no trials
+        return
+    unknown = [o for o in cfg.objects if o not in known]
+    check(
+        not unknown,
+        f"--objects {', '.join(unknown)} not in the {cfg.split} split of {cfg.data}; "
+        f"its objects: {', '.join(known)}",
+    )
 
 
 def _job(args: tuple[EvalConfig, str, str, str]) -> dict[str, Any]:
@@ -202,6 +229,7 @@ def evaluate(
     jobs = plan_jobs(cfg, grippers)
     past = f" from --first-scene {cfg.first_scene} on" if cfg.first_scene else ""
     check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}{past}")
+    _check_objects(cfg)
     _check_resume(cfg)
     todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
     if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
@@ -289,6 +317,7 @@ def collect(
         "refine_config": dataclasses.asdict(cfg.refinement) if model and cfg.refine else None,
         "every_sample": cfg.every_sample,
         "targets": cfg.targets,
+        "objects": list(cfg.objects),
         "verifier": cfg.verifier if model else None,
         "verifier_used": verifier_used(cfg) if policy_name in (None, "model") else None,
         "seed": cfg.seed,

@@ -1,7 +1,8 @@
 """The trials of one (scene, gripper): which targets, which seeds, which grasps, the tests.
 
 Targets are the scene objects that have ground-truth in-scene grasps for the gripper, so
-every policy is tested on the same (scene, object) pairs as the ground-truth row. Trial
+every policy is tested on the same (scene, object) pairs as the ground-truth row (or every
+object the cloud sees; either narrowed to some object ids). Trial
 ``t`` takes the target ``order[t % n]`` of a seeded permutation, and draws its seed and its
 grasp from ``rng_for(seed, "seed"|"policy", split, scene, gripper, t)``: the same settings
 give the same trials whichever worker runs them and whatever ran before.
@@ -30,18 +31,27 @@ class TrialPlan:
     trials_per_scene: int = 10
     seeder: str = "oracle"
     every_sample: bool = False
+    """Lift-test every grasp of the policy's ``candidates`` (best first), not only the first."""
     targets: str = "ground-truth"
     """``ground-truth`` (objects with in-scene grasps) or ``visible`` (>= VISIBLE_POINTS)."""
-    """Lift-test every grasp of the policy's ``candidates`` (best first), not only the first."""
+    objects: tuple[str, ...] = ()
+    """Only these object ids are targets (empty: every object ``targets`` allows)."""
 
 
 VISIBLE_POINTS = 20
 """An object is a ``visible`` target with at least this many scene cloud points."""
 
 
-def targets_of(job: Job, mode: str = "ground-truth") -> list[int]:
+def targets_of(job: Job, mode: str = "ground-truth", objects: tuple[str, ...] = ()) -> list[int]:
     """Scene labels with ground-truth grasps for the job's gripper (or, with ``visible``,
-    with at least VISIBLE_POINTS cloud points), sorted."""
+    with at least VISIBLE_POINTS cloud points), sorted; with ``objects``, only those ids."""
+    found = _targets(job, mode)
+    if objects:
+        return [k for k in found if job.scene.objects[k].id in objects]
+    return found
+
+
+def _targets(job: Job, mode: str) -> list[int]:
     if mode == "visible":
         labels, counts = np.unique(np.asarray(job.scene.labels), return_counts=True)
         n = len(job.scene.objects)
@@ -80,7 +90,7 @@ def run_trials(
     objects=None,
 ) -> list[dict[str, Any]]:
     """Every trial of ``job``: one record (a JSON-able dict) per trial."""
-    targets = targets_of(job, plan.targets)
+    targets = targets_of(job, plan.targets, plan.objects)
     if not targets:
         return []
     order = rng_for(plan.seed, "targets", job.split, job.name, job.gripper).permutation(

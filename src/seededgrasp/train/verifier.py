@@ -313,9 +313,11 @@ def _batches(tr: np.ndarray, trials: list[np.ndarray], cfg: VerifierTrainConfig,
 
 
 def fit_verifier(
-    labels: Labels, net, cfg: VerifierTrainConfig, progress: bool = True
+    labels: Labels, net, cfg: VerifierTrainConfig, progress: bool = True, keep_start: bool = False
 ) -> tuple[Any, dict[str, Any]]:
-    """Train ``net`` on ``labels``; returns the net at its best held-out epoch and a log."""
+    """Train ``net`` on ``labels``; returns the net at its best held-out epoch and a log.
+    ``keep_start`` (a fine-tune): the start is scored as epoch 0 and kept if no epoch beats
+    it on the held-out scenes."""
     import copy
 
     import torch
@@ -338,7 +340,25 @@ def fit_verifier(
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.epochs)
     gen = torch.Generator().manual_seed(cfg.seed)
-    best, best_state, log = -1.0, copy.deepcopy(net.state_dict()), []
+
+    def held_out(entry: dict[str, Any]) -> float:
+        """Adds the held-out figures to ``entry``; returns the key of the best epoch (the
+        held-out AUC, else the train loss's negative)."""
+        fallback = -entry["train_loss"] if entry["train_loss"] is not None else -np.inf
+        if not len(va):
+            return fallback
+        net.eval()
+        with torch.inference_mode():
+            s = torch.sigmoid(net(*(x[va] for x in X))).numpy()
+        metrics = selection_metrics(s, labels.subset(va))
+        metrics.pop("top1_misses", None)  # per epoch, only the figures (train.json stays small)
+        entry.update(metrics)
+        return entry["roc_auc"] if entry["roc_auc"] is not None else fallback
+
+    best, best_state, log = -np.inf, copy.deepcopy(net.state_dict()), []
+    if keep_start:
+        log.append({"epoch": 0, "train_loss": None})
+        best = held_out(log[-1])
     bar = tqdm(range(cfg.epochs), desc="verifier", unit="epoch", disable=not progress)
     for epoch in bar:
         net.train()
@@ -354,16 +374,7 @@ def fit_verifier(
             total += loss.item() * len(b)
         sched.step()
         entry = {"epoch": epoch + 1, "train_loss": total / len(tr)}
-        if len(va):
-            net.eval()
-            with torch.inference_mode():
-                s = torch.sigmoid(net(*(x[va] for x in X))).numpy()
-            metrics = selection_metrics(s, labels.subset(va))
-            metrics.pop("top1_misses", None)  # per epoch, only the figures (train.json stays small)
-            entry.update(metrics)
-            key = entry["roc_auc"] if entry["roc_auc"] is not None else -entry["train_loss"]
-        else:
-            key = -entry["train_loss"]
+        key = held_out(entry)
         if key > best:
             best, best_state = key, copy.deepcopy(net.state_dict())
         log.append(entry)
@@ -385,13 +396,14 @@ def train_verifier(
     contact_steps: int | None = None,
     hand_points: int | None = None,
     generator: Path | None = None,
+    init: Path | None = None,
 ) -> Verifier:
     """A verifier for the generator the label folders were made with (all must share it);
     with ``generator``, folders of several generators (a fine-tune's own and those of the
     generators before it: the lift test's labels stay true whoever proposed a grasp), pinned
     to ``generator``, which must have made one of them. ``contact_steps``: the net's
     closing-contact input (0: none), ``hand_points``: points posed on the hand (None: the
-    config's)."""
+    config's). ``init``: fine-tune that verifier file's nets instead (see :func:`fine_tune`)."""
     import torch
 
     from seededgrasp.model.checkpoint import checkpoint_sha256, load_checkpoint
@@ -416,6 +428,25 @@ def train_verifier(
             "generator's samples",
         )
         ckpts, shas = {str(generator)}, {pin}
+    if init is not None:
+        check(
+            contact_steps is None and hand_points is None and cfg.members == 1,
+            "a fine-tune keeps the --init verifier's nets and features: leave out "
+            "--contact-steps, --hand-points and --members",
+        )
+        start = Verifier.load(init, shas.pop())
+        tuned = fine_tune(start, read_labels(folders, start.cfg), cfg, progress)
+        before = start.info
+        tuned.info.update(
+            labels=[*before.get("labels", []), *map(str, folders)],
+            generator=sorted(ckpts)[0],
+            fine_tuned_from={
+                "file": str(init),
+                "samples": before.get("samples"),
+                "labels": before.get("labels"),
+            },
+        )
+        return tuned
     grippers = tuple(load_checkpoint(next(iter(ckpts)))["grippers"])
     given = {"contact_steps": contact_steps, "hand_points": hand_points}
     vcfg = VerifierConfig(grippers=grippers, **{k: v for k, v in given.items() if v is not None})
@@ -437,3 +468,46 @@ def train_verifier(
         "members": logs[1:],
     }
     return Verifier(nets, shas.pop(), info)
+
+
+def fine_tune(
+    start: Verifier, labels: Labels, cfg: VerifierTrainConfig, progress: bool = True
+) -> Verifier:
+    """``start`` with each net trained further on the labels of the grippers it scores (net
+    ``i`` with seed ``cfg.seed + i``, keeping its start unless an epoch beats it on held-out
+    scenes); nets with no such labels stay as they were. For new objects or a new scene
+    kind without relabelling what the verifier was first fitted on, which may be gone."""
+    import copy
+
+    names = np.array(labels.gripper)
+    nets, logs = [], []
+    for i, (net, scope) in enumerate(zip(start.nets, start.net_grippers, strict=True)):
+        rows = np.flatnonzero(np.isin(names, scope or start.grippers))
+        if not len(rows):
+            nets.append(net)
+            logs.append({"net": i, "tuned": False})
+            continue
+        member = replace(cfg, seed=cfg.seed + i)
+        tuned, log = fit_verifier(
+            labels.subset(rows), copy.deepcopy(net), member, progress, keep_start=True
+        )
+        nets.append(tuned)
+        best = max(log["epochs"], key=lambda e: e.get("roc_auc") or -1.0)
+        logs.append(
+            {"net": i, "tuned": True, "best_epoch": best["epoch"], **member.__dict__, **log}
+        )
+    check(
+        any(g["tuned"] for g in logs),
+        f"no net of the verifier scores {', '.join(sorted(set(names))) or 'these'} grasps: "
+        "fine-tune one whose nets score the labels' grippers, or fit a new one (leave out --init)",
+    )
+    before = start.info
+    info = {
+        "trained_grippers": sorted(set(before.get("trained_grippers", [])) | set(names)),
+        "samples": int(before.get("samples", 0)) + len(labels),
+        "positives": int(before.get("positives", 0)) + int(labels.success.sum()),
+        "fine_tune_samples": len(labels),
+        "train": next(g for g in logs if g["tuned"]),
+        "nets": logs,
+    }
+    return Verifier(nets, start.generator_sha256, info, start.net_grippers)
