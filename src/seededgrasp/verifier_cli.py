@@ -263,13 +263,18 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
                     m["retest"] = retested
                 (rows if name is None else compared[name]).append(m)
                 auc = "-" if m["roc_auc"] is None else f"{m['roc_auc']:.3f}"
-                print(
-                    ("" if name is None else f"[{name}] ")
-                    + f"{folder} {g}: AUC {auc}, top-1 by {m['ranked_by']} "
-                    f"{100 * m['top1_success']:.1f} %, by geometry "
-                    f"{100 * m['rank0_success']:.1f} %, raw {100 * m['raw_success']:.1f} %, "
-                    f"pass@K {100 * m['pass_at_k']:.1f} % ({m['trials']} trials)"
+                head = ("" if name is None else f"[{name}] ") + f"{folder} {g}: "
+                rest = (
+                    f"by geometry {100 * m['rank0_success']:.1f} %, raw "
+                    f"{100 * m['raw_success']:.1f} %, pass@K {100 * m['pass_at_k']:.1f} % "
+                    f"({m['trials']} trials)"
                 )
+                if known:
+                    print(
+                        f"{head}AUC {auc}, top-1 by verifier {100 * m['top1_success']:.1f} %, {rest}"
+                    )
+                else:  # its AUC would be the geometric score's: say so instead
+                    print(f"{head}no net of this verifier scores {g} (geometric ranking): {rest}")
                 miss = m.get("top1_misses")
                 if miss and miss["misses"] and m["ranked_by"] == "verifier":
                     print(f"  top-1 misses: {_misses(miss)}")

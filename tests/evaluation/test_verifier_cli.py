@@ -426,3 +426,23 @@ def test_init_fine_tunes_a_verifiers_own_nets_and_refuses_what_it_cannot_keep(
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and "trained for generator" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "x" / "verifier.pt").exists()
+
+
+def test_evaluate_says_when_no_net_scores_a_gripper(labelled, tmp_path, capsys):
+    """A verifier with nets for the Allegro only, on the Panda's records: the row is the
+    geometric ranking's, and the terminal says so instead of an AUC and a 'verifier' top-1."""
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+
+    ckpt, labels = labelled
+    only = Verifier(
+        [VerifierNet(VerifierConfig())], checkpoint_sha256(ckpt), None, [("allegro",)]
+    ).save(tmp_path / "allegro.pt")
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["verifier", "evaluate", "--verifier", str(only), "--records", str(labels),
+              "--out", str(tmp_path / "m.json")])  # fmt: skip
+    (line,) = [s for s in capsys.readouterr().out.splitlines() if "franka_panda" in s]
+    assert "no net of this verifier scores franka_panda (geometric ranking)" in line
+    assert "AUC" not in line and "by verifier" not in line and "pass@K" in line
+    (m,) = json.loads((tmp_path / "m.json").read_text())["rows"]
+    assert m["ranked_by"] == "geometry"
