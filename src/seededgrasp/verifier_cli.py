@@ -276,7 +276,7 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
                 else:  # its AUC would be the geometric score's: say so instead
                     print(f"{head}no net of this verifier scores {g} (geometric ranking): {rest}")
                 miss = m.get("top1_misses")
-                if miss and miss["misses"] and m["ranked_by"] == "verifier":
+                if miss and miss["misses"] and known:
                     print(f"  top-1 misses: {_misses(miss)}")
                 if retested is not None:
                     k = retested["picks"]

@@ -112,12 +112,17 @@ def _objects(scene) -> Any:
     return _object_sets[key]
 
 
-def _seen_objects(data: Path) -> frozenset[str]:
+def _split_objects(data: Path, split: str) -> tuple[str, ...]:
+    """The object ids dataset.json lists for ``split`` (empty when it lists none)."""
     try:
         desc = json.loads((data / "dataset.json").read_text())
-        return frozenset(desc["splits"]["train"]["object_ids"])
-    except (OSError, ValueError, KeyError):
-        return frozenset()
+        return tuple(desc["splits"][split]["object_ids"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return ()
+
+
+def _seen_objects(data: Path) -> frozenset[str]:
+    return frozenset(_split_objects(data, "train"))
 
 
 def run_job(
@@ -169,13 +174,7 @@ def _no_trials(cfg: EvalConfig, gripper: str) -> str:
 
 def _check_objects(cfg: EvalConfig) -> None:
     """--objects must name objects of the split (a typo would give an empty eval)."""
-    if not cfg.objects:
-        return
-    try:
-        desc = json.loads((cfg.data / "dataset.json").read_text())
-        known = list(desc["splits"][cfg.split]["object_ids"])
-    except (OSError, ValueError, KeyError, TypeError):
-        known = []
+    known = _split_objects(cfg.data, cfg.split) if cfg.objects else ()
     if not known:  # a dataset without the list: scenes without the objects give no trials
         return
     unknown = [o for o in cfg.objects if o not in known]
