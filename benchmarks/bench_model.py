@@ -46,7 +46,6 @@ def machine_info(threads: int) -> dict:
         "torch_threads": threads,
         "load_average_1_5_15": list(os.getloadavg()),
         "python": platform.python_version(),
-        "note": "2-core machine shared with other jobs; see load_average",
     }
 
 

@@ -12,7 +12,9 @@ table (profile_train.md) for docs/model.md.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -29,6 +31,9 @@ from seededgrasp.train.loss import flow_loss
 from seededgrasp.train.synthetic import SyntheticSource
 from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.tensors import load_split
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import machine_info  # noqa: E402
 
 PHASES = ("data", "robot encoder", "scene encoder", "DiT", "loss", "backward", "optimizer")
 
@@ -151,12 +156,17 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
+    load_before = list(os.getloadavg())
     results = [
         profile_path("old per-sample", 16, 1, a.steps),
         profile_path("tensor", 16, 1, a.steps),
         profile_path("tensor", 8, 32, a.steps),
     ]
-    write_json(a.out / "profile_train.json", {"threads": a.threads, "results": results})
+    machine = {**machine_info(), "load_average_before": load_before}
+    machine["load_average_after"] = list(os.getloadavg())
+    write_json(
+        a.out / "profile_train.json", {"threads": a.threads, "machine": machine, "results": results}
+    )
     write_text(a.out / "profile_train.md", table(results))
     print(table(results))
 
