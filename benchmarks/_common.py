@@ -13,15 +13,18 @@ from typing import Any
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def machine_info() -> dict[str, Any]:
-    """What the figures were measured on."""
+def machine_info(threads: int | None = None) -> dict[str, Any]:
+    """What the figures were measured on, with the load at the start (a busy core slows them)."""
     info: dict[str, Any] = {
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
         "cpu_count": os.cpu_count(),
         "affinity": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "load_average_1_5_15": list(os.getloadavg()),
     }
+    if threads is not None:
+        info["torch_threads"] = threads
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:

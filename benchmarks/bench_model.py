@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -34,19 +34,10 @@ from seededgrasp.train.synthetic import SyntheticSource
 from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.tensors import load_split
 
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import machine_info  # noqa: E402
+
 OLD_BATCH = 16  # the cpu-small batch of the per-sample path before the tensor path
-
-
-def machine_info(threads: int) -> dict:
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "torch": torch.__version__,
-        "torch_threads": threads,
-        "load_average_1_5_15": list(os.getloadavg()),
-        "python": platform.python_version(),
-    }
 
 
 def _time_steps(cfg, net, opt, draw, steps: int) -> tuple[list[float], list[float]]:

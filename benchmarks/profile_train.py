@@ -156,17 +156,14 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
-    load_before = list(os.getloadavg())
+    machine = machine_info(a.threads)
     results = [
         profile_path("old per-sample", 16, 1, a.steps),
         profile_path("tensor", 16, 1, a.steps),
         profile_path("tensor", 8, 32, a.steps),
     ]
-    machine = {**machine_info(), "load_average_before": load_before}
     machine["load_average_after"] = list(os.getloadavg())
-    write_json(
-        a.out / "profile_train.json", {"threads": a.threads, "machine": machine, "results": results}
-    )
+    write_json(a.out / "profile_train.json", {"machine": machine, "results": results})
     write_text(a.out / "profile_train.md", table(results))
     print(table(results))
 
