@@ -17,7 +17,12 @@ compared with the nearest ground-truth grasp of that object (by palm distance):
   median well below 1, imprecision as a spread around 1;
 - ``min_z_mm``: the lowest hand surface point above the table (z = 0) for the sample, for
   the sample's pose with the ground truth's joints, and for the ground truth's pose with
-  the sample's joints: which of the two (pose or joints) puts links under the table.
+  the sample's joints: which of the two (pose or joints) puts links under the table;
+- ``floor``: over the groups with two ground truths or more, the mean palm error (as
+  validation: per group, then over groups) beside its leave-one-out floor
+  (``train.validate.palm_error_floor``: how far a held-out ground truth lies from the
+  others, what a perfect sampler of the data scores) and the canonical start's palm error
+  (no model): where the palm error stops saying how good the samples are.
 
     python scripts/diagnose_samples.py --data DIR --checkpoint FILE [--k 32] [--groups 40]
 """
@@ -25,14 +30,16 @@ compared with the nearest ground-truth grasp of that object (by palm distance):
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
 from seededgrasp import grippers as grippers_pkg
 from seededgrasp.dataset import grasp_source
-from seededgrasp.model.checkpoint import load_sampler
+from seededgrasp.io import write_json
+from seededgrasp.model.checkpoint import checkpoint_config, load_checkpoint, load_sampler
+from seededgrasp.representation.vector import canonical_grasp
+from seededgrasp.train.validate import palm_error_floor
 
 
 def lowest_z(hand, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray) -> np.ndarray:
@@ -45,6 +52,7 @@ def lowest_z(hand, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray) -> np.
 def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> dict:
     source = grasp_source(data, split)
     sampler = load_sampler(checkpoint)
+    radius = checkpoint_config(load_checkpoint(checkpoint)).seed_radius  # training's targets
     out: dict[str, dict] = {}
     for g in source.grippers():
         hand = grippers_pkg.load(g)
@@ -67,6 +75,7 @@ def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> d
             )
         }
         n = 0
+        per_group: dict[str, list[float]] = {"err": [], "floor": [], "canonical": [], "m": []}
         for scene in source.scenes(g):
             for obj in source.objects(g, scene):
                 if n == groups:
@@ -84,6 +93,16 @@ def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> d
                 )
                 d = np.linalg.norm(s.palm_position[:, None] - b.palm_positions[None], axis=-1)
                 near = d.argmin(axis=1)  # (K,)
+                seed = int(b.seed_indices[0, 0])
+                start = canonical_grasp(
+                    b.scene_points[seed], b.scene_normals[seed], spec, sampler.flow.standoff
+                )[0]
+                per_group["err"].append(1000 * d.min(axis=1).mean())
+                per_group["floor"].append(1000 * palm_error_floor(b, seed, radius))
+                per_group["m"].append(len(b))
+                per_group["canonical"].append(
+                    1000 * np.linalg.norm(b.palm_positions - start, axis=-1).min()
+                )
                 gt_palm, gt_rot, gt_q = (
                     b.palm_positions[near],
                     b.hand_rotations[near],
@@ -132,6 +151,16 @@ def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> d
             }
         for key in ("z", "z_gt_joints", "z_gt_pose", "z_gt"):
             summary[f"below_table_{key}"] = float(np.mean(np.asarray(rows[key]) < 0))
+        pg = {k_: np.asarray(v) for k_, v in per_group.items()}
+        multi = np.isfinite(pg["floor"])  # groups with two ground truths or more
+        summary["floor"] = {
+            "groups": int(multi.sum()),
+            "grasps_per_group_median": float(np.median(pg["m"][multi])) if multi.any() else 0.0,
+            "palm_err_mm": float(pg["err"][multi].mean()) if multi.any() else None,
+            "floor_mm": float(pg["floor"][multi].mean()) if multi.any() else None,
+            "canonical_mm": float(pg["canonical"][multi].mean()) if multi.any() else None,
+            "palm_err_all_groups_mm": float(pg["err"].mean()),
+        }
         out[g] = summary
     return out
 
@@ -146,10 +175,10 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
     res = diagnose(a.data, a.checkpoint, a.split, a.k, a.groups)
-    text = json.dumps(res, indent=1)
-    if a.out:
+    if a.out:  # what made it, then one summary per gripper (scripts/results.py --diagnose)
         a.out.parent.mkdir(parents=True, exist_ok=True)
-        a.out.write_text(text + "\n")
+        made = {"checkpoint": str(a.checkpoint), "split": a.split, "k": a.k, "groups": a.groups}
+        write_json(a.out, {**made, "grippers": res})
     for g, r in res.items():
         print(
             f"{g}: palm err {r['palm_err_mm']['median']:.1f} mm, rot err "
@@ -161,6 +190,12 @@ def main() -> None:
             f"sample pose + GT joints {r['below_table_z_gt_joints']:.0%}, GT pose + sample "
             f"joints {r['below_table_z_gt_pose']:.0%}, GT {r['below_table_z_gt']:.0%}"
         )
+        f = r["floor"]
+        if f["groups"]:
+            print(
+                f"  palm err {f['palm_err_mm']:.1f} mm against its floor {f['floor_mm']:.1f} "
+                f"(canonical start {f['canonical_mm']:.1f}) over {f['groups']} groups"
+            )
 
 
 if __name__ == "__main__":

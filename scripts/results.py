@@ -244,6 +244,40 @@ def _val_gap(rows: list[dict]) -> list[str]:
     return out + [""]
 
 
+def palm_floor_section(path: Path | None) -> list[str]:
+    """The validation palm error against what the ground truth itself scores on it
+    (`scripts/diagnose_samples.py --out`'s ``floor`` block per gripper)."""
+    lines = ["### The palm error against its floor", ""]
+    if path is None or not path.is_file():
+        return lines + [
+            f"{NOT_YET} `python scripts/diagnose_samples.py --data data/default --checkpoint "
+            "CKPT --groups 10000 --out diagnose.json`, then `make results` with it.",
+            "",
+        ]
+    d = json.loads(path.read_text())
+    lines += [
+        f"From `{_show(path)}` (`scripts/diagnose_samples.py`, checkpoint `{d['checkpoint']}`, "
+        f"{d['split']} split, {d['k']} samples per group at the first seed of its first grasp). "
+        "Over the (scene, object) groups with two ground truths or more: the sampled palms' "
+        "mean distance to the nearest ground-truth palm (validation's palm error), the same "
+        "for a held-out ground truth against the others (the floor: what a perfect sampler "
+        "of these labels scores) and for the canonical start (no model).",
+        "",
+        "| gripper | groups | ground truths per group (median) | palm err mm | floor mm | "
+        "canonical start mm |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for g in GRIPPERS:
+        f = d["grippers"].get(g, {}).get("floor")
+        if not f or not f["groups"]:
+            continue
+        lines.append(
+            f"| {g} | {f['groups']} | {f['grasps_per_group_median']:g} | "
+            f"{f['palm_err_mm']:.1f} | {f['floor_mm']:.1f} | {f['canonical_mm']:.1f} |"
+        )
+    return lines + [""]
+
+
 # evaluation -----------------------------------------------------------------------------
 def _targets(report: dict) -> str:
     """An eval report's or selection row's targets; the goals' split is "ground-truth" (the
@@ -792,6 +826,7 @@ def build(args: argparse.Namespace) -> str:
     ]
     lines += dataset_section(stats, source)
     lines += training_section(args.run, metrics, png, out)
+    lines += palm_floor_section(args.diagnose)
     lines += throughput_section(
         args.predict_bench.parent / "bench_model.json",
         args.predict_bench.parent / "profile_train.md",
@@ -851,6 +886,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         help="NAME=DIR eval folders listed as ablation rows",
     )
     p.add_argument("--curve", type=Path, default=None, help="a run folder for the learning curve")
+    p.add_argument(
+        "--diagnose",
+        type=Path,
+        default=None,
+        help="scripts/diagnose_samples.py --out JSON (the palm error against its floor)",
+    )
     p.add_argument(
         "--demo-runs", type=Path, default=None, help="demo runs JSON (the 10-seed demo table)"
     )
@@ -981,6 +1022,9 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
     if args.demo_runs is not None and args.demo_runs.is_file():
         shutil.copy2(args.demo_runs, tmp / "demo_runs.json")
         man["demo_runs"] = "demo_runs.json"
+    if args.diagnose is not None and args.diagnose.is_file():
+        shutil.copy2(args.diagnose, tmp / "diagnose.json")
+        man["diagnose"] = "diagnose.json"
     if args.selection is not None and args.selection.is_file():
         shutil.copy2(args.selection, tmp / "selection.json")
         man["selection"] = "selection.json"
@@ -1015,6 +1059,7 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.selection = src / man["selection"] if man.get("selection") else None
     args.retest = src / man["retest"] if man.get("retest") else None
     args.demo_runs = src / man["demo_runs"] if man.get("demo_runs") else None
+    args.diagnose = src / man["diagnose"] if man.get("diagnose") else None
 
 
 def main(argv: list[str] | None = None) -> Path:

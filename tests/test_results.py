@@ -184,6 +184,11 @@ def inputs(tmp_path):
           "pass_at_k": 0.5, "robust_pass_at_k": 0.25, "informed_top1": 0.5}  # fmt: skip
     retest = {"records": "/x/sel", "shifts": [0.0, 1e-3], "per_gripper": {"franka_panda": rt}}
     (tmp_path / "retest.json").write_text(json.dumps(retest))
+    floor = {"groups": 20, "grasps_per_group_median": 3.0, "palm_err_mm": 15.04,
+             "floor_mm": 19.66, "canonical_mm": 41.0, "palm_err_all_groups_mm": 15.8}  # fmt: skip
+    diag = {"checkpoint": "m.pt", "split": "eval", "k": 32, "groups": 10000,
+            "grippers": {"allegro": {"floor": floor}}}  # fmt: skip
+    (tmp_path / "diagnose.json").write_text(json.dumps(diag))
     return tmp_path, run, evals, abl
 
 
@@ -207,6 +212,8 @@ def test_every_section_comes_from_the_inputs(inputs):
         str(tmp / "demo_runs.json"),
         "--retest",
         str(tmp / "retest.json"),
+        "--diagnose",
+        str(tmp / "diagnose.json"),
         "--out",
         str(out),
     ]
@@ -263,6 +270,7 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert (
         "| franka_panda | 4 | 128 | 25.0 | 100.0 / 90.0 | 5.0 | 50.0 | 25.0 | 50.0 | - | - |" in md
     )
+    assert "| allegro | 20 | 3 | 15.0 | 19.7 | 41.0 |" in md and "checkpoint `m.pt`" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
     assert "not measured yet" not in md.lower()
@@ -285,8 +293,9 @@ def test_missing_inputs_say_how_to_make_them(tmp_path):
         ]
     )
     md = out.read_text()
-    assert md.count("Not measured yet") == 9
+    assert md.count("Not measured yet") == 10
     for cmd in (
+        "scripts/diagnose_samples.py",
         "seededgrasp verifier evaluate",
         "seededgrasp eval-retest",
         "scripts/demo_runs.py",
@@ -333,6 +342,8 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
             str(tmp / "demo_runs.json"),
             "--retest",
             str(tmp / "retest.json"),
+            "--diagnose",
+            str(tmp / "diagnose.json"),
             "--save-inputs",
             str(saved),
             "--out",
@@ -349,6 +360,7 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
     assert first.read_text() == second.read_text()
     md = second.read_text()
     assert "| allegro | 192 | 80 | 37 | 12 |" in md and "ablation: no seed token" in md
+    assert "| allegro | 20 | 3 | 15.0 | 19.7 | 41.0 |" in md  # from the saved copy
     assert "not measured yet" not in md.lower()
     with pytest.raises(SystemExit, match="--save-inputs"):
         results.main(["--inputs", str(tmp / "nothing"), "--out", str(second)])

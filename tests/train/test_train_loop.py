@@ -140,6 +140,9 @@ def test_validation_reports_errors_per_gripper(tiny_eval_source):
     for r in res.values():
         assert np.isfinite([r["loss"], r["trans_err"], r["joint_err"]]).all()
         assert r["trans_err"] > 0 and r["joint_err"] >= 0
+        # 4 analytic grasps per object (several share a palm, turned): a finite floor that
+        # an untrained net stays above
+        assert 0 <= r["trans_floor"] < r["trans_err"]
     # an untrained net (zero velocity) leaves the samples near the canonical start: the palm
     # error is at least the gap between the start and the nearest ground-truth palm
     assert res["allegro"]["trans_err"] > 0.005

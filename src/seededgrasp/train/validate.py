@@ -4,7 +4,8 @@ For the first ``val_groups`` (scene, object) pairs of each gripper: the conditio
 one grasp per group (no augmentation, no condition drop), and K grasps sampled at that
 grasp's first seed, scored by the distance from each sampled palm to the nearest
 ground-truth palm of the object (metres) and the mean absolute joint difference to that
-nearest grasp (joint units: m for the Panda, rad for the hands).
+nearest grasp (joint units: m for the Panda, rad for the hands). Beside the palm error, its
+floor on these labels (``palm_error_floor``): what a perfect sampler of the data would score.
 """
 
 from __future__ import annotations
@@ -34,6 +35,27 @@ def _groups(source: GraspSource, gripper: str, n: int) -> list[SceneGrasps]:
     return out
 
 
+def palm_error_floor(block: SceneGrasps, seed_index: int, radius: float) -> float:
+    """Leave-one-out floor of the palm error for one group (m); NaN with a single grasp.
+
+    For each ground truth with a seed within ``radius`` of ``seed_index`` (the grasps
+    training draws as targets of that condition), the distance to the nearest OTHER
+    ground-truth palm of the object, averaged. A perfect sampler draws grasps like these,
+    and a fresh draw lies about this far from the stored ones (a little less: it has all M
+    as neighbours, not M - 1), so no generator scores much below it on these labels.
+    """
+    if len(block) < 2:
+        return float("nan")
+    seed_pt = block.scene_points[seed_index]  # (3,)
+    gap = np.linalg.norm(block.scene_points[block.seed_indices] - seed_pt, axis=-1)  # (M, 8)
+    near = gap.min(axis=1) <= radius  # (M,) targets of this seed
+    if not near.any():
+        return float("nan")
+    d = np.linalg.norm(block.palm_positions[:, None] - block.palm_positions[None], axis=-1)
+    np.fill_diagonal(d, np.inf)  # (M, M) leave each grasp out of its own neighbours
+    return float(d[near].min(axis=1).mean())
+
+
 @torch.no_grad()
 def validate(
     net: SeededGraspNet,
@@ -42,7 +64,8 @@ def validate(
     normalizer: GraspNormalizer,
     cfg: TrainConfig,
 ) -> dict[str, dict[str, float]]:
-    """Per gripper: ``loss``, ``trans_err`` (m), ``joint_err``; deterministic given cfg.seed."""
+    """Per gripper: ``loss``, ``trans_err`` (m), ``joint_err`` and, where a group has two
+    grasps or more, ``trans_floor`` (m); deterministic given cfg.seed."""
     was_training = net.training
     net.eval()
     dev = next(net.parameters()).device
@@ -86,6 +109,11 @@ def validate(
             k=cfg.val_k,
             seed=cfg.seed,
         )
+        floors = [
+            palm_error_floor(b, s.seed_index, cfg.seed_radius)
+            for b, s in zip(blocks, samples, strict=True)
+        ]
+        finite = [f for f in floors if np.isfinite(f)]
         t_err, j_err = [], []
         for b, g in zip(blocks, grasps, strict=True):
             d = np.linalg.norm(g.palm_position[:, None] - b.palm_positions[None], axis=-1)  # (K, M)
@@ -97,5 +125,7 @@ def validate(
             "trans_err": float(np.mean(t_err)),
             "joint_err": float(np.mean(j_err)),
         }
+        if finite:
+            results[gripper]["trans_floor"] = float(np.mean(finite))
     net.train(was_training)
     return results
