@@ -251,7 +251,8 @@ def palm_floor_section(path: Path | None) -> list[str]:
     if path is None or not path.is_file():
         return lines + [
             f"{NOT_YET} `python scripts/diagnose_samples.py --data data/default --checkpoint "
-            "CKPT --groups 10000 --out diagnose.json`, then `make results` with it.",
+            "CKPT --groups 10000 --out diagnose.json`, then `scripts/results.py --diagnose "
+            "diagnose.json`.",
             "",
         ]
     d = json.loads(path.read_text())
