@@ -30,12 +30,14 @@ compared with the nearest ground-truth grasp of that object (by palm distance):
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from seededgrasp import grippers as grippers_pkg
 from seededgrasp.dataset import grasp_source
+from seededgrasp.errors import SeededGraspError
 from seededgrasp.io import write_json
 from seededgrasp.model.checkpoint import checkpoint_config, load_checkpoint, load_sampler
 from seededgrasp.representation.vector import canonical_grasp
@@ -50,9 +52,9 @@ def lowest_z(hand, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray) -> np.
 
 
 def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> dict:
-    source = grasp_source(data, split)
     sampler = load_sampler(checkpoint)
     radius = checkpoint_config(load_checkpoint(checkpoint)).seed_radius  # training's targets
+    source = grasp_source(data, split)
     out: dict[str, dict] = {}
     for g in source.grippers():
         hand = grippers_pkg.load(g)
@@ -174,7 +176,11 @@ def main() -> None:
     ap.add_argument("--groups", type=int, default=40)
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
-    res = diagnose(a.data, a.checkpoint, a.split, a.k, a.groups)
+    try:
+        res = diagnose(a.data, a.checkpoint, a.split, a.k, a.groups)
+    except SeededGraspError as e:  # a user mistake: one line, exit 2, as the CLI does
+        print(f"error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
     if a.out:  # what made it, then one summary per gripper (scripts/results.py --diagnose)
         a.out.parent.mkdir(parents=True, exist_ok=True)
         made = {"checkpoint": str(a.checkpoint), "split": a.split, "k": a.k, "groups": a.groups}
