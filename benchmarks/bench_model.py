@@ -29,7 +29,8 @@ from seededgrasp.rng import rng_for
 from seededgrasp.train.batch import make_batch
 from seededgrasp.train.config import train_preset
 from seededgrasp.train.data import draw_sample
-from seededgrasp.train.loop import build, lr_at, train_step
+from seededgrasp.train.loop import build, lr_at
+from seededgrasp.train.loss import batch_loss
 from seededgrasp.train.synthetic import SyntheticSource
 from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.tensors import load_split
@@ -50,7 +51,7 @@ def _time_steps(cfg, net, opt, draw, steps: int) -> tuple[list[float], list[floa
         t1 = time.perf_counter()
         for g in opt.param_groups:
             g["lr"] = lr_at(cfg, step)
-        loss = train_step(net, batch, cfg, len(cfg.model.grippers))["total"]
+        loss = batch_loss(net, batch, cfg.flow, len(cfg.model.grippers))["total"]
         opt.zero_grad()
         loss.backward()
         opt.step()

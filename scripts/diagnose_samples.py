@@ -39,7 +39,7 @@ from seededgrasp import grippers as grippers_pkg
 from seededgrasp.dataset import grasp_source
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.io import write_json
-from seededgrasp.model.checkpoint import checkpoint_config, load_checkpoint, load_sampler
+from seededgrasp.model.checkpoint import checkpoint_config, load_checkpoint, sampler_from
 from seededgrasp.representation.vector import canonical_grasp
 from seededgrasp.train.validate import palm_error_floor
 
@@ -52,8 +52,9 @@ def lowest_z(hand, palm: np.ndarray, rot: np.ndarray, joints: np.ndarray) -> np.
 
 
 def diagnose(data: Path, checkpoint: Path, split: str, k: int, groups: int) -> dict:
-    sampler = load_sampler(checkpoint)
-    radius = checkpoint_config(load_checkpoint(checkpoint)).seed_radius  # training's targets
+    ckpt = load_checkpoint(checkpoint)
+    sampler = sampler_from(ckpt, checkpoint)
+    radius = checkpoint_config(ckpt).seed_radius  # training's targets
     source = grasp_source(data, split)
     out: dict[str, dict] = {}
     for g in source.grippers():

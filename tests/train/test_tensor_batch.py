@@ -14,9 +14,10 @@ from seededgrasp.representation.vector import (
     pose_to_vector,
     vector_to_pose,
 )
-from seededgrasp.train.loop import build, train, train_step
+from seededgrasp.train.loop import build, train
+from seededgrasp.train.loss import batch_loss
 from seededgrasp.train.synthetic import SyntheticSource
-from seededgrasp.train.tensor_batch import BatchMaker, canonical_frame, euler_xyz
+from seededgrasp.train.tensor_batch import BatchMaker, canonical_frame, euler_xyz, seed_targets
 from seededgrasp.train.tensors import load_split
 
 
@@ -135,6 +136,21 @@ def test_targets_are_ground_truth_grasps_near_the_seed(setup):
         np.testing.assert_allclose(batch["x0"][m].numpy(), want, atol=1e-5)
 
 
+def test_seed_targets_is_the_radius_rule_on_any_of_the_eight_seeds():
+    # two conditions x three grasps x 8 seed points; a grasp is a target when ANY of its
+    # seed points is within the radius (5 mm) of the condition's seed point
+    seed = torch.tensor([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])  # (2, 3)
+    pts = torch.full((2, 3, 8, 3), 9.0)  # every seed point far away
+    pts[0, 0, 5] = torch.tensor([0.004, 0.0, 0.0])  # 4 mm: in
+    pts[0, 1, 0] = torch.tensor([0.0, 0.006, 0.0])  # 6 mm: out
+    pts[0, 2, 7] = torch.tensor([0.0, 0.0, 0.005])  # on the radius: in
+    pts[1, 1, 3] = torch.tensor([1.003, 0.0, 0.0])  # 3 mm from the second seed: in
+    want = torch.tensor([[True, False, True], [False, True, False]])
+    assert torch.equal(seed_targets(pts, seed, 0.005), want)
+    assert not seed_targets(pts, seed, 0.0).any()  # radius 0: only an exact seed
+    assert torch.equal(seed_targets(pts[0], seed[0], 0.005), want[0])  # no batch dim
+
+
 def test_augmentation_moves_grasps_with_the_cloud(setup):
     cfg, _, specs, norm, _, data = setup
     aug = AugmentConfig(point_noise=0.0)
@@ -178,14 +194,14 @@ def test_many_grasps_per_encoding_equal_repeated_conditions(setup):
     maker = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005)
     B, M = 3, 4
     batch = maker.draw(B, M, np.random.default_rng(5), cond_drop=False)
-    grouped = train_step(net, batch, cfg, 3)
+    grouped = batch_loss(net, batch, cfg.flow, 3)
     rep = {
         k: batch[k].repeat_interleave(M, dim=0)
         for k in ("gripper_id", "scene_xyz", "scene_normals", "scene_curvature", "scene_knn")
     }
     rep["seed_index"] = batch["seed_index"].repeat_interleave(M)
     rep["drop"] = batch["drop"].repeat_interleave(M)
-    flat = train_step(net, {**batch, **rep}, cfg, 3)
+    flat = batch_loss(net, {**batch, **rep}, cfg.flow, 3)
     for k in ("total", "trans", "rot", "joints"):
         torch.testing.assert_close(grouped[k], flat[k], rtol=1e-5, atol=1e-6)
 

@@ -13,7 +13,8 @@ from seededgrasp.model.config import FlowConfig
 from seededgrasp.rng import rng_for
 from seededgrasp.train.batch import make_batch
 from seededgrasp.train.data import draw_sample
-from seededgrasp.train.loop import build, train, train_step
+from seededgrasp.train.loop import build, train
+from seededgrasp.train.loss import batch_loss
 from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.validate import validate
 
@@ -29,7 +30,7 @@ def test_model_overfits_one_batch(tiny_source):
     opt = torch.optim.Adam(net.parameters(), lr=3e-3)
     losses = []
     for _ in range(150):
-        loss = train_step(net, batch, cfg, 3)["total"]
+        loss = batch_loss(net, batch, cfg.flow, 3)["total"]
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -61,7 +62,7 @@ def test_checkpoint_round_trip_gives_the_same_outputs(tmp_path, tiny_source):
     )
     net.eval()
     torch.testing.assert_close(
-        train_step(net2, batch, cfg, 3)["total"], train_step(net, batch, cfg, 3)["total"]
+        batch_loss(net2, batch, cfg.flow, 3)["total"], batch_loss(net, batch, cfg.flow, 3)["total"]
     )
     s = draw_sample(tiny_source, rng)
     a = load_sampler(path).sample(

@@ -247,9 +247,16 @@ def torch_device(name: str | torch.device) -> torch.device:
 
 def load_sampler(path: str | Path, device: str | torch.device = "cpu") -> GraspSampler:
     """A ready :class:`GraspSampler` from a checkpoint file or run folder."""
+    return sampler_from(load_checkpoint(path), path, device)
+
+
+def sampler_from(
+    ckpt: dict[str, Any], where: str | Path = "the checkpoint", device: str | torch.device = "cpu"
+) -> GraspSampler:
+    """A ready :class:`GraspSampler` from a checkpoint dict already loaded (one read of the
+    file for callers that need its config too)."""
     device = torch_device(device)
-    ckpt = load_checkpoint(path)
-    net = build_net(ckpt, path).to(device)
+    net = build_net(ckpt, where).to(device)
     return GraspSampler(
         net,
         GraspNormalizer.from_state_dict(ckpt["normalizer"]),

@@ -21,7 +21,6 @@ import torch
 
 from seededgrasp.dataset.source import GraspSource
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.flow.path import interpolate, target_velocity
 from seededgrasp.geometry import pca_normals_curvature
 from seededgrasp.io import save_config, write_text
 from seededgrasp.model.checkpoint import (
@@ -39,7 +38,7 @@ from seededgrasp.train import distributed
 from seededgrasp.train.data import open_source
 from seededgrasp.train.ema import ema_of, ema_state, load_ema_state
 from seededgrasp.train.lifted import lifted_split
-from seededgrasp.train.loss import flow_loss
+from seededgrasp.train.loss import batch_loss
 from seededgrasp.train.tensor_batch import BatchMaker
 from seededgrasp.train.tensors import PACKED_SUFFIX, TensorData, load_packed, load_split
 from seededgrasp.train.validate import validate
@@ -146,34 +145,6 @@ def lr_at(cfg: TrainConfig, step: int) -> float:
     p = min(1.0, (step - cfg.warmup_steps) / span)
     low = cfg.lr * cfg.min_lr_ratio
     return low + (cfg.lr - low) * 0.5 * (1.0 + math.cos(math.pi * p))
-
-
-def train_step(net, batch: dict[str, torch.Tensor], cfg: TrainConfig, num_grippers: int):
-    """Loss terms of one batch on the straight path x0 -> x1 (gradients not yet applied).
-
-    The batch has B conditions and B*M targets (:mod:`seededgrasp.train.tensor_batch`) or
-    one target per condition (:func:`seededgrasp.train.batch.make_batch`)."""
-    xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B*M, 22)
-    v = net(
-        xt,
-        batch["t"],
-        batch["mask"],
-        batch["gripper_id"],
-        batch["scene_xyz"],
-        batch["scene_normals"],
-        batch["scene_curvature"],
-        batch["seed_index"],
-        batch["drop"],
-        batch.get("scene_knn"),
-    )
-    return flow_loss(
-        v,
-        target_velocity(batch["x0"], batch["x1"]),
-        batch["mask"],
-        batch.get("target_gripper_id", batch["gripper_id"]),
-        cfg.flow,
-        num_grippers,
-    )
 
 
 class _Logger:
@@ -397,7 +368,7 @@ def train(
             lr = lr_at(cfg, step)
             for group in opt.param_groups:
                 group["lr"] = lr
-            terms = train_step(model, batch, cfg, G)
+            terms = batch_loss(model, batch, cfg.flow, G)
             opt.zero_grad(set_to_none=True)
             terms["total"].backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.grad_clip)

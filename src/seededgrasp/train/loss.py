@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import torch
 
+from seededgrasp.flow.path import interpolate, target_velocity
 from seededgrasp.model.config import FlowConfig
 from seededgrasp.representation.vector import JOINTS, ROT, TRANS
 
@@ -57,3 +58,32 @@ def flow_loss(
         "joints": l_joints,
         "per_gripper": g_total,
     }
+
+
+def batch_loss(net, batch: dict[str, torch.Tensor], flow: FlowConfig, num_grippers: int):
+    """Loss terms of one batch on the straight path x0 -> x1 (gradients not yet applied).
+
+    The batch has B conditions and B*M targets (:mod:`seededgrasp.train.tensor_batch`) or
+    one target per condition (:func:`seededgrasp.train.batch.make_batch`); training and
+    validation both score it here."""
+    xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B*M, 22)
+    v = net(
+        xt,
+        batch["t"],
+        batch["mask"],
+        batch["gripper_id"],
+        batch["scene_xyz"],
+        batch["scene_normals"],
+        batch["scene_curvature"],
+        batch["seed_index"],
+        batch["drop"],
+        batch.get("scene_knn"),
+    )  # (B*M, 22)
+    return flow_loss(
+        v,
+        target_velocity(batch["x0"], batch["x1"]),
+        batch["mask"],
+        batch.get("target_gripper_id", batch["gripper_id"]),
+        flow,
+        num_grippers,
+    )

@@ -79,6 +79,13 @@ def canonical_frame(normal: torch.Tensor) -> torch.Tensor:
     return torch.stack([x, torch.linalg.cross(z, x), z], dim=-1)  # columns x, y, z
 
 
+def seed_targets(seed_points: torch.Tensor, seed: torch.Tensor, radius: float) -> torch.Tensor:
+    """(..., L) True where a grasp of seed points (..., L, 8, 3) has one within ``radius`` (m)
+    of the condition's seed point (..., 3): the grasps training draws as its targets."""
+    gap = (seed_points - seed[..., None, None, :]).norm(dim=-1)  # (..., L, 8)
+    return gap.amin(dim=-1) <= radius  # (..., L)
+
+
 class BatchMaker:
     """Draws training batches on the data's device (normaliser and open joints as tensors)."""
 
@@ -139,8 +146,7 @@ class BatchMaker:
         cand = torch.where(valid, d.group_start[group][:, None] + slots, row[:, None])  # (B, L)
         seed_pt = d.xyz[scene, seed_index]  # (B, 3)
         cand_pts = d.xyz[scene[:, None, None], d.seeds[cand]]  # (B, L, 8, 3)
-        dist = (cand_pts - seed_pt[:, None, None]).norm(dim=-1).amin(dim=-1)  # (B, L)
-        ok = valid & (dist <= self.seed_radius)
+        ok = valid & seed_targets(cand_pts, seed_pt, self.seed_radius)  # (B, L)
         ok |= cand == row[:, None]  # the drawn grasp is always a target of its own seed
         cdf = ok.double().cumsum(dim=1)  # (B, L)
         cdf = cdf / cdf[:, -1:]

@@ -14,7 +14,6 @@ import numpy as np
 import torch
 
 from seededgrasp.dataset.source import GraspSource, SceneGrasps
-from seededgrasp.flow.path import interpolate, target_velocity
 from seededgrasp.model.run_config import TrainConfig
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
@@ -22,7 +21,8 @@ from seededgrasp.representation.spec import GripperSpec
 from seededgrasp.representation.vector import GraspNormalizer
 from seededgrasp.rng import rng_for
 from seededgrasp.train.batch import make_batch
-from seededgrasp.train.loss import flow_loss
+from seededgrasp.train.loss import batch_loss
+from seededgrasp.train.tensor_batch import seed_targets
 
 
 def _groups(source: GraspSource, gripper: str, n: int) -> list[SceneGrasps]:
@@ -46,9 +46,8 @@ def palm_error_floor(block: SceneGrasps, seed_index: int, radius: float) -> floa
     """
     if len(block) < 2:
         return float("nan")
-    seed_pt = block.scene_points[seed_index]  # (3,)
-    gap = np.linalg.norm(block.scene_points[block.seed_indices] - seed_pt, axis=-1)  # (M, 8)
-    near = gap.min(axis=1) <= radius  # (M,) targets of this seed
+    pts = torch.as_tensor(block.scene_points)  # (N, 3)
+    near = seed_targets(pts[block.seed_indices], pts[seed_index], radius).numpy()  # (M,)
     if not near.any():
         return float("nan")
     d = np.linalg.norm(block.palm_positions[:, None] - block.palm_positions[None], axis=-1)
@@ -81,25 +80,7 @@ def validate(
             samples, specs, net.cfg.grippers, normalizer, cfg.flow, None, rng, cond_drop=False
         )
         batch = {k: v.to(dev) for k, v in batch.items()}
-        xt = interpolate(batch["x0"], batch["x1"], batch["t"])  # (B, 22) the training path
-        v = net(
-            xt,
-            batch["t"],
-            batch["mask"],
-            batch["gripper_id"],
-            batch["scene_xyz"],
-            batch["scene_normals"],
-            batch["scene_curvature"],
-            batch["seed_index"],
-        )
-        loss = flow_loss(
-            v,
-            target_velocity(batch["x0"], batch["x1"]),
-            batch["mask"],
-            batch["gripper_id"],
-            cfg.flow,
-            len(net.cfg.grippers),
-        )["total"].item()
+        loss = batch_loss(net, batch, cfg.flow, len(net.cfg.grippers))["total"].item()
         grasps = sampler.sample_batch(
             np.stack([b.scene_points for b in blocks]),
             np.stack([b.scene_normals for b in blocks]),
