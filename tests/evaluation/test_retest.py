@@ -65,7 +65,7 @@ def test_a_rerun_resumes_and_other_settings_are_refused(every_sample, tmp_path, 
     with pytest.raises(SystemExit) as e:
         main(["eval-retest", "--records", str(folder), "--out", str(out), "--shifts", "0.002"])
     err = capsys.readouterr().err.strip()
-    assert e.value.code == 2 and "other settings (shifts differ)" in err
+    assert e.value.code == 2 and "other settings (shifts differ;" in err
     assert len(err.splitlines()) == 1
     with pytest.raises(SeededGraspError, match="no records of allegro; it has franka_panda"):
         retest(RetestConfig(folder, tmp_path / "o2", gripper="allegro"), progress=False)

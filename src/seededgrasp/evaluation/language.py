@@ -26,7 +26,7 @@ from seededgrasp.evaluation.config import LanguageConfig
 from seededgrasp.evaluation.protocols import LiftProtocol
 from seededgrasp.evaluation.seeding import SeedChoice, choose_seed, external_seeder, from_index
 from seededgrasp.evaluation.stats import rate_entry
-from seededgrasp.io import save_config, write_json, write_text
+from seededgrasp.io import check_resume, save_config, write_json, write_text
 from seededgrasp.rng import rng_for, stable_hash
 
 KINDS = ("easy", "difficult")
@@ -260,28 +260,6 @@ def summarize_language(records: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _check_resume(cfg: LanguageConfig) -> None:
-    from seededgrasp.sim import check_same_physics
-
-    path = cfg.out / "config.json"
-    if not path.is_file():
-        return
-    saved = json.loads(path.read_text())
-    check_same_physics(saved.get("versions", {}).get("mujoco"), str(cfg.out), "use a new --out")
-    old = saved.get("config", {})
-    new = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
-    for k in ("out", "workers", "json"):
-        old.pop(k, None)
-        new.pop(k, None)
-    if old != new:
-        changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
-        raise SeededGraspError(
-            f"{cfg.out} holds a language test with other settings "
-            f"({', '.join(changed)} differ); use a new --out folder or the "
-            "same settings to resume"
-        )
-
-
 def evaluate_language(
     cfg: LanguageConfig, seeder=None, policy=None, progress: bool = True
 ) -> dict[str, Any]:
@@ -296,7 +274,7 @@ def evaluate_language(
     key, objects = _object_set(cfg)
     prompts = read_prompts(cfg.prompts, set(objects.ids))
     cfg.out.mkdir(parents=True, exist_ok=True)
-    _check_resume(cfg)
+    check_resume(cfg, cfg.out, "a language test", ignore=("out", "workers", "json"))
     save_config(cfg, cfg.out)
     pairs = [(i, p, j) for i, p in enumerate(prompts) for j in range(cfg.scenes_per_prompt)]
 

@@ -26,14 +26,14 @@ what its picks are (:func:`pick_kinds`: lifted in every test, flaky, or in none)
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import save_config, write_json
+from seededgrasp.io import check_resume, save_config, write_json
 from seededgrasp.rng import rng_for
 
 RECORDS_DIR = "records"
@@ -160,25 +160,6 @@ def _job(args: tuple[RetestConfig, Path]) -> Path:
     return retest_record(*args)
 
 
-def _check_resume(cfg: RetestConfig) -> None:
-    from seededgrasp.sim import check_same_physics
-
-    path = cfg.out / "config.json"
-    if not path.is_file():
-        return
-    saved = json.loads(path.read_text())
-    check_same_physics(saved.get("versions", {}).get("mujoco"), str(cfg.out), "use a new --out")
-    old = saved.get("config", {})
-    new = json.loads(json.dumps(asdict(cfg), default=str))
-    keys = ("records", "shifts", "seed")
-    changed = [k for k in keys if old.get(k) != new.get(k)]
-    check(
-        not changed,
-        f"{cfg.out} holds a retest with other settings ({', '.join(changed)} differ); use a "
-        "new --out folder or the same settings to resume",
-    )
-
-
 def retest(cfg: RetestConfig, progress: bool = True) -> dict[str, Any]:
     """Retest every planned record (resumable), then summarize into ``out/retest.json``."""
     from tqdm import tqdm
@@ -187,7 +168,7 @@ def retest(cfg: RetestConfig, progress: bool = True) -> dict[str, Any]:
 
     source_config(cfg.records)
     files = plan(cfg)
-    _check_resume(cfg)
+    check_resume(cfg, cfg.out, "a retest", only=("records", "shifts", "seed"))
     cfg.out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, cfg.out)
     bar = tqdm(total=len(files), desc="retest", unit="scene", disable=not progress)

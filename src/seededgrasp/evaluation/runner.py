@@ -23,7 +23,7 @@ from seededgrasp.evaluation.protocols import make_protocol
 from seededgrasp.evaluation.report import summarize, write_report
 from seededgrasp.evaluation.seeding import external_seeder
 from seededgrasp.evaluation.trials import TrialPlan, run_trials
-from seededgrasp.io import save_config, write_json
+from seededgrasp.io import check_resume, save_config, write_json
 
 RECORDS_DIR = "records"
 # fields that never change a result (a scene window's records are the whole run's)
@@ -43,39 +43,11 @@ def read_record(path: Path) -> dict[str, Any] | None:
     return rec if rec.get("status") == "done" else None
 
 
-def fingerprint(cfg: EvalConfig) -> dict[str, Any]:
-    d = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
-    for k in _NOT_RESULTS:
-        d.pop(k, None)
-    return d
-
-
-def _check_resume(cfg: EvalConfig) -> None:
-    path = cfg.out / "config.json"
-    if not path.is_file():
-        return
-    try:
-        saved = json.loads(path.read_text())
-    except ValueError:
-        return
-    old = saved.get("config", {})
-    from seededgrasp.sim import check_same_physics
-
-    check_same_physics(saved.get("versions", {}).get("mujoco"), str(cfg.out), "use a new --out")
-    for k in _NOT_RESULTS:
-        old.pop(k, None)
+def _upgrade(old: dict[str, Any]) -> None:
+    """Saved eval configs from before a field existed, read as they ran."""
     old.setdefault("objects", [])  # folders written before --objects: every target
     if old.get("checkpoint"):  # folders written before checkpoints were recorded absolute
         old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
-    if old != fingerprint(cfg):
-        changed = sorted(
-            k for k in set(old) | set(fingerprint(cfg)) if old.get(k) != fingerprint(cfg).get(k)
-        )
-        raise SeededGraspError(
-            f"{cfg.out} holds an evaluation with other settings "
-            f"({', '.join(changed)} differ; see its config.json); use a new "
-            "--out folder or the same settings to resume"
-        )
 
 
 # per-process caches (a worker handles many jobs) -------------------------------------------
@@ -229,7 +201,7 @@ def evaluate(
     past = f" from --first-scene {cfg.first_scene} on" if cfg.first_scene else ""
     check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}{past}")
     _check_objects(cfg)
-    _check_resume(cfg)
+    check_resume(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=_upgrade)
     todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
     if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
         p = policy or policy_for(cfg)

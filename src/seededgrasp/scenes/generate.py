@@ -9,7 +9,6 @@ attempt; after ``max_attempts`` the scene is dropped. Both are counted in ``summ
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,8 +17,8 @@ import mujoco
 import numpy as np
 
 import seededgrasp
-from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import save_config, write_json
+from seededgrasp.errors import check
+from seededgrasp.io import check_resume, save_config, write_json
 from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.objects import ObjectSet, load_set
 from seededgrasp.perception.cameras import (
@@ -223,22 +222,6 @@ def _work(args: tuple[str, int, int, SceneConfig, Path]) -> tuple[int, list[str]
     return index, made.failures, made.timings, made.arrays is not None
 
 
-def _check_resume(cfg: GenerateConfig, key: str) -> None:
-    path = cfg.out / "config.json"
-    if not path.is_file():
-        return
-    old = json.loads(path.read_text()).get("config", {})
-    new = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
-    for k in ("count", "workers", "out"):
-        old.pop(k, None)
-        new.pop(k, None)
-    if old != new:
-        raise SeededGraspError(
-            f"{cfg.out} holds scenes made with other settings (see its config.json); "
-            "use a new --out folder or the same settings to resume"
-        )
-
-
 def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     """Make scenes ``0..count-1`` that are not in ``cfg.out`` yet; return the run summary."""
     from tqdm import tqdm
@@ -247,7 +230,7 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     objects = load_set(key)
     check(len(objects) > 0, f"object set {key!r} is empty")
     cfg.out.mkdir(parents=True, exist_ok=True)
-    _check_resume(cfg, key)
+    check_resume(cfg, cfg.out, "scenes made", ignore=("count", "workers", "out"))
     save_config(cfg, cfg.out)
     # a file counts as made only when it reads back (an empty or truncated one is redone)
     todo = [i for i in range(cfg.count) if not scene_ok(cfg.out / scene_name(i))]
