@@ -84,8 +84,6 @@ def _npy_cases(tmp_path):
 def test_read_npy_names_what_the_file_is(tmp_path):
     import numpy as np
 
-    from seededgrasp.errors import SeededGraspError
-
     good, cases = _npy_cases(tmp_path)
     np.testing.assert_array_equal(io.read_npy(good), np.arange(6.0).reshape(2, 3))
     for name, (data, match) in cases.items():
@@ -94,42 +92,3 @@ def test_read_npy_names_what_the_file_is(tmp_path):
         with pytest.raises(SeededGraspError, match=match) as e:
             io.read_npy(p)
         assert str(p) in str(e.value) and "\n" not in str(e.value), name
-
-
-def test_check_resume_compares_the_saved_config_field_by_field(tmp_path):
-    import mujoco  # noqa: F401 - recorded in the saved versions
-
-    io.check_resume(_Cfg(), tmp_path, "runs")  # nothing saved yet: nothing to compare
-    io.save_config(_Cfg(name="run"), tmp_path)
-    io.check_resume(_Cfg(name="run"), tmp_path, "runs")  # the same settings resume
-    io.check_resume(_Cfg(name="run", out=Path("/else")), tmp_path, "runs", ignore=("out",))
-    with pytest.raises(SeededGraspError) as e:
-        io.check_resume(_Cfg(name="other", sizes=(3,)), tmp_path, "runs", ignore=("out",))
-    msg = str(e.value)
-    assert f"{tmp_path} holds runs with other settings (name, sizes differ;" in msg
-    assert "\n" not in msg and "use a new --out" in msg
-    # only: just those fields count
-    io.check_resume(_Cfg(name="other"), tmp_path, "runs", only=("sizes",))
-    with pytest.raises(SeededGraspError, match=r"\(sizes differ;"):
-        io.check_resume(_Cfg(name="other", sizes=(3,)), tmp_path, "runs", only=("sizes",))
-
-
-def test_check_resume_upgrades_old_folders_and_refuses_bad_ones(tmp_path):
-    import mujoco  # noqa: F401
-
-    path = io.save_config(_Cfg(), tmp_path)
-    data = json.loads(path.read_text())
-    del data["config"]["nested"]  # a folder written before the field existed
-    path.write_text(json.dumps(data))
-    with pytest.raises(SeededGraspError, match=r"\(nested differ;"):
-        io.check_resume(_Cfg(), tmp_path, "runs")
-    io.check_resume(
-        _Cfg(), tmp_path, "runs", upgrade=lambda old: old.setdefault("nested", {"k": 0.5})
-    )
-    # another MuJoCo release: refused, naming both releases
-    path.write_text(json.dumps({**data, "versions": {"mujoco": "0.0.1"}}))
-    with pytest.raises(SeededGraspError, match="MuJoCo 0.0.1 and this is MuJoCo"):
-        io.check_resume(_Cfg(), tmp_path, "runs")
-    path.write_text('{"config": {"name": ')  # cut short
-    with pytest.raises(SeededGraspError, match="not a config this project wrote"):
-        io.check_resume(_Cfg(), tmp_path, "runs")

@@ -1,10 +1,23 @@
 """The physics-release guard every resumable simulated output shares."""
 
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
 import mujoco
 import pytest
 
+from seededgrasp import io
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.sim import check_same_physics
+from seededgrasp.sim import check_resume, check_same_physics
+
+
+@dataclass
+class _Cfg:
+    name: str = "x"
+    out: Path = Path("/tmp/o")
+    sizes: tuple[int, ...] = (1, 2)
+    nested: dict = field(default_factory=lambda: {"k": 0.5})
 
 
 def test_only_another_recorded_release_is_refused_in_one_line():
@@ -16,3 +29,36 @@ def test_only_another_recorded_release_is_refused_in_one_line():
     assert msg.startswith("runs/ev was simulated with MuJoCo 3.0.0 and this is MuJoCo")
     assert "install mujoco==3.0.0 (constraints.txt) or use a new --out" in msg
     assert "\n" not in msg
+
+
+def test_check_resume_compares_the_saved_config_field_by_field(tmp_path):
+    check_resume(_Cfg(), tmp_path, "runs")  # nothing saved yet: nothing to compare
+    io.save_config(_Cfg(name="run"), tmp_path)
+    check_resume(_Cfg(name="run"), tmp_path, "runs")  # the same settings resume
+    check_resume(_Cfg(name="run", out=Path("/else")), tmp_path, "runs", ignore=("out",))
+    with pytest.raises(SeededGraspError) as e:
+        check_resume(_Cfg(name="other", sizes=(3,)), tmp_path, "runs", ignore=("out",))
+    msg = str(e.value)
+    assert f"{tmp_path} holds runs with other settings (name, sizes differ;" in msg
+    assert "\n" not in msg and "use a new --out" in msg
+    # only: just those fields count
+    check_resume(_Cfg(name="other"), tmp_path, "runs", only=("sizes",))
+    with pytest.raises(SeededGraspError, match=r"\(sizes differ;"):
+        check_resume(_Cfg(name="other", sizes=(3,)), tmp_path, "runs", only=("sizes",))
+
+
+def test_check_resume_upgrades_old_folders_and_refuses_bad_ones(tmp_path):
+    path = io.save_config(_Cfg(), tmp_path)
+    data = json.loads(path.read_text())
+    del data["config"]["nested"]  # a folder written before the field existed
+    path.write_text(json.dumps(data))
+    with pytest.raises(SeededGraspError, match=r"\(nested differ;"):
+        check_resume(_Cfg(), tmp_path, "runs")
+    check_resume(_Cfg(), tmp_path, "runs", upgrade=lambda old: old.setdefault("nested", {"k": 0.5}))
+    # another MuJoCo release: refused, naming both releases
+    path.write_text(json.dumps({**data, "versions": {"mujoco": "0.0.1"}}))
+    with pytest.raises(SeededGraspError, match="MuJoCo 0.0.1 and this is MuJoCo"):
+        check_resume(_Cfg(), tmp_path, "runs")
+    path.write_text('{"config": {"name": ')  # cut short
+    with pytest.raises(SeededGraspError, match="not a config this project wrote"):
+        check_resume(_Cfg(), tmp_path, "runs")

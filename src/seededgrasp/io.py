@@ -59,13 +59,15 @@ def write_text(path: str | os.PathLike[str], text: str) -> Path:
     return write_bytes(path, text.encode())
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
+    """``obj`` as plain JSON types, as :func:`write_json` writes it (dataclasses as dicts,
+    paths as strings, arrays as lists)."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: _jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return {f.name: jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, os.PathLike):
         return os.fspath(obj)
     if hasattr(obj, "tolist"):  # numpy arrays and scalars
@@ -74,7 +76,7 @@ def _jsonable(obj: Any) -> Any:
 
 
 def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
-    return write_text(path, json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n")
+    return write_text(path, json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n")
 
 
 VERSIONED = ("seededgrasp", "mujoco", "torch", "numpy")
@@ -100,46 +102,6 @@ def save_config(cfg: Any, out_dir: str | os.PathLike[str], name: str = "config.j
         "versions": versions(),
     }
     return write_json(Path(out_dir) / name, payload)
-
-
-def check_resume(
-    cfg: Any,
-    out_dir: str | os.PathLike[str],
-    what: str,
-    ignore: tuple[str, ...] = (),
-    only: tuple[str, ...] | None = None,
-    upgrade: Any = None,
-) -> None:
-    """Refuse to add to ``out_dir`` when the config saved there (:func:`save_config`) is not
-    ``cfg``: any field but ``ignore`` differs (with ``only``: any of those fields), or the
-    output was simulated under another MuJoCo release. ``upgrade(old)`` fills in fields of
-    folders written before they existed. Nothing saved yet: nothing to compare."""
-    path = Path(out_dir) / "config.json"
-    if not path.is_file():
-        return
-    try:
-        saved = json.loads(path.read_text())
-        old = dict(saved.get("config", {}))
-    except (ValueError, AttributeError):
-        raise SeededGraspError(
-            f"{path} is not a config this project wrote (unreadable JSON); use a new --out "
-            "folder, or delete the folder to start over"
-        ) from None
-    recorded = saved.get("versions", {}).get("mujoco")
-    if recorded is not None:  # lazily: only outputs of a simulation record a MuJoCo release
-        from seededgrasp.sim import check_same_physics
-
-        check_same_physics(recorded, str(out_dir), "use a new --out")
-    new = json.loads(json.dumps(_jsonable(cfg), default=str))  # as save_config wrote it
-    if upgrade is not None:
-        upgrade(old)
-    keys = set(old) | set(new) if only is None else set(only)
-    changed = sorted(k for k in keys - set(ignore) if old.get(k) != new.get(k))
-    if changed:
-        raise SeededGraspError(
-            f"{out_dir} holds {what} with other settings ({', '.join(changed)} differ; see its "
-            "config.json); use a new --out folder or the same settings to resume"
-        )
 
 
 def read_npy(path: str | os.PathLike[str]) -> Any:

@@ -1,4 +1,5 @@
-"""MuJoCo world settings shared by every simulation (drops, grasp synthesis, lift tests).
+"""MuJoCo world settings shared by every simulation (drops, grasp synthesis, lift tests),
+and the check that a simulated output resumes only under the same physics and settings.
 
 The settings are the ones that held grasps well in MuJoCo (see the assets README): 2 ms
 steps, Newton solver, implicitfast integrator, elliptic friction cone, impratio 10, condim 4.
@@ -7,12 +8,17 @@ The table top is the plane z = 0 of the world frame.
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.io import jsonable
 
 
 def check_same_physics(recorded: str | None, what: str, fix: str) -> None:
@@ -24,6 +30,42 @@ def check_same_physics(recorded: str | None, what: str, fix: str) -> None:
             f"{what} was simulated with MuJoCo {recorded} and this is MuJoCo "
             f"{mujoco.__version__}: resuming would mix their physics; install "
             f"mujoco=={recorded} (constraints.txt) or {fix}"
+        )
+
+
+def check_resume(
+    cfg: Any,
+    out_dir: str | os.PathLike[str],
+    what: str,
+    ignore: tuple[str, ...] = (),
+    only: tuple[str, ...] | None = None,
+    upgrade: Any = None,
+) -> None:
+    """Refuse to add to ``out_dir`` when the config saved there (:func:`seededgrasp.io.save_config`) is not
+    ``cfg``: any field but ``ignore`` differs (with ``only``: any of those fields), or the
+    output was simulated under another MuJoCo release. ``upgrade(old)`` fills in fields of
+    folders written before they existed. Nothing saved yet: nothing to compare."""
+    path = Path(out_dir) / "config.json"
+    if not path.is_file():
+        return
+    try:
+        saved = json.loads(path.read_text())
+        old = dict(saved.get("config", {}))
+    except (ValueError, AttributeError):
+        raise SeededGraspError(
+            f"{path} is not a config this project wrote (unreadable JSON); use a new --out "
+            "folder, or delete the folder to start over"
+        ) from None
+    check_same_physics(saved.get("versions", {}).get("mujoco"), str(out_dir), "use a new --out")
+    new = json.loads(json.dumps(jsonable(cfg), default=str))  # as save_config wrote it
+    if upgrade is not None:
+        upgrade(old)
+    keys = set(old) | set(new) if only is None else set(only)
+    changed = sorted(k for k in keys - set(ignore) if old.get(k) != new.get(k))
+    if changed:
+        raise SeededGraspError(
+            f"{out_dir} holds {what} with other settings ({', '.join(changed)} differ; see its "
+            "config.json); use a new --out folder or the same settings to resume"
         )
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 import seededgrasp
 from seededgrasp.errors import check
-from seededgrasp.io import check_resume, save_config, write_json
+from seededgrasp.io import save_config, write_json
 from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.objects import ObjectSet, load_set
 from seededgrasp.perception.cameras import (
@@ -33,7 +33,7 @@ from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.scenes.drop import Drop, DropConfig, body_name, build_world, run_drop, sample_drop
 from seededgrasp.scenes.format import scene_name, scene_ok, write_scene
-from seededgrasp.sim import SimSettings
+from seededgrasp.sim import SimSettings, check_resume
 
 
 @dataclass
