@@ -47,6 +47,16 @@ ROW_ORDER = (
 NOT_YET = "_Not measured yet._ Make it with:"
 
 
+def _measured(path: Path | None) -> bool:
+    """Whether a section's input file was given and exists."""
+    return path is not None and path.is_file()
+
+
+def _not_yet(lines: list[str], how: str) -> list[str]:
+    """A section whose input is missing: its heading, then how to make the input."""
+    return lines + [f"{NOT_YET} {how}", ""]
+
+
 def _show(p: Path) -> str:
     """A path as the reader would type it: relative to the project when inside it."""
     try:
@@ -87,11 +97,11 @@ def dataset_stats(dataset: Path | None, stats_file: Path | None) -> tuple[dict |
 def dataset_section(stats: dict | None, source: str) -> list[str]:
     lines = ["## Dataset", ""]
     if stats is None:
-        return lines + [
-            f"{NOT_YET} `seededgrasp dataset build --recipe default --out "
+        return _not_yet(
+            lines,
+            "`seededgrasp dataset build --recipe default --out "
             "data/default`, then `make results` (reason: " + source + ").",
-            "",
-        ]
+        )
     lines += [
         f"Recipe `{stats.get('recipe')}`, from {source}. Grasps per gripper: synthesized "
         "mid-air, passing the physics filter, kept in scenes (train / eval).",
@@ -187,11 +197,11 @@ def training_section(
 ) -> list[str]:
     lines = ["## Training", ""]
     if rows is None:
-        return lines + [
-            f"{NOT_YET} `seededgrasp train --data data/default --config cpu-small "
+        return _not_yet(
+            lines,
+            "`seededgrasp train --data data/default --config cpu-small "
             "--out runs/default`, then `make results RUN=runs/default`.",
-            "",
-        ]
+        )
     train = [r for r in rows if "loss/total" in r]
     rel = os.path.relpath(png, out_md.parent) if png else None
     lines += [f"From `{_show(run)}/metrics.jsonl` ({len(rows)} logged points).", ""]
@@ -248,13 +258,13 @@ def palm_floor_section(path: Path | None) -> list[str]:
     """The validation palm error against what the ground truth itself scores on it
     (`scripts/diagnose_samples.py --out`'s ``floor`` block per gripper)."""
     lines = ["### The palm error against its floor", ""]
-    if path is None or not path.is_file():
-        return lines + [
-            f"{NOT_YET} `python scripts/diagnose_samples.py --data data/default --checkpoint "
+    if not _measured(path):
+        return _not_yet(
+            lines,
+            "`python scripts/diagnose_samples.py --data data/default --checkpoint "
             "CKPT --groups 10000 --out diagnose.json`, then `scripts/results.py --diagnose "
             "diagnose.json`.",
-            "",
-        ]
+        )
     d = json.loads(path.read_text())
     lines += [
         f"From `{_show(path)}` (`scripts/diagnose_samples.py`, checkpoint `{d['checkpoint']}`, "
@@ -395,14 +405,14 @@ def _goal(by: dict, row: str, goal: float, label: str) -> list[str]:
 def eval_section(rows: list, missing: list[str]) -> list[str]:
     lines = ["## Evaluation (lift test)", ""]
     if not rows:
-        return lines + [
-            f"{NOT_YET} `seededgrasp eval --data data/default --policy model "
+        return _not_yet(
+            lines,
+            "`seededgrasp eval --data data/default --policy model "
             "--checkpoint runs/default --seeder oracle --out runs/eval_oracle` (and "
             "`--seeder label`, `--policy ground-truth`, `--policy canonical`, "
             '`--no-guidance`), then `make results EVALS="runs/eval_oracle ..."`.'
             + (f" Folders without report.json: {', '.join(missing)}." if missing else ""),
-            "",
-        ]
+        )
     grippers = [g for g in GRIPPERS if any(g in r[1]["per_gripper"] for r in rows)]
     grippers += sorted({g for r in rows for g in r[1]["per_gripper"]} - set(grippers))
     splits = sorted({str(r[1].get("split")) for r in rows})
@@ -451,13 +461,13 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
     """Rows: raw sample, geometric top-1, verifier top-1, pass@k, per every-sample folder;
     says so when they measured another generator than the one the pin ships."""
     lines = ["## Selection: from K samples to the grasp predict returns", ""]
-    if path is None or not path.is_file():
-        return lines + [
-            f"{NOT_YET} `seededgrasp eval ... --samples 32 --every-sample --out E` (with and "
+    if not _measured(path):
+        return _not_yet(
+            lines,
+            "`seededgrasp eval ... --samples 32 --every-sample --out E` (with and "
             "without `--refine`), then `seededgrasp verifier evaluate --verifier V --records E "
             "--out selection.json` and `make results` with `--selection selection.json`.",
-            "",
-        ]
+        )
     d = json.loads(path.read_text())
     info = d.get("info", {})
     sha = str(info.get("generator_sha256") or "?")[:16]
@@ -573,13 +583,13 @@ def retest_section(path: Path | None, selection: Path | None = None) -> list[str
     """The lift test's repeatability on an every-sample folder (``seededgrasp eval-retest``)
     and, from the selection JSON's rows of that folder, what the verifier's picks are."""
     lines = ["## How repeatable the lift test is", ""]
-    if path is None or not path.is_file():
-        return lines + [
-            f"{NOT_YET} `seededgrasp eval-retest --records E --out R` on an every-sample "
+    if not _measured(path):
+        return _not_yet(
+            lines,
+            "`seededgrasp eval-retest --records E --out R` on an every-sample "
             "folder, `seededgrasp verifier evaluate ... --retests R --out selection.json`, "
             "then `make results` with `--retest R/retest.json`.",
-            "",
-        ]
+        )
     d = json.loads(path.read_text())
     rows = (
         json.loads(selection.read_text()).get("rows", [])
@@ -628,12 +638,12 @@ def demo_section(path: Path | None) -> list[str]:
     """How often the demo's delivered grasp lifts, one row per demo seed, per gripper
     (`scripts/demo_runs.py` writes one block per gripper; an older file holds one)."""
     lines = ["## The demo on 10 seeds", ""]
-    if path is None or not path.is_file():
-        return lines + [
-            f"{NOT_YET} `python scripts/demo_runs.py --out demo_runs` (the demo on seeds "
+    if not _measured(path):
+        return _not_yet(
+            lines,
+            "`python scripts/demo_runs.py --out demo_runs` (the demo on seeds "
             "0-9 per gripper), then `make results` with its demo_runs.json.",
-            "",
-        ]
+        )
     d = json.loads(path.read_text())
     for block in d.get("grippers", [d]):
         lines += _demo_block(path, block)
@@ -663,10 +673,7 @@ def _demo_block(path: Path, d: dict) -> list[str]:
 def latency_section(bench: Path) -> list[str]:
     lines = ["## Predict latency", ""]
     if not bench.is_file():
-        return lines + [
-            f"{NOT_YET} `python benchmarks/bench_predict.py --out {_show(bench.parent)}`.",
-            "",
-        ]
+        return _not_yet(lines, f"`python benchmarks/bench_predict.py --out {_show(bench.parent)}`.")
     d = json.loads(bench.read_text())
     fig, m = d.get("figures", {}), d.get("machine", {})
     targets = fig.get("targets_ms", {})
@@ -702,7 +709,7 @@ def curve_section(run: Path | None, evals: list[tuple[int, Path]]) -> list[str]:
     lines = ["## Learning curve", ""]
     metrics = read_metrics(run)
     if metrics is None:
-        return lines + [f"{NOT_YET} `seededgrasp train ... --snapshot-every N --out {run}`.", ""]
+        return _not_yet(lines, f"`seededgrasp train ... --snapshot-every N --out {run}`.")
     cfg_file = run / "config.json"
     cfg = json.loads(cfg_file.read_text()).get("config", {}) if cfg_file.is_file() else {}
     per_step = int(cfg.get("batch_size", 1)) * int(cfg.get("grasps_per_scene", 1))
@@ -747,7 +754,7 @@ def serve_section(bench: Path) -> list[str]:
     """The grasp service's load test on loopback (benchmarks/bench_serve.py)."""
     lines = ["## Grasp service under load", ""]
     if not bench.is_file():
-        return lines + [f"{NOT_YET} `python benchmarks/bench_serve.py`.", ""]
+        return _not_yet(lines, "`python benchmarks/bench_serve.py`.")
     d = json.loads(bench.read_text())
     f, m = d.get("figures", {}), d.get("machine", {})
     lines += [
@@ -772,14 +779,11 @@ def throughput_section(bench: Path, profile_md: Path) -> list[str]:
     """Training samples/s of the old per-sample path and the tensor path, one bench run."""
     lines = ["## Training throughput", ""]
     if not bench.is_file():
-        return lines + [f"{NOT_YET} `python benchmarks/bench_model.py`.", ""]
+        return _not_yet(lines, "`python benchmarks/bench_model.py`.")
     d = json.loads(bench.read_text())
     rows = [r for r in d.get("training", []) if "path" in r]
     if not rows:
-        return lines + [
-            f"{NOT_YET} `python benchmarks/bench_model.py` (this file predates it).",
-            "",
-        ]
+        return _not_yet(lines, "`python benchmarks/bench_model.py` (this file predates it).")
     m = d.get("machine", {})
     lines += [
         f"From `{_show(bench)}` (one run; {m.get('cpu_count', '?')} cores, "
