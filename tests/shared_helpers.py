@@ -49,3 +49,21 @@ def refused(loader, path: Path, match: str) -> str:
     msg = str(err.value)
     assert "\n" not in msg and str(path) in msg
     return msg
+
+
+def procedural_scenes(
+    out: Path, count: int, seed: int, objects: int | tuple[int, int]
+) -> list[Path]:
+    """``count`` generated scenes of procedural objects (``objects``: how many per scene, or a
+    (min, max) range) in ``out``; their files in order."""
+    import seededgrasp.scenes as scenes
+    from seededgrasp.scenes.drop import DropConfig
+    from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
+
+    lo, hi = (objects, objects) if isinstance(objects, int) else objects
+    drop = DropConfig(min_objects=lo, max_objects=hi)
+    cfg = GenerateConfig(
+        out=out, count=count, objects="procedural", seed=seed, scene=SceneConfig(drop=drop)
+    )
+    generate(cfg, progress=False)
+    return scenes.list_dir(out)

@@ -19,10 +19,8 @@ from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.grippers import load
 from seededgrasp.scenes import load as load_scene
-from seededgrasp.scenes.drop import DropConfig
-from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
 from seededgrasp.scenes.scene import Scene
-from shared_helpers import tiny_checkpoint
+from shared_helpers import procedural_scenes, tiny_checkpoint
 
 GRIPPER = "franka_panda"
 
@@ -92,16 +90,7 @@ def _midair(scene: Scene, gt: dict[str, np.ndarray]) -> dict[str, dict[str, np.n
 @pytest.fixture(scope="session")
 def mini_data(tmp_path_factory) -> Path:
     made = tmp_path_factory.mktemp("mini_scenes")
-    generate(
-        GenerateConfig(
-            out=made,
-            count=3,
-            objects="procedural",
-            seed=11,
-            scene=SceneConfig(drop=DropConfig(min_objects=2, max_objects=3)),
-        ),
-        progress=False,
-    )
+    procedural_scenes(made, 3, 11, (2, 3))
     root = tmp_path_factory.mktemp("mini") / "data"
     placement = {"eval": ["scene_00000", "scene_00001"], "train": ["scene_00002"]}
     seen: list[str] = []

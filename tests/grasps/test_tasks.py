@@ -11,27 +11,15 @@ from seededgrasp.dataset.tasks import Task, TaskContext, inscene_task, midair_ta
 from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
 from seededgrasp.grasps.synthesize import synthesize_object
 from seededgrasp.grasps.transfer import check_grasp
-from seededgrasp.scenes import list_dir, load
-from seededgrasp.scenes.drop import DropConfig
-from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
+from seededgrasp.scenes import load
+from shared_helpers import procedural_scenes
 
 FAST = SynthesisConfig(per_object=8, axis_test_duration=0.3)
 
 
 @pytest.fixture(scope="module")
 def scene_file(tmp_path_factory):
-    out = tmp_path_factory.mktemp("grasp_scenes")
-    generate(
-        GenerateConfig(
-            out=out,
-            count=1,
-            objects="procedural",
-            seed=5,
-            scene=SceneConfig(drop=DropConfig(min_objects=4, max_objects=4)),
-        ),
-        progress=False,
-    )
-    return list_dir(out)[0]
+    return procedural_scenes(tmp_path_factory.mktemp("grasp_scenes"), 1, 5, 4)[0]
 
 
 def test_midair_task_is_synthesize_object():

@@ -8,9 +8,7 @@ import pytest
 
 import seededgrasp.scenes as scenes
 from seededgrasp.predict import SeededGrasp
-from seededgrasp.scenes.drop import DropConfig
-from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
-from shared_helpers import tiny_checkpoint
+from shared_helpers import procedural_scenes, tiny_checkpoint
 
 
 @pytest.fixture(scope="session")
@@ -20,18 +18,7 @@ def checkpoint(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def scene_file(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("predict_scene")
-    generate(
-        GenerateConfig(
-            out=out,
-            count=1,
-            objects="procedural",
-            seed=3,
-            scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3)),
-        ),
-        progress=False,
-    )
-    return scenes.list_dir(out)[0]
+    return procedural_scenes(tmp_path_factory.mktemp("predict_scene"), 1, 3, 3)[0]
 
 
 @pytest.fixture(scope="session")

@@ -8,24 +8,12 @@ import pytest
 from fake_vlm import FakeVLM
 
 import seededgrasp.scenes as scenes
-from seededgrasp.scenes.drop import DropConfig
-from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
+from shared_helpers import procedural_scenes
 
 
 @pytest.fixture(scope="session")
 def scene_files(tmp_path_factory) -> list[Path]:
-    out = tmp_path_factory.mktemp("seeder_scenes")
-    generate(
-        GenerateConfig(
-            out=out,
-            count=2,
-            objects="procedural",
-            seed=7,
-            scene=SceneConfig(drop=DropConfig(min_objects=4, max_objects=8)),
-        ),
-        progress=False,
-    )
-    return scenes.list_dir(out)
+    return procedural_scenes(tmp_path_factory.mktemp("seeder_scenes"), 2, 7, (4, 8))
 
 
 @pytest.fixture(scope="session")

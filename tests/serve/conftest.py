@@ -15,9 +15,7 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "predict"))
 from predict_helpers import write_camera_files  # noqa: E402
 
 import seededgrasp.scenes as scenes  # noqa: E402
-from seededgrasp.scenes.drop import DropConfig  # noqa: E402
-from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate  # noqa: E402
-from shared_helpers import tiny_checkpoint  # noqa: E402
+from shared_helpers import procedural_scenes, tiny_checkpoint  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -27,16 +25,7 @@ def checkpoint(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def scene(tmp_path_factory):
-    out = tmp_path_factory.mktemp("serve_scene")
-    cfg = GenerateConfig(
-        out=out,
-        count=1,
-        objects="procedural",
-        seed=3,
-        scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3)),
-    )
-    generate(cfg, progress=False)
-    return scenes.load(scenes.list_dir(out)[0])
+    return scenes.load(procedural_scenes(tmp_path_factory.mktemp("serve_scene"), 1, 3, 3)[0])
 
 
 @pytest.fixture(scope="session")

@@ -2,30 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import seededgrasp.scenes as scenes
-from seededgrasp.scenes.drop import DropConfig
-from seededgrasp.scenes.generate import GenerateConfig, SceneConfig, generate
+from shared_helpers import procedural_scenes
 
 
 @pytest.fixture(scope="session")
 def viz_scene(tmp_path_factory):
-    out: Path = tmp_path_factory.mktemp("viz_scene")
-    generate(
-        GenerateConfig(
-            out=out,
-            count=1,
-            objects="procedural",
-            seed=5,
-            scene=SceneConfig(drop=DropConfig(min_objects=3, max_objects=3)),
-        ),
-        progress=False,
-    )
-    return scenes.load(scenes.list_dir(out)[0])
+    return scenes.load(procedural_scenes(tmp_path_factory.mktemp("viz_scene"), 1, 5, 3)[0])
 
 
 @pytest.fixture(scope="session")
