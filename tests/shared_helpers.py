@@ -3,6 +3,7 @@ tiny model size, a tiny untrained checkpoint, and the one-line refusal check."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -67,3 +68,13 @@ def procedural_scenes(
     )
     generate(cfg, progress=False)
     return scenes.list_dir(out)
+
+
+@dataclass
+class SmallConfig:
+    """A config of each JSON kind save_config handles (text, path, tuple, nested dict)."""
+
+    name: str = "x"
+    out: Path = Path("/tmp/o")
+    sizes: tuple[int, ...] = (1, 2)
+    nested: dict = field(default_factory=lambda: {"k": 0.5})

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import pytest
 
 from seededgrasp import io
 from seededgrasp.errors import SeededGraspError
+from shared_helpers import SmallConfig
 
 
 def test_atomic_write_replaces_and_leaves_no_temp(tmp_path):
@@ -31,22 +30,14 @@ def test_interrupted_write_keeps_old_content(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bin"]
 
 
-@dataclass
-class _Cfg:
-    name: str = "x"
-    out: Path = Path("/tmp/o")
-    sizes: tuple[int, ...] = (1, 2)
-    nested: dict = field(default_factory=lambda: {"k": 0.5})
-
-
 def test_save_config_round_trips_values(tmp_path):
     import mujoco  # imported before the save: its release is recorded
 
     import seededgrasp
 
-    path = io.save_config(_Cfg(name="run"), tmp_path)
+    path = io.save_config(SmallConfig(name="run"), tmp_path)
     data = json.loads(path.read_text())
-    assert data["type"] == "_Cfg"
+    assert data["type"] == "SmallConfig"
     assert data["config"] == {"name": "run", "out": "/tmp/o", "sizes": [1, 2], "nested": {"k": 0.5}}
     # the releases that made the output, of the packages this process has imported
     assert data["versions"]["mujoco"] == mujoco.__version__

@@ -1,7 +1,6 @@
 """The physics-release guard every resumable simulated output shares."""
 
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -10,14 +9,7 @@ import pytest
 from seededgrasp import io
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.sim import check_resume, check_same_physics
-
-
-@dataclass
-class _Cfg:
-    name: str = "x"
-    out: Path = Path("/tmp/o")
-    sizes: tuple[int, ...] = (1, 2)
-    nested: dict = field(default_factory=lambda: {"k": 0.5})
+from shared_helpers import SmallConfig
 
 
 def test_only_another_recorded_release_is_refused_in_one_line():
@@ -32,33 +24,35 @@ def test_only_another_recorded_release_is_refused_in_one_line():
 
 
 def test_check_resume_compares_the_saved_config_field_by_field(tmp_path):
-    check_resume(_Cfg(), tmp_path, "runs")  # nothing saved yet: nothing to compare
-    io.save_config(_Cfg(name="run"), tmp_path)
-    check_resume(_Cfg(name="run"), tmp_path, "runs")  # the same settings resume
-    check_resume(_Cfg(name="run", out=Path("/else")), tmp_path, "runs", ignore=("out",))
+    check_resume(SmallConfig(), tmp_path, "runs")  # nothing saved yet: nothing to compare
+    io.save_config(SmallConfig(name="run"), tmp_path)
+    check_resume(SmallConfig(name="run"), tmp_path, "runs")  # the same settings resume
+    check_resume(SmallConfig(name="run", out=Path("/else")), tmp_path, "runs", ignore=("out",))
     with pytest.raises(SeededGraspError) as e:
-        check_resume(_Cfg(name="other", sizes=(3,)), tmp_path, "runs", ignore=("out",))
+        check_resume(SmallConfig(name="other", sizes=(3,)), tmp_path, "runs", ignore=("out",))
     msg = str(e.value)
     assert f"{tmp_path} holds runs with other settings (name, sizes differ;" in msg
     assert "\n" not in msg and "use a new --out" in msg
     # only: just those fields count
-    check_resume(_Cfg(name="other"), tmp_path, "runs", only=("sizes",))
+    check_resume(SmallConfig(name="other"), tmp_path, "runs", only=("sizes",))
     with pytest.raises(SeededGraspError, match=r"\(sizes differ;"):
-        check_resume(_Cfg(name="other", sizes=(3,)), tmp_path, "runs", only=("sizes",))
+        check_resume(SmallConfig(name="other", sizes=(3,)), tmp_path, "runs", only=("sizes",))
 
 
 def test_check_resume_upgrades_old_folders_and_refuses_bad_ones(tmp_path):
-    path = io.save_config(_Cfg(), tmp_path)
+    path = io.save_config(SmallConfig(), tmp_path)
     data = json.loads(path.read_text())
     del data["config"]["nested"]  # a folder written before the field existed
     path.write_text(json.dumps(data))
     with pytest.raises(SeededGraspError, match=r"\(nested differ;"):
-        check_resume(_Cfg(), tmp_path, "runs")
-    check_resume(_Cfg(), tmp_path, "runs", upgrade=lambda old: old.setdefault("nested", {"k": 0.5}))
+        check_resume(SmallConfig(), tmp_path, "runs")
+    check_resume(
+        SmallConfig(), tmp_path, "runs", upgrade=lambda old: old.setdefault("nested", {"k": 0.5})
+    )
     # another MuJoCo release: refused, naming both releases
     path.write_text(json.dumps({**data, "versions": {"mujoco": "0.0.1"}}))
     with pytest.raises(SeededGraspError, match="MuJoCo 0.0.1 and this is MuJoCo"):
-        check_resume(_Cfg(), tmp_path, "runs")
+        check_resume(SmallConfig(), tmp_path, "runs")
     path.write_text('{"config": {"name": ')  # cut short
     with pytest.raises(SeededGraspError, match="not a config this project wrote"):
-        check_resume(_Cfg(), tmp_path, "runs")
+        check_resume(SmallConfig(), tmp_path, "runs")
