@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,9 +40,9 @@ def check_resume(
     what: str,
     ignore: tuple[str, ...] = (),
     only: tuple[str, ...] | None = None,
-    upgrade: Any = None,
+    upgrade: Callable[[dict[str, Any]], None] | None = None,
 ) -> None:
-    """Refuse to add to ``out_dir`` when the config saved there (:func:`seededgrasp.io.save_config`) is not
+    """Refuse to add to ``out_dir`` when the config saved there (``io.save_config``) is not
     ``cfg``: any field but ``ignore`` differs (with ``only``: any of those fields), or the
     output was simulated under another MuJoCo release. ``upgrade(old)`` fills in fields of
     folders written before they existed. Nothing saved yet: nothing to compare."""

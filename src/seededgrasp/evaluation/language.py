@@ -28,6 +28,7 @@ from seededgrasp.evaluation.seeding import SeedChoice, choose_seed, external_see
 from seededgrasp.evaluation.stats import rate_entry
 from seededgrasp.io import save_config, write_json, write_text
 from seededgrasp.rng import rng_for, stable_hash
+from seededgrasp.sim import check_resume
 
 KINDS = ("easy", "difficult")
 LANGUAGE_JSON = "language.json"
@@ -274,8 +275,6 @@ def evaluate_language(
     key, objects = _object_set(cfg)
     prompts = read_prompts(cfg.prompts, set(objects.ids))
     cfg.out.mkdir(parents=True, exist_ok=True)
-    from seededgrasp.sim import check_resume  # imports MuJoCo: only when run
-
     check_resume(cfg, cfg.out, "a language test", ignore=("out", "workers", "json"))
     save_config(cfg, cfg.out)
     pairs = [(i, p, j) for i, p in enumerate(prompts) for j in range(cfg.scenes_per_prompt)]

@@ -35,6 +35,7 @@ import numpy as np
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.io import save_config, write_json
 from seededgrasp.rng import rng_for
+from seededgrasp.sim import check_resume
 
 RECORDS_DIR = "records"
 SUMMARY = "retest.json"
@@ -168,8 +169,6 @@ def retest(cfg: RetestConfig, progress: bool = True) -> dict[str, Any]:
 
     source_config(cfg.records)
     files = plan(cfg)
-    from seededgrasp.sim import check_resume  # imports MuJoCo: only when run
-
     check_resume(cfg, cfg.out, "a retest", only=("records", "shifts", "seed"))
     cfg.out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, cfg.out)

@@ -24,6 +24,7 @@ from seededgrasp.evaluation.report import summarize, write_report
 from seededgrasp.evaluation.seeding import external_seeder
 from seededgrasp.evaluation.trials import TrialPlan, run_trials
 from seededgrasp.io import save_config, write_json
+from seededgrasp.sim import check_resume
 
 RECORDS_DIR = "records"
 # fields that never change a result (a scene window's records are the whole run's)
@@ -201,8 +202,6 @@ def evaluate(
     past = f" from --first-scene {cfg.first_scene} on" if cfg.first_scene else ""
     check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}{past}")
     _check_objects(cfg)
-    from seededgrasp.sim import check_resume  # imports MuJoCo: only when run
-
     check_resume(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=_upgrade)
     todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
     if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
