@@ -61,7 +61,8 @@ class TrainArgs:
     """... and the palm this far (m) back along the approach (0: exact)."""
     init: str | None = None
     """Start from this checkpoint's sampling weights with a fresh optimiser and schedule (a
-    fine-tune; same --config and model switches)."""
+    fine-tune; same --config and model switches; --grippers may differ: a gripper new to
+    the model starts from everything else the init learnt)."""
     lifted: tuple[str, ...] | None = None
     """Every-sample eval folders on DATA's train scenes: train on the generator's own samples
     that lifted there (self-training; with --init, the generator that made them)."""
@@ -82,6 +83,10 @@ class TrainArgs:
     scene_origin: Literal["world", "seed"] = "world"
     """Origin of the scene coordinates the encoder sees: `world` (the method's) or `seed` (the
     cloud relative to the seed point; issue 13's ablation)."""
+    grippers: tuple[str, ...] | None = None
+    """The grippers the model serves, one query each (default: the preset's built-ins); to
+    train for a gripper of your own, name it (a folder gripper, docs/grippers.md), e.g.
+    `--grippers my_hand` or `--grippers franka_panda my_hand`."""
     seed_tokens: int | None = None
     """Scene points nearest the seed kept as conditioning tokens (default: the method's 16; more
     is issue 13's local-crop ablation: 64 see about the whole target object)."""
@@ -105,6 +110,8 @@ def main(args: TrainArgs) -> None:
     }
     if args.seed_tokens is not None:
         model["seed_tokens"] = args.seed_tokens
+    if args.grippers is not None:
+        model["grippers"] = args.grippers
     overrides["model"] = model_preset(args.config, **model)  # the preset's, with the switches
     cfg = train_preset(args.config, seed=args.seed, **overrides)
     if args.pack is not None:

@@ -57,6 +57,16 @@ class TrainResult:
     sampling_net: SeededGraspNet | None = None  # what validation and sampling use (the EMA)
 
 
+PER_GRIPPER = (
+    "gripper_query",
+    "gripper_xyz",
+    "gripper_normals",
+    "gripper_curvature",
+    "gripper_knn",
+)
+"""The network's tensors with one row per gripper of ``ModelConfig.grippers``."""
+
+
 def gripper_inputs(specs: list[GripperSpec], n: int) -> tuple[torch.Tensor, ...]:
     """(G, n, 3) clouds in the palm frame, their PCA normals and (G, n) curvature."""
     xyz, nrm, cur = [], [], []
@@ -121,17 +131,44 @@ def open_split(
     return load_split(source, specs, cfg.model.grippers, cfg.model.knn, progress=progress)
 
 
-def init_weights(net: SeededGraspNet, cfg: TrainConfig) -> GraspNormalizer:
+def init_weights(
+    net: SeededGraspNet, cfg: TrainConfig, normalizer: GraspNormalizer
+) -> GraspNormalizer:
     """Load ``cfg.init``'s sampling weights into ``net`` (a fine-tune's start); returns the
-    normaliser they were trained with."""
+    normaliser to train with: the init's bounds for its grippers, ``normalizer``'s (this
+    run's) for the others.
+
+    The init may serve other grippers than this run (``--grippers``): the per-gripper rows
+    (the learnable query and the gripper clouds) are carried over by name, and a gripper new
+    to the model starts from this run's fresh query. That is how the shipped model learns a
+    gripper of yours, from everything it learnt on the three built-ins."""
     ckpt = load_checkpoint(cfg.init)
+    ours = config_to_dict(cfg)["model"]
+    theirs = dict(ckpt["config"]["model"])
+    old = tuple(theirs.pop("grippers"))
+    new = tuple(ours.pop("grippers"))
     check(
-        ckpt["config"]["model"] == config_to_dict(cfg)["model"],
+        theirs == ours,
         f"--init {cfg.init} has another network (model config) than this run's; fine-tune "
         "with the same --config and model switches it was trained with",
     )
-    net.load_state_dict(sampling_weights(ckpt))
-    return GraspNormalizer.from_state_dict(ckpt["normalizer"])
+    weights = sampling_weights(ckpt)
+    if old != new:
+        state = net.state_dict()  # this run's fresh rows for the grippers new to the model
+        for key in PER_GRIPPER:
+            if key in weights:
+                rows = state[key].clone()  # (G_new, ...)
+                for i, g in enumerate(new):
+                    if g in old:
+                        rows[i] = weights[key][old.index(g)]
+                weights = {**weights, key: rows}
+    net.load_state_dict(weights)
+    saved = GraspNormalizer.from_state_dict(ckpt["normalizer"])
+    for g in new:
+        if g in saved.lower:
+            normalizer.lower[g], normalizer.upper[g] = saved.lower[g], saved.upper[g]
+            normalizer.masks[g] = saved.masks[g]
+    return normalizer
 
 
 def lr_at(cfg: TrainConfig, step: int) -> float:
@@ -284,7 +321,7 @@ def train(
     if resume and ckpt_path.exists():
         start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt)
     elif cfg.init:
-        normalizer = init_weights(net, cfg)
+        normalizer = init_weights(net, cfg, normalizer)
     net.to(info.device)
     ema = ema_of(net, cfg.ema_decay)
     load_ema_state(ema, saved_ema)

@@ -14,6 +14,7 @@ needs.
 
 from __future__ import annotations
 
+import warnings
 import zipfile
 import zlib
 from dataclasses import dataclass, fields
@@ -179,10 +180,18 @@ def load_split(
 ) -> TensorData:
     """Every grasp of ``source`` whose gripper is in ``grippers`` (model order), as tensors."""
     used = [g for g in source.grippers() if g in grippers]
+    unknown = [g for g in source.grippers() if g not in grippers]
     if not used:
         raise SeededGraspError(
             f"the training data has grasps of {', '.join(source.grippers()) or 'no gripper'}, "
-            f"none of which the model knows ({', '.join(grippers)})"
+            f"none of which the model serves ({', '.join(grippers)}); train a model for them "
+            f"with `seededgrasp train --grippers {' '.join(source.grippers())}`"
+        )
+    if unknown:
+        warnings.warn(
+            f"the training data also has grasps of {', '.join(unknown)}, which the model does "
+            f"not serve ({', '.join(grippers)}): they are left out; add them with --grippers",
+            stacklevel=2,
         )
     scenes_of = {g: set(source.scenes(g)) for g in used}
     order = list(dict.fromkeys(s for g in used for s in source.scenes(g)))  # first-seen order
