@@ -30,6 +30,13 @@ def setup():
     return cfg, net, specs, norm, source, data
 
 
+def test_split_leaves_out_the_grippers_the_model_does_not_serve_and_says_so(setup):
+    cfg, _, specs, _, source, _ = setup
+    with pytest.warns(UserWarning, match="robotiq_3finger, which the model does not serve"):
+        data = load_split(source, specs, ("allegro", "franka_panda"), cfg.model.knn)
+    assert set(data.grippers) == {"allegro", "franka_panda"}
+
+
 def _decode(batch, norm, data, specs, b, m, M):
     """Raw (palm, rotation, joints) of target m of condition b, in the batch's frame."""
     g = data.grippers[int(batch["gripper_id"][b])]

@@ -94,12 +94,12 @@ def test_cli_target_options_reach_the_saved_config(tmp_path):
         main(tyro.cli(TrainArgs, args=args[:3] + [str(tmp_path / "r2"), "--target-open", "2"]))
 
 
-def test_cli_grippers_flag_sets_the_models_grippers_and_says_what_it_leaves_out(tmp_path):
+def test_cli_grippers_flag_sets_the_models_grippers(tmp_path, recwarn):
     run = tmp_path / "run"
     args = ["--data", "synthetic", "--out", str(run), "--batch-size", "2", "--steps", "1"]
     flags = ["--val-every", "0", "--no-progress", "--grippers", "allegro", "franka_panda"]
-    with pytest.warns(UserWarning, match="robotiq_3finger, which the model does not serve"):
-        main(tyro.cli(TrainArgs, args=args + flags))
+    main(tyro.cli(TrainArgs, args=args + flags))
     ckpt = load_checkpoint(run)
     assert tuple(ckpt["config"]["model"]["grippers"]) == ("allegro", "franka_panda")
     assert ckpt["model"]["gripper_query"].shape[0] == 2  # one query each
+    assert not [w for w in recwarn if "left out" in str(w.message)]  # synthetic: those two

@@ -92,3 +92,11 @@ def test_a_model_fine_tuned_for_a_new_gripper_predicts_its_grasps(my_hand_data, 
         assert np.all(np.isfinite(g["position"]))
     with pytest.raises(SeededGraspError, match="not 'allegro'"):
         SeededGrasp.load(tmp_path / "run").predict(scene, "", "allegro", k=1, seeder="label")
+
+
+def test_synthetic_data_has_grasps_of_the_models_grippers(my_hand_data, tmp_path):
+    from seededgrasp.train.loop import train
+
+    model = dataclasses.replace(TINY_MODEL, grippers=("my_hand",))
+    result = train(tiny_config(model=model, steps=1), "synthetic", tmp_path / "run", progress=False)
+    assert result.end_step == 1 and np.isfinite(result.losses[0])

@@ -28,15 +28,19 @@ def draw_sample(source: GraspSource, rng: np.random.Generator) -> GraspSample:
     return block.sample(int(rng.integers(len(block))), int(rng.integers(NUM_SEEDS)))
 
 
-def open_source(data: str, split: str, seed: int = 0) -> GraspSource:
-    """``synthetic`` (procedural scenes) or a dataset folder read by
-    :func:`seededgrasp.dataset.grasp_source`."""
+def open_source(
+    data: str, split: str, seed: int = 0, grippers: tuple[str, ...] | None = None
+) -> GraspSource:
+    """``synthetic`` (procedural scenes with grasps of ``grippers``, default the built-ins)
+    or a dataset folder read by :func:`seededgrasp.dataset.grasp_source`."""
     if split not in SPLITS:
         raise SeededGraspError(f"unknown split {split!r}; valid: {', '.join(SPLITS)}")
     if data == "synthetic":
         from seededgrasp.train.synthetic import SyntheticSource
 
-        return SyntheticSource(split=split, seed=seed)
+        if grippers is None:
+            return SyntheticSource(split=split, seed=seed)
+        return SyntheticSource(split=split, seed=seed, grippers=grippers)
     path = Path(data)
     if not path.is_dir():
         what = "a file" if path.exists() else "not there"

@@ -127,7 +127,9 @@ def open_split(
             top=cfg.lifted_top,
             verifier=cfg.lifted_verifier or None,
         )
-    source = open_source(data, "train", cfg.seed) if isinstance(data, str) else data
+    source = (
+        open_source(data, "train", cfg.seed, cfg.model.grippers) if isinstance(data, str) else data
+    )
     return load_split(source, specs, cfg.model.grippers, cfg.model.knn, progress=progress)
 
 
@@ -368,12 +370,14 @@ def train(
     def split_source(split: str) -> GraspSource | None:
         if split == "eval" and eval_data is not None:
             return (
-                open_source(eval_data, "eval", cfg.seed)
+                open_source(eval_data, "eval", cfg.seed, cfg.model.grippers)
                 if isinstance(eval_data, str)
                 else eval_data
             )
         if isinstance(data, str):
-            return None if is_packed(data) else open_source(data, split, cfg.seed)
+            return (
+                None if is_packed(data) else open_source(data, split, cfg.seed, cfg.model.grippers)
+            )
         return data if split == "train" else None
 
     def run_validation(step: int) -> None:
