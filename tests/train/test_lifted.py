@@ -131,15 +131,15 @@ def test_a_fine_tune_starts_from_the_init_checkpoints_sampling_weights(labelled,
     data, folder, _ = labelled
     init = tiny_checkpoint(tmp_path / "gen.pt")
     cfg = tiny_config(init=str(init), lifted=(str(folder),), grasps_per_scene=2, steps=2)
-    net, _, fresh_norm = build(cfg)
-    norm = init_weights(net, cfg, fresh_norm)
+    net, specs, _ = build(cfg)
+    norm = init_weights(net, cfg, specs)
     assert norm.state_dict() == load_checkpoint(init)["normalizer"]
     want = sampling_weights(load_checkpoint(init))
     assert all(torch.equal(v, want[k]) for k, v in net.state_dict().items())
     wider = tiny_config(init=str(init), model=dataclasses.replace(TINY_MODEL, hidden=32))
-    w_net, _, w_norm = build(wider)
+    w_net, w_specs, _ = build(wider)
     with pytest.raises(Exception, match="another network") as err:
-        init_weights(w_net, wider, w_norm)
+        init_weights(w_net, wider, w_specs)
     assert "\n" not in str(err.value)
 
     result = train(cfg, str(data), tmp_path / "run", progress=False)
@@ -159,10 +159,10 @@ def test_a_fine_tune_starts_from_the_init_checkpoints_sampling_weights(labelled,
 
 
 def test_a_fine_tune_may_serve_other_grippers_rows_carried_by_name(tmp_path):
-    """--init with --grippers: the per-gripper rows follow their names; a new gripper's query
-    is this run's fresh one, and every other weight is the init's."""
+    """--init with --grippers: the per-gripper rows follow their names; a new gripper starts
+    with its own cloud and the mean of the init's queries; every other weight is the init's."""
+    from seededgrasp.model.grippers import PER_GRIPPER
     from seededgrasp.representation.spec import gripper_spec
-    from seededgrasp.train.loop import PER_GRIPPER
 
     init = tiny_checkpoint(tmp_path / "gen.pt")
     want = sampling_weights(load_checkpoint(init))
@@ -173,18 +173,20 @@ def test_a_fine_tune_may_serve_other_grippers_rows_carried_by_name(tmp_path):
     }
     model = dataclasses.replace(TINY_MODEL, grippers=("allegro", "my_hand"))
     cfg = tiny_config(init=str(init), model=model, seed=3)
-    net, _, norm = build(cfg, specs)
+    net, _, _ = build(cfg, specs)
     fresh = {k: v.clone() for k, v in net.state_dict().items()}
-    norm = init_weights(net, cfg, norm)
+    norm = init_weights(net, cfg, specs)
     got = net.state_dict()
     a = TINY_MODEL.grippers.index("allegro")
     for k in PER_GRIPPER:
         assert torch.equal(got[k][0], want[k][a]), k  # the allegro's row, moved from row 2
-        assert torch.equal(got[k][1], fresh[k][1]), k  # the new hand's: this run's own
+    for k in PER_GRIPPER[1:]:  # the new hand's cloud, normals, curvature, graph: its own
+        assert torch.equal(got[k][1], fresh[k][1]), k
+    torch.testing.assert_close(got["gripper_query"][1], want["gripper_query"].mean(0))
     assert all(torch.equal(v, want[k]) for k, v in got.items() if k not in PER_GRIPPER)
     saved = load_checkpoint(init)["normalizer"]
     assert norm.lower["allegro"].tolist() == saved["lower"]["allegro"]
-    assert set(norm.lower) == {"allegro", "my_hand"}
+    assert list(norm.lower) == ["allegro", "my_hand"]
 
 
 def test_lifted_top_keeps_the_lifts_the_verifier_scores_highest(labelled, tmp_path):

@@ -100,3 +100,32 @@ def test_synthetic_data_has_grasps_of_the_models_grippers(my_hand_data, tmp_path
     model = dataclasses.replace(TINY_MODEL, grippers=("my_hand",))
     result = train(tiny_config(model=model, steps=1), "synthetic", tmp_path / "run", progress=False)
     assert result.end_step == 1 and np.isfinite(result.losses[0])
+
+
+def test_export_serves_a_new_gripper_with_no_training(my_hand_data, tmp_path, capsys):
+    """`seededgrasp export-model --grippers`: the built-ins keep their rows, the new hand
+    gets its cloud and the mean query, and predict serves it."""
+    import torch
+
+    from seededgrasp import SeededGrasp, scenes
+    from seededgrasp.pretrained.export import main as export
+
+    init = tiny_checkpoint(tmp_path / "gen.pt")
+    out = tmp_path / "served.pt"
+    export(init, out, grippers=("franka_panda", "my_hand"))
+    assert "grippers franka_panda, my_hand" in capsys.readouterr().out
+    was, now = load_checkpoint(init), load_checkpoint(out)
+    q0, q1 = was["model"]["gripper_query"], now["model"]["gripper_query"]
+    assert torch.equal(q1[0], q0[TINY_MODEL.grippers.index("franka_panda")])
+    torch.testing.assert_close(q1[1], q0.mean(0))
+    assert now["extra"]["grippers_from"] == list(TINY_MODEL.grippers)
+    scene = scenes.load(sorted((my_hand_data / "scenes" / "eval").glob("*.npz"))[0])
+    obj = int(np.flatnonzero(scene.labels >= 0)[0])
+    seeder = "point:" + ",".join(f"{v:.4f}" for v in scene.points[obj])
+    pred = SeededGrasp.load(out).predict(scene, "", "my_hand", k=2, seeder=seeder)
+    assert len(pred.grasps) == 2
+    with pytest.raises(SeededGraspError, match="unknown gripper 'no_such_hand'"):
+        export(init, tmp_path / "bad.pt", grippers=("franka_panda", "no_such_hand"))
+    with pytest.raises(SeededGraspError, match="list each gripper once"):
+        export(init, tmp_path / "bad.pt", grippers=("allegro", "allegro"))
+    assert not (tmp_path / "bad.pt").exists()

@@ -23,7 +23,8 @@ CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT = "seededgrasp-checkpoint/1"
 
 
-def _spec_dict(spec: GripperSpec) -> dict:
+def spec_dict(spec: GripperSpec) -> dict:
+    """A gripper's facts as a checkpoint stores them (its cloud lives in the model buffers)."""
     return {
         "joint_limits": spec.joint_limits.tolist(),
         "open_joints": spec.open_joints.tolist(),
@@ -55,7 +56,7 @@ def save_checkpoint(
         "ema": ema,
         "optimizer": optimizer.state_dict() if optimizer is not None else None,
         "normalizer": normalizer.state_dict(),
-        "grippers": {name: _spec_dict(spec) for name, spec in specs.items()},
+        "grippers": {name: spec_dict(spec) for name, spec in specs.items()},
         "rng": {"torch": torch.get_rng_state()},
         "extra": extra or {},
     }

@@ -16,12 +16,25 @@ from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.io import write_json
 
 
-def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> dict:
-    """Write the sampling-only copy of checkpoint ``src`` to ``dst``; return its facts."""
+def export_checkpoint(
+    src: str | Path, dst: str | Path, half: bool = False, grippers: tuple[str, ...] = ()
+) -> dict:
+    """Write the sampling-only copy of checkpoint ``src`` to ``dst``; return its facts.
+    ``grippers``: serve these instead (a gripper new to the model starts from its own
+    cloud and the mean query, :func:`seededgrasp.model.grippers.serve_grippers`)."""
     from seededgrasp.assets.manifest import sha256_file
     from seededgrasp.model.checkpoint import load_checkpoint, sampling_weights, write_torch
 
     ckpt = load_checkpoint(src)
+    kind = "ema" if ckpt.get("ema") else "raw"
+    if grippers:
+        from seededgrasp.model.grippers import serve_grippers
+        from seededgrasp.representation.spec import gripper_spec
+
+        known = ckpt["config"]["model"]["grippers"]
+        n = int(ckpt["config"]["model"]["gripper_points"])
+        specs = {g: gripper_spec(g, n) for g in grippers if g not in known}
+        ckpt = serve_grippers(ckpt, tuple(grippers), specs)
     weights = sampling_weights(ckpt)
     if half:  # float16 storage; loaded back as float32 (load_state_dict casts)
         weights = {k: v.half() if v.is_floating_point() else v for k, v in weights.items()}
@@ -34,7 +47,7 @@ def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> d
         "extra": {
             **ckpt.get("extra", {}),
             "exported_from": str(src),
-            "weights": "ema" if ckpt.get("ema") else "raw",
+            "weights": kind,
             "weights_dtype": "float16" if half else "float32",
         },
     }
@@ -47,6 +60,7 @@ def export_checkpoint(src: str | Path, dst: str | Path, half: bool = False) -> d
         "sha256": sha256_file(dst),
         "step": int(ckpt["step"]),
         "preset": ckpt["config"].get("preset"),
+        "grippers": list(ckpt["config"]["model"]["grippers"]),
     }
 
 
@@ -75,7 +89,12 @@ def read_pin(pin: str | Path, out: str | Path) -> dict:
 
 
 def main(
-    checkpoint: Path, out: Path, pin: Path | None = None, url: str | None = None, half: bool = False
+    checkpoint: Path,
+    out: Path,
+    pin: Path | None = None,
+    url: str | None = None,
+    half: bool = False,
+    grippers: tuple[str, ...] = (),
 ) -> None:
     """Export a checkpoint for shipping (no optimizer state) and optionally pin it.
 
@@ -85,10 +104,13 @@ def main(
         pin: a pin JSON to update with the file name, size and SHA-256 (e.g. default.json).
         url: download URL to record in the pin (for a file too big to package).
         half: store the weights as float16 (half the size; sampling runs in float32).
+        grippers: the grippers the exported model serves (default: the checkpoint's); one it
+            was not trained for is served through its point cloud, starting from the mean
+            query (docs/grippers.md, "Training for your gripper").
     """
     # validate first, write last: the pin, then the checkpoint (export_checkpoint), then files
     pin_doc = read_pin(pin, out) if pin is not None else None
-    facts = export_checkpoint(checkpoint, out, half)
+    facts = export_checkpoint(checkpoint, out, half, grippers)
     if pin is not None:
         pin = Path(pin)
         d = pin_doc
@@ -104,7 +126,8 @@ def main(
         write_json(pin, d)
     print(
         f"wrote {out}: {facts['size'] / 1e6:.1f} MB, sha256 {facts['sha256']}, "
-        f"step {facts['step']}" + (f"; pinned in {pin}" if pin else "")
+        f"step {facts['step']}, grippers {', '.join(facts['grippers'])}"
+        + (f"; pinned in {pin}" if pin else "")
     )
 
 

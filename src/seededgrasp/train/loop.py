@@ -21,7 +21,6 @@ import torch
 
 from seededgrasp.dataset.source import GraspSource
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.geometry import pca_normals_curvature
 from seededgrasp.io import save_config, write_text
 from seededgrasp.model.checkpoint import (
     CHECKPOINT_NAME,
@@ -29,6 +28,7 @@ from seededgrasp.model.checkpoint import (
     sampling_weights,
     save_checkpoint,
 )
+from seededgrasp.model.grippers import gripper_inputs, serve_grippers
 from seededgrasp.model.run_config import TrainConfig, config_to_dict
 from seededgrasp.model.seededgrasp_net import SeededGraspNet, count_parameters
 from seededgrasp.representation.spec import GripperSpec, gripper_spec
@@ -55,37 +55,6 @@ class TrainResult:
     validation: dict = field(default_factory=dict)
     net: SeededGraspNet | None = None  # the trained raw weights (unwrapped from DDP)
     sampling_net: SeededGraspNet | None = None  # what validation and sampling use (the EMA)
-
-
-PER_GRIPPER = (
-    "gripper_query",
-    "gripper_xyz",
-    "gripper_normals",
-    "gripper_curvature",
-    "gripper_knn",
-)
-"""The network's tensors with one row per gripper of ``ModelConfig.grippers``."""
-
-
-def gripper_inputs(specs: list[GripperSpec], n: int) -> tuple[torch.Tensor, ...]:
-    """(G, n, 3) clouds in the palm frame, their PCA normals and (G, n) curvature."""
-    xyz, nrm, cur = [], [], []
-    for spec in specs:
-        cloud = spec.cloud
-        if len(cloud) != n:
-            raise SeededGraspError(
-                f"{spec.name} cloud has {len(cloud)} points, the model wants {n}"
-            )
-        normals, curvature = pca_normals_curvature(cloud, k=16)
-        xyz.append(cloud)
-        nrm.append(normals)
-        cur.append(curvature)
-    f = torch.float32
-    return (
-        torch.as_tensor(np.stack(xyz), dtype=f),
-        torch.as_tensor(np.stack(nrm), dtype=f),
-        torch.as_tensor(np.stack(cur), dtype=f),
-    )
 
 
 def build(
@@ -134,43 +103,26 @@ def open_split(
 
 
 def init_weights(
-    net: SeededGraspNet, cfg: TrainConfig, normalizer: GraspNormalizer
+    net: SeededGraspNet, cfg: TrainConfig, specs: dict[str, GripperSpec]
 ) -> GraspNormalizer:
     """Load ``cfg.init``'s sampling weights into ``net`` (a fine-tune's start); returns the
-    normaliser to train with: the init's bounds for its grippers, ``normalizer``'s (this
-    run's) for the others.
+    normaliser to train with.
 
-    The init may serve other grippers than this run (``--grippers``): the per-gripper rows
-    (the learnable query and the gripper clouds) are carried over by name, and a gripper new
-    to the model starts from this run's fresh query. That is how the shipped model learns a
-    gripper of yours, from everything it learnt on the three built-ins."""
+    The init may serve other grippers than this run (``--grippers``): its per-gripper rows
+    follow their names and a gripper new to it starts as the mean of its queries with its
+    own cloud (:func:`seededgrasp.model.grippers.serve_grippers`; ``specs``: this run's).
+    That is how the shipped model learns a gripper of yours."""
     ckpt = load_checkpoint(cfg.init)
     ours = config_to_dict(cfg)["model"]
-    theirs = dict(ckpt["config"]["model"])
-    old = tuple(theirs.pop("grippers"))
-    new = tuple(ours.pop("grippers"))
+    theirs = ckpt["config"]["model"]
     check(
-        theirs == ours,
+        {**theirs, "grippers": None} == {**ours, "grippers": None},
         f"--init {cfg.init} has another network (model config) than this run's; fine-tune "
         "with the same --config and model switches it was trained with",
     )
-    weights = sampling_weights(ckpt)
-    if old != new:
-        state = net.state_dict()  # this run's fresh rows for the grippers new to the model
-        for key in PER_GRIPPER:
-            if key in weights:
-                rows = state[key].clone()  # (G_new, ...)
-                for i, g in enumerate(new):
-                    if g in old:
-                        rows[i] = weights[key][old.index(g)]
-                weights = {**weights, key: rows}
-    net.load_state_dict(weights)
-    saved = GraspNormalizer.from_state_dict(ckpt["normalizer"])
-    for g in new:
-        if g in saved.lower:
-            normalizer.lower[g], normalizer.upper[g] = saved.lower[g], saved.upper[g]
-            normalizer.masks[g] = saved.masks[g]
-    return normalizer
+    ckpt = serve_grippers(ckpt, cfg.model.grippers, specs)
+    net.load_state_dict(sampling_weights(ckpt))
+    return GraspNormalizer.from_state_dict(ckpt["normalizer"])
 
 
 def lr_at(cfg: TrainConfig, step: int) -> float:
@@ -323,7 +275,7 @@ def train(
     if resume and ckpt_path.exists():
         start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt)
     elif cfg.init:
-        normalizer = init_weights(net, cfg, normalizer)
+        normalizer = init_weights(net, cfg, specs)
     net.to(info.device)
     ema = ema_of(net, cfg.ema_decay)
     load_ema_state(ema, saved_ema)
