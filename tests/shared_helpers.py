@@ -1,5 +1,6 @@
 """Helpers every test folder may import (tests/ is on the path through its conftest): the
-tiny model size, a tiny untrained checkpoint, and the one-line refusal check."""
+tiny model size, a tiny untrained checkpoint, the one-line refusal check and a folder
+gripper made from the Panda."""
 
 from __future__ import annotations
 
@@ -78,3 +79,31 @@ class SmallConfig:
     out: Path = Path("/tmp/o")
     sizes: tuple[int, ...] = (1, 2)
     nested: dict = field(default_factory=lambda: {"k": 0.5})
+
+
+PANDA_JSON = {
+    "urdf": "franka_panda.urdf",
+    "EF_axis": 3,
+    "contact_names": ["panda_hand", "panda_leftfinger", "panda_rightfinger"],
+    "contact_th": 2,
+    "opened_dofs": [0.03, 0.05],
+    "palm_pose": [0, 0, -0.07, 1, 0, 0, 0],
+    "close_dir": [-1, -1],
+    "transfer_close_dir": [-2, -2],
+}
+"""A gripper.json for the Panda's URDF (docs/grippers.md, "Adding a gripper without code")."""
+
+
+def panda_folder(folder: Path, **fields) -> Path:
+    """A folder gripper at ``folder`` (named after it): the Panda's URDF and meshes with
+    :data:`PANDA_JSON` (``fields`` override it)."""
+    import json
+    import shutil
+
+    from seededgrasp.assets import root
+
+    src = root() / "grippers" / "franka_panda"
+    shutil.copytree(src / "meshes", folder / "meshes")
+    shutil.copy(src / "franka_panda.urdf", folder)
+    (folder / "gripper.json").write_text(json.dumps({**PANDA_JSON, **fields}))
+    return folder

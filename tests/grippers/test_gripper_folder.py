@@ -3,35 +3,18 @@
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import pytest
 
 import seededgrasp.grippers as grippers
-from seededgrasp.assets import root
 from seededgrasp.errors import SeededGraspError
-
-PANDA_JSON = {
-    "urdf": "franka_panda.urdf",
-    "EF_axis": 3,
-    "contact_names": ["panda_hand", "panda_leftfinger", "panda_rightfinger"],
-    "contact_th": 2,
-    "opened_dofs": [0.03, 0.05],
-    "palm_pose": [0, 0, -0.07, 1, 0, 0, 0],
-    "close_dir": [-1, -1],
-    "transfer_close_dir": [-2, -2],
-}
+from shared_helpers import PANDA_JSON, panda_folder
 
 
 @pytest.fixture
 def panda_copy(tmp_path):
-    src = root() / "grippers" / "franka_panda"
-    folder = tmp_path / "my_panda"
-    shutil.copytree(src / "meshes", folder / "meshes")
-    shutil.copy(src / "franka_panda.urdf", folder)
-    (folder / "gripper.json").write_text(json.dumps(PANDA_JSON))
-    return folder
+    return panda_folder(tmp_path / "my_panda")
 
 
 def test_folder_gripper_loads(panda_copy):

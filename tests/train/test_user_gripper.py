@@ -4,29 +4,15 @@ grasps, the shipped-style model fine-tuned to serve it (--init + --grippers), an
 from __future__ import annotations
 
 import dataclasses
-import json
-import shutil
 
 import numpy as np
 import pytest
 import tyro
 from train_tiny_setup import tiny_config
 
-from seededgrasp.assets import root
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.model.checkpoint import load_checkpoint
-from shared_helpers import TINY_MODEL, tiny_checkpoint
-
-MY_PANDA = {
-    "urdf": "franka_panda.urdf",
-    "EF_axis": 3,
-    "contact_names": ["panda_hand", "panda_leftfinger", "panda_rightfinger"],
-    "contact_th": 2,
-    "opened_dofs": [0.04, 0.04],
-    "palm_pose": [0, 0, -0.07, 1, 0, 0, 0],
-    "close_dir": [-1, -1],
-    "transfer_close_dir": [-2, -2],
-}
+from shared_helpers import TINY_MODEL, panda_folder, tiny_checkpoint
 
 
 @pytest.fixture(scope="module")
@@ -37,11 +23,7 @@ def my_hand_data(tmp_path_factory):
     from seededgrasp.dataset.runner import build
 
     base = tmp_path_factory.mktemp("byog")
-    src = root() / "grippers" / "franka_panda"
-    folder = base / "grippers" / "my_hand"
-    shutil.copytree(src / "meshes", folder / "meshes")
-    shutil.copy(src / "franka_panda.urdf", folder)
-    (folder / "gripper.json").write_text(json.dumps(MY_PANDA))
+    panda_folder(base / "grippers" / "my_hand", opened_dofs=[0.04, 0.04])
     mp = pytest.MonkeyPatch()
     mp.setenv("SEEDEDGRASP_GRIPPERS", str(base / "grippers"))
     recipe = dataclasses.replace(tiny(), grippers=("my_hand",), train_scenes=2, eval_scenes=1)
