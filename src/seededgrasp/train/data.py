@@ -14,6 +14,7 @@ import numpy as np
 from seededgrasp.dataset.schema import SPLITS
 from seededgrasp.dataset.source import NUM_SEEDS, GraspSample, GraspSource
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.representation.spec import GRIPPER_NAMES
 
 
 def draw_sample(source: GraspSource, rng: np.random.Generator) -> GraspSample:
@@ -38,9 +39,7 @@ def open_source(
     if data == "synthetic":
         from seededgrasp.train.synthetic import SyntheticSource
 
-        if grippers is None:
-            return SyntheticSource(split=split, seed=seed)
-        return SyntheticSource(split=split, seed=seed, grippers=grippers)
+        return SyntheticSource(split=split, seed=seed, grippers=grippers or GRIPPER_NAMES)
     path = Path(data)
     if not path.is_dir():
         what = "a file" if path.exists() else "not there"

@@ -124,10 +124,7 @@ def load_packed(
     """A split and the gripper specs written by :meth:`TensorData.save` (k-NN graph
     rebuilt with ``knn`` neighbours)."""
     path = Path(path)
-    try:
-        z = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise SeededGraspError(f"{path} is not a packed training split ({exc})") from None
+    z = _open_pack(path)
     try:
         with z:
             data, specs = _unpack(z, path, knn)
@@ -142,6 +139,19 @@ def load_packed(
         f"{path}: scene clouds are {tuple(xyz.shape)}, normals {tuple(data.normals.shape)}",
     )
     return data, specs
+
+
+def packed_grippers(path: str | Path) -> tuple[str, ...]:
+    """The grippers a split was packed for (the model that trains on it serves these)."""
+    with _open_pack(Path(path)) as z:
+        return tuple(str(g) for g in z["grippers"])
+
+
+def _open_pack(path: Path):
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise SeededGraspError(f"{path} is not a packed training split ({exc})") from None
 
 
 def _unpack(z, path: Path, knn: int | None) -> tuple[TensorData, dict[str, GripperSpec]]:
