@@ -120,3 +120,36 @@ def test_knn_graph_is_the_brute_force_neighbour_set_for_one_cloud_or_a_stack():
         assert all(set(g) == set(r) for g, r in zip(graph[b], brute, strict=True))
         assert (graph[b][:, 0] == np.arange(300)).all()  # itself first
         np.testing.assert_array_equal(geometry.knn_graph(pts[b], 16), graph[b])
+
+
+def test_outward_normals_of_a_box_and_a_can_seen_from_nowhere():
+    """Without a viewpoint, PCA normals signed toward a point above leave vertical faces a
+    coin flip; orient_normals_outward turns every face of a box (five faces, no bottom) and
+    the wall of a can outward, and keeps the tops up (a known truth: the faces' normals)."""
+    rng = np.random.default_rng(0)
+    half = np.array([0.03, 0.02, 0.05])
+    faces, truth = [], []
+    for axis, sign in ((2, 1), (0, 1), (0, -1), (1, 1), (1, -1)):
+        p = rng.uniform(-1, 1, (400, 3)) * half
+        p[:, axis] = sign * half[axis]
+        faces.append(p + [0.1, 0.0, half[2]])
+        truth.append(np.tile(np.eye(3)[axis] * sign, (400, 1)))
+    angle, z = rng.uniform(0, 2 * np.pi, 1500), rng.uniform(0, 0.08, 1500)
+    wall = np.c_[0.03 * np.cos(angle) - 0.1, 0.03 * np.sin(angle), z]
+    r = 0.03 * np.sqrt(rng.uniform(0, 1, 400))
+    top = np.c_[r * np.cos(angle[:400]) - 0.1, r * np.sin(angle[:400]), np.full(400, 0.08)]
+    faces += [wall, top]
+    truth += [
+        np.c_[np.cos(angle), np.sin(angle), np.zeros(1500)],
+        np.tile([0.0, 0.0, 1.0], (400, 1)),
+    ]
+    pts, truth = np.concatenate(faces), np.concatenate(truth)
+    upward, _ = geometry.pca_normals_curvature(pts, k=16, viewpoints=pts + [0.0, 0.0, 1.0])
+    agree = np.einsum("ni,ni->n", upward, truth) > 0
+    assert agree.mean() < 0.9  # the coin flips on the vertical faces
+    out = geometry.orient_normals_outward(pts, upward, k=16, max_edge=0.015)
+    agree = np.einsum("ni,ni->n", out, truth) > 0
+    assert agree.mean() > 0.97
+    np.testing.assert_allclose(np.abs(out), np.abs(upward))  # signs only
+    with pytest.raises(SeededGraspError, match="normals must have shape"):
+        geometry.orient_normals_outward(pts, upward[:10])

@@ -1,4 +1,5 @@
-"""MGG grasp files: round trip, MGG's own layout, joint order, import into the store."""
+"""MGG grasp files: round trip, MGG's own layout, joint order, import into the store, and
+the refusal of malformed files and unsafe names (one error line, exit 2, nothing written)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,10 @@ import numpy as np
 import pytest
 import tyro
 
+from seededgrasp.cli import main
 from seededgrasp.dataset import schema
 from seededgrasp.dataset.mgg import import_mgg
-from seededgrasp.dataset.store import read_shard, shard_info
+from seededgrasp.dataset.store import read_shard, shard_info, write_shard
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.grasps.cli import COMMANDS
 from seededgrasp.grasps.mgg import (
@@ -161,3 +163,206 @@ def test_not_json_is_refused(tmp_path):
         read_mgg(tmp_path / "x.json")
     with pytest.raises(SeededGraspError, match="cannot read"):
         read_mgg(tmp_path / "missing.json")
+
+
+def run_cli(capsys, *args: str) -> tuple[int, str]:
+    """``seededgrasp grasps ARGS``: its exit code and its stderr."""
+    with pytest.raises(SystemExit) as e:
+        main(["grasps", *args])
+    return e.value.code, capsys.readouterr().err.strip()
+
+
+def files_under(root) -> set[str]:
+    return {str(p.relative_to(root)) for p in root.rglob("*")}
+
+
+@pytest.mark.parametrize(
+    "object_id", ["../../../escaped_obj", "a/b", "..", ".hidden", "a\\b", "/abs", "", "x y"]
+)
+def test_import_refuses_an_object_id_that_is_not_a_plain_name(tmp_path, capsys, object_id):
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(mgg_doc(j=2, gripper="franka_panda") | {"object_id": object_id}))
+    out = tmp_path / "a" / "b" / "c" / "out"
+    code, err = run_cli(capsys, "import-mgg", str(f), "--out", str(out))
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert err.startswith(f"error: MGG file {f}: object_id {object_id!r} is not a plain name")
+    assert files_under(tmp_path) == {"bad.json"}  # nothing written, inside --out or outside
+
+
+def test_import_refuses_a_gripper_that_is_not_a_plain_name(tmp_path, capsys):
+    # read_mgg takes a gripper folder (synthesize writes one); as a shard folder it must be a name
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(mgg_doc(j=2, gripper="../franka_panda")))
+    assert read_mgg(f).gripper == "../franka_panda"
+    code, err = run_cli(capsys, "import-mgg", str(f), "--out", str(tmp_path / "d" / "out"))
+    assert code == 2 and "\n" not in err
+    assert err.startswith(f"error: MGG file {f}: gripper '../franka_panda' is not a plain name")
+    assert files_under(tmp_path) == {"bad.json"}
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"object_id": 7}, "'object_id' must be a string, not a number (7)"),
+        ({"object_ID": "../x"}, "object_ID '../x' is not a plain name"),
+        ({"gripper": ["x"]}, "'gripper' must be a gripper name (e.g. 'franka_panda'), not a list"),
+        ({"gripper": ""}, "'gripper' must be a gripper name"),
+    ],
+)
+def test_gripper_and_object_must_be_strings_and_the_object_a_plain_name(tmp_path, change, key):
+    doc = mgg_doc()
+    if "object_ID" in change:
+        doc.pop("object_id")
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(doc | change))
+    with pytest.raises(SeededGraspError) as e:
+        read_mgg(f)
+    assert str(e.value).startswith(f"MGG file {f}: {key}")
+
+
+N = 6  # mgg_doc's grasps
+BAD_FIELDS = {
+    "result_int": ({"result": 1}, "'result' must be one 1/0", "not a number (1)"),
+    "result_str": ({"result": ["ok"] * N}, "'result' must be one 1/0", "holds strings (e.g. 'ok')"),
+    "result_null": ({"result": None}, "'result' must be one 1/0", "not null"),
+    "result_empty_lists": ({"result": [[]] * N}, "'result' holds empty lists", "per-test values"),
+    "result_mixed": ({"result": [1, [1]] * 3}, "'result' mixes numbers and lists", "every grasp"),
+    "result_ragged": ({"result": [[1, 1], [1]] * 3}, "'result' must be", "differ in length"),
+    "result_nan": ({"result": [float("nan")] * N}, "'result' holds NaN", "finite"),
+    "axis_short_rows": (
+        {"axis_results": [[True] * 5] * N},
+        "'axis_results' has shape (6, 5)",
+        "6 rows of 6 true/false flags",
+    ),
+    "axis_few_rows": (
+        {"axis_results": [[True] * 6] * 2},
+        "'axis_results' has shape (2, 6)",
+        "6 rows of 6",
+    ),
+    "axis_strings": (
+        {"axis_results": [["no"] * 6] * N},
+        "'axis_results' must be 6 rows",
+        "strings",
+    ),
+    "axis_numbers": (
+        {"axis_results": [[2] * 6] * N},
+        "'axis_results' must hold only true/false",
+        "1/0",
+    ),
+    "axes_order": (
+        {"axes": ["+x", "-x", "-y", "+y", "-z", "+z"]},
+        "'axes' must be ['-x', '+x'",
+        "order of 'axis_results'",
+    ),
+    "pose_null": ({"pose": None}, "'pose' must be a list of number lists", "not null"),
+    "pose_strings": ({"pose": [["1"] * 7] * N}, "'pose' must be a list of number lists", "strings"),
+    "pose_bools": (
+        {"pose": [[True] * 7] * N},
+        "'pose' must be a list of number lists",
+        "true/false",
+    ),
+    "pose_ragged": ({"pose": [[0.0] * 7, [0.0] * 6] * 3}, "'pose' must be", "differ in length"),
+    "quat_zero": ({"pose": [[0.0] * 7] * N}, "'pose' has 6 of 6 quaternions", "unit quaternion"),
+    "dofs_empty_rows": ({"dofs": [[]] * N}, "'dofs' has shape (6, 0)", "J >= 1"),
+    "dofs_dict": ({"dofs": {"a": 1}}, "'dofs' must be a list of number lists", "an object"),
+    "final_dofs_shape": (
+        {"final_dofs": [[0.5] * 3] * N},
+        "'final_dofs' has shape (6, 3)",
+        "like 'dofs'",
+    ),
+    "final_dofs_str": ({"final_dofs": "closed"}, "'final_dofs' must be", "a string"),
+}
+
+
+@pytest.mark.parametrize("name", BAD_FIELDS)
+def test_malformed_fields_are_refused_naming_file_key_and_want(tmp_path, name):
+    change, start, want = BAD_FIELDS[name]
+    f = tmp_path / f"{name}.json"
+    f.write_text(json.dumps(mgg_doc() | change))
+    with pytest.raises(SeededGraspError) as e:
+        read_mgg(f)
+    msg = str(e.value)
+    assert msg.startswith(f"MGG file {f}: {start}") and want in msg and "\n" not in msg, msg
+
+
+def test_zero_of_n_passed_stays_zero_and_flags_are_read_as_given(tmp_path):
+    doc = mgg_doc()
+    doc["result"] = [[0] * 6] * N  # every test failed: not 6 of 6 passed
+    doc["axis_results"] = [[1, 0, 1, 0, 1, 0]] * N  # 1/0 flags as well as true/false
+    doc["axes"] = ["-x", "+x", "-y", "+y", "-z", "+z"]
+    (tmp_path / "m.json").write_text(json.dumps(doc))
+    g = read_mgg(tmp_path / "m.json")
+    assert not g.passed.any()
+    np.testing.assert_array_equal(g.axis_pass, [[True, False] * 3] * N)
+    doc["final_dofs"] = []  # not simulated yet: the dofs are the joints
+    (tmp_path / "e.json").write_text(json.dumps(doc))
+    assert read_mgg(tmp_path / "e.json").extra["final_dofs"] == []
+
+
+@pytest.mark.parametrize("name", ["result_int", "result_str", "axis_short_rows", "quat_zero"])
+def test_import_of_a_malformed_file_is_one_error_line_and_exit_2(tmp_path, capsys, name):
+    change, start, _ = BAD_FIELDS[name]
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(mgg_doc(j=2, gripper="franka_panda") | change))
+    code, err = run_cli(capsys, "import-mgg", str(f), "--out", str(tmp_path / "ds"))
+    assert code == 2 and err.startswith(f"error: MGG file {f}: {start}") and "\n" not in err
+    assert files_under(tmp_path) == {"bad.json"}
+
+
+def test_import_names_the_file_whose_joints_do_not_fit_the_gripper(tmp_path, capsys):
+    f = tmp_path / "wide.json"
+    f.write_text(json.dumps(mgg_doc(j=5, gripper="franka_panda")))
+    code, err = run_cli(capsys, "import-mgg", str(f), "--out", str(tmp_path / "ds"))
+    assert code == 2 and "\n" not in err
+    assert err.startswith(
+        f"error: MGG file {f}: 'dofs' has shape (6, 5), but gripper franka_panda has 2 joints"
+    )
+    f.write_text(json.dumps(mgg_doc(j=2, gripper="shadow")))
+    code, err = run_cli(capsys, "import-mgg", str(f), "--out", str(tmp_path / "ds"))
+    assert code == 2 and err.startswith(f"error: MGG file {f}: unknown gripper 'shadow'")
+    assert files_under(tmp_path) == {"wide.json"}
+
+
+def test_import_needs_files_and_refuses_two_for_one_shard(tmp_path, capsys):
+    code, err = run_cli(capsys, "import-mgg", "--out", str(tmp_path / "e4"))
+    assert code == 2 and err.startswith("error: no MGG files given") and "FILE.json" in err
+    assert not (tmp_path / "e4").exists()
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    for f in (a, b):
+        f.write_text(json.dumps(mgg_doc(j=2, gripper="franka_panda")))
+    with pytest.raises(SeededGraspError, match="both hold franka_panda/025_mug") as e:
+        import_mgg([a, b], tmp_path / "ds")
+    assert str(a) in str(e.value) and str(b) in str(e.value)
+
+
+def test_export_refuses_a_missing_or_empty_dataset(tmp_path, capsys):
+    out = tmp_path / "e1"
+    code, err = run_cli(capsys, "export-mgg", str(tmp_path / "nonexistent"), "--out", str(out))
+    assert (code, err) == (2, f"error: dataset folder {tmp_path / 'nonexistent'} does not exist")
+    (tmp_path / "file").write_text("x")
+    code, err = run_cli(capsys, "export-mgg", str(tmp_path / "file"), "--out", str(out))
+    assert code == 2 and err.endswith("is a file, not a folder")
+    (tmp_path / "empty" / "midair" / "allegro").mkdir(parents=True)
+    code, err = run_cli(capsys, "export-mgg", str(tmp_path / "empty"), "--out", str(out))
+    assert code == 2 and err.startswith(
+        f"error: {tmp_path / 'empty'} holds no mid-air grasp shards"
+    )
+    assert not out.exists()
+
+
+def test_export_refuses_a_shard_key_that_is_not_plain_names(tmp_path, capsys):
+    rng = np.random.default_rng(1)
+    arrays = {
+        "pose": np.concatenate([rng.normal(size=(3, 3)), np.tile([1.0, 0, 0, 0], (3, 1))], 1),
+        "joints": rng.uniform(0, 0.04, (3, 2)),
+        "axis_pass": np.ones((3, 6), bool),
+        "passed": np.ones(3, bool),
+    }
+    root = tmp_path / "ds"
+    write_shard(
+        root, schema.midair_path("franka_panda", "x"), "midair", "franka_panda/../../evil", arrays
+    )
+    out = tmp_path / "j" / "k"
+    code, err = run_cli(capsys, "export-mgg", str(root), "--out", str(out))
+    assert code == 2 and "object_id '../../evil' is not a plain name" in err, err
+    assert not (tmp_path / "j").exists() and not list(tmp_path.glob("*evil*"))

@@ -12,6 +12,7 @@ from predict_helpers import BOX_HALF, bev_camera, box_on_table
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.predict.cloud import (
     CloudConfig,
+    estimate_table_z,
     load_cloud,
     prepare_cloud,
     read_camera,
@@ -186,7 +187,7 @@ def _box_seen_from_above() -> np.ndarray:
 @pytest.mark.parametrize(
     ("case", "match"),
     [
-        ("floor", "above the table found at z = -0.750"),
+        ("floor", "50% of its points lie over 3 cm below the table found at z = 0.000"),
         ("box_only", "stand above the table found at z = 0.060"),
         ("table_z_low", "above the table given as --table-z"),
         ("table_z_high", "below the table given as --table-z"),
@@ -207,6 +208,22 @@ def test_a_table_the_objects_cannot_stand_on_is_refused_with_the_fix(case, match
     assert prepare_cloud(scene).table_plane[3] == pytest.approx(0.0, abs=0.003)  # as it is
 
 
+def test_a_floor_is_not_taken_for_the_table():
+    """A camera tilted over a table sees the floor beyond it: here 39 % of the points, most
+    of the cloud's lower half. The table is the lowest dense plane with the objects within
+    0.6 m above it, so it is found at 0 (not at the floor's -0.75) and the floor is dropped."""
+    rng = np.random.default_rng(7)
+    table = np.c_[rng.uniform(-0.4, 0.4, (18000, 2)), np.zeros(18000)]
+    box = box_on_table(n_table=0, n_box=600, seed=8)
+    floor = np.c_[rng.uniform(-1.5, 1.5, (12000, 1)), rng.uniform(0.6, 3.0, (12000, 1))]
+    cloud = np.concatenate([table, box, np.c_[floor, np.full(12000, -0.75)]])
+    assert np.mean(cloud[:, 2] < -0.5) > 0.35  # the floor holds most of the lower half
+    assert estimate_table_z(cloud) == pytest.approx(0.0, abs=0.002)
+    scene = prepare_cloud(cloud)
+    assert scene.table_plane[3] == pytest.approx(0.0, abs=0.002)
+    assert scene.points[:, 2].min() >= -0.03 and (scene.labels >= 0).sum() > 100
+
+
 def test_a_floor_seen_past_the_tables_edge_is_dropped_not_refused():
     """A tilted depth camera sees some floor beyond the table: a small share of the pixels
     but a large area, most of the points after thinning. Those points are dropped; only a
@@ -222,3 +239,20 @@ def test_a_floor_seen_past_the_tables_edge_is_dropped_not_refused():
     with pytest.raises(SeededGraspError, match="below the table of the RANSAC table frame") as e:
         prepare_cloud(mostly_floor, CloudConfig(table_z=0.0), table_source="ransac")
     assert "--extrinsics" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_cloud_without_a_camera_gets_outward_normals_on_every_face():
+    """A box on a table, no camera: its side faces' normals point out of the box (so the
+    penetration check sees a gripper beside the box as outside it), its top's and the
+    table's point up; with a viewpoint (a depth camera) every normal faces it instead."""
+    sc = prepare_cloud(box_on_table(seed=9))
+    box = sc.labels >= 0
+    p, n = sc.points[box], sc.normals[box]
+    side = np.abs(n[:, 2]) < 0.5
+    assert side.sum() > 200
+    radial = p[side, :2] / np.linalg.norm(p[side, :2], axis=1, keepdims=True)
+    assert np.mean(np.einsum("ni,ni->n", n[side, :2], radial) > 0) > 0.97
+    assert np.all(n[~side, 2] > 0) and np.all(sc.normals[~box, 2] > 0)
+    eye = np.array([0.5, 0.0, 0.5])
+    seen = prepare_cloud(box_on_table(seed=9), viewpoint=eye)
+    assert np.all(np.einsum("ni,ni->n", seen.normals, eye - seen.points) > 0)

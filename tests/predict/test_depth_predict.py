@@ -52,10 +52,13 @@ def test_predict_from_depth_in_base_table_and_camera_frames(scene, checkpoint, c
     assert np.linalg.norm(np.asarray(out["seed"]["point"]) - target) < 0.01
     for g in out["grasps"]:
         assert np.linalg.norm(np.asarray(g["position"]) - target) < 0.15
-    # the same grasps in the camera frame: mapped back by the camera pose
+    # the same grasps in the camera frame, the seed point given in that frame too (the
+    # output frame), mapped back by the camera pose
+    T_cam = np.linalg.inv(scene.bev_camera.T_world_cam)
+    in_cam = "point:" + ",".join(f"{v:.6f}" for v in T_cam[:3, :3] @ target + T_cam[:3, 3])
     cam = run(
         PredictArgs(
-            **base, extrinsics=camera_files / "extrinsics.json", seeder=seeder, frame="camera"
+            **base, extrinsics=camera_files / "extrinsics.json", seeder=in_cam, frame="camera"
         )
     )
     T = np.asarray(cam["T_world_cam"])
@@ -84,6 +87,16 @@ def test_depth_flags_need_each_other(checkpoint, camera_files):
         run(PredictArgs(gripper="allegro", depth=camera_files / "depth.png", checkpoint=checkpoint))
     with pytest.raises(SeededGraspError, match="either --scene"):
         run(PredictArgs(gripper="allegro", checkpoint=checkpoint))
+    with pytest.raises(SeededGraspError, match="--mask-id N picks a segment of --mask"):
+        run(
+            PredictArgs(
+                gripper="allegro",
+                depth=camera_files / "depth.png",
+                intrinsics=camera_files / "camera_info.json",
+                mask_id=3,
+                checkpoint=checkpoint,
+            )
+        )
 
 
 def test_depth_to_a_4x4_grasp_in_the_base_frame_in_one_command(

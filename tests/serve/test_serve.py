@@ -102,6 +102,12 @@ def test_depth_to_a_4x4_base_frame_grasp_in_one_request(server, scene, camera_fi
     T = np.asarray(in_cam["T_world_cam"])
     for a, b in zip(out["grasps"], in_cam["grasps"], strict=True):
         np.testing.assert_allclose(T @ np.asarray(b["T_root"]), a["T_root"], atol=1e-9)
+    # a point seed in the camera frame (the output frame) is the same seed point
+    Ti = np.linalg.inv(T)
+    spec = "point:" + ",".join(f"{v:.6f}" for v in Ti[:3, :3] @ out["seed"]["point"] + Ti[:3, 3])
+    nomask = {k: v for k, v in base.items() if k not in ("mask", "mask_id")}
+    pt = c.predict("franka_panda", **nomask, seeder=spec, k=4, top=2, frame="camera")
+    np.testing.assert_allclose(pt["seed"]["point"], in_cam["seed"]["point"], atol=1e-6)
 
 
 def _post(url: str, data: bytes, content_type: str = "application/json") -> tuple[int, dict]:
@@ -264,3 +270,17 @@ def test_a_depth_request_with_an_instruction_seeds_through_the_vlm(scene, camera
     assert out["frame"] == "base" and np.asarray(out["grasps"][0]["T_root"]).shape == (4, 4)
     obj = scene.points[scene.labels == 0]
     assert np.min(np.linalg.norm(obj - out["seed"]["point"], axis=1)) < 0.015
+
+
+def test_a_table_error_names_the_requests_field(checkpoint):
+    """A segmented box alone (no table in the cloud): the one-line refusal names the
+    request's table_z as the fix, not the command line's --table-z."""
+    from seededgrasp.predict.pipeline import SeededGrasp
+    from seededgrasp.serve.protocol import answer
+
+    rng = np.random.default_rng(4)
+    box = np.c_[rng.uniform(-0.04, 0.04, (3000, 2)), np.full(3000, 0.06)]
+    req = {"gripper": "franka_panda", "cloud": box.tolist(), "seeder": "point:0,0,0.06"}
+    with pytest.raises(SeededGraspError, match="request's table_z") as err:
+        answer(SeededGrasp.load(checkpoint), req)
+    assert "--table-z" not in str(err.value) and "\n" not in str(err.value)

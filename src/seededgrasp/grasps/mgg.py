@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasps.config import AXES
 from seededgrasp.io import write_text
 
@@ -67,23 +68,139 @@ def mgg_name(name: str) -> str:
     return OURS_TO_MGG.get(name, name)
 
 
-def _array(doc: dict, key: str, path: Path, width: int | None = None) -> np.ndarray:
+_PLAIN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
+MIN_QUAT_NORM = 1e-6
+"""Poses whose quaternion is shorter than this have no rotation and are refused."""
+
+
+def plain_name(value: object, key: str, where: str) -> str:
+    """``value`` if it is a plain name (letters, digits, ``_ - .``, not starting with ``.``).
+
+    Gripper and object ids become file and folder names (``midair/<gripper>/<object>.zarr``,
+    ``<gripper>-<object>.json``): a ``/``, ``..`` or leading ``.`` could write elsewhere.
+    """
+    if not isinstance(value, str):
+        raise SeededGraspError(f"{where}: {key!r} must be a string, not {_kind(value)}")
+    if not _PLAIN.fullmatch(value):
+        raise SeededGraspError(
+            f"{where}: {key} {value!r} is not a plain name; use only letters, digits, "
+            "'_', '-' and '.' (not first), no '/' or '\\'"
+        )
+    return value
+
+
+def _kind(value: object) -> str:
+    """``value``'s JSON type in words, for messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"a boolean ({value})"
+    if isinstance(value, (int, float)):
+        return f"a number ({value})"
+    if isinstance(value, str):
+        return f"a string ({value[:40]!r})"
+    if isinstance(value, dict):
+        return "an object"
+    return "a list" if isinstance(value, list) else type(value).__name__
+
+
+def _numbers(
+    value: object, key: str, path: Path, ndim: int, kinds: str = "iuf", want: str = ""
+) -> np.ndarray:
+    """``value`` as a float array of ``ndim`` axes whose elements are JSON numbers (``kinds``:
+    numpy dtype kinds allowed; ``"b"`` admits true/false) and finite; else a one-line error."""
+    want = want or ("a list of numbers" if ndim == 1 else "a list of number lists")
+    where = f"MGG file {path}: {key!r}"
+    if not isinstance(value, list):
+        raise SeededGraspError(f"{where} must be {want}, not {_kind(value)}")
     try:
-        a = np.asarray(doc[key], dtype=np.float64)
-    except (TypeError, ValueError):
-        raise SeededGraspError(f"MGG file {path}: {key!r} must be a list of number lists") from None
+        a = np.asarray(value)
+    except ValueError:
+        raise SeededGraspError(f"{where} must be {want}; its rows differ in length") from None
     if a.ndim == 1 and a.size == 0:
-        a = a.reshape(0, width or 0)
-    if a.ndim != 2 or (width is not None and a.shape[1] != width):
-        want = f"(N, {width})" if width else "(N, J)"
-        raise SeededGraspError(f"MGG file {path}: {key!r} has shape {a.shape}, expected {want}")
+        a = a.reshape((0,) * ndim)
+    if a.size and a.dtype.kind not in kinds:
+        raise SeededGraspError(f"{where} must be {want}; it holds {_element(a)}")
+    if a.ndim != ndim:
+        raise SeededGraspError(f"{where} must be {want}; it has shape {a.shape}")
+    a = a.astype(np.float64)
     if not np.isfinite(a).all():
-        raise SeededGraspError(f"MGG file {path}: {key!r} holds NaN or infinite values")
+        raise SeededGraspError(f"{where} holds NaN or infinite values; give finite numbers")
     return a
 
 
+def _element(a: np.ndarray) -> str:
+    """What a numpy array that should hold numbers holds instead, in words."""
+    if a.dtype.kind == "b":
+        return "true/false values"
+    if a.dtype.kind in "US":
+        return f"strings (e.g. {str(a.flat[0])!r})"
+    return "null, strings, objects or nested lists"
+
+
+def _array(doc: dict, key: str, path: Path, width: int | None = None) -> np.ndarray:
+    """``doc[key]`` as an (N, width) float array (any width >= 1 when ``width`` is None)."""
+    a = _numbers(doc[key], key, path, 2)
+    if a.shape == (0, 0):
+        a = a.reshape(0, width or 0)
+    if (width is not None and a.shape[1] != width) or (len(a) and a.shape[1] == 0):
+        want = f"(N, {width})" if width else "(N, J) with J >= 1"
+        raise SeededGraspError(f"MGG file {path}: {key!r} has shape {a.shape}, expected {want}")
+    return a
+
+
+def _check_quaternions(pose: np.ndarray, path: Path) -> None:
+    norm = np.linalg.norm(pose[:, 3:7], axis=1)
+    bad = np.flatnonzero(norm < MIN_QUAT_NORM)
+    if len(bad):
+        raise SeededGraspError(
+            f"MGG file {path}: 'pose' has {len(bad)} of {len(pose)} quaternions (qw qx qy qz) "
+            f"of norm below {MIN_QUAT_NORM:g} (first: grasp {bad[0]}); give a unit quaternion each"
+        )
+
+
+def _flags(value: object, n: int, path: Path) -> np.ndarray:
+    """``axis_results``: ``n`` rows of one true/false (or 1/0) flag per axis test."""
+    want = f"{n} rows of {len(AXES)} true/false flags ({' '.join(AXES)})"
+    a = _numbers(value, "axis_results", path, 2, "biuf", want)
+    if a.shape != (n, len(AXES)) and not (n == 0 and a.size == 0):
+        raise SeededGraspError(
+            f"MGG file {path}: 'axis_results' has shape {a.shape}, expected {want}"
+        )
+    if not np.isin(a, (0.0, 1.0)).all():
+        raise SeededGraspError(f"MGG file {path}: 'axis_results' must hold only true/false or 1/0")
+    return a.reshape(n, len(AXES)) > 0.5
+
+
+def _results(value: object, n: int, path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """``result``: passed per grasp, and the per-test flags when there are six per grasp."""
+    want = "one 1/0 (passed/failed) or one non-empty list of per-test values per grasp"
+    if not isinstance(value, list):
+        raise SeededGraspError(f"MGG file {path}: 'result' must be {want}, not {_kind(value)}")
+    if len(value) != n:
+        raise SeededGraspError(f"MGG file {path}: {n} poses but {len(value)} results")
+    if not n:
+        return np.zeros(0, bool), None
+    rows = [isinstance(r, list) for r in value]
+    if not any(rows):
+        return _numbers(value, "result", path, 1, "biuf", want) > 0.5, None
+    if not all(rows):
+        raise SeededGraspError(
+            f"MGG file {path}: 'result' mixes numbers and lists; give every grasp a 1/0 "
+            "or every grasp a list of per-test values"
+        )
+    a = _numbers(value, "result", path, 2, "biuf", want)
+    if a.shape[1] == 0:
+        raise SeededGraspError(
+            f"MGG file {path}: 'result' holds empty lists (no tests, so no verdict); "
+            "give each grasp its per-test values (1 passed, 0 failed) or one 1/0"
+        )
+    per_test = a > 0.5
+    return per_test.all(axis=1), per_test if a.shape[1] == len(AXES) else None
+
+
 def read_mgg(path: str | os.PathLike[str]) -> MggGrasps:
-    """Read and validate one MGG grasp file."""
+    """Read and validate one MGG grasp file (every field we use: type, shape, finite)."""
     p = Path(path)
     try:
         doc = json.loads(p.read_text())
@@ -100,32 +217,40 @@ def read_mgg(path: str | os.PathLike[str]) -> MggGrasps:
         missing.append("object_id")
     if missing:
         raise SeededGraspError(f"MGG file {p} lacks {missing}")
+    where = f"MGG file {p}"
+    if not isinstance(doc["gripper"], str) or not doc["gripper"]:
+        raise SeededGraspError(
+            f"{where}: 'gripper' must be a gripper name (e.g. 'franka_panda'), "
+            f"not {_kind(doc['gripper'])}"
+        )
+    gripper = our_name(doc["gripper"])  # a name, or a gripper folder (checked on import)
+    id_key = "object_id" if "object_id" in doc else "object_ID"
+    object_id = plain_name(doc[id_key], id_key, where)
     pose = _array(doc, "pose", p, 7)
+    _check_quaternions(pose, p)
     n = len(pose)
     dofs = _array(doc, "dofs", p)
     if len(dofs) != n:
         raise SeededGraspError(f"MGG file {p}: {n} poses but {len(dofs)} dofs rows")
-    axis = None
-    if "axis_results" in doc:
-        axis = np.asarray(doc["axis_results"], dtype=bool).reshape(-1, len(AXES))
+    if doc.get("final_dofs") not in (None, []):
+        final = _array(doc, "final_dofs", p)
+        if final.shape != dofs.shape:
+            raise SeededGraspError(
+                f"MGG file {p}: 'final_dofs' has shape {final.shape}, expected {dofs.shape} "
+                "like 'dofs' (one row of joint values per grasp)"
+            )
+    if "axes" in doc and doc["axes"] != list(AXES):
+        raise SeededGraspError(
+            f"MGG file {p}: 'axes' must be {list(AXES)} (the order of 'axis_results')"
+        )
+    axis = _flags(doc["axis_results"], n, p) if "axis_results" in doc else None
     if "result" in doc:
-        res = doc["result"]
-        if len(res) != n:
-            raise SeededGraspError(f"MGG file {p}: {n} poses but {len(res)} results")
-        if n and isinstance(res[0], (list, tuple)):
-            per_test = np.asarray(res, dtype=np.float64) > 0.5
-            passed = per_test.all(axis=1)
-            if axis is None and per_test.shape[1] == len(AXES):
-                axis = per_test
-        else:
-            passed = np.asarray(res, dtype=np.float64).reshape(n) > 0.5
+        passed, per_test = _results(doc["result"], n, p)
+        axis = per_test if axis is None else axis
     else:
         passed = np.ones(n, dtype=bool)  # no test results: taken as given (documented)
-    if axis is not None and axis.shape != (n, len(AXES)):
-        raise SeededGraspError(f"MGG file {p}: axis_results must be {n} x {len(AXES)} flags")
     extra = {k: v for k, v in doc.items() if k not in _OWN_KEYS}
-    object_id = str(doc.get("object_id", doc.get("object_ID")))
-    return MggGrasps(our_name(str(doc["gripper"])), object_id, pose, dofs, passed, axis, extra)
+    return MggGrasps(gripper, object_id, pose, dofs, passed, axis, extra)
 
 
 def write_mgg(path: str | os.PathLike[str], grasps: MggGrasps) -> Path:
@@ -160,6 +285,11 @@ def to_midair(grasps: MggGrasps, gripper=None) -> dict[str, np.ndarray]:
     """
     g = gripper or _gripper(grasps.gripper)
     dofs = grasps.dofs
+    check(
+        dofs.ndim == 2 and dofs.shape[1] == g.num_joints,
+        f"'dofs' has shape {dofs.shape}, but gripper {grasps.gripper} has {g.num_joints} "
+        "joints; give one value per joint for each grasp, in Isaac Sim's order",
+    )
     final = grasps.extra.get("final_dofs")
     if final is not None:
         f = np.asarray(final, dtype=np.float64)

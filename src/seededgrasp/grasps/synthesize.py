@@ -252,7 +252,7 @@ def _one(
     arrays = synthesize_object(
         gripper, objects, oid, syn.per_object, seed, syn, candidates=cand, physics=phys
     )
-    grasps = from_midair(arrays, gripper, oid)
+    grasps = from_midair(arrays, Path(gripper).name, oid)  # a folder gripper by its name
     grasps.extra["started"] = arrays["started"].astype(int).tolist()
     grasps.extra["closed"] = arrays["closed"].astype(int).tolist()
     grasps.extra["test_duration"] = syn.axis_test_duration

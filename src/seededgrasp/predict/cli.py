@@ -137,6 +137,8 @@ def run(args: PredictArgs) -> dict:
             )
         if args.intrinsics is None:
             raise SeededGraspError("--depth needs --intrinsics FILE (fx, fy, cx, cy)")
+        if args.mask_id is not None and args.mask is None:
+            raise SeededGraspError("--mask-id N picks a segment of --mask FILE: give the mask too")
         depth = load_depth_scene(
             args.depth,
             args.intrinsics,
@@ -147,6 +149,7 @@ def run(args: PredictArgs) -> dict:
             CloudConfig(table_z=args.table_z),
         )
         scene = depth.scene
+        seeder = seeder_in_base(seeder, depth.cloud.T_world_cam, args.frame)
         if depth.mask_seed is not None:
             seeder = "point:" + ",".join(f"{v:.6f}" for v in depth.mask_seed)
     pred = model.predict(
@@ -169,6 +172,20 @@ def run(args: PredictArgs) -> dict:
     if args.html is not None:
         write_view(args.html, model, pred.cloud, pred)
     return out
+
+
+def seeder_in_base(seeder, T_world_cam, frame: str):
+    """A ``point:X,Y,Z`` seeder given in the output ``frame`` ``camera``, re-expressed in
+    the base frame the prediction runs in; any other seeder as it is."""
+    if frame != "camera" or not isinstance(seeder, str) or not seeder.startswith("point:"):
+        return seeder
+    import numpy as np
+
+    from seededgrasp.seeders.simple import parse_numbers
+
+    p = np.asarray(parse_numbers(seeder[len("point:") :], 3, "point:X,Y,Z"), np.float64)
+    T = np.asarray(T_world_cam, np.float64)
+    return "point:" + ",".join(f"{v:.6f}" for v in T[:3, :3] @ p + T[:3, 3])
 
 
 def depth_output(out: dict, cloud_frame: str, T_world_cam, frame: str) -> dict:

@@ -22,7 +22,12 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.geometry import check_points, farthest_point_sample, pca_normals_curvature
+from seededgrasp.geometry import (
+    check_points,
+    farthest_point_sample,
+    orient_normals_outward,
+    pca_normals_curvature,
+)
 from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.perception import pixels
 from seededgrasp.perception.cameras import Camera
@@ -185,19 +190,31 @@ def read_image(path: str | Path) -> np.ndarray:
     return img
 
 
-def estimate_table_z(points: np.ndarray) -> float:
-    """Height of the horizontal table: the densest 2 mm bin of the lower half of the cloud."""
+def estimate_table_z(points: np.ndarray, max_object_height: float = 0.6) -> float:
+    """Height of the horizontal table: the lowest dense 2 mm bin (5 % of the points or more)
+    with at most 5 % of the points over ``max_object_height`` above it, at its local peak.
+
+    A floor seen past the table's edge or around it is a dense plane too, but the table and
+    its objects stand 0.7 m or more above it; objects' tops are dense planes above the
+    table. With no dense bin (no table in view), the lowest point.
+    """
     z = points[:, 2]
-    low = z[z <= np.median(z)]
-    bins = np.arange(low.min(), low.max() + 0.004, 0.002)
+    bins = np.arange(z.min(), z.max() + 0.004, 0.002)
     if len(bins) < 2:
-        return float(low.min())
-    counts, edges = np.histogram(low, bins=bins)
-    best = int(np.argmax(counts))
-    if counts[best] < 0.05 * len(z):
         return float(z.min())
-    in_bin = low[(low >= edges[best]) & (low <= edges[best + 1])]
-    return float(np.median(in_bin))
+    counts, edges = np.histogram(z, bins=bins)
+    dense = np.flatnonzero(counts >= 0.05 * len(z))
+    if not len(dense):
+        return float(z.min())
+    ordered = np.sort(z)
+    for b in dense:
+        b += int(np.argmax(counts[b : b + 3]))  # a noisy plane spans a few bins
+        in_bin = z[(z >= edges[b]) & (z <= edges[b + 1])]
+        height = float(np.median(in_bin))
+        over = 1.0 - np.searchsorted(ordered, height + max_object_height, "right") / len(z)
+        if over <= 0.05:
+            return height
+    return height
 
 
 def object_labels(points: np.ndarray, on_table: np.ndarray, radius: float) -> np.ndarray:
@@ -400,6 +417,11 @@ TABLE_SOURCES = {
         "found",
         "crop the cloud to the table and what stands on it, with z up (or give --table-z)",
     ),
+    "found-request": (
+        "found",
+        "crop the cloud to the table and what stands on it, with z up (or give the "
+        "request's table_z)",
+    ),
     "cli": ("given as --table-z", "check --table-z (the table top's height in the cloud's frame)"),
     "request": ("given as the request's table_z", "check the request's table_z"),
     "ransac": (
@@ -450,12 +472,15 @@ def prepare_cloud(
     path: Path | None = None,
     name: str = "cloud",
     table_source: str | None = None,
+    viewpoint: np.ndarray | None = None,
 ) -> CloudScene:
     """Check the cloud; find the table (refused when no table can hold the objects: see
     :func:`check_table`) and drop what lies below it; PCA normals/curvature per side (table,
-    objects) on the dense cloud, oriented toward the camera (else upward); FPS to
+    objects) on the dense cloud, oriented toward the camera (else the table up and the
+    objects outward: :func:`~seededgrasp.geometry.orient_normals_outward`); FPS to
     ``num_points`` with the table share of generated scenes; object labels (see the module
-    docstring). ``table_source``: where ``cfg.table_z`` came from, for the messages."""
+    docstring). ``table_source``: where ``cfg.table_z`` came from, for the messages; ``viewpoint``
+    (3,): where the cloud was seen from (a depth camera), when no ``camera`` is given."""
     cfg = cfg or CloudConfig()
     arr = np.asarray(points)
     if not np.issubdtype(arr.dtype, np.number):
@@ -477,18 +502,27 @@ def prepare_cloud(
         pts = pts[voxel_thin(pts, cfg.dense_points)]
     if len(pts) > cfg.dense_points:
         pts = pts[farthest_point_sample(pts, cfg.dense_points, seed=cfg.seed)]
-    table_z = estimate_table_z(pts) if cfg.table_z is None else float(cfg.table_z)
+    # The table from every input point: thinning keeps a point per voxel, so a floor seen
+    # past the table's edge (more area, fewer pixels) would outweigh the table.
+    table_z = (
+        estimate_table_z(raw, cfg.max_object_height) if cfg.table_z is None else float(cfg.table_z)
+    )
     check_table(raw, pts, table_z, cfg, name, table_source)
     pts = pts[pts[:, 2] >= table_z - BELOW_TABLE]  # a floor seen past the table's edge
     on_table = pts[:, 2] <= table_z + cfg.table_band
-    if camera is not None:
-        view = np.broadcast_to(camera.position, pts.shape)
-    else:  # upward: a viewpoint straight above every point
+    if camera is not None or viewpoint is not None:
+        eye = camera.position if camera is not None else np.asarray(viewpoint, np.float64)
+        view = np.broadcast_to(eye, pts.shape)
+    else:  # the table up; the objects outward (orient_normals_outward) once PCA has signed them up
         view = pts + np.array([0.0, 0.0, 1.0])
     normals, curvature = np.zeros_like(pts), np.zeros(len(pts))
     for side in (on_table, ~on_table):
         if side.any():
             normals[side], curvature[side] = _normals(pts[side], view[side], cfg.normal_k)
+    if camera is None and viewpoint is None and (~on_table).sum() >= 3:
+        normals[~on_table] = orient_normals_outward(
+            pts[~on_table], normals[~on_table], cfg.normal_k, cfg.object_radius
+        )
     keep = _split_sample(on_table, pts, cfg.num_points, cfg.table_fraction, cfg.seed)
     pts, normals, curvature, on_table = pts[keep], normals[keep], curvature[keep], on_table[keep]
     above = int((~on_table).sum())

@@ -105,5 +105,8 @@ def depth_scene(
         centre = seg[top].mean(axis=0)
         seed = seg[np.argmin(np.linalg.norm(seg - centre, axis=1))]
     name = f"depth {source.name}" if source is not None else "depth image"
-    scene = prepare_cloud(cloud.points, cfg, rgb, cam, source, name=name, table_source=table_source)
+    eye = np.asarray(cloud.T_world_cam, np.float64)[:3, 3]  # normals face the camera
+    scene = prepare_cloud(
+        cloud.points, cfg, rgb, cam, source, name=name, table_source=table_source, viewpoint=eye
+    )
     return DepthScene(scene, cloud, seed)

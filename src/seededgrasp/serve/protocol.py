@@ -157,13 +157,13 @@ def answer(model, req: Any, seeder_options: dict[str, Any] | None = None) -> dic
     ``seeder_options`` (a VLM's base_url / api_key) come from the server, never the wire."""
     import dataclasses
 
-    from seededgrasp.predict.cli import depth_output
+    from seededgrasp.predict.cli import depth_output, seeder_in_base
     from seededgrasp.predict.cloud import prepare_cloud
 
     r = parse(req)
     cfg = dataclasses.replace(model.cloud_cfg, table_z=r["table_z"], units=r["units"])
     seeder, depth = r["seeder"], None
-    table = "request" if r["table_z"] is not None else None  # names the fix in messages
+    table = "request" if r["table_z"] is not None else "found-request"  # the fix's words
     if "cloud" in r:
         scene = prepare_cloud(r["cloud"], cfg, name="request cloud", table_source=table)
     else:
@@ -179,6 +179,7 @@ def answer(model, req: Any, seeder_options: dict[str, Any] | None = None) -> dic
             table_source=table,
         )
         scene = depth.scene
+        seeder = seeder_in_base(seeder, depth.cloud.T_world_cam, r["frame"])
         if depth.mask_seed is not None:
             seeder = "point:" + ",".join(f"{v:.6f}" for v in depth.mask_seed)
     pred = model.predict(
