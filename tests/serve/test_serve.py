@@ -284,3 +284,13 @@ def test_a_table_error_names_the_requests_field(checkpoint):
     with pytest.raises(SeededGraspError, match="request's table_z") as err:
         answer(SeededGrasp.load(checkpoint), req)
     assert "--table-z" not in str(err.value) and "\n" not in str(err.value)
+
+
+def test_an_unknown_gripper_is_named_before_a_bad_cloud(checkpoint):
+    """Two mistakes in one request: the gripper is checked first, as docs/predict.md lists."""
+    from seededgrasp.predict.pipeline import SeededGrasp
+    from seededgrasp.serve.protocol import answer
+
+    req = {"gripper": "hand9", "cloud": [[math.nan, 0.0, 0.0]] * 200, "seeder": "point:0,0,0"}
+    with pytest.raises(SeededGraspError, match="hand9"):
+        answer(SeededGrasp.load(checkpoint), req)

@@ -115,6 +115,7 @@ def run(args: PredictArgs) -> dict:
         refine=args.refinement if args.refine else None,
         verifier=args.verifier,
     )
+    model.gripper(args.gripper)  # an unknown gripper is named before any input is read
     scene, seeder, depth = args.scene, args.seeder, None
     if (args.scene is None) == (args.depth is None):
         raise SeededGraspError("give either --scene FILE or --depth FILE --intrinsics FILE")

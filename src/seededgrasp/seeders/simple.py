@@ -58,7 +58,8 @@ class PixelSeeder(Seeder):
             where = "the table" if seen == TABLE else "empty space"
             raise SeededGraspError(
                 f"{OFF_OBJECT}: pixel ({self.y:g}, {self.x:g}) shows {where}; "
-                "choose a pixel on an object of the BEV image"
+                "choose a pixel on an object of the BEV image (pixel:Y,X is in 0..1000 of "
+                "the image's height and width, not in raw pixels)"
             )
         return make_seed(
             scene,

@@ -161,6 +161,7 @@ def answer(model, req: Any, seeder_options: dict[str, Any] | None = None) -> dic
     from seededgrasp.predict.cloud import prepare_cloud
 
     r = parse(req)
+    model.gripper(r["gripper"])  # an unknown gripper is named before the cloud is read
     cfg = dataclasses.replace(model.cloud_cfg, table_z=r["table_z"], units=r["units"])
     seeder, depth = r["seeder"], None
     table = "request" if r["table_z"] is not None else "found-request"  # the fix's words
