@@ -83,7 +83,7 @@ def stats(
     """
     from seededgrasp.dataset.stats import dataset_stats, format_table
 
-    s = dataset_stats(dir, verify=not quick)
+    s = dataset_stats(dir, verify=not quick, progress=not json_)
     print(json.dumps(s, indent=2) if json_ else format_table(s))
 
 
@@ -96,7 +96,7 @@ def verify(dir: Annotated[Path, tyro.conf.Positional]) -> None:
     """
     from seededgrasp.dataset.stats import REMAKE_CORRUPT, dataset_stats
 
-    s = dataset_stats(dir, verify=True)
+    s = dataset_stats(dir, verify=True, progress=True)
     for m in s["metadata"]:
         print(f"BAD {m['path']}: {m['reason']}")
     for c in s["corrupt"]:

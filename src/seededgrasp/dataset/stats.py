@@ -120,16 +120,19 @@ def read_npz(path: Path) -> None:
         ) from None
 
 
-def _scene_problems(base: Path, desc: dict | None) -> list[dict[str, str]]:
+def _scene_problems(base: Path, desc: dict | None, progress: bool = False) -> list[dict[str, str]]:
+    from tqdm import tqdm
+
     check_scene = _scene_check(desc)
     out = []
     for split in schema.SPLITS:
         d = base / "scenes" / split
         if not d.is_dir():
             continue
-        for p in sorted(d.glob("*.npz")):
-            if p.name.startswith("."):
-                continue
+        files = [p for p in sorted(d.glob("*.npz")) if not p.name.startswith(".")]
+        for p in tqdm(
+            files, desc=f"scenes/{split}", unit="scene", disable=None if progress else True
+        ):
             try:
                 check_scene(p)
             except SeededGraspError as exc:
@@ -138,8 +141,14 @@ def _scene_problems(base: Path, desc: dict | None) -> list[dict[str, str]]:
     return out
 
 
-def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str, Any]:
-    """Counts per gripper and split, with the problem shards listed by path."""
+def dataset_stats(
+    root: str | os.PathLike[str], verify: bool = True, progress: bool = False
+) -> dict[str, Any]:
+    """Counts per gripper and split, with the problem shards listed by path; ``progress``
+    shows a bar per pass on a terminal (reading every array back of the default dataset takes
+    minutes)."""
+    from tqdm import tqdm
+
     base = Path(root)
     if not base.is_dir():
         raise SeededGraspError(
@@ -164,7 +173,8 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
         grippers[g] = dict.fromkeys(COLUMNS, 0)
     corrupt: list[dict[str, str]] = []
     seen: set[str] = set()
-    for path in find_shards(base):
+    shards = find_shards(base)
+    for path in tqdm(shards, desc="shards", unit="shard", disable=None if progress else True):
         rel = path.relative_to(base).as_posix()
         try:
             info = shard_info(path)
@@ -192,7 +202,7 @@ def dataset_stats(root: str | os.PathLike[str], verify: bool = True) -> dict[str
             else 0
         )
     if verify:
-        corrupt += _scene_problems(base, desc)
+        corrupt += _scene_problems(base, desc, progress)
     unfinished = []
     if planned:
         corrupt_rel = {Path(c["path"]).relative_to(base).as_posix() for c in corrupt}
