@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from seededgrasp.cli import main
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.evaluation.config import LanguageConfig
 from seededgrasp.evaluation.language import (
@@ -14,6 +15,7 @@ from seededgrasp.evaluation.language import (
     evaluate_language,
     read_prompts,
     resolve_prompts,
+    run_prompt,
     scene_ids,
     shipped_prompts,
 )
@@ -100,8 +102,7 @@ def _cfg(tmp_path, **kw) -> LanguageConfig:
         out=tmp_path / "out",
         objects="procedural",
         distractors=(1, 2),
-        gripper="franka_panda",
-        **kw,
+        **{"gripper": "franka_panda", **kw},
     )
 
 
@@ -138,3 +139,56 @@ def test_a_verifier_file_is_for_the_model_policy(tmp_path):
     with pytest.raises(SeededGraspError, match="use it with --policy model"):
         _cfg(tmp_path, verifier="v.pt")
     assert _cfg(tmp_path, verifier="none").policy == "canonical"
+
+
+@pytest.mark.parametrize(
+    "flags, match",
+    [
+        (["--gripper", "nope"], "unknown gripper 'nope'; valid names: allegro, franka_panda"),
+        (["--policy", "model", "--checkpoint", "nope.pt"], "no checkpoint at nope.pt"),
+        (["--seeder", "bogus"], "unknown seeder 'bogus'; valid: pixel:Y,X"),
+        (["--seeder", "vlm:gemini"], "vlm:gemini needs an API key: set GEMINI_API_KEY"),
+    ],
+    ids=["gripper", "checkpoint", "seeder", "api-key"],
+)
+def test_settings_that_fail_every_record_are_refused_before_anything_is_written(
+    tmp_path, capsys, monkeypatch, flags, match
+):
+    for key in ("GEMINI_API_KEY", "GOOGLE_API_KEY"):
+        monkeypatch.delenv(key, raising=False)
+    prompts = tmp_path / "prompts.json"
+    prompts.write_text(json.dumps(PROMPTS))
+    out = tmp_path / "out"
+    argv = ["eval-language", "--prompts", str(prompts), "--objects", "procedural"]
+    with pytest.raises(SystemExit) as code:
+        main([*argv, "--out", str(out), *flags])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code.value.code == 2 and len(err) == 1 and err[0].startswith("error: ")
+    assert match in err[0]
+    assert not out.exists()  # no config.json, no scene built, no record, no report
+
+
+def test_a_settings_error_is_no_record_of_a_pair(tmp_path):
+    """run_prompt (a worker's job) raises what is wrong with the settings; it writes no
+    error record that a report would count as one failed pair."""
+    cfg = _cfg(tmp_path, gripper="nope")
+    with pytest.raises(SeededGraspError, match="unknown gripper 'nope'"):
+        run_prompt(cfg, 0, PROMPTS["prompts"][0], 0)
+    cfg = _cfg(tmp_path, policy="model", checkpoint=tmp_path / "nope.pt")
+    with pytest.raises(SeededGraspError, match="no checkpoint at"):
+        run_prompt(cfg, 0, PROMPTS["prompts"][0], 0)
+    assert not (cfg.out / "records").exists()
+
+
+def test_a_folder_made_with_a_bad_gripper_is_refused_before_anything_is_added(tmp_path):
+    """A folder from before the settings were checked (config.json and one error record per
+    pair): the rerun names the gripper and adds no scene, record or report."""
+    from seededgrasp.io import save_config, write_json
+
+    cfg = _cfg(tmp_path, gripper="nope", seeder="oracle")
+    save_config(cfg, cfg.out)
+    write_json(cfg.out / "records" / "prompt_0000_00.json", {"status": "error", "error": "x"})
+    before = {p: p.read_bytes() for p in cfg.out.rglob("*") if p.is_file()}
+    with pytest.raises(SeededGraspError, match="unknown gripper 'nope'"):
+        evaluate_language(cfg, progress=False)
+    assert {p: p.read_bytes() for p in cfg.out.rglob("*") if p.is_file()} == before

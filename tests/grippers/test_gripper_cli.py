@@ -6,9 +6,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from seededgrasp.cli import run
+from seededgrasp.errors import SeededGraspError
 
 
 def test_list(capsys):
@@ -51,3 +53,25 @@ def test_cli_import_does_not_render():
         "assert 'seededgrasp.grippers.render' not in sys.modules, 'render imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_show_refuses_view_sizes_outside_the_range(tmp_path):
+    for flag, value in (
+        ("--width", "0"),
+        ("--width", "-5"),
+        ("--height", "15"),
+        ("--width", "2049"),
+    ):
+        with pytest.raises(SeededGraspError, match=f"{flag} {value} is outside 16..2048") as err:
+            run(["grippers", "show", "franka_panda", "--out", str(tmp_path / "x.png"), flag, value])
+        assert "libegl1" not in str(err.value)
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_show_renders_past_the_default_framebuffer(tmp_path, capsys):
+    """641 px once hit MuJoCo's 640-px offscreen buffer (and advised installing EGL)."""
+    out = tmp_path / "wide.png"
+    run(["grippers", "show", "franka_panda", "--out", str(out), "--width", "641", "--height", "16"])
+    assert f"wrote {out}" in capsys.readouterr().out
+    image = np.asarray(Image.open(out).convert("RGB"))
+    assert image.shape == (32, 1282, 3) and image.std() > 0

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 import tyro
 
+from seededgrasp.assets import root
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.labels import TABLE
 from seededgrasp.objects import load_set
@@ -13,7 +17,7 @@ from seededgrasp.scenes import list_dir, load
 from seededgrasp.scenes.cli import COMMANDS
 from seededgrasp.scenes.drop import DropConfig
 from seededgrasp.scenes.format import ARRAYS
-from seededgrasp.scenes.generate import GenerateConfig, generate
+from seededgrasp.scenes.generate import GenerateConfig, failure_kind, generate, summary_line
 
 
 def test_every_stored_array_has_its_shape_and_dtype(proc_dir, ycb_dir):
@@ -97,12 +101,124 @@ def test_other_seed_other_scene_and_resume_with_other_settings_refused(
 
 def test_scene_that_never_settles_is_dropped_and_counted(tmp_path, scene_cfg):
     cfg = GenerateConfig(
-        out=tmp_path, count=1, seed=0, scene=scene_cfg(settle_time=0.02, max_attempts=2)
+        out=tmp_path, count=1, seed=0, scene=scene_cfg(settle_time=0.02, max_attempts=3)
     )
     summary = generate(cfg, progress=False)
     assert summary["written"] == 0 and list(summary["dropped"]) == ["0"]
     assert all("did not come to rest" in r for r in summary["dropped"]["0"])
     assert list_dir(tmp_path) == []
+    # the dropped scene's failed drops are counted (they were left out: "0 drop(s) resampled")
+    assert summary["resampled_attempts"] == 3 == len(summary["dropped"]["0"])
+    assert summary["failed_drop_reasons"] == {"did not come to rest within 0.02 s": 3}
+    assert json.loads((tmp_path / "summary.json").read_text())["resampled_attempts"] == 3
+    line = summary_line(summary, tmp_path)
+    assert line.startswith("0 scene(s) written, 0 already there; 3 failed drop(s) ")
+    assert "(3 x did not come to rest within 0.02 s): 1 scene(s) dropped after 3 of them" in line
+    assert "resampled" not in line
+
+
+def test_summary_line_tells_resampled_from_dropped():
+    fails = [f"attempt {a}: object 025_mug ended off the table" for a in range(8)]
+    assert failure_kind(fails[0]) == "an object ended off the table"
+    assert failure_kind("attempt 1: object a b left the simulation") == (
+        "an object left the simulation"
+    )
+    summary = {
+        "written": 4,
+        "existing": 2,
+        "resampled_attempts": 11,
+        "failed_drop_reasons": {"an object ended off the table": 10, "did not come to rest": 1},
+        "dropped": {"3": fails},
+    }
+    assert summary_line(summary, Path("o")) == (
+        "4 scene(s) written, 2 already there; 11 failed drop(s) (10 x an object ended off the "
+        "table, 1 x did not come to rest): 3 resampled into written scenes, 1 scene(s) dropped "
+        "after 8 of them (reasons in o/summary.json) -> o"
+    )
+    quiet = {**summary, "resampled_attempts": 0, "failed_drop_reasons": {}, "dropped": {}}
+    assert summary_line(quiet, Path("o")) == "4 scene(s) written, 2 already there -> o"
+
+
+def _objects_folder(folder: Path, ids=("061_foam_brick", "005_tomato_soup_can")) -> Path:
+    """A user objects folder: its own catalog.json, links to YCB meshes."""
+    ycb = root() / "objects" / "ycb"
+    catalog = json.loads((ycb / "catalog.json").read_text())
+    folder.mkdir(parents=True)
+    (folder / "catalog.json").write_text(json.dumps({k: catalog[k] for k in ids}))
+    for oid in ids:
+        (folder / oid).symlink_to(ycb / oid)
+    return folder
+
+
+def test_objects_dir_resumes_by_the_folder_not_as_typed(tmp_path, monkeypatch, scene_cfg):
+    here, there = tmp_path / "here", tmp_path / "there"
+    _objects_folder(here / "objs")
+    _objects_folder(there / "objs")  # the same name and catalog, another folder
+    out = tmp_path / "scenes"
+    small = scene_cfg(min_objects=1, max_objects=2)
+
+    def run(objects_dir, count=1):
+        return generate(
+            GenerateConfig(out=out, count=count, objects_dir=objects_dir, seed=1, scene=small),
+            progress=False,
+        )
+
+    monkeypatch.chdir(here)
+    run(Path("objs"))
+    saved = json.loads((out / "config.json").read_text())["config"]
+    assert saved["objects_dir"] == str((here / "objs").resolve())
+    assert len(saved["objects_sha256"]) == 64
+    # the same folder by its absolute path (or from elsewhere) resumes
+    monkeypatch.chdir(there)
+    assert run(here / "objs")["existing"] == 1
+    config = (out / "config.json").read_bytes()
+
+    def refused(objects_dir, match):
+        with pytest.raises(SeededGraspError, match=match) as err:
+            run(objects_dir, count=2)
+        assert "\n" not in str(err.value) and "use a new --out folder" in str(err.value)
+        assert [p.name for p in list_dir(out)] == ["scene_00000.npz"]  # nothing added
+        assert (out / "config.json").read_bytes() == config
+
+    # the same name typed in another working directory is another folder: refused
+    refused(Path("objs"), "objects_dir differ")
+    # the same folder with an edited catalog: refused
+    catalog = json.loads((here / "objs" / "catalog.json").read_text())
+    catalog["061_foam_brick"]["description"] = "a sponge"
+    (here / "objs" / "catalog.json").write_text(json.dumps(catalog))
+    refused(here / "objs", "objects_sha256 differ")
+
+
+def test_folders_from_before_resolved_paths_resume_by_their_scenes(
+    tmp_path, monkeypatch, scene_cfg
+):
+    here, there = tmp_path / "here", tmp_path / "there"
+    _objects_folder(here / "objs")
+    _objects_folder(there / "objs")
+    out = tmp_path / "scenes"
+    small = scene_cfg(min_objects=1, max_objects=2)
+    monkeypatch.chdir(here)
+    generate(
+        GenerateConfig(out=out, count=1, objects_dir=Path("objs"), seed=1, scene=small),
+        progress=False,
+    )
+    # as the folder was recorded before: --objects-dir as typed, no catalog SHA-256
+    saved = json.loads((out / "config.json").read_text())
+    saved["config"]["objects_dir"] = "objs"
+    del saved["config"]["objects_sha256"]
+    (out / "config.json").write_text(json.dumps(saved))
+    # typed the same in another directory: the scene files name here/objs, so refused
+    monkeypatch.chdir(there)
+    cfg = GenerateConfig(out=out, count=2, objects_dir=Path("objs"), seed=1, scene=small)
+    with pytest.raises(SeededGraspError, match="objects_dir differ"):
+        generate(cfg, progress=False)
+    assert [p.name for p in list_dir(out)] == ["scene_00000.npz"]
+    # the folder the scenes were made from resumes, and is recorded resolved from now on
+    cfg = GenerateConfig(out=out, count=2, objects_dir=here / "objs", seed=1, scene=small)
+    summary = generate(cfg, progress=False)
+    assert summary["existing"] == 1 and summary["written"] + len(summary["dropped"]) == 1
+    saved = json.loads((out / "config.json").read_text())["config"]
+    assert saved["objects_dir"] == str((here / "objs").resolve()) and saved["objects_sha256"]
 
 
 def test_bad_input_refused(tmp_path):

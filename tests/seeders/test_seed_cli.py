@@ -101,3 +101,13 @@ def test_run_vlm_against_the_fake_server(capsys, monkeypatch, fake, scene_files,
         ]
     )
     assert code == 2 and "OPENAI_API_KEY" in capsys.readouterr().err
+
+
+def test_run_refuses_oracle_flags_for_other_seeders(capsys, scene_files):
+    for flag, value in (("--gripper", "allegro"), ("--sample", "3"), ("--dataset", "d")):
+        code = _main(
+            ["seed", "run", "--scene", str(scene_files[0]), "--prompt", "bowl", flag, value]
+        )
+        err = capsys.readouterr().err
+        assert code == 2 and f"{flag} is for the oracle seeder" in err and "label" in err
+        assert err.count("\n") == 1

@@ -69,6 +69,10 @@ class _Shard:
     groups: dict[int, np.ndarray]  # object index -> row indices
 
 
+class GraspIndexError(SeededGraspError, IndexError):
+    """A grasp index outside a split: a user mistake (one line) and an ``IndexError``."""
+
+
 class SplitReader:
     """The in-scene grasps of one split (``train`` or ``eval``)."""
 
@@ -174,7 +178,10 @@ class SplitReader:
     def sample(self, i: int) -> dict[str, Any]:
         """Grasp ``i`` of the split with its scene cloud, as numpy arrays."""
         if not 0 <= i < self._total:
-            raise IndexError(f"grasp index {i} out of range 0..{self._total - 1}")
+            raise GraspIndexError(
+                f"grasp index {i} is out of range: the {self.split} split of {self.root} has "
+                + (f"{self._total} grasps (0..{self._total - 1})" if self._total else "no grasps")
+            )
         k = int(np.searchsorted(self._starts, i, side="right") - 1)
         shard = self._shards[k]
         r = i - shard.start

@@ -145,36 +145,6 @@ def shipped_prompts(name: str) -> Path:
     return path
 
 
-_worker: dict[str, Any] = {}
-
-
-def _grasp_policy(cfg: LanguageConfig):
-    from seededgrasp.evaluation.policies import make_policy
-
-    key = json.dumps(
-        [
-            cfg.policy,
-            str(cfg.checkpoint),
-            cfg.guidance,
-            cfg.samples,
-            cfg.refine,
-            dataclasses.asdict(cfg.refinement),
-            cfg.verifier,
-        ]
-    )
-    if key not in _worker:
-        refine = cfg.refinement if cfg.refine else None
-        extra = (
-            {"k": cfg.samples, "refine": refine, "verifier": cfg.verifier}
-            if cfg.policy == "model"
-            else {}
-        )
-        _worker[key] = make_policy(
-            cfg.policy, checkpoint=cfg.checkpoint, guidance=cfg.guidance, **extra
-        )
-    return _worker[key]
-
-
 def _object_set(cfg: LanguageConfig):
     from seededgrasp.objects import load_set
     from seededgrasp.scenes.generate import set_key
@@ -190,6 +160,8 @@ def run_prompt(
     from seededgrasp.evaluation.policies import Job
     from seededgrasp.grasps.world import HandWorld
 
+    # outside the record's try: a setting that fails stops the run, it is no record's error
+    policy = check_settings(cfg, seeder, policy)
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
         "prompt": i,
@@ -220,7 +192,6 @@ def run_prompt(
         )
         rec["success"] = False
         if rec["recognised"]:
-            policy = policy or _grasp_policy(cfg)
             job = Job(scene, "language", f"prompt_{i:04d}_{j:02d}", cfg.gripper, {})
             grasp = policy.propose(job, target, seed, rng_for(cfg.seed, "language-policy", i, j))
             if grasp is not None:
@@ -261,22 +232,37 @@ def summarize_language(records: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def check_settings(cfg: LanguageConfig, seeder=None, policy=None):
+    """The grasp policy, after refusing what would fail every record alike: an unknown
+    gripper, an unknown seeder (or its missing package or API key), a policy that does not
+    build (a checkpoint that is missing or does not load). The seeder and the policy are
+    made once per process, by ``eval``'s own code (``external_seeder``,
+    ``runner.policy_for``); a given ``seeder`` / ``policy`` replaces the configured one."""
+    from seededgrasp.evaluation.runner import policy_for
+    from seededgrasp.grippers import info
+
+    info(cfg.gripper)  # unknown name: one line listing the valid ones
+    if seeder is None and cfg.seeder != "oracle":
+        external_seeder(cfg.seeder)
+    return policy or policy_for(cfg)
+
+
 def evaluate_language(
     cfg: LanguageConfig, seeder=None, policy=None, progress: bool = True
 ) -> dict[str, Any]:
     """Run the missing (prompt, scene) pairs and write language.json / language.md.
 
     ``seeder`` (an object with ``seed(scene, text, gripper=, rng=)``) and ``policy`` replace
-    the configured ones (they run inline).
+    the configured ones (they run inline). Validate first, write last: the prompts, the
+    object set, a resume's settings and :func:`check_settings` are checked before ``out``
+    is made.
     """
     from tqdm import tqdm
 
     cfg.prompts = resolve_prompts(cfg.prompts)
     key, objects = _object_set(cfg)
     prompts = read_prompts(cfg.prompts, set(objects.ids))
-    cfg.out.mkdir(parents=True, exist_ok=True)
     check_resume(cfg, cfg.out, "a language test", ignore=("out", "workers", "json"))
-    save_config(cfg, cfg.out)
     pairs = [(i, p, j) for i, p in enumerate(prompts) for j in range(cfg.scenes_per_prompt)]
 
     def done(i: int, j: int) -> bool:
@@ -287,8 +273,10 @@ def evaluate_language(
             return False
 
     todo = [t for t in pairs if not done(t[0], t[2])]
-    if todo and seeder is None and cfg.seeder != "oracle":
-        external_seeder(cfg.seeder)  # fail early: an unknown seeder, a missing package
+    if todo:  # before anything is written (a model's checkpoint is loaded here, once)
+        check_settings(cfg, seeder, policy)
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, cfg.out)
     bar = tqdm(total=len(todo), desc="prompts", unit="scene", disable=not progress)
     if cfg.workers == 1 or seeder is not None or policy is not None:
         for i, p, j in todo:

@@ -12,9 +12,10 @@ import threading
 from pathlib import Path
 
 from seededgrasp.assets import find_root, root
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grippers.config import (
     CONFIG_FILE,
+    ENV_VAR,
     GripperInfo,
     builtin_info,
     builtin_names,
@@ -32,6 +33,7 @@ __all__ = [
     "attach_floating",
     "close_fingers",
     "contact_links",
+    "found",
     "info",
     "load",
     "names",
@@ -41,17 +43,49 @@ _cache: dict[str, Gripper] = {}
 _lock = threading.Lock()
 
 
+def found() -> tuple[list[GripperInfo], list[tuple[Path, SeededGraspError]]]:
+    """The user gripper folders found: their settings, and each folder that could not be
+    read with why (a bad ``gripper.json``, a name taken by a built-in or an earlier folder)."""
+    good: list[GripperInfo] = []
+    bad: list[tuple[Path, SeededGraspError]] = []
+    for folder in user_folders(find_root()):
+        try:
+            info = folder_info(folder)
+            for g in good:
+                check(
+                    g.name != info.name,
+                    f"gripper folders {g.folder} and {folder} are both named {info.name!r}; "
+                    f'set another "name" in the {CONFIG_FILE} of one of them',
+                )
+        except SeededGraspError as exc:
+            bad.append((folder, exc))
+        else:
+            good.append(info)
+    return good, bad
+
+
 def _registry() -> Registry[GripperInfo]:
-    """Built-ins plus discovered folders (scanned on every call: folders may appear)."""
+    """Built-ins plus discovered folders (scanned on every call: folders may appear). A
+    folder that cannot be read is an error naming it: fix it or take it off the path."""
     reg: Registry[GripperInfo] = Registry("gripper")
-    asset_root = find_root()
     for name in builtin_names():
         reg.register(name, lambda name=name: builtin_info(name, root()))
-    for folder in user_folders(asset_root):
-        info = folder_info(folder)
-        if info.name not in reg:
-            reg.register(info.name, lambda info=info: info)
+    good, bad = found()
+    if bad:
+        folder, exc = bad[0]
+        raise SeededGraspError(f"{exc} ({fix_hint(folder)})")
+    for info in good:
+        reg.register(info.name, lambda info=info: info)
     return reg
+
+
+def fix_hint(folder: Path) -> str:
+    """How to stop a found gripper folder from being read: fix it or take it off the path."""
+    asset_root = find_root()
+    base = None if asset_root is None else (asset_root / "grippers").resolve()
+    if base is not None and folder.parent == base:
+        return f"fix its {CONFIG_FILE}, or move the folder out of {base}"
+    return f"fix its {CONFIG_FILE}, or take {folder} off ${ENV_VAR}"
 
 
 def names() -> list[str]:

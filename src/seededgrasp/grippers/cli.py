@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -10,17 +11,29 @@ import tyro
 
 
 def list_grippers() -> None:
-    """List every gripper found: name, number of joints, where it comes from."""
-    from seededgrasp import grippers
+    """List every gripper found: name, number of joints, where it comes from.
 
-    rows = []
-    for name in grippers.names():
-        info = grippers.info(name)
-        rows.append((name, str(len(info.opened_dofs)), info.source))
+    A gripper folder that cannot be read is named with why after the others (exit 2)."""
+    from seededgrasp import grippers
+    from seededgrasp.assets import root
+    from seededgrasp.errors import SeededGraspError
+    from seededgrasp.grippers.config import builtin_info, builtin_names
+
+    good, bad = grippers.found()  # a bad folder does not hide the others
+    builtins = [builtin_info(name, root()) for name in builtin_names()]
+    infos = builtins + sorted(good, key=lambda i: i.name)
+    rows = [(i.name, str(len(i.opened_dofs)), i.source) for i in infos]
     width = max(len(r[0]) for r in rows)
     print(f"{'name':<{width}}  joints  source")
     for name, joints, source in rows:
         print(f"{name:<{width}}  {joints:>6}  {source}")
+    for folder, exc in bad:
+        print(f"skipped: {exc} ({grippers.fix_hint(folder)})", file=sys.stderr)
+    if bad:
+        raise SeededGraspError(
+            f"{len(bad)} gripper folder(s) could not be read (above); until fixed, "
+            "loading a gripper by name fails"
+        )
 
 
 def joint_table(gripper) -> str:
@@ -49,14 +62,16 @@ def show(
     Args:
         name: gripper name (see `seededgrasp grippers list`) or a folder with gripper.json.
         out: PNG to write: the hand open (left) and closed (right), from two views.
-        width: width of one view in pixels.
-        height: height of one view in pixels.
+        width: width of one view in pixels (16..2048).
+        height: height of one view in pixels (16..2048).
     """
     from seededgrasp import grippers
+    from seededgrasp.grippers.render import check_size
     from seededgrasp.io import png_path
 
+    check_size(width, height)  # refused before the work, not after
     g = grippers.load(name)
-    out = None if out is None else png_path(out)  # refused before the work, not after
+    out = None if out is None else png_path(out)  # likewise
     np.set_printoptions(precision=4, suppress=True)
     print(f"gripper {g.name} ({g.info.source}): {g.num_joints} joints, hand frame = {g.root_body}")
     print(joint_table(g))

@@ -11,6 +11,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -31,6 +32,14 @@ MGG_FIELDS = (
 )
 JOINT_ORDERS = ("isaac", "urdf")
 COLLIDERS = ("collision", "visual")
+BUILD_FIELDS = ("urdf", "name", "joint_order", "colliders", "mesh_scale", "density", "actuator")
+MGG_IGNORED = ("physics_frequency", "links")
+"""MGG ``gripper_isaac_info.json`` fields a ``gripper.json`` may carry over; not used."""
+FOLDER_FIELDS = (*MGG_FIELDS, *BUILD_FIELDS, *MGG_IGNORED)
+"""Every field a ``gripper.json`` may hold (docs/grippers.md, "Adding a gripper without code")."""
+ACTUATOR_SETTINGS = ("kp", "force", "armature", "damping")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+"""A gripper name: it names dataset folders and the model's rows, so no path separators."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,7 +55,7 @@ class ActuatorSettings:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             check(
-                isinstance(value, int | float) and math.isfinite(value) and value >= 0,
+                _is_number(value) and math.isfinite(value) and value >= 0,
                 f"actuator setting {f.name}={value!r} must be a finite number >= 0",
             )
         check(self.kp > 0 and self.force > 0, "actuator kp and force must be > 0")
@@ -86,15 +95,40 @@ class GripperInfo:
             check(got == n, f"{where}: {field} has {got} values but opened_dofs has {n}")
         check(self.contact_threshold >= 1, f"{where}: contact_th must be >= 1")
         check(len(self.contact_names) >= 1, f"{where}: contact_names must list at least one link")
+        links = len(set(self.contact_names))
+        check(
+            self.contact_threshold <= links,
+            f"{where}: contact_th is {self.contact_threshold} but contact_names lists {links} "
+            "distinct links, so a grasp could never be ready; lower contact_th to at most "
+            f"{links} or list more contact links",
+        )
+        for field in ("opened_dofs", "palm_pose", "close_dir", "transfer_close_dir"):
+            values = getattr(self, field)
+            check(
+                all(math.isfinite(v) for v in values),
+                f"{where}: {field} must hold finite numbers, got {list(values)}",
+            )
         check(
             self.joint_order in JOINT_ORDERS,
-            f"{where}: joint_order must be one of {', '.join(JOINT_ORDERS)}",
+            f"{where}: joint_order must be one of {', '.join(JOINT_ORDERS)}, "
+            f"got {self.joint_order!r}",
         )
         check(
-            self.colliders in COLLIDERS, f"{where}: colliders must be one of {', '.join(COLLIDERS)}"
+            self.colliders in COLLIDERS,
+            f"{where}: colliders must be one of {', '.join(COLLIDERS)}, got {self.colliders!r}",
         )
-        check(self.mesh_scale is None or self.mesh_scale > 0, f"{where}: mesh_scale must be > 0")
-        check(self.density > 0, f"{where}: density must be > 0")
+        check(
+            self.mesh_scale is None
+            or _is_number(self.mesh_scale)
+            and math.isfinite(self.mesh_scale)
+            and self.mesh_scale > 0,
+            f"{where}: mesh_scale must be null or a finite number > 0 (e.g. 0.001 for meshes "
+            f"in mm), got {self.mesh_scale!r}",
+        )
+        check(
+            math.isfinite(self.density) and self.density > 0,
+            f"{where}: density must be a finite number > 0 (kg/m^3), got {self.density!r}",
+        )
         check(
             (self.folder / self.urdf).is_file(),
             f"{where}: URDF {self.folder / self.urdf} not found",
@@ -125,18 +159,83 @@ def _read_json(path: Path) -> dict[str, Any]:
         raise SeededGraspError(f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}") from exc
 
 
-def _actuators(overrides: dict[str, Any] | None) -> dict[str, ActuatorSettings]:
+def _actuators(overrides: Any, where: str) -> dict[str, ActuatorSettings]:
     defaults = builtin_table()["defaults"]["actuator"]
+    overrides = {} if overrides is None else overrides
+    check(
+        isinstance(overrides, dict),
+        f"{where}: actuator must be an object keyed by joint type ({', '.join(defaults)})",
+    )
+    _known(f"{where}: actuator", "joint type", overrides, tuple(defaults))
     out = {}
     for kind, base in defaults.items():
-        values = {**base, **((overrides or {}).get(kind) or {})}
+        given = overrides.get(kind) or {}
+        check(
+            isinstance(given, dict),
+            f"{where}: actuator.{kind} must be an object with {', '.join(ACTUATOR_SETTINGS)}",
+        )
+        _known(f"{where}: actuator.{kind}", "setting", given, ACTUATOR_SETTINGS)
         try:
-            out[kind] = ActuatorSettings(**values)
-        except TypeError as exc:
-            raise SeededGraspError(
-                f"actuator.{kind} takes kp, force, armature, damping; got {sorted(values)}"
-            ) from exc
+            out[kind] = ActuatorSettings(**{**base, **given})
+        except SeededGraspError as exc:
+            raise SeededGraspError(f"{where}: actuator.{kind}: {exc}") from None
     return out
+
+
+def _is_number(value: Any) -> bool:
+    """An int or float (JSON number), not a bool or a string."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _numbers(where: str, field: str, value: Any) -> tuple[float, ...]:
+    """A JSON list of finite numbers, or a one-line error naming ``field``."""
+    check(
+        isinstance(value, list | tuple) and all(_is_number(v) and math.isfinite(v) for v in value),
+        f"{where}: {field} must be a list of finite numbers, got {value!r}",
+    )
+    return tuple(float(v) for v in value)
+
+
+def _integer(where: str, field: str, value: Any) -> int:
+    """A whole JSON number, or a one-line error naming ``field``."""
+    check(
+        _is_number(value) and math.isfinite(value) and value == int(value),
+        f"{where}: {field} must be a whole number, got {value!r}",
+    )
+    return int(value)
+
+
+def _known(where: str, what: str, given: dict[str, Any], valid: tuple[str, ...]) -> None:
+    """Refuse keys of ``given`` outside ``valid`` (a misspelling would be ignored), naming
+    the closest valid key and listing them all."""
+    import difflib
+
+    unknown = [k for k in given if k not in valid]
+    if not unknown:
+        return
+    close = [m for u in unknown for m in difflib.get_close_matches(str(u), valid, 1)]
+    hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
+    raise SeededGraspError(
+        f"{where}: unknown {what} {', '.join(map(repr, unknown))}{hint}; valid: {', '.join(valid)}"
+    )
+
+
+def _non_finite(value: Any, path: str = "") -> str | None:
+    """The path (``actuator.slide.kp``, ``opened_dofs[0]``) of the first NaN or infinity in
+    a JSON value, else None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path
+    if isinstance(value, dict):
+        items = [(f"{path}.{k}" if path else str(k), v) for k, v in value.items()]
+    elif isinstance(value, list):
+        items = [(f"{path}[{i}]", v) for i, v in enumerate(value)]
+    else:
+        items = []
+    for where, v in items:
+        found = _non_finite(v, where)
+        if found is not None:
+            return found
+    return None
 
 
 def _from_fields(
@@ -148,27 +247,35 @@ def _from_fields(
         "urdf" in build, f"gripper {name!r} ({source}): missing field 'urdf' (the URDF file name)"
     )
     defaults = builtin_table()["defaults"]
+    where = f"gripper {name!r} ({source})"
+    names = fields["contact_names"]
+    check(
+        isinstance(names, list | tuple) and all(isinstance(c, str) for c in names),
+        f"{where}: contact_names must be a list of link names, got {names!r}",
+    )
+    density = build.get("density", defaults["density"])
+    check(_is_number(density), f"{where}: density must be a number (kg/m^3), got {density!r}")
     try:
         return GripperInfo(
             name=name,
             folder=folder,
             urdf=str(build["urdf"]),
-            ef_axis=int(fields["EF_axis"]),
-            contact_names=tuple(str(c) for c in fields["contact_names"]),
-            contact_threshold=int(fields["contact_th"]),
-            opened_dofs=tuple(float(v) for v in fields["opened_dofs"]),
-            palm_pose=tuple(float(v) for v in fields["palm_pose"]),
-            close_dir=tuple(float(v) for v in fields["close_dir"]),
-            transfer_close_dir=tuple(float(v) for v in fields["transfer_close_dir"]),
+            ef_axis=_integer(where, "EF_axis", fields["EF_axis"]),
+            contact_names=tuple(names),
+            contact_threshold=_integer(where, "contact_th", fields["contact_th"]),
+            opened_dofs=_numbers(where, "opened_dofs", fields["opened_dofs"]),
+            palm_pose=_numbers(where, "palm_pose", fields["palm_pose"]),
+            close_dir=_numbers(where, "close_dir", fields["close_dir"]),
+            transfer_close_dir=_numbers(where, "transfer_close_dir", fields["transfer_close_dir"]),
             joint_order=str(build.get("joint_order", defaults["joint_order"])),
             colliders=str(build.get("colliders", defaults["colliders"])),
             mesh_scale=build.get("mesh_scale", defaults["mesh_scale"]),
-            density=float(build.get("density", defaults["density"])),
-            actuator=_actuators(build.get("actuator")),
+            density=float(density),
+            actuator=_actuators(build.get("actuator"), where),
             source=source,
         )
     except (TypeError, ValueError) as exc:
-        raise SeededGraspError(f"gripper {name!r} ({source}): bad value: {exc}") from exc
+        raise SeededGraspError(f"{where}: bad value: {exc}") from exc
 
 
 def builtin_info(name: str, asset_root: Path) -> GripperInfo:
@@ -198,7 +305,20 @@ def folder_info(folder: str | os.PathLike[str]) -> GripperInfo:
     check(cfg.is_file(), f"{path} has no {CONFIG_FILE}; see docs/grippers.md for its fields")
     fields = _read_json(cfg)
     check(isinstance(fields, dict), f"{cfg} must hold a JSON object")
-    name = str(fields.get("name", path.name))
+    _known(str(cfg), "field", fields, FOLDER_FIELDS)
+    bad = _non_finite(fields)
+    check(bad is None, f"{cfg}: {bad} is not a finite number; give a number (no NaN or Infinity)")
+    name = fields.get("name", path.name)
+    check(
+        "name" not in fields or isinstance(name, str) and bool(NAME_PATTERN.fullmatch(name)),
+        f"{cfg}: name {name!r} is not a gripper name; use letters, digits, '_', '-' and '.' "
+        "(no '/': it names folders), or drop \"name\" to use the folder name",
+    )
+    check(
+        name not in builtin_names(),
+        f'gripper folder {path} is named {name!r}, like the built-in gripper; set "name" in '
+        f"{cfg} to another name (e.g. 'my_{name}')",
+    )
     return _from_fields(name, path, fields, fields, str(path))
 
 
@@ -216,4 +336,4 @@ def user_folders(asset_root: Path | None) -> list[Path]:
             found.append(base.resolve())
         elif base.is_dir():
             found += sorted(p.parent.resolve() for p in base.glob(f"*/{CONFIG_FILE}"))
-    return found
+    return list(dict.fromkeys(found))  # a folder reached twice counts once

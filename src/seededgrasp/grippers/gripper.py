@@ -22,7 +22,7 @@ from seededgrasp.grippers.kinematics import TreeFK, isaac_joint_order
 from seededgrasp.grippers.surface import SurfaceSample, body_meshes, sample_surface
 
 
-def _resolve_link(name: str, bodies: list[str], tree: UrdfTree) -> str:
+def _resolve_link(name: str, bodies: list[str], tree: UrdfTree, where: str = "") -> str:
     """The MuJoCo body for an MGG link name (Isaac writes ``link_0.0`` as ``link_0_0``).
 
     A link fused into its parent (fixed joint) resolves to the body it was fused into.
@@ -35,7 +35,10 @@ def _resolve_link(name: str, bodies: list[str], tree: UrdfTree) -> str:
         if key(link) in by_key:
             return by_key[key(link)]
         link = tree.parent.get(link, (None, ""))[0]
-    raise SeededGraspError(f"contact link {name!r} is not a link of the hand; links: {bodies}")
+    raise SeededGraspError(
+        f"{where}contact link {name!r} is not a link of the hand; fix contact_names "
+        f"(links: {', '.join(bodies)})"
+    )
 
 
 class Gripper:
@@ -72,10 +75,17 @@ class Gripper:
             self.close_dir > 0, hi, np.where(self.close_dir < 0, lo, self.open_joints)
         )
         names = []
+        where = f"gripper {self.name!r} ({info.source}): "
         for c in info.contact_names:
-            body = _resolve_link(c, self.body_names, tree)
+            body = _resolve_link(c, self.body_names, tree, where)
             if body not in names:
                 names.append(body)
+        check(
+            info.contact_threshold <= len(names),
+            f"{where}contact_th is {info.contact_threshold} but its contact_names are "
+            f"{len(names)} bodies once fixed links are merged ({', '.join(names)}), so a grasp "
+            f"could never be ready; lower contact_th to at most {len(names)}",
+        )
         self.contact_links = names
         self.contact_threshold = int(info.contact_threshold)
         self.palm_point = -np.asarray(info.palm_pose[:3], dtype=np.float64)

@@ -12,12 +12,24 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from seededgrasp.errors import SeededGraspError
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grippers.gripper import Gripper
 from seededgrasp.io import atomic_path, png_path
 
 # (azimuth, elevation) in degrees of the free camera, one row of the picture each
 VIEWS = ((135.0, -25.0), (45.0, -60.0))
+MIN_SIZE, MAX_SIZE = 16, 2048
+"""Pixels of one view, each side: the labels need room; the framebuffer is made to fit."""
+
+
+def check_size(width: int, height: int) -> None:
+    """Refuse a view size outside ``MIN_SIZE..MAX_SIZE`` pixels, naming the flag."""
+    for flag, value in (("--width", width), ("--height", height)):
+        check(
+            MIN_SIZE <= value <= MAX_SIZE,
+            f"{flag} {value} is outside {MIN_SIZE}..{MAX_SIZE} (pixels of one view); "
+            f"give a size in that range",
+        )
 
 
 def _camera(center: np.ndarray, distance: float, azimuth: float, elevation: float):
@@ -30,9 +42,12 @@ def _camera(center: np.ndarray, distance: float, azimuth: float, elevation: floa
     return cam
 
 
-def _scene_model(gripper: Gripper) -> mujoco.MjModel:
-    """The hand with a light grey gradient background and a light from the camera side."""
+def _scene_model(gripper: Gripper, width: int, height: int) -> mujoco.MjModel:
+    """The hand with a light grey gradient background and a light from the camera side, and
+    an offscreen framebuffer of at least ``width`` x ``height``."""
     spec = gripper.spec()
+    spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, width)
+    spec.visual.global_.offheight = max(spec.visual.global_.offheight, height)
     spec.compiler.discardvisual = False  # else the URDF setting drops the skybox texture
     spec.add_texture(
         name="sky",
@@ -54,8 +69,10 @@ def _scene_model(gripper: Gripper) -> mujoco.MjModel:
 def render_open_closed(
     gripper: Gripper, width: int = 320, height: int = 240, views=VIEWS
 ) -> np.ndarray:
-    """An RGB image (rows = views, columns = open | closed) of ``gripper``, uint8."""
-    model = _scene_model(gripper)
+    """An RGB image (rows = views, columns = open | closed) of ``gripper``, uint8; each view
+    ``width`` x ``height`` pixels, in ``MIN_SIZE..MAX_SIZE``."""
+    check_size(width, height)
+    model = _scene_model(gripper, width, height)
     data = mujoco.MjData(model)
     # frame both configurations with the same camera so that they compare
     both = gripper.surface_points(np.stack([gripper.open_joints, gripper.closed_joints]), 2048)
@@ -64,6 +81,10 @@ def render_open_closed(
     option = mujoco.MjvOption()
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)
+    except ValueError as exc:  # a size the framebuffer does not take: not a missing library
+        raise SeededGraspError(
+            f"cannot render {width}x{height} views: {exc}; the maximum is {MAX_SIZE} pixels a side"
+        ) from exc
     except Exception as exc:  # no OpenGL: say what to install
         raise SeededGraspError(
             f"cannot create a MuJoCo renderer (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}; "

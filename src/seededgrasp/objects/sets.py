@@ -12,8 +12,8 @@ from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 
-from seededgrasp.errors import SeededGraspError
-from seededgrasp.objects.folder import CATALOG, load_object, read_catalog
+from seededgrasp.errors import SeededGraspError, check, missing_path
+from seededgrasp.objects.folder import CATALOG, VISUAL_FILE, load_object, read_catalog
 from seededgrasp.objects.procedural import procedural_objects
 from seededgrasp.objects.spec import ObjectSpec
 
@@ -71,9 +71,32 @@ def ycb_folder() -> Path:
     return root() / "objects" / "ycb"
 
 
+def _check_listed_folders(folder: Path, catalog: dict[str, dict]) -> None:
+    """Refuse a catalog id of a user folder that has no ``<id>/textured.obj``."""
+    for oid in sorted(catalog):
+        obj_dir, mesh = folder / oid, folder / oid / VISUAL_FILE
+        check(
+            obj_dir.is_dir(),
+            f"{folder / CATALOG} lists {oid!r} but its folder {obj_dir} "
+            f"{missing_path(obj_dir, 'folder')}; add {oid}/{VISUAL_FILE} or remove {oid!r} "
+            f"from {CATALOG}",
+        )
+        check(
+            mesh.is_file(),
+            f"{folder / CATALOG} lists {oid!r} but {mesh} {missing_path(mesh)}; "
+            f"put the object's surface mesh there or remove {oid!r} from {CATALOG}",
+        )
+
+
 def _folder_set(name: str, folder: Path, split: str | None = None) -> ObjectSet:
+    """The objects of ``folder``. Built-in sets keep only the ids whose folder is there (a
+    partial ``assets download --only`` is fine); a user folder must hold every id it lists."""
     catalog = read_catalog(folder)
-    ids = [oid for oid in sorted(catalog) if (folder / oid).is_dir()]
+    if name in SET_NAMES:
+        ids = [oid for oid in sorted(catalog) if (folder / oid).is_dir()]
+    else:
+        _check_listed_folders(folder, catalog)
+        ids = sorted(catalog)
     if split is not None:
         held_out = set(eval_ids())
         ids = [oid for oid in ids if (oid in held_out) == (split == "eval")]

@@ -13,6 +13,8 @@ from functools import cached_property
 import numpy as np
 import trimesh
 
+from seededgrasp.errors import SeededGraspError
+
 PRIMITIVES = ("box", "cylinder", "sphere", "capsule", "mesh")
 
 
@@ -74,9 +76,13 @@ class ObjectSpec:
 
     def __post_init__(self) -> None:
         if not self.collision:
-            raise ValueError(f"object {self.id!r} has no collision parts")
+            raise SeededGraspError(f"object {self.id!r} has no collision parts")
         if len(self.rgb) != 3 or not all(0.0 <= c <= 1.0 for c in self.rgb):
-            raise ValueError(f"object {self.id!r}: rgb must be three values in [0, 1]")
+            raise SeededGraspError(
+                f"object {self.id!r}: rgb must be three values in [0, 1], not {list(self.rgb)}"
+            )
+        if not self.density > 0:
+            raise SeededGraspError(f"object {self.id!r}: density must be > 0, not {self.density}")
 
     @cached_property
     def surface(self) -> trimesh.Trimesh:

@@ -16,14 +16,9 @@ def generate(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     Resumable: scenes already in --out are kept, only the missing ones are made.
     """
     from seededgrasp.scenes.generate import generate as run
+    from seededgrasp.scenes.generate import summary_line
 
-    summary = run(cfg)
-    dropped = len(summary["dropped"])
-    print(
-        f"{summary['written']} scene(s) written, {summary['existing']} already there, "
-        f"{summary['resampled_attempts']} drop(s) resampled, {dropped} scene(s) dropped "
-        f"-> {cfg.out}"
-    )
+    print(summary_line(run(cfg), cfg.out))
 
 
 def show(scene: tyro.conf.Positional[Path], out: Path = Path("scene.png")) -> None:

@@ -4,11 +4,15 @@ Scene ``i`` of a run with seed ``S`` draws everything from ``rng_for("scene", S,
 so it does not depend on which other scenes exist: a resumed run makes the same files.
 A drop that fails (an object off the table, or no rest in time) is resampled with the next
 attempt; after ``max_attempts`` the scene is dropped. Both are counted in ``summary.json``.
+A resumed run must use the same settings: ``--objects-dir`` is compared as the folder it
+resolves to, with its catalog's SHA-256.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,7 +21,7 @@ import mujoco
 import numpy as np
 
 import seededgrasp
-from seededgrasp.errors import check
+from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.io import save_config, write_json
 from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.objects import ObjectSet, load_set
@@ -32,7 +36,7 @@ from seededgrasp.perception.fusion import SceneCloudConfig, label_image, scene_c
 from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.scenes.drop import Drop, DropConfig, body_name, build_world, run_drop, sample_drop
-from seededgrasp.scenes.format import scene_name, scene_ok, write_scene
+from seededgrasp.scenes.format import read_scene, scene_name, scene_ok, write_scene
 from seededgrasp.sim import SimSettings, check_resume
 
 
@@ -196,22 +200,90 @@ class GenerateConfig:
     objects: str = "procedural"
     """Object set name (`seededgrasp objects list`) the scenes draw from."""
     objects_dir: Path | None = None
-    """A folder of your own objects (with catalog.json), used instead of OBJECTS."""
+    """A folder of your own objects (with catalog.json), used instead of OBJECTS. Recorded
+    as the absolute folder it resolves to: a resume names the folder, not what was typed."""
     seed: int = 0
     """Root seed: scene i depends only on (seed, i)."""
     workers: int = 1
     """Processes (one scene per task)."""
     scene: SceneConfig = field(default_factory=SceneConfig)
+    objects_sha256: str | None = field(default=None, init=False)
+    """Set by :func:`generate` (not a flag): SHA-256 of ``objects_dir/catalog.json``, so a
+    folder whose catalog was edited is not resumed with the old scenes."""
 
     def __post_init__(self) -> None:
         check(self.count >= 1, f"--count must be >= 1, got {self.count}")
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         if self.objects_dir is not None:
-            check(
-                Path(self.objects_dir).expanduser().is_dir(),
-                f"--objects-dir {self.objects_dir} is not a folder",
+            folder = Path(self.objects_dir).expanduser()
+            check(folder.is_dir(), f"--objects-dir {self.objects_dir} is not a folder")
+            self.objects_dir = folder.resolve()
+
+
+def catalog_sha256(objects_dir: Path) -> str:
+    """SHA-256 of the folder's ``catalog.json`` (read after ``load_set`` accepted it)."""
+    return hashlib.sha256((Path(objects_dir) / "catalog.json").read_bytes()).hexdigest()
+
+
+def _made_from(out: Path) -> str | None:
+    """The object set (``object_set``: the resolved folder) of the first readable scene file
+    in ``out``; None when there is none."""
+    for path in sorted(out.glob("scene_*.npz")):
+        try:
+            return str(read_scene(path)[1]["object_set"])
+        except SeededGraspError:
+            continue
+    return None
+
+
+def _upgrade(cfg: GenerateConfig):
+    """Saved configs from before ``objects_dir`` was recorded resolved, read as they ran.
+
+    An absolute path resolves the same from anywhere. A relative one is what was typed, in
+    a working directory no longer known: the folder the scenes recorded (each file's
+    ``object_set`` is the resolved folder) stands for it; with no scene file yet there is
+    nothing to mix, so the folder now given does. Such folders have no catalog SHA-256: the
+    one now given is taken."""
+
+    def upgrade(old: dict) -> None:
+        recorded = old.get("objects_dir")
+        if recorded:
+            path = Path(recorded).expanduser()
+            if path.is_absolute():
+                old["objects_dir"] = str(path.resolve())
+            else:
+                old["objects_dir"] = _made_from(cfg.out) or str(cfg.objects_dir)
+        old.setdefault("objects_sha256", cfg.objects_sha256)
+
+    return upgrade
+
+
+def failure_kind(failure: str) -> str:
+    """``"attempt 3: object p01_red_box ended off the table"`` -> ``"an object ended off the
+    table"``: what went wrong, without the attempt and the object."""
+    reason = failure.split(": ", 1)[-1]
+    return re.sub(r"^object .+ (ended off the table|left the simulation)$", r"an object \1", reason)
+
+
+def summary_line(summary: dict, out: Path) -> str:
+    """The run in one line: scenes written and kept, failed drops by reason, and how many of
+    them were resampled into written scenes or ended in a dropped one."""
+    line = f"{summary['written']} scene(s) written, {summary['existing']} already there"
+    failed = summary["resampled_attempts"]
+    if failed:
+        why = ", ".join(f"{n} x {k}" for k, n in summary["failed_drop_reasons"].items())
+        in_dropped = sum(len(f) for f in summary["dropped"].values())
+        fates = []
+        if failed > in_dropped:
+            fates.append(f"{failed - in_dropped} resampled into written scenes")
+        if summary["dropped"]:
+            fates.append(
+                f"{len(summary['dropped'])} scene(s) dropped after {in_dropped} of them "
+                f"(reasons in {out / 'summary.json'})"
             )
+        line += f"; {failed} failed drop(s) ({why}): {', '.join(fates)}"
+    return f"{line} -> {out}"
 
 
 def _work(args: tuple[str, int, int, SceneConfig, Path]) -> tuple[int, list[str], dict, bool]:
@@ -229,8 +301,11 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     key = set_key(cfg.objects, cfg.objects_dir)
     objects = load_set(key)
     check(len(objects) > 0, f"object set {key!r} is empty")
+    cfg.objects_sha256 = catalog_sha256(cfg.objects_dir) if cfg.objects_dir else None
+    check_resume(
+        cfg, cfg.out, "scenes made", ignore=("count", "workers", "out"), upgrade=_upgrade(cfg)
+    )
     cfg.out.mkdir(parents=True, exist_ok=True)
-    check_resume(cfg, cfg.out, "scenes made", ignore=("count", "workers", "out"))
     save_config(cfg, cfg.out)
     # a file counts as made only when it reads back (an empty or truncated one is redone)
     todo = [i for i in range(cfg.count) if not scene_ok(cfg.out / scene_name(i))]
@@ -238,7 +313,8 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
         "requested": cfg.count,
         "existing": cfg.count - len(todo),
         "written": 0,
-        "resampled_attempts": 0,
+        "resampled_attempts": 0,  # every failed drop, in written and in dropped scenes
+        "failed_drop_reasons": {},
         "dropped": {},
         "seconds": {},
     }
@@ -255,7 +331,10 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     ok_exit = False
     try:
         for index, failures, timings, ok in results:
-            summary["resampled_attempts"] += len(failures) if ok else 0
+            summary["resampled_attempts"] += len(failures)
+            for kind in map(failure_kind, failures):
+                reasons = summary["failed_drop_reasons"]
+                reasons[kind] = reasons.get(kind, 0) + 1
             if ok:
                 summary["written"] += 1
             else:

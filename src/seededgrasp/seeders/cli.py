@@ -19,7 +19,9 @@ def list_() -> None:
     print("pixel:Y,X      a BEV pixel (y, x) in 0..1000")
     print("point:X,Y,Z    a world point (m), snapped to the nearest cloud point")
     print("label          the instruction matched to the scene's object names (MiniLM)")
-    print("oracle         a dataset grasp's ground-truth seed (--dataset, --sample)")
+    print(
+        "oracle[:N]     a dataset grasp's ground-truth seed (--dataset; --sample or :N; --gripper)"
+    )
     for p in PROVIDERS.values():
         url = (
             f", {p.url_env} (default {p.default_url})"
@@ -38,7 +40,7 @@ class RunArgs:
     prompt: str
     """The instruction, e.g. "the red mug"."""
     seeder: str = "label"
-    """pixel:Y,X | point:X,Y,Z | label | oracle | vlm:PROVIDER[/MODEL] (``seed list``)."""
+    """pixel:Y,X | point:X,Y,Z | label | oracle[:N] | vlm:PROVIDER[/MODEL] (``seed list``)."""
     model: str | None = None
     """VLM model (overrides the provider default and the spec's /MODEL)."""
     base_url: str | None = None
@@ -50,9 +52,11 @@ class RunArgs:
     dataset: Path | None = None
     """oracle: the dataset folder."""
     sample: int | None = None
-    """oracle: the grasp index in --split."""
+    """oracle: the grasp index in --split (among --gripper's grasps if given); = oracle:N."""
     split: str = "eval"
+    """oracle: the dataset split (train | eval)."""
     gripper: str | None = None
+    """oracle: --sample counts only this gripper's grasps (one of the dataset's grippers)."""
     seed: int = 0
     """Random seed (the oracle's pick)."""
     json: Annotated[bool, tyro.conf.arg(name="json")] = False
@@ -61,6 +65,19 @@ class RunArgs:
     def __post_init__(self) -> None:
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         check(self.sample is None or self.sample >= 0, f"--sample must be >= 0, got {self.sample}")
+        from seededgrasp.seeders import KINDS
+
+        kind = self.seeder.strip().partition(":")[0]
+        if kind in KINDS and kind != "oracle":  # an unknown kind is named by seeders.get
+            for flag, value in (
+                ("--dataset", self.dataset),
+                ("--sample", self.sample),
+                ("--gripper", self.gripper),
+            ):
+                check(
+                    value is None,
+                    f"{flag} is for the oracle seeder; the {kind} seeder does not use it: drop it",
+                )
 
 
 def run(args: RunArgs) -> None:
@@ -70,7 +87,7 @@ def run(args: RunArgs) -> None:
     import seededgrasp.seeders as seeders
     from seededgrasp.scenes import load
 
-    kind = args.seeder.partition(":")[0]
+    kind = args.seeder.strip().partition(":")[0]
     opts: dict = {}
     if kind == "vlm":
         opts = {"timeout_s": args.timeout_s, "retries": args.retries}
@@ -79,7 +96,12 @@ def run(args: RunArgs) -> None:
         if args.base_url:
             opts["base_url"] = args.base_url
     elif kind == "oracle":
-        opts = {"dataset": args.dataset, "sample": args.sample, "split": args.split}
+        opts = {
+            "dataset": args.dataset,
+            "sample": args.sample,
+            "split": args.split,
+            "gripper": args.gripper,
+        }
     seeder = seeders.get(args.seeder, **opts)
     scene = load(args.scene)
     seed = seeder.seed(scene, args.prompt, args.gripper, np.random.default_rng(args.seed))

@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -111,7 +113,8 @@ class PointSeeder(Seeder):
 class OracleSeeder(Seeder):
     """A ground-truth seed: one of the ``seed_indices`` (the 8 cloud points nearest a dataset
     grasp's palm), given directly or read from ``dataset`` (a folder) sample ``sample`` of
-    ``split``. ``pick`` is ``random`` (with the seed's rng) or ``first``."""
+    ``split``: the flat index over all its grasps, or with ``gripper`` over that gripper's
+    grasps only. ``pick`` is ``random`` (with the seed's rng) or ``first``."""
 
     name = "oracle"
 
@@ -122,35 +125,50 @@ class OracleSeeder(Seeder):
         sample: int | None = None,
         split: str = "eval",
         pick: str = "random",
+        gripper: str | None = None,
     ) -> None:
         if pick not in ("random", "first"):
             raise SeededGraspError(f"oracle pick must be 'random' or 'first', got {pick!r}")
         if seed_indices is None and (dataset is None or sample is None):
             raise SeededGraspError(
-                "the oracle seeder needs seed_indices=[...] or dataset=DIR "
-                "and sample=N (a grasp of the dataset split)"
+                "the oracle seeder needs dataset=DIR (--dataset) and sample=N (oracle:N or "
+                "--sample N: a grasp of the dataset split), or seed_indices=[...]"
+            )
+        if seed_indices is not None and gripper is not None:
+            raise SeededGraspError(
+                "the oracle's gripper picks a dataset grasp; give dataset=DIR and sample=N "
+                "with it, or drop the gripper when giving seed_indices"
             )
         self.pick, self.source = pick, None
         if seed_indices is None:
-            from seededgrasp.dataset import open_dataset
+            from seededgrasp.dataset.schema import scene_path
 
-            s = open_dataset(dataset).split(split).sample(int(sample))
+            s = _dataset_sample(dataset, split, _sample_index(sample), gripper)
             seed_indices = s["seeds"]
             self.source = {
                 "scene": s["scene"],
+                "scene_file": str(Path(dataset) / scene_path(*s["scene"].split("/", 1))),
                 "points": s["points"],
                 "gripper": s["gripper"],
                 "object_id": s["object_id"],
             }
-            self.name = f"oracle:{split}#{int(sample)}"
+            self.name = f"oracle:{split}{'' if gripper is None else '/' + gripper}#{int(sample)}"
         self.seed_indices = np.asarray(seed_indices, np.int64).reshape(-1)
         if not len(self.seed_indices):
             raise SeededGraspError("the oracle seeder got no seed indices")
 
     @classmethod
     def from_spec(cls, arg: str | None, **options) -> OracleSeeder:
+        """``oracle:N`` is ``sample=N``; a different ``sample`` beside it is refused."""
         if arg:
-            options.setdefault("sample", int(parse_numbers(arg, 1, "oracle:N")[0]))
+            n = _sample_index(parse_numbers(arg, 1, "oracle:N")[0], f"N of oracle:{arg}")
+            given = options.get("sample")
+            if given is not None and given != n:
+                raise SeededGraspError(
+                    f"oracle:{arg} and sample={given} (--sample) name different grasps; "
+                    "give the grasp index once"
+                )
+            options["sample"] = n
         return cls(**options)
 
     def seed(
@@ -167,7 +185,8 @@ class OracleSeeder(Seeder):
             np.asarray(self.source["points"]), np.asarray(scene.points)
         ):
             raise SeededGraspError(
-                f"the oracle's grasp belongs to scene {self.source['scene']}; pass that scene"
+                f"the oracle's grasp belongs to scene {self.source['scene']}; pass that scene "
+                f"({self.source['scene_file']})"
             )
         if self.pick == "first":
             k = 0
@@ -183,3 +202,40 @@ class OracleSeeder(Seeder):
         if self.source is not None:
             what += f" of a {self.source['gripper']} grasp on {self.source['object_id']}"
         return make_seed(scene, i, self.name, explanation=what)
+
+
+def _sample_index(value, what: str = "the oracle sample (--sample)") -> int:
+    """A grasp index: a whole number >= 0."""
+    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    if not ok or not np.isfinite(value) or value < 0 or value != int(value):
+        raise SeededGraspError(f"{what} must be a whole number >= 0 (a grasp index), got {value!r}")
+    return int(value)
+
+
+def _dataset_sample(dataset, split: str, i: int, gripper: str | None) -> dict:
+    """Grasp ``i`` of ``split`` (of ``gripper``'s grasps when given), range-checked."""
+    from seededgrasp.dataset import open_dataset
+
+    reader = open_dataset(dataset).split(split)
+    start, total, what = 0, len(reader), "grasps"
+    if gripper is not None:
+        counts = reader.counts()  # in flat order: a gripper's grasps are contiguous
+        if gripper not in counts:
+            raise SeededGraspError(
+                f"unknown gripper {gripper!r} for the oracle: the {split} split of {dataset} "
+                f"has grasps of {', '.join(counts) or 'no gripper'}"
+            )
+        for g, n in counts.items():
+            if g == gripper:
+                total = n
+                break
+            start += n
+        what = f"{gripper} grasps"
+    if not total:
+        raise SeededGraspError(f"the {split} split of {dataset} has no grasps; pick another split")
+    if i >= total:
+        raise SeededGraspError(
+            f"oracle sample {i} is out of range: the {split} split of {dataset} has {total} "
+            f"{what}; give a sample in 0..{total - 1}"
+        )
+    return reader.sample(start + i)
