@@ -69,6 +69,9 @@ def test_a_cloud_request_answers_what_predict_answers(server, scene, checkpoint,
         for a, b in zip(cli["grasps"], out["grasps"], strict=True):
             np.testing.assert_allclose(a["T_root"], b["T_root"], atol=1e-9)
             assert a["joints"] == b["joints"]
+    # top (default 5) is capped at k, as predict's --top: k = 2 without a top answers 2
+    few = c.predict("allegro", cloud=scene.points, seeder=seeder, k=2, seed=4)
+    assert len(few["grasps"]) == 2
 
 
 def test_depth_to_a_4x4_base_frame_grasp_in_one_request(server, scene, camera_files, checkpoint):

@@ -105,7 +105,7 @@ def parse(req: Any) -> dict[str, Any]:
         "seed": _int(req, "seed", 0, 0),
         "frame": req.get("frame", "base"),
     }
-    out["top"] = _int(req, "top", 5, 1, out["k"])
+    out["top"] = min(_int(req, "top", 5, 1), out["k"])  # capped at k, as predict's --top
     check(isinstance(out["instruction"], str), "instruction must be a string")
     check(
         out["seeder"] is not None or "mask" in req,
