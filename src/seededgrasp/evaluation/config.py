@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
 
 from seededgrasp.errors import check
 from seededgrasp.predict.refine import RefineConfig
@@ -302,17 +301,6 @@ class LanguageConfig:
     workers: int = 1
     json: bool = False
     lift: LiftConfig = field(default_factory=LiftConfig)
-
-    # eval's policy options this test does not take, at eval's defaults: its policy is
-    # built (and checked before anything is written) by eval's own runner.policy_for
-    standoff: ClassVar[float | None] = None
-    flow_step: ClassVar[float | None] = None
-    x0_noise: ClassVar[float | None] = None
-    spread_first: ClassVar[bool] = False
-
-    @property
-    def guidance_weight(self) -> float | None:
-        return self.guidance
 
     def __post_init__(self) -> None:
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")

@@ -237,14 +237,21 @@ def check_settings(cfg: LanguageConfig, seeder=None, policy=None):
     gripper, an unknown seeder (or its missing package or API key), a policy that does not
     build (a checkpoint that is missing or does not load). The seeder and the policy are
     made once per process, by ``eval``'s own code (``external_seeder``,
-    ``runner.policy_for``); a given ``seeder`` / ``policy`` replaces the configured one."""
-    from seededgrasp.evaluation.runner import policy_for
+    ``runner.cached_policy``); a given ``seeder`` / ``policy`` replaces the configured one."""
+    from seededgrasp.evaluation.runner import cached_policy
     from seededgrasp.grippers import info
 
     info(cfg.gripper)  # unknown name: one line listing the valid ones
     if seeder is None and cfg.seeder != "oracle":
         external_seeder(cfg.seeder)
-    return policy or policy_for(cfg)
+    return policy or cached_policy(
+        cfg.policy,
+        checkpoint=cfg.checkpoint,
+        guidance=cfg.guidance,
+        samples=cfg.samples,
+        refinement=cfg.refinement if cfg.refine else None,
+        verifier=cfg.verifier,
+    )
 
 
 def evaluate_language(

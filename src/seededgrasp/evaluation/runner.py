@@ -56,26 +56,52 @@ _policies: dict[str, Policy] = {}
 _object_sets: dict[str, Any] = {}
 
 
-def policy_for(cfg: EvalConfig) -> Policy:
-    """The config's policy, built once per process for each distinct set of its options."""
-    options: dict[str, Any] = {
-        "checkpoint": cfg.checkpoint,
-        "guidance": cfg.guidance_weight,
-        "standoff": cfg.standoff,
-    }
-    if cfg.policy == "model":
+def cached_policy(
+    name: str,
+    *,
+    checkpoint,
+    guidance: float | None,
+    standoff: float | None = None,
+    samples: int = 1,
+    refinement=None,
+    verifier: str = "auto",
+    flow_step: float | None = None,
+    x0_noise: float | None = None,
+    spread_first: bool = False,
+) -> Policy:
+    """Policy ``name``, built once per process for each distinct set of its options (a
+    model's checkpoint is loaded once); ``eval`` and ``eval-language`` share it. The
+    ``model`` options (``samples`` ... ``spread_first``) are ignored by the others."""
+    options: dict[str, Any] = {"checkpoint": checkpoint, "guidance": guidance, "standoff": standoff}
+    if name == "model":
         options.update(
-            k=cfg.samples,
-            refine=cfg.refinement if cfg.refine else None,
-            verifier=cfg.verifier,
-            flow_step=cfg.flow_step,
-            x0_noise=cfg.x0_noise,
-            spread_first=cfg.spread_first,
+            k=samples,
+            refine=refinement,
+            verifier=verifier,
+            flow_step=flow_step,
+            x0_noise=x0_noise,
+            spread_first=spread_first,
         )
-    key = json.dumps([cfg.policy, options], default=repr)  # dataclasses by their fields
+    key = json.dumps([name, options], default=repr)  # dataclasses by their fields
     if key not in _policies:
-        _policies[key] = make_policy(cfg.policy, **options)
+        _policies[key] = make_policy(name, **options)
     return _policies[key]
+
+
+def policy_for(cfg: EvalConfig) -> Policy:
+    """The eval config's policy (:func:`cached_policy`)."""
+    return cached_policy(
+        cfg.policy,
+        checkpoint=cfg.checkpoint,
+        guidance=cfg.guidance_weight,
+        standoff=cfg.standoff,
+        samples=cfg.samples,
+        refinement=cfg.refinement if cfg.refine else None,
+        verifier=cfg.verifier,
+        flow_step=cfg.flow_step,
+        x0_noise=cfg.x0_noise,
+        spread_first=cfg.spread_first,
+    )
 
 
 def _objects(scene) -> Any:
