@@ -92,6 +92,18 @@ def versions() -> dict[str, str]:
     return {n: str(sys.modules[n].__version__) for n in VERSIONED if n in sys.modules}
 
 
+def sha256_file(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
+    """SHA-256 hex digest of a file, read in chunks: the one pin of every file the project
+    compares (asset, checkpoint, verifier, object catalog)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
 def save_config(cfg: Any, out_dir: str | os.PathLike[str], name: str = "config.json") -> Path:
     """Write the resolved config (a dataclass) as JSON into ``out_dir``, with the releases
     (:func:`versions`) that made the output."""

@@ -340,7 +340,7 @@ class PinVerifierArgs:
 
 
 def pin(args: PinVerifierArgs) -> None:
-    from seededgrasp.assets.manifest import sha256_file
+    from seededgrasp.io import sha256_file
     from seededgrasp.model.checkpoint import checkpoint_sha256
     from seededgrasp.predict.verify import Verifier
     from seededgrasp.pretrained.default import HERE, find_default, load_pin

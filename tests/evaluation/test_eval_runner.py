@@ -13,6 +13,7 @@ from seededgrasp.evaluation.config import EvalConfig
 from seededgrasp.evaluation.policies import ModelPolicy
 from seededgrasp.evaluation.report import REPORT_JSON, REPORT_MD, REPORT_PNG
 from seededgrasp.grasps.world import Grasp
+from seededgrasp.model.checkpoint import checkpoint_sha256
 from shared_helpers import tiny_checkpoint
 
 N = 3
@@ -286,6 +287,27 @@ def test_model_policy_from_a_checkpoint(mini_data, tmp_path):
         assert r["failure"] in (None, *runs[0]["failures"])
 
 
+def test_a_resume_refuses_a_model_replaced_at_the_same_path(mini_data, tmp_path):
+    """The records name their generator by its file's SHA-256, not by its path: a model
+    retrained into the same file is refused on resume; a folder from before the SHA-256 was
+    recorded resumes with the model given."""
+    ckpt = tiny_checkpoint(tmp_path / "ckpt.pt")
+    c = dict(policy="model", checkpoint=ckpt, max_scenes=1)
+    out = tmp_path / "m"
+    runner.evaluate(cfg(mini_data, out, **c), progress=False)
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["config"]["checkpoint_sha256"] == checkpoint_sha256(ckpt)
+    before = records(out)
+    tiny_checkpoint(ckpt, seed=1)  # retrained in place
+    with pytest.raises(SeededGraspError, match="checkpoint_sha256 differ"):
+        runner.evaluate(cfg(mini_data, out, **c), progress=False)
+    assert records(out) == before
+    del saved["config"]["checkpoint_sha256"]  # written before the field existed
+    (out / "config.json").write_text(json.dumps(saved))
+    runner.evaluate(cfg(mini_data, out, **c), progress=False)
+    assert records(out) == before
+
+
 def test_an_unreadable_checkpoint_fails_before_the_output_folder_exists(mini_data, tmp_path):
     bad = tmp_path / "trunc.pt"
     bad.write_bytes(b"not a checkpoint")
@@ -364,3 +386,12 @@ def test_a_folder_from_before_objects_still_resumes(mini_data, gt_run, tmp_path,
     monkeypatch.setattr(runner, "run_job", lambda *a, **k: calls.append(a[1:]) or real(*a, **k))
     again = runner.evaluate(cfg(mini_data, out), progress=False)  # not refused: resumed
     assert calls == [] and again["per_gripper"]["franka_panda"]["trials"] == 2 * N
+
+
+def test_a_seeder_for_the_ground_truth_policy_is_refused_not_ignored(mini_data, tmp_path):
+    """The ground-truth row has no seed point: a --seeder there (even a bogus one) would be
+    silently unused, so the report would not be what was asked for."""
+    for seeder in ("label", "bogus"):
+        with pytest.raises(SeededGraspError, match=f"--seeder {seeder} is unused by --policy gr"):
+            cfg(mini_data, tmp_path / "g", seeder=seeder)
+    assert cfg(mini_data, tmp_path / "g", policy="canonical", seeder="label").seeder == "label"

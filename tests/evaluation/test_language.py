@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -145,7 +146,7 @@ def test_a_verifier_file_is_for_the_model_policy(tmp_path):
     "flags, match",
     [
         (["--gripper", "nope"], "unknown gripper 'nope'; valid names: allegro, franka_panda"),
-        (["--policy", "model", "--checkpoint", "nope.pt"], "no checkpoint at nope.pt"),
+        (["--policy", "model", "--checkpoint", "nope.pt"], "nope.pt (does not exist); train one"),
         (["--seeder", "bogus"], "unknown seeder 'bogus'; valid: pixel:Y,X"),
         (["--seeder", "vlm:gemini"], "vlm:gemini needs an API key: set GEMINI_API_KEY"),
     ],
@@ -192,3 +193,48 @@ def test_a_folder_made_with_a_bad_gripper_is_refused_before_anything_is_added(tm
     with pytest.raises(SeededGraspError, match="unknown gripper 'nope'"):
         evaluate_language(cfg, progress=False)
     assert {p: p.read_bytes() for p in cfg.out.rglob("*") if p.is_file()} == before
+
+
+def test_a_resume_names_the_objects_folder_and_its_catalog(tmp_path, monkeypatch):
+    """``--objects-dir`` is recorded resolved with its catalog's SHA-256: the same folder
+    resumes from anywhere; the same name typed elsewhere, or an edited catalog, is refused."""
+    from seededgrasp.assets import root
+
+    ycb = root() / "objects" / "ycb"
+    catalog = json.loads((ycb / "catalog.json").read_text())
+    ids = ("061_foam_brick", "005_tomato_soup_can")
+    for where in ("here", "there"):
+        folder = tmp_path / where / "objs"
+        folder.mkdir(parents=True)
+        (folder / "catalog.json").write_text(json.dumps({k: catalog[k] for k in ids}))
+        for oid in ids:
+            (folder / oid).symlink_to(ycb / oid)
+    prompts = tmp_path / "prompts.json"
+    prompts.write_text(
+        json.dumps({"prompts": [{"target": ids[0], "kind": "easy", "text": "the foam brick"}]})
+    )
+    here = tmp_path / "here" / "objs"
+
+    def run(objects_dir):
+        cfg = LanguageConfig(
+            prompts=prompts,
+            out=tmp_path / "out",
+            objects_dir=objects_dir,
+            distractors=(1, 1),
+            seeder="oracle",
+        )
+        return evaluate_language(cfg, progress=False)
+
+    monkeypatch.chdir(tmp_path / "here")
+    run(Path("objs"))
+    saved = json.loads((tmp_path / "out" / "config.json").read_text())["config"]
+    assert saved["objects_dir"] == str(here.resolve()) and len(saved["objects_sha256"]) == 64
+    monkeypatch.chdir(tmp_path / "there")
+    assert run(here)["overall"]["pairs"] == 1  # the same folder by its absolute path
+    with pytest.raises(SeededGraspError, match="objects_dir differ"):
+        run(Path("objs"))  # the same name, another folder
+    edited = {k: catalog[k] for k in ids}
+    edited[ids[0]]["description"] = "a sponge"
+    (here / "catalog.json").write_text(json.dumps(edited))
+    with pytest.raises(SeededGraspError, match="objects_sha256 differ"):
+        run(here)

@@ -83,6 +83,14 @@ def test_bad_catalog_entries_are_refused_when_the_catalog_is_read(
     assert err.strip() == f"error: {msg}" and "Traceback" not in err
 
 
+@pytest.mark.parametrize("oid", ["my box", "-my_box", ".my_box", "../my_box"])
+def test_ids_that_are_not_plain_names_are_refused(tmp_path, oid):
+    """An id names its folder and the dataset's files: the naming rule of grippers too."""
+    folder = make_folder(tmp_path, {oid: GOOD})
+    msg = refusal(objects.load_set, folder)
+    assert f"object id {oid!r} must be the name of a sub-folder; use only letters" in msg, msg
+
+
 def test_valid_optional_keys_are_used(tmp_path):
     folder = make_folder(tmp_path, {"my_box": dict(GOOD, density=1000, scale=2)})
     box = objects.load_set(folder).get("my_box")

@@ -304,7 +304,7 @@ def test_auto_never_loads_a_verifier_for_another_generator(checkpoint, tmp_path,
     f = v.save(tmp_path / "verifier.pt")
     import json
 
-    from seededgrasp.assets.manifest import sha256_file
+    from seededgrasp.io import sha256_file
 
     pin = {
         "file": "verifier.pt",

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.io import sha256_file  # noqa: F401 - the manifest's checksums (download uses mf.)
 
 MANIFEST_VERSION = 1
 SOURCE_KINDS = ("url", "tgz", "packaged", "derived")
@@ -93,15 +94,6 @@ class Manifest:
 def _matches(path: str, pattern: str) -> bool:
     pattern = pattern.strip("/")
     return fnmatch.fnmatchcase(path, pattern) or path.startswith(pattern + "/") or path == pattern
-
-
-def sha256_file(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
-    """SHA-256 hex digest of a file, read in chunks."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while block := f.read(chunk):
-            h.update(block)
-    return h.hexdigest()
 
 
 def sha256_bytes(data: bytes) -> str:

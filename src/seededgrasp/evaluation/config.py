@@ -189,6 +189,9 @@ class EvalConfig:
     """Print the report JSON instead of the markdown table."""
     lift: LiftConfig = field(default_factory=LiftConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    checkpoint_sha256: str | None = field(default=None, init=False)
+    """Set by ``evaluate`` (not a flag): SHA-256 of the model's checkpoint file, so a resume
+    refuses to add records of a model retrained or replaced at the same path."""
 
     def __post_init__(self) -> None:
         self.data, self.out = Path(self.data), Path(self.out)
@@ -222,6 +225,12 @@ class EvalConfig:
             "give either --guidance W or --no-guidance, not both",
         )
         check(bool(self.seeder), "--seeder must not be empty (e.g. oracle)")
+        check(
+            self.policy != "ground-truth" or self.seeder == "oracle",
+            f"--seeder {self.seeder} is unused by --policy ground-truth (it lift-tests the "
+            "dataset's own grasps, with no seed point): drop --seeder, or test a policy that "
+            "grasps at a seed (model, canonical, retrieval)",
+        )
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
         if self.flow_step is not None:
             from seededgrasp.model.config import whole_steps  # here: the package loads torch
@@ -301,9 +310,15 @@ class LanguageConfig:
     workers: int = 1
     json: bool = False
     lift: LiftConfig = field(default_factory=LiftConfig)
+    checkpoint_sha256: str | None = field(default=None, init=False)
+    """Set by ``evaluate_language`` (not a flag): SHA-256 of the model's checkpoint file."""
+    objects_sha256: str | None = field(default=None, init=False)
+    """Set by ``evaluate_language`` (not a flag): SHA-256 of ``objects_dir/catalog.json``."""
 
     def __post_init__(self) -> None:
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
+        if self.checkpoint is not None:  # recorded absolute, as eval's
+            self.checkpoint = Path(self.checkpoint).expanduser().absolute()
         self.prompts, self.out = Path(self.prompts), Path(self.out)
         check(
             self.scenes_per_prompt >= 1,
@@ -329,8 +344,7 @@ class LanguageConfig:
         )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
-        if self.objects_dir is not None:
-            check(
-                Path(self.objects_dir).expanduser().is_dir(),
-                f"--objects-dir {self.objects_dir} is not a folder",
-            )
+        if self.objects_dir is not None:  # recorded resolved: a resume names the folder
+            folder = Path(self.objects_dir).expanduser()
+            check(folder.is_dir(), f"--objects-dir {self.objects_dir} is not a folder")
+            self.objects_dir = folder.resolve()

@@ -254,6 +254,21 @@ def check_settings(cfg: LanguageConfig, seeder=None, policy=None):
     )
 
 
+def _upgrade(cfg: LanguageConfig):
+    """Saved configs from before paths were recorded absolute and inputs by SHA-256, read as
+    they ran (a relative path from the working directory; the SHA-256s now given)."""
+
+    def upgrade(old: dict[str, Any]) -> None:
+        if old.get("checkpoint"):
+            old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
+        if old.get("objects_dir"):
+            old["objects_dir"] = str(Path(old["objects_dir"]).expanduser().resolve())
+        old.setdefault("checkpoint_sha256", cfg.checkpoint_sha256)
+        old.setdefault("objects_sha256", cfg.objects_sha256)
+
+    return upgrade
+
+
 def evaluate_language(
     cfg: LanguageConfig, seeder=None, policy=None, progress: bool = True
 ) -> dict[str, Any]:
@@ -266,10 +281,18 @@ def evaluate_language(
     """
     from tqdm import tqdm
 
+    from seededgrasp.evaluation.runner import pin_checkpoint
+    from seededgrasp.scenes.generate import catalog_sha256
+
     cfg.prompts = resolve_prompts(cfg.prompts)
     key, objects = _object_set(cfg)
     prompts = read_prompts(cfg.prompts, set(objects.ids))
-    check_resume(cfg, cfg.out, "a language test", ignore=("out", "workers", "json"))
+    if policy is None:  # a given policy is its own model
+        pin_checkpoint(cfg)
+    cfg.objects_sha256 = catalog_sha256(cfg.objects_dir) if cfg.objects_dir else None
+    check_resume(
+        cfg, cfg.out, "a language test", ignore=("out", "workers", "json"), upgrade=_upgrade(cfg)
+    )
     pairs = [(i, p, j) for i, p in enumerate(prompts) for j in range(cfg.scenes_per_prompt)]
 
     def done(i: int, j: int) -> bool:
@@ -329,13 +352,14 @@ def evaluate_language(
 
 
 def language_markdown(summary: dict[str, Any]) -> str:
+    n = summary.get("samples")
     lines = [
         f"# Language test: seeder `{summary.get('seeder')}`, policy "
         f"`{summary.get('policy')}`, gripper `{summary.get('gripper')}`",
         "",
         *(
             [
-                f"Model `{summary.get('checkpoint')}`: {summary.get('samples')} samples per "
+                f"Model `{summary.get('checkpoint')}`: {n} sample{'' if n == 1 else 's'} per "
                 f"seed, refine {summary.get('refine')}, verifier `{summary.get('verifier')}`.",
                 "",
             ]

@@ -44,11 +44,27 @@ def read_record(path: Path) -> dict[str, Any] | None:
     return rec if rec.get("status") == "done" else None
 
 
-def _upgrade(old: dict[str, Any]) -> None:
-    """Saved eval configs from before a field existed, read as they ran."""
-    old.setdefault("objects", [])  # folders written before --objects: every target
-    if old.get("checkpoint"):  # folders written before checkpoints were recorded absolute
-        old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
+def pin_checkpoint(cfg: Any) -> None:
+    """Record the SHA-256 of a model policy's checkpoint on ``cfg`` (an eval or language
+    config), before its resume is checked: the same path may hold a model retrained since.
+    A missing checkpoint is one line saying how to make one."""
+    if cfg.policy == "model" and cfg.checkpoint is not None:
+        from seededgrasp.model.checkpoint import checkpoint_sha256
+
+        cfg.checkpoint_sha256 = checkpoint_sha256(cfg.checkpoint)
+
+
+def upgrade_saved(cfg: Any):
+    """Saved eval (or language) configs from before a field existed, read as they ran:
+    folders from before the checkpoint's SHA-256 was recorded take the one now given."""
+
+    def upgrade(old: dict[str, Any]) -> None:
+        old.setdefault("objects", [])  # folders written before --objects: every target
+        if old.get("checkpoint"):  # folders written before checkpoints were recorded absolute
+            old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
+        old.setdefault("checkpoint_sha256", cfg.checkpoint_sha256)
+
+    return upgrade
 
 
 # per-process caches (a worker handles many jobs) -------------------------------------------
@@ -228,7 +244,9 @@ def evaluate(
     past = f" from --first-scene {cfg.first_scene} on" if cfg.first_scene else ""
     check(bool(jobs), f"no scene files in {cfg.data / 'scenes' / cfg.split}{past}")
     _check_objects(cfg)
-    check_resume(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=_upgrade)
+    if policy is None:  # a given policy is its own model: cfg.checkpoint is only its label
+        pin_checkpoint(cfg)
+    check_resume(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=upgrade_saved(cfg))
     todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
     if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
         p = policy or policy_for(cfg)

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +32,7 @@ import numpy as np
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasps.config import AXES
 from seededgrasp.io import write_text
+from seededgrasp.validate import PLAIN_NAME_RULE, is_plain_name
 
 MGG_NAMES = {
     "Allegro": "allegro",
@@ -68,24 +68,20 @@ def mgg_name(name: str) -> str:
     return OURS_TO_MGG.get(name, name)
 
 
-_PLAIN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
 MIN_QUAT_NORM = 1e-6
 """Poses whose quaternion is shorter than this have no rotation and are refused."""
 
 
 def plain_name(value: object, key: str, where: str) -> str:
-    """``value`` if it is a plain name (letters, digits, ``_ - .``, not starting with ``.``).
+    """``value`` if it is a plain name (:data:`seededgrasp.validate.PLAIN_NAME`).
 
     Gripper and object ids become file and folder names (``midair/<gripper>/<object>.zarr``,
     ``<gripper>-<object>.json``): a ``/``, ``..`` or leading ``.`` could write elsewhere.
     """
     if not isinstance(value, str):
         raise SeededGraspError(f"{where}: {key!r} must be a string, not {_kind(value)}")
-    if not _PLAIN.fullmatch(value):
-        raise SeededGraspError(
-            f"{where}: {key} {value!r} is not a plain name; use only letters, digits, "
-            "'_', '-' and '.' (not first), no '/' or '\\'"
-        )
+    if not is_plain_name(value):
+        raise SeededGraspError(f"{where}: {key} {value!r} is not a plain name; {PLAIN_NAME_RULE}")
     return value
 
 

@@ -11,13 +11,13 @@ import dataclasses
 import json
 import math
 import os
-import re
 from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError, check, missing_path
+from seededgrasp.validate import PLAIN_NAME_RULE, is_number, is_plain_name
 
 CONFIG_FILE = "gripper.json"
 ENV_VAR = "SEEDEDGRASP_GRIPPERS"
@@ -38,8 +38,6 @@ MGG_IGNORED = ("physics_frequency", "links")
 FOLDER_FIELDS = (*MGG_FIELDS, *BUILD_FIELDS, *MGG_IGNORED)
 """Every field a ``gripper.json`` may hold (docs/grippers.md, "Adding a gripper without code")."""
 ACTUATOR_SETTINGS = ("kp", "force", "armature", "damping")
-NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-"""A gripper name: it names dataset folders and the model's rows, so no path separators."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,7 +53,7 @@ class ActuatorSettings:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             check(
-                _is_number(value) and math.isfinite(value) and value >= 0,
+                is_number(value) and value >= 0,
                 f"actuator setting {f.name}={value!r} must be a finite number >= 0",
             )
         check(self.kp > 0 and self.force > 0, "actuator kp and force must be > 0")
@@ -119,7 +117,7 @@ class GripperInfo:
         )
         check(
             self.mesh_scale is None
-            or _is_number(self.mesh_scale)
+            or is_number(self.mesh_scale)
             and math.isfinite(self.mesh_scale)
             and self.mesh_scale > 0,
             f"{where}: mesh_scale must be null or a finite number > 0 (e.g. 0.001 for meshes "
@@ -182,15 +180,10 @@ def _actuators(overrides: Any, where: str) -> dict[str, ActuatorSettings]:
     return out
 
 
-def _is_number(value: Any) -> bool:
-    """An int or float (JSON number), not a bool or a string."""
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
 def _numbers(where: str, field: str, value: Any) -> tuple[float, ...]:
     """A JSON list of finite numbers, or a one-line error naming ``field``."""
     check(
-        isinstance(value, list | tuple) and all(_is_number(v) and math.isfinite(v) for v in value),
+        isinstance(value, list | tuple) and all(is_number(v) for v in value),
         f"{where}: {field} must be a list of finite numbers, got {value!r}",
     )
     return tuple(float(v) for v in value)
@@ -199,7 +192,7 @@ def _numbers(where: str, field: str, value: Any) -> tuple[float, ...]:
 def _integer(where: str, field: str, value: Any) -> int:
     """A whole JSON number, or a one-line error naming ``field``."""
     check(
-        _is_number(value) and math.isfinite(value) and value == int(value),
+        is_number(value) and value == int(value),
         f"{where}: {field} must be a whole number, got {value!r}",
     )
     return int(value)
@@ -254,7 +247,7 @@ def _from_fields(
         f"{where}: contact_names must be a list of link names, got {names!r}",
     )
     density = build.get("density", defaults["density"])
-    check(_is_number(density), f"{where}: density must be a number (kg/m^3), got {density!r}")
+    check(is_number(density), f"{where}: density must be a number (kg/m^3), got {density!r}")
     try:
         return GripperInfo(
             name=name,
@@ -310,9 +303,9 @@ def folder_info(folder: str | os.PathLike[str]) -> GripperInfo:
     check(bad is None, f"{cfg}: {bad} is not a finite number; give a number (no NaN or Infinity)")
     name = fields.get("name", path.name)
     check(
-        "name" not in fields or isinstance(name, str) and bool(NAME_PATTERN.fullmatch(name)),
-        f"{cfg}: name {name!r} is not a gripper name; use letters, digits, '_', '-' and '.' "
-        "(no '/': it names folders), or drop \"name\" to use the folder name",
+        "name" not in fields or is_plain_name(name),
+        f"{cfg}: name {name!r} is not a gripper name (it names folders); {PLAIN_NAME_RULE}, "
+        'or drop "name" to use the folder name',
     )
     check(
         name not in builtin_names(),

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from seededgrasp.errors import SeededGraspError, missing_path
-from seededgrasp.io import write_bytes
+from seededgrasp.io import sha256_file, write_bytes
 from seededgrasp.model.run_config import TrainConfig, config_from_dict, config_to_dict
 from seededgrasp.model.sampler import GraspSampler
 from seededgrasp.model.seededgrasp_net import SeededGraspNet
@@ -75,14 +75,7 @@ def write_torch(path: str | Path, obj: Any) -> Path:
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """The checkpoint dict at ``path`` (tensors on the CPU), checked (:func:`check_checkpoint`);
     one-line error naming the file if it is unusable."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / CHECKPOINT_NAME
-    if not path.is_file():
-        raise SeededGraspError(
-            f"no checkpoint at {path} ({missing_path(path, 'file')}); train one with "
-            "`seededgrasp train` or give the run folder or its checkpoint.pt"
-        )
+    path = existing_checkpoint(path)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - a damaged file fails anywhere in torch's
@@ -104,15 +97,22 @@ def checkpoint_file(path: str | Path) -> Path:
     return path / CHECKPOINT_NAME if path.is_dir() else path
 
 
-def checkpoint_sha256(path: str | Path) -> str:
-    """SHA-256 of the checkpoint file: the generator pin a verifier is trained for."""
-    import hashlib
+def existing_checkpoint(path: str | Path) -> Path:
+    """The checkpoint file of ``path`` (:func:`checkpoint_file`), or one line saying it is
+    missing and how to make one."""
+    file = checkpoint_file(path)
+    if not file.is_file():
+        raise SeededGraspError(
+            f"no checkpoint at {file} ({missing_path(file, 'file')}); train one with "
+            "`seededgrasp train` or give the run folder or its checkpoint.pt"
+        )
+    return file
 
-    h = hashlib.sha256()
-    with open(checkpoint_file(path), "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+
+def checkpoint_sha256(path: str | Path) -> str:
+    """SHA-256 of the checkpoint file: the generator pin a verifier is trained for, and the
+    model an eval folder's records came from."""
+    return sha256_file(existing_checkpoint(path))
 
 
 REQUIRED = ("step", "config", "model", "normalizer", "grippers")

@@ -11,7 +11,6 @@ a one-line :class:`SeededGraspError` naming the file and the key.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,7 @@ import trimesh
 
 from seededgrasp.errors import SeededGraspError, check, missing_path
 from seededgrasp.objects.spec import ObjectSpec, Part
+from seededgrasp.validate import PLAIN_NAME_RULE, is_number, is_plain_name
 
 CATALOG = "catalog.json"
 VISUAL_FILE = "textured.obj"
@@ -87,16 +87,12 @@ def _json(value: object, limit: int = 40) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _is_number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def check_entry(path: Path, oid: str, entry: object) -> None:
     """Raise a one-line error naming ``path``, the id and the key unless ``entry`` is valid."""
     where = f"{path}: entry {oid!r}"
     check(
-        bool(oid) and "/" not in oid and "\\" not in oid and oid not in (".", ".."),
-        f"{path}: object id {oid!r} must be the name of a sub-folder (no slashes)",
+        is_plain_name(oid),
+        f"{path}: object id {oid!r} must be the name of a sub-folder; {PLAIN_NAME_RULE}",
     )
     if not isinstance(entry, dict):
         raise SeededGraspError(
@@ -119,7 +115,7 @@ def check_entry(path: Path, oid: str, entry: object) -> None:
         )
     rgb = entry["rgb"]
     check(
-        isinstance(rgb, list) and len(rgb) == 3 and all(_is_number(c) and 0 <= c <= 1 for c in rgb),
+        isinstance(rgb, list) and len(rgb) == 3 and all(is_number(c) and 0 <= c <= 1 for c in rgb),
         f'{where}: "rgb" must be a list of three numbers in [0, 1] such as [0.8, 0.1, 0.1], '
         f"not {_json(rgb)}",
     )
@@ -131,7 +127,7 @@ def check_entry(path: Path, oid: str, entry: object) -> None:
         if key in entry:
             value = entry[key]
             check(
-                _is_number(value) and value > 0,
+                is_number(value) and value > 0,
                 f'{where}: "{key}" must be a number > 0 ({hint}), not {_json(value)}',
             )
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.io import sha256_file
 
 ENV_VAR = "SEEDEDGRASP_MODEL"
 URL_ENV = "SEEDEDGRASP_MODEL_URL"
@@ -65,18 +66,12 @@ def cache_dir() -> Path:
     return assets_cache() / "models"
 
 
-def _sha256(path: Path) -> str:
-    from seededgrasp.assets.manifest import sha256_file
-
-    return sha256_file(path)
-
-
 def _matches(path: Path, pin: Pin) -> bool:
     if not path.is_file():
         return False
     if pin.size is not None and path.stat().st_size != pin.size:
         return False
-    return pin.sha256 is None or _sha256(path) == pin.sha256
+    return pin.sha256 is None or sha256_file(path) == pin.sha256
 
 
 def find_default(

@@ -22,7 +22,7 @@ def export_checkpoint(
     """Write the sampling-only copy of checkpoint ``src`` to ``dst``; return its facts.
     ``grippers``: serve these instead (a gripper new to the model starts from its own
     cloud and the mean query, :func:`seededgrasp.model.grippers.serve_grippers`)."""
-    from seededgrasp.assets.manifest import sha256_file
+    from seededgrasp.io import sha256_file
     from seededgrasp.model.checkpoint import load_checkpoint, sampling_weights, write_torch
 
     ckpt = load_checkpoint(src)

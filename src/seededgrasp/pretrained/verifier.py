@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.io import sha256_file
 from seededgrasp.pretrained import default as dm
 
 VERIFIER_ENV = "SEEDEDGRASP_VERIFIER"
@@ -48,7 +49,7 @@ def default_verifier(generator_sha256: str, packaged_dir: Path | None = None) ->
         if candidate.stat().st_size > dm.MAX_PACKAGED_BYTES:
             raise SeededGraspError(f"verifier {candidate} is over 25 MB; reinstall the package")
         size_ok = candidate.stat().st_size == pin.get("size")
-        if size_ok and dm._sha256(candidate) == pin.get("sha256"):
+        if size_ok and sha256_file(candidate) == pin.get("sha256"):
             return candidate
         if candidate.parent == here:
             raise SeededGraspError(

@@ -21,6 +21,7 @@ from seededgrasp.errors import SeededGraspError, missing_path
 from seededgrasp.io import atomic_path
 from seededgrasp.labels import TABLE
 from seededgrasp.perception.cameras import BEV_NAME, VIEW_NAMES
+from seededgrasp.validate import is_number
 
 SCHEMA_VERSION = 1
 FORMAT_NAME = "seededgrasp-scene"
@@ -175,12 +176,8 @@ def _what_it_is(path: Path) -> str:
     return f"{size} bytes that are not a zip archive"
 
 
-def _is_number(v: object) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
-
-
 def _numbers(v: object, n: int) -> bool:
-    return isinstance(v, list) and len(v) == n and all(_is_number(x) for x in v)
+    return isinstance(v, list) and len(v) == n and all(is_number(x) for x in v)
 
 
 OBJECT_KEYS = ("id", "name", "description", "rgb", "pos", "quat")

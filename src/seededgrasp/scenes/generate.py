@@ -11,7 +11,6 @@ resolves to, with its catalog's SHA-256.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import re
 import time
 from dataclasses import dataclass, field
@@ -22,7 +21,7 @@ import numpy as np
 
 import seededgrasp
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import save_config, write_json
+from seededgrasp.io import save_config, sha256_file, write_json
 from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.objects import ObjectSet, load_set
 from seededgrasp.perception.cameras import (
@@ -223,7 +222,7 @@ class GenerateConfig:
 
 def catalog_sha256(objects_dir: Path) -> str:
     """SHA-256 of the folder's ``catalog.json`` (read after ``load_set`` accepted it)."""
-    return hashlib.sha256((Path(objects_dir) / "catalog.json").read_bytes()).hexdigest()
+    return sha256_file(Path(objects_dir) / "catalog.json")
 
 
 def _made_from(out: Path) -> str | None:

@@ -177,7 +177,7 @@ class ProviderClient:
                 if kind == "auth":
                     raise SeededGraspError(
                         f"{where}: the API key was refused (HTTP {status}); set a valid key in "
-                        f"{' or '.join(self.info.key_envs)} or pass api_key"
+                        f"{' or '.join(self.info.key_envs)} (in Python: api_key=)"
                     ) from None
                 if kind == "fatal":
                     if status is None:  # no HTTP answer to quote: the client failed on it
@@ -426,7 +426,7 @@ def make_client(
     key = key or info.default_key
     if not key:
         raise SeededGraspError(
-            f"vlm:{provider} needs an API key: set {' or '.join(info.key_envs)} (or pass api_key)"
+            f"vlm:{provider} needs an API key: set {' or '.join(info.key_envs)} (in Python: api_key=)"
         )
     url = base_url or (os.environ.get(info.url_env) if info.url_env else None) or info.default_url
     cls = GeminiClient if info.sdk == "gemini" else OpenAIClient

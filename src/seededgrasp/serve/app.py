@@ -10,11 +10,9 @@ the endpoint annotations at definition time.)
 """
 
 import asyncio
-import hashlib
 import json
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError
@@ -86,17 +84,11 @@ async def _reply(send, status: int, error: str) -> None:
 
 def model_sha256(checkpoint: str | None) -> str | None:
     """SHA-256 of the checkpoint file (the pin a client can compare), None if unknown."""
-    if checkpoint is None:
+    from seededgrasp.model.checkpoint import checkpoint_file, checkpoint_sha256
+
+    if checkpoint is None or not checkpoint_file(checkpoint).is_file():
         return None
-    p = Path(checkpoint)
-    p = p / "checkpoint.pt" if p.is_dir() else p
-    if not p.is_file():
-        return None
-    h = hashlib.sha256()
-    with open(p, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    return checkpoint_sha256(checkpoint)
 
 
 def metadata(model) -> dict[str, Any]:
