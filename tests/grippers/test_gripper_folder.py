@@ -122,7 +122,9 @@ def test_unknown_keys_and_values_are_refused_with_the_valid_ones(panda_copy):
 
 def test_bad_names_are_refused(panda_copy, tmp_path):
     for name in ("a/b", "", "../x", 3):
-        _refused(panda_copy, "is not a gripper name .it names folders.; use only letters", name=name)
+        _refused(
+            panda_copy, "is not a gripper name .it names folders.; use only letters", name=name
+        )
     msg = _refused(
         panda_copy, "is named 'franka_panda', like the built-in gripper", name="franka_panda"
     )

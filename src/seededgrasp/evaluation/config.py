@@ -122,7 +122,7 @@ class EvalConfig:
     gripper: str = "all"
     """A gripper name, or ``all`` (every gripper of the dataset)."""
     seeder: str = "oracle"
-    """oracle | label | vlm:... (see docs/seeders.md); unused by ground-truth."""
+    """oracle | label | vlm:... (see docs/seeders.md); ground-truth takes none (refused)."""
     trials_per_scene: int = 10
     """Trials per (scene, gripper); targets cycle over the objects with ground-truth grasps."""
     split: str = "eval"

@@ -31,8 +31,8 @@ import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasps.config import AXES
+from seededgrasp.inputs import PLAIN_NAME_RULE, is_plain_name
 from seededgrasp.io import write_text
-from seededgrasp.validate import PLAIN_NAME_RULE, is_plain_name
 
 MGG_NAMES = {
     "Allegro": "allegro",
@@ -73,7 +73,7 @@ MIN_QUAT_NORM = 1e-6
 
 
 def plain_name(value: object, key: str, where: str) -> str:
-    """``value`` if it is a plain name (:data:`seededgrasp.validate.PLAIN_NAME`).
+    """``value`` if it is a plain name (:data:`seededgrasp.inputs.PLAIN_NAME`).
 
     Gripper and object ids become file and folder names (``midair/<gripper>/<object>.zarr``,
     ``<gripper>-<object>.json``): a ``/``, ``..`` or leading ``.`` could write elsewhere.

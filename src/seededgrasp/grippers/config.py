@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError, check, missing_path
-from seededgrasp.validate import PLAIN_NAME_RULE, is_number, is_plain_name
+from seededgrasp.inputs import PLAIN_NAME_RULE, is_number, is_plain_name
 
 CONFIG_FILE = "gripper.json"
 ENV_VAR = "SEEDEDGRASP_GRIPPERS"

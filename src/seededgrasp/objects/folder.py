@@ -17,8 +17,8 @@ import numpy as np
 import trimesh
 
 from seededgrasp.errors import SeededGraspError, check, missing_path
+from seededgrasp.inputs import PLAIN_NAME_RULE, is_number, is_plain_name
 from seededgrasp.objects.spec import ObjectSpec, Part
-from seededgrasp.validate import PLAIN_NAME_RULE, is_number, is_plain_name
 
 CATALOG = "catalog.json"
 VISUAL_FILE = "textured.obj"

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError, missing_path
+from seededgrasp.inputs import is_number
 from seededgrasp.io import atomic_path
 from seededgrasp.labels import TABLE
 from seededgrasp.perception.cameras import BEV_NAME, VIEW_NAMES
-from seededgrasp.validate import is_number
 
 SCHEMA_VERSION = 1
 FORMAT_NAME = "seededgrasp-scene"

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from seededgrasp.validate import is_number, is_plain_name
+from seededgrasp.inputs import is_number, is_plain_name
 
 
 @pytest.mark.parametrize(
