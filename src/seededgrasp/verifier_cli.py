@@ -74,7 +74,11 @@ class TrainVerifierArgs:
         self.out = Path(self.out)
         check(self.refine in ("raw", "refined", "both"), "--refine must be raw, refined or both")
         check(bool(self.labels) or self.data is not None, "give --data DIR (or --labels DIR...)")
-        check(self.max_scenes >= 1 and self.trials_per_scene >= 1, "counts must be >= 1")
+        check(
+            self.max_scenes >= 1 and self.trials_per_scene >= 1,
+            f"--max-scenes and --trials-per-scene must be >= 1, got {self.max_scenes} and "
+            f"{self.trials_per_scene}",
+        )
         check(self.samples >= 2, f"--samples must be >= 2 to choose among, got {self.samples}")
         check(
             self.contact_steps is None or self.contact_steps >= 0,
@@ -121,6 +125,9 @@ def _label(args: TrainVerifierArgs, checkpoint: Path) -> list[Path]:
 
 def train(args: TrainVerifierArgs) -> None:
     """Label (resumable), fit, write verifier.pt + train.json into --out."""
+    import sys
+
+    from seededgrasp.predict.verify import VERIFIER_FILE
     from seededgrasp.train.verifier import VerifierTrainConfig, train_verifier
 
     if args.labels:
@@ -131,6 +138,10 @@ def train(args: TrainVerifierArgs) -> None:
             from seededgrasp.pretrained import default_checkpoint
 
             checkpoint = default_checkpoint()
+            print(
+                f"labelling the shipped generator {checkpoint} (--checkpoint RUN for yours)",
+                file=sys.stderr,
+            )
         folders = _label(args, Path(checkpoint))
     v = train_verifier(
         folders,
@@ -146,7 +157,7 @@ def train(args: TrainVerifierArgs) -> None:
         generator=Path(args.checkpoint) if args.labels and args.checkpoint else None,
         init=args.init,
     )
-    path = v.save(args.out / "verifier.pt")
+    path = v.save(args.out / VERIFIER_FILE)
     last = v.info["train"]["epochs"]
     best = max(last, key=lambda e: e.get("roc_auc") or 0.0)
     write_json(
@@ -157,6 +168,14 @@ def train(args: TrainVerifierArgs) -> None:
         f"verifier: {path} ({v.info['samples']} labelled samples, {v.info['positives']} lifted; "
         f"held-out ROC AUC {best.get('roc_auc')}, epoch {best['epoch']})"
     )
+    auc = best.get("roc_auc")
+    if auc is None or auc < 0.5:
+        why = "no held-out scene had both outcomes" if auc is None else "below chance"
+        print(
+            f"warning: held-out ROC AUC {auc} ({why}): this verifier may rank worse than the "
+            "geometric order; label more scenes (--max-scenes, --trials-per-scene)",
+            file=sys.stderr,
+        )
 
 
 @dataclass
@@ -218,13 +237,10 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
 
     from seededgrasp.evaluation.retest import read_folder
     from seededgrasp.model.checkpoint import checkpoint_sha256
-    from seededgrasp.predict.verify import Verifier
+    from seededgrasp.predict.verify import Verifier, verifier_file
     from seededgrasp.train.verifier import read_labels, record_checkpoint, selection_metrics
 
-    if not Path(args.verifier).is_file():
-        raise SeededGraspError(
-            f"verifier {args.verifier} does not exist; train one with `seededgrasp verifier train`"
-        )
+    args.verifier = verifier_file(args.verifier)
     retests = {}
     for r in args.retests:
         src, trials = read_folder(r)

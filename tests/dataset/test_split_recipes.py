@@ -88,6 +88,7 @@ def test_overrides_and_round_trip():
     [
         (lambda: Recipe(grippers=()), "at least one gripper"),
         (lambda: Recipe(grippers=("allegro", "allegro")), "twice"),
+        (lambda: Recipe(grippers=("panda",)), "unknown gripper 'panda'; valid names: allegro"),
         (lambda: Recipe(min_objects=0), "1 <= min <= max <= 10"),
         (lambda: Recipe(max_objects=11), "1 <= min <= max <= 10"),
         (lambda: Recipe(train_scenes=0, eval_scenes=0), "at least one scene"),
@@ -133,3 +134,26 @@ def test_a_recipe_stored_with_the_old_task_names_is_the_same_recipe():
     other = json.loads(json.dumps(new))
     other["tasks"]["midair"] = "mypkg.tasks:midair"
     assert stored_recipe(other) != new  # a user's own task function stays different
+
+
+def test_a_folder_object_set_is_recorded_as_the_folder_it_resolves_to(tmp_path, monkeypatch):
+    """Scenes and dataset.json name the object set; a relative folder would name another
+    folder (or none) from another working directory, so it is recorded resolved."""
+    (tmp_path / "mine").mkdir()
+    monkeypatch.chdir(tmp_path)
+    r = get_recipe("tiny", train_objects="mine", eval_objects="ycb-eval")
+    assert r.train_objects == str((tmp_path / "mine").resolve()) and r.eval_objects == "ycb-eval"
+    assert dataclasses.replace(r, seed=3).train_objects == r.train_objects
+
+
+def test_build_refuses_a_gripper_typo_before_writing(tmp_path, capsys):
+    from seededgrasp.cli import main
+
+    with pytest.raises(SystemExit) as code:
+        main(["dataset", "build", "--out", str(tmp_path / "d"), "--recipe", "tiny",
+              "--grippers", "panda"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code.value.code == 2 and err == [
+        "error: unknown gripper 'panda'; valid names: allegro, franka_panda, robotiq_3finger"
+    ]
+    assert not (tmp_path / "d").exists()

@@ -304,6 +304,10 @@ def test_a_resume_refuses_a_model_replaced_at_the_same_path(mini_data, tmp_path)
     assert records(out) == before
     del saved["config"]["checkpoint_sha256"]  # written before the field existed
     (out / "config.json").write_text(json.dumps(saved))
+    for path in (out / "records").rglob("*.json"):  # ... and records carried no digest
+        rec = json.loads(path.read_text())
+        del rec["settings"]
+        path.write_text(json.dumps(rec))
     runner.evaluate(cfg(mini_data, out, **c), progress=False)
     assert records(out) == before
 
@@ -395,3 +399,51 @@ def test_a_seeder_for_the_ground_truth_policy_is_refused_not_ignored(mini_data, 
         with pytest.raises(SeededGraspError, match=f"--seeder {seeder} is unused by --policy gr"):
             cfg(mini_data, tmp_path / "g", seeder=seeder)
     assert cfg(mini_data, tmp_path / "g", policy="canonical", seeder="label").seeder == "label"
+
+
+def test_the_command_says_which_jobs_failed_and_fails_when_all_did(
+    mini_data, tmp_path, capsys, monkeypatch
+):
+    """A job that fails is skipped with its error in the records; the command names it on
+    stderr, and when every job failed it exits 2 rather than print a table of 0 trials."""
+    from seededgrasp.cli import main
+
+    def boom(*args, **kwargs):
+        raise SeededGraspError("unknown object set 'myobj_eval'")
+
+    monkeypatch.setattr(runner, "run_trials", boom)
+    argv = ["eval", "--data", str(mini_data), "--out", str(tmp_path / "e"), "--max-scenes", "1"]
+    with pytest.raises(SystemExit) as code:
+        main([*argv, "--policy", "canonical", "--gripper", "franka_panda"])
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if "eval:" not in ln]
+    assert code.value.code == 2 and len(err) == 2, err
+    assert "1 job(s) failed and were skipped" in err[0] and "myobj_eval" in err[0]
+    assert err[1].startswith("error: every job failed") and "myobj_eval" in err[1]
+    report = (tmp_path / "e" / "report.md").read_text()  # the report says the same
+    assert "myobj_eval" in report and "| franka_panda | 0 | 0 | - | - |" in report  # no rate
+
+
+def test_records_made_with_other_settings_are_refused_not_counted(mini_data, tmp_path):
+    """Each record carries a digest of the settings: a shard's records copied into a folder
+    of other settings (or written there by a racing run) are refused, not reported as this
+    run's; records from before the digest count as the folder's."""
+    import shutil
+
+    one = dict(policy="canonical", gripper="franka_panda", max_scenes=1)
+    a, b = tmp_path / "a", tmp_path / "b"
+    runner.evaluate(cfg(mini_data, a, **one), progress=False)
+    runner.evaluate(cfg(mini_data, b, seed=9, **one), progress=False)
+    (rec,) = (b / "records").rglob("*.json")
+    mine = a / rec.relative_to(b)
+    kept = mine.read_bytes()
+    shutil.copy(rec, mine)  # `cp` of another shard's record over this folder's
+    with pytest.raises(SeededGraspError, match="1 record.s. in .* other settings"):
+        runner.evaluate(cfg(mini_data, a, **one), progress=False)
+    old = json.loads(kept)
+    assert old.pop("settings") == runner.settings_key(cfg(mini_data, a, **one))
+    mine.write_text(json.dumps(old))  # as written before records carried the digest
+    again = runner.evaluate(cfg(mini_data, a, **one), progress=False)
+    assert again["jobs"] == {"planned": 1, "done": 1, "errors": 0}
+    # a window's report says it is one (shards overwrite each other's report.json)
+    assert again["window"] == {"first_scene": 0, "scenes": 1, "of": 2}
+    assert "Scenes 1-1 of the split's 2 only" in (a / "report.md").read_text()

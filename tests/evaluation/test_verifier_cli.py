@@ -446,3 +446,32 @@ def test_evaluate_says_when_no_net_scores_a_gripper(labelled, tmp_path, capsys):
     assert "AUC" not in line and "by verifier" not in line and "pass@K" in line
     (m,) = json.loads((tmp_path / "m.json").read_text())["rows"]
     assert m["ranked_by"] == "geometry"
+
+
+def test_labels_of_one_outcome_are_refused_and_a_train_folder_is_a_verifier(
+    labelled, tmp_path, capsys
+):
+    """Labels with no lift teach nothing: refused in one line. A `verifier train --out`
+    folder is accepted wherever a verifier.pt is (its file)."""
+    import shutil
+
+    def fail(node):  # every lift test of the copy failed
+        if isinstance(node, dict):
+            return {k: (False if k == "success" else fail(v)) for k, v in node.items()}
+        return [fail(v) for v in node] if isinstance(node, list) else node
+
+    ckpt, labels = labelled
+    none = tmp_path / "none"
+    shutil.copytree(labels, none)
+    for path in (none / "records").rglob("*.json"):
+        path.write_text(json.dumps(fail(json.loads(path.read_text()))))
+    with pytest.raises(SystemExit) as e:
+        main(["verifier", "train", "--out", str(tmp_path / "v0"), "--labels", str(none)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 2 and len(err) == 1 and "0 of them lifted" in err[0], err
+    assert not (tmp_path / "v0" / "verifier.pt").exists()
+    out = tmp_path / "v"
+    with pytest.raises(SystemExit):
+        main(["verifier", "train", "--out", str(out), "--labels", str(labels), "--epochs", "2"])
+    v = Verifier.load(out, checkpoint_sha256(ckpt))  # the folder: its verifier.pt
+    assert v.knows("franka_panda")

@@ -103,3 +103,21 @@ def test_cli_grippers_flag_sets_the_models_grippers(tmp_path, recwarn):
     assert tuple(ckpt["config"]["model"]["grippers"]) == ("allegro", "franka_panda")
     assert ckpt["model"]["gripper_query"].shape[0] == 2  # one query each
     assert not [w for w in recwarn if "left out" in str(w.message)]  # synthetic: those two
+
+
+def test_the_torchrun_entry_point_keeps_the_command_line_contract(tmp_path):
+    """`torchrun -m seededgrasp.train.cli ...` runs each rank as `seededgrasp train`: a
+    mistake is one `error:` line and exit 2, not a Python exit message or traceback."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    p = subprocess.run(
+        [sys.executable, "-m", "seededgrasp.train.cli", "--data", "nodata", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    err = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(err) == 1 and err[0].startswith("error: --data 'nodata'")
+    assert not out.exists()

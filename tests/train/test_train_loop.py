@@ -1,6 +1,7 @@
 """Overfitting one batch, checkpoints, exact resume, Ctrl-C, validation and the CLI."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -85,26 +86,31 @@ def test_bad_checkpoints_are_reported(tmp_path):
         load_checkpoint(tmp_path)
 
 
-def test_resume_continues_the_same_curve(tmp_path, tiny_source):
-    full = train(
-        tiny_config(steps=6, checkpoint_every=3), tiny_source, tmp_path / "a", progress=False
-    )
-    part = train(
-        tiny_config(steps=3, checkpoint_every=3), tiny_source, tmp_path / "b", progress=False
-    )
+def test_resume_continues_the_same_curve(tmp_path, tiny_source, monkeypatch):
+    """Interrupted (here: Ctrl-C while step 3's batch is drawn) and resumed with the same
+    settings, a run is bit-identical to one that never stopped, well past the warm-up."""
+    cfg = dict(steps=8, checkpoint_every=3, warmup_steps=2)
+    full = train(tiny_config(**cfg), tiny_source, tmp_path / "a", progress=False)
+    draws = []
+    real_draw = BatchMaker.draw
+
+    def draw(self, *args, **kwargs):
+        draws.append(1)
+        if len(draws) == 4:
+            raise KeyboardInterrupt
+        return real_draw(self, *args, **kwargs)
+
+    monkeypatch.setattr(BatchMaker, "draw", draw)
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_config(**cfg), tiny_source, tmp_path / "b", progress=False)
+    monkeypatch.setattr(BatchMaker, "draw", real_draw)
     with pytest.raises(SeededGraspError, match="--resume"):
-        train(tiny_config(steps=6), tiny_source, tmp_path / "b", progress=False)
-    rest = train(
-        tiny_config(steps=6, checkpoint_every=3),
-        tiny_source,
-        tmp_path / "b",
-        resume=True,
-        progress=False,
-    )
-    assert rest.start_step == 3 and rest.end_step == 6
-    assert part.losses + rest.losses == full.losses  # bit-identical curve
+        train(tiny_config(**cfg), tiny_source, tmp_path / "b", progress=False)
+    rest = train(tiny_config(**cfg), tiny_source, tmp_path / "b", resume=True, progress=False)
+    assert rest.start_step == 3 and rest.end_step == 8
+    assert rest.losses == full.losses[3:]  # bit-identical curve
     ca, cb = load_checkpoint(tmp_path / "a"), load_checkpoint(tmp_path / "b")
-    assert ca["ema"]["updates"] == cb["ema"]["updates"] == 6
+    assert ca["ema"]["updates"] == cb["ema"]["updates"] == 8
     for wa, wb in ((ca["model"], cb["model"]), (ca["ema"]["weights"], cb["ema"]["weights"])):
         for k in wa:
             torch.testing.assert_close(wa[k], wb[k], rtol=0, atol=0)
@@ -114,6 +120,31 @@ def test_resume_continues_the_same_curve(tmp_path, tiny_source):
     assert {"loss/total", "loss/trans", "loss/rot", "loss/joints", "lr", "samples_per_s"} <= set(
         lines[0]
     )
+
+
+def test_resume_refuses_other_settings_and_data_but_may_extend(tmp_path, tiny_source, capsys):
+    """Only how long to run and how often to save or log may change on --resume; a longer
+    --steps re-plans the cosine over the new total (said on stderr), from the saved state."""
+    from seededgrasp.train.loop import lr_at
+
+    out = tmp_path / "r"
+    train(tiny_config(steps=4), tiny_source, out, progress=False)
+    saved = (out / "config.json").read_bytes()
+    for kw, name in ((dict(lr=5e-4), "lr=0.001 (given 0.0005)"), (dict(batch_size=2), "batch")):
+        with pytest.raises(SeededGraspError, match=re.escape(name)) as err:
+            train(tiny_config(steps=4, **kw), tiny_source, out, resume=True, progress=False)
+        assert "\n" not in str(err.value) and "its config.json" in str(err.value)
+    with pytest.raises(SeededGraspError, match="data=.*given 'synthetic'"):
+        train(tiny_config(steps=4), "synthetic", out, resume=True, progress=False)
+    assert (out / "config.json").read_bytes() == saved  # nothing rewritten
+    capsys.readouterr()
+    longer = tiny_config(steps=7, log_every=2)
+    rest = train(longer, tiny_source, out, resume=True, progress=False)
+    assert rest.start_step == 4 and rest.end_step == 7
+    err = capsys.readouterr().err
+    assert "re-planned over 7 steps" in err and f"{lr_at(longer, 4):.3g}" in err
+    # the planned run had decayed to its floor; the longer plan is back up its cosine
+    assert lr_at(longer, 4) > 2 * lr_at(tiny_config(steps=4), 4)
 
 
 def test_ctrl_c_writes_a_checkpoint(tmp_path, tiny_source, monkeypatch):

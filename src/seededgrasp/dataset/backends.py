@@ -68,6 +68,29 @@ class InlineBackend(_Backend):
             yield i, fn(*args)
 
 
+PROBE_SECONDS = 5.0
+"""How long a ``--ray-address host:port`` may take to accept a connection."""
+
+
+def probe(address: str, seconds: float = PROBE_SECONDS) -> None:
+    """Refuse a Ray cluster address that accepts no connection (``ray.init`` would retry it
+    for minutes, after the dataset folder was written). ``auto`` and other schemes pass."""
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        return  # "auto", or a form Ray resolves itself
+    try:
+        socket.create_connection((host, int(port)), timeout=seconds).close()
+    except OSError as exc:
+        raise SeededGraspError(
+            f"no Ray cluster answers at {address} ({exc.strerror or type(exc).__name__} "
+            f"within {seconds:g} s); start one (`ray start --head`) or check the address, or "
+            "leave --ray-address out to start a local instance"
+        ) from None
+
+
 class RayBackend(_Backend):
     """The same tasks on a Ray cluster: ``address=None`` starts a local instance.
 
@@ -88,6 +111,8 @@ class RayBackend(_Backend):
             ) from None
         if workers < 1:
             raise SeededGraspError(f"--workers must be >= 1, got {workers}")
+        if address:
+            probe(address)
         self.workers = workers
         self.address = address
 
@@ -134,6 +159,8 @@ class RayBackend(_Backend):
 
 def make_backend(name: str, workers: int = 1, address: str | None = None):
     """A backend by name (``local``, ``ray``, ``inline``)."""
+    if address and name != "ray":
+        raise SeededGraspError(f"--ray-address is for --backend ray (given --backend {name})")
     if name == "local":
         return LocalBackend(workers)
     if name == "ray":

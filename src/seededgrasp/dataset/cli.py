@@ -22,6 +22,8 @@ def build(
     eval_scenes: int | None = None,
     per_object: int | None = None,
     grippers: tuple[str, ...] | None = None,
+    train_objects: str | None = None,
+    eval_objects: str | None = None,
     quiet: bool = False,
     pinned: bool = True,
 ) -> None:
@@ -37,7 +39,11 @@ def build(
         train_scenes: Override the number of train scenes.
         eval_scenes: Override the number of eval scenes.
         per_object: Override the mid-air candidates per (object, gripper).
-        grippers: Override the grippers.
+        grippers: Override the grippers (names or gripper folders).
+        train_objects: Object set of the train scenes: a set name or a folder of your own
+            objects with catalog.json (docs/objects.md); default: the recipe's.
+        eval_objects: Object set of the eval scenes (unseen objects: disjoint from the train
+            set); default: the recipe's.
         quiet: No progress bars.
         pinned: Take the mid-air grasps from the pin shipped for this exact recipe
             (`--no-pinned`: synthesize them; docs/dataset.md).
@@ -52,6 +58,8 @@ def build(
         eval_scenes=eval_scenes,
         per_object=per_object,
         grippers=grippers,
+        train_objects=train_objects,
+        eval_objects=eval_objects,
     )
     start = time.perf_counter()
     report = run_build(

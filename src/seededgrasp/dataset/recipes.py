@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.grasps.config import SynthesisConfig, TransferConfig
+from seededgrasp.objects import SET_NAMES
 from seededgrasp.representation.spec import GRIPPER_NAMES
 
 SCENE_PRIOR = 0.8
@@ -60,7 +62,8 @@ class Recipe:
     """Root seed: every task's RNG is ``rng_for(seed, kind, key)``."""
     grippers: tuple[str, ...] = GRIPPER_NAMES
     train_objects: str = "ycb-train"
-    """Object set of the train scenes (and their mid-air grasps)."""
+    """Object set of the train scenes (and their mid-air grasps): a set name or a folder of
+    your own objects (docs/objects.md), recorded as the folder it resolves to."""
     eval_objects: str = "ycb-eval"
     """Object set of the eval scenes: unseen objects only (disjoint from train_objects)."""
     train_scenes: int = 200
@@ -80,6 +83,14 @@ class Recipe:
         check(bool(self.name), "recipe name must not be empty")
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
         check(len(self.grippers) > 0, "a recipe needs at least one gripper")
+        from seededgrasp.grippers import info
+
+        for g in self.grippers:  # a typo fails here, before a dataset folder names it
+            info(g)
+        for key in ("train_objects", "eval_objects"):  # the scenes name the folder, not cwd
+            folder = Path(getattr(self, key)).expanduser()
+            if getattr(self, key) not in SET_NAMES and folder.is_dir():
+                object.__setattr__(self, key, str(folder.resolve()))
         check(
             len(set(self.grippers)) == len(self.grippers),
             f"grippers are listed twice: {list(self.grippers)}",

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import sys
 
+from seededgrasp.errors import SeededGraspError
 from seededgrasp.evaluation.config import EvalConfig, LanguageConfig
 from seededgrasp.evaluation.retest import RetestConfig
 
@@ -19,6 +21,26 @@ def main_eval(cfg: EvalConfig) -> None:
     else:
         print(markdown(summary).split("\n## Protocol")[0].rstrip())
         print(f"\nreport: {cfg.out / REPORT_MD} (and report.json, report.png)")
+    check_errors(summary, cfg.out / REPORT_MD)
+
+
+def check_errors(summary: dict, report) -> None:
+    """Say on stderr which jobs failed (their records say why; a rerun retries them), and
+    exit non-zero when every job did: a table of zero trials is not a result."""
+    errors = summary.get("errors") or []
+    if not errors:
+        return
+    first = errors[0]
+    print(
+        f"{len(errors)} job(s) failed and were skipped (rerun to retry; all in {report}): "
+        f"{first['gripper']} {first['scene']}: {first['error']}",
+        file=sys.stderr,
+    )
+    if len(errors) >= summary["jobs"]["planned"]:
+        raise SeededGraspError(
+            f"every job failed, so there is no result; first: {first['gripper']} "
+            f"{first['scene']}: {first['error']}"
+        )
 
 
 def main_language(cfg: LanguageConfig) -> None:

@@ -111,12 +111,22 @@ def _pct(x: float) -> str:
 def markdown(summary: dict[str, Any]) -> str:
     """The report as markdown: the per-gripper table, failures, protocol, per-object rates."""
     p = summary.get("protocol", {})
+    n = summary.get("trials_per_scene")
+    w = summary.get("window")
+    window = (
+        f" Scenes {w['first_scene'] + 1}-{w['first_scene'] + w['scenes']} of the split's "
+        f"{w['of']} only (--first-scene / --max-scenes: a partial report; rerun without them "
+        "to report the whole split)."
+        if w
+        else ""
+    )
     lines = [
         f"# Grasp evaluation: policy `{summary.get('policy')}`, seeder `{summary.get('seeder')}`",
         "",
         f"Split `{summary.get('split')}` of `{summary.get('data')}`; protocol "
-        f"`{p.get('name')}`; {summary.get('trials_per_scene')} trials per scene; seed "
+        f"`{p.get('name')}`; {n} trial{'' if n == 1 else 's'} per scene; seed "
         f"{summary.get('seed')}."
+        + window
         + (f" Targets: only {', '.join(summary['objects'])}." if summary.get("objects") else ""),
         "",
         "| gripper | trials | successes | rate % | 95% CI % | skipped |",
@@ -124,10 +134,8 @@ def markdown(summary: dict[str, Any]) -> str:
     ]
     for g, e in summary["per_gripper"].items():
         lo, hi = e["ci95"]
-        lines.append(
-            f"| {g} | {e['trials']} | {e['successes']} | {_pct(e['rate'])} | "
-            f"{_pct(lo)}-{_pct(hi)} | {e['skipped']} |"
-        )
+        rate = f"{_pct(e['rate'])} | {_pct(lo)}-{_pct(hi)}" if e["trials"] else "- | -"
+        lines.append(f"| {g} | {e['trials']} | {e['successes']} | {rate} | {e['skipped']} |")
     o = summary["overall"]
     lines += [
         f"| **all** | {o['trials']} | {o['successes']} | {_pct(o['rate'])} | "

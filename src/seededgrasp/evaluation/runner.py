@@ -23,7 +23,7 @@ from seededgrasp.evaluation.protocols import make_protocol
 from seededgrasp.evaluation.report import summarize, write_report
 from seededgrasp.evaluation.seeding import external_seeder
 from seededgrasp.evaluation.trials import TrialPlan, run_trials
-from seededgrasp.io import save_config, write_json
+from seededgrasp.io import jsonable, save_config, write_json
 from seededgrasp.sim import check_resume
 
 RECORDS_DIR = "records"
@@ -33,6 +33,24 @@ _NOT_RESULTS = ("out", "workers", "json", "first_scene", "max_scenes")
 
 def record_path(out: Path, gripper: str, split: str, scene: str) -> Path:
     return Path(out) / RECORDS_DIR / gripper / split / f"{scene}.json"
+
+
+def settings_key(cfg: EvalConfig) -> str:
+    """A digest of the settings that change a result (every field but ``_NOT_RESULTS``, the
+    model's SHA-256 included), stored in each record: a record copied in from another eval,
+    or written by a shard racing this one with other flags, is told apart from this run's."""
+    import hashlib
+
+    d = json.loads(json.dumps(jsonable(cfg), default=str))
+    for k in _NOT_RESULTS:
+        d.pop(k, None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def foreign(rec: dict[str, Any], key: str) -> bool:
+    """``rec`` was made with other settings than ``key``'s (records from before the digest
+    was stored carry none and count as this run's, as their folder's config.json did)."""
+    return rec.get("settings", key) != key
 
 
 def read_record(path: Path) -> dict[str, Any] | None:
@@ -150,7 +168,7 @@ def run_job(
 
     t0 = time.perf_counter()
     path = record_path(cfg.out, gripper, split, scene_name)
-    head = {"gripper": gripper, "split": split, "scene": scene_name}
+    head = {"gripper": gripper, "split": split, "scene": scene_name, "settings": settings_key(cfg)}
     try:
         scene = load(cfg.data / schema.scene_path(split, scene_name))
         shard = cfg.data / schema.inscene_path(gripper, split, scene_name)
@@ -214,6 +232,14 @@ def plan_jobs(cfg: EvalConfig, grippers: list[str]) -> list[tuple[str, str, str]
     return [(g, cfg.split, n) for g in grippers for n in names]
 
 
+def _window(cfg: EvalConfig, jobs: list[tuple[str, str, str]]) -> dict[str, int] | None:
+    """The scene window a --first-scene / --max-scenes run reported on (None: the split)."""
+    if not cfg.first_scene and cfg.max_scenes is None:
+        return None
+    total = len(list((cfg.data / "scenes" / cfg.split).glob("scene_*.npz")))
+    return {"first_scene": cfg.first_scene, "scenes": len({j[2] for j in jobs}), "of": total}
+
+
 def resolve_grippers(cfg: EvalConfig) -> list[str]:
     from seededgrasp.dataset import open_dataset
 
@@ -227,6 +253,26 @@ def resolve_grippers(cfg: EvalConfig) -> list[str]:
         f"its grippers: {', '.join(ds.grippers)} (or --gripper all)",
     )
     return [cfg.gripper]
+
+
+def _refuse_foreign(cfg: EvalConfig, jobs: list[tuple[str, str, str]]) -> None:
+    """Refuse to add to (or report) a folder holding records made with other settings."""
+    key = settings_key(cfg)
+    bad = []
+    for j in jobs:
+        path = record_path(cfg.out, *j)
+        try:
+            rec = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(rec, dict) and foreign(rec, key):
+            bad.append(path)
+    check(
+        not bad,
+        f"{len(bad)} record(s) in {cfg.out / RECORDS_DIR} were made with other settings than "
+        f"these (e.g. {bad[0] if bad else ''}): a shard run with other flags, or records "
+        "copied from another eval; remove them, or evaluate into a new --out",
+    )
 
 
 def evaluate(
@@ -247,6 +293,7 @@ def evaluate(
     if policy is None:  # a given policy is its own model: cfg.checkpoint is only its label
         pin_checkpoint(cfg)
     check_resume(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=upgrade_saved(cfg))
+    _refuse_foreign(cfg, jobs)
     todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
     if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
         p = policy or policy_for(cfg)
@@ -303,6 +350,7 @@ def collect(
     records: list[dict[str, Any]] = []
     errors: list[dict[str, str]] = []
     done = 0
+    key = settings_key(cfg)
     for g, split, name in jobs:
         path = record_path(cfg.out, g, split, name)
         try:
@@ -310,10 +358,9 @@ def collect(
         except (OSError, ValueError) as exc:
             errors.append({"gripper": g, "scene": f"{split}/{name}", "error": f"no record ({exc})"})
             continue
-        if rec.get("status") != "done":
-            errors.append(
-                {"gripper": g, "scene": f"{split}/{name}", "error": rec.get("error", "unknown")}
-            )
+        if rec.get("status") != "done" or foreign(rec, key):
+            error = "made with other settings" if foreign(rec, key) else rec.get("error")
+            errors.append({"gripper": g, "scene": f"{split}/{name}", "error": error or "unknown"})
             continue
         done += 1
         records.extend(rec["trials"])
@@ -339,6 +386,7 @@ def collect(
         "seed": cfg.seed,
         "protocol": protocol.params(),
         "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},
+        "window": _window(cfg, jobs),
         "errors": errors,
         "run_seconds": seconds,
     }

@@ -19,11 +19,28 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from seededgrasp.errors import SeededGraspError, check
+from seededgrasp.errors import SeededGraspError, check, missing_path
 from seededgrasp.predict.contacts import PosedHand, closing_fractions, contacts_of, pose_hand
 from seededgrasp.predict.rank import RankConfig, signed_depth
 
 FORMAT = "seededgrasp-verifier/1"
+VERIFIER_FILE = "verifier.pt"
+"""The file ``seededgrasp verifier train --out DIR`` writes in DIR."""
+
+
+def verifier_file(path: str | os.PathLike) -> Path:
+    """The verifier of ``path``: the file itself, or a ``verifier train --out`` folder's
+    verifier.pt; one line saying what is missing otherwise."""
+    path = Path(path)
+    file = path / VERIFIER_FILE if path.is_dir() else path
+    if not file.is_file():
+        raise SeededGraspError(
+            f"verifier {file} {missing_path(file, 'file')}; train one with `seededgrasp "
+            "verifier train --out DIR` and give DIR or DIR/verifier.pt"
+        )
+    return file
+
+
 POINT_SEED = 7  # the hand points the verifier sees (fixed: same grasp -> same score)
 CM = 0.01
 
@@ -311,11 +328,7 @@ class Verifier:
 
         from seededgrasp.model.verifier import VerifierConfig, VerifierNet
 
-        path = Path(path)
-        if not path.is_file():
-            raise SeededGraspError(
-                f"verifier {path} does not exist; train one with `seededgrasp verifier train`"
-            )
+        path = verifier_file(path)
         try:
             d = torch.load(path, map_location="cpu", weights_only=True)
             if not isinstance(d, dict) or d.get("format") != FORMAT:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -139,10 +140,8 @@ def main(args: TrainArgs) -> None:
             print(json.dumps(result.validation, indent=2))
 
 
-if __name__ == "__main__":  # torchrun -m seededgrasp.train.cli ...
-    import tyro
+if __name__ == "__main__":  # torchrun -m seededgrasp.train.cli ...: as `seededgrasp train`
+    # (one `error:` line and exit 2 for a mistake, SIGTERM / Ctrl-C: a checkpoint, exit 130)
+    from seededgrasp.cli import main as cli_main
 
-    try:
-        main(tyro.cli(TrainArgs))
-    except SeededGraspError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    cli_main(["train", *sys.argv[1:]])

@@ -10,10 +10,11 @@ from __future__ import annotations
 import json
 import math
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -203,15 +204,80 @@ def _packed_split(
     return split, specs
 
 
-def _restore(
-    ckpt_path: Path, cfg: TrainConfig, net: SeededGraspNet, opt: torch.optim.Optimizer
-) -> tuple[int, GraspNormalizer, dict | None]:
-    """Load a run's checkpoint into ``net`` and ``opt`` (and the torch RNG) to resume it;
-    return its step, normaliser and EMA state."""
-    ckpt = load_checkpoint(ckpt_path)
-    if ckpt["config"]["model"] != config_to_dict(cfg)["model"]:
+RESUME_MAY_CHANGE = (
+    "steps",
+    "time_limit_s",
+    "checkpoint_every",
+    "snapshot_every",
+    "log_every",
+    "val_every",
+)
+"""TrainConfig fields a ``--resume`` may change: how long, and how often to save, log or
+validate (validation draws from its own seeded RNG, never the training's). Any other (the
+model, data, batch, schedule, what validation measures) would make the run's config.json
+describe a run that did not happen."""
+
+
+def data_name(data: str | GraspSource) -> str:
+    """What a checkpoint records as its training data: a dataset folder resolved (so a
+    resume from another directory names the same folder), ``synthetic``, or a type name."""
+    if not isinstance(data, str):
+        return type(data).__name__
+    folder = Path(data).expanduser()
+    return str(folder.resolve()) if folder.is_dir() else data
+
+
+def _check_same_run(
+    ckpt: dict, ckpt_path: Path, cfg: TrainConfig, data: str, world_size: int = 1
+) -> None:
+    """Refuse to resume ``ckpt`` with other settings, data or process count (each rank
+    draws its own batches: another count is another run); one line naming them."""
+    old, new = ckpt["config"], config_to_dict(cfg)
+    if old["model"] != new["model"]:
         raise SeededGraspError(
             f"{ckpt_path} was trained with another model config; use a new --out"
+        )
+    changed = [
+        k for k in sorted(set(old) | set(new)) if k not in RESUME_MAY_CHANGE and k != "model"
+    ]
+    changed = [
+        f"{k}={old.get(k)!r} (given {new.get(k)!r})" for k in changed if old.get(k) != new.get(k)
+    ]
+    saved_data = ckpt.get("data") or ""
+    if saved_data and data_name(saved_data) != data:
+        changed.append(f"data={saved_data!r} (given {data!r})")
+    saved_world = (ckpt.get("extra") or {}).get("world_size")
+    if saved_world is not None and saved_world != world_size:
+        changed.append(f"{saved_world} process(es) (given {world_size})")
+    if changed:
+        raise SeededGraspError(
+            f"{ckpt_path} was trained with {'; '.join(changed)}: resume with the run's "
+            "settings (its config.json; only --steps, --time-limit-s and how often to save, "
+            "log or validate may change), or train into a new --out"
+        )
+
+
+def _restore(
+    ckpt_path: Path,
+    cfg: TrainConfig,
+    net: SeededGraspNet,
+    opt: torch.optim.Optimizer,
+    data: str,
+    info: distributed.DistInfo | None = None,
+) -> tuple[int, GraspNormalizer, dict | None]:
+    """Load a run's checkpoint into ``net`` and ``opt`` (and the torch RNG) to resume it,
+    after refusing other settings or data; return its step, normaliser and EMA state."""
+    ckpt = load_checkpoint(ckpt_path)
+    info = info or distributed.DistInfo()
+    _check_same_run(ckpt, ckpt_path, cfg, data, info.world_size)
+    step, planned = int(ckpt["step"]), int(ckpt["config"]["steps"])
+    if planned != cfg.steps and cfg.lr_schedule == "cosine" and info.is_main:
+        was = lr_at(replace(cfg, steps=planned), step)
+        print(
+            f"--steps {planned} -> {cfg.steps}: the cosine decay is re-planned over "
+            f"{cfg.steps} steps from step {step} (lr {was:.3g} -> {lr_at(cfg, step):.3g}); "
+            "not the curve of one run planned that long",
+            file=sys.stderr,
         )
     if ckpt.get("optimizer") is None:
         raise SeededGraspError(
@@ -222,7 +288,7 @@ def _restore(
     opt.load_state_dict(ckpt["optimizer"])
     normalizer = GraspNormalizer.from_state_dict(ckpt["normalizer"])
     torch.set_rng_state(ckpt["rng"]["torch"])
-    return int(ckpt["step"]), normalizer, ckpt.get("ema")
+    return step, normalizer, ckpt.get("ema")
 
 
 def _write_run_folder(out: Path, cfg: TrainConfig, net: SeededGraspNet) -> None:
@@ -272,8 +338,10 @@ def train(
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     start = 0
     saved_ema = None
+    if resume and not ckpt_path.exists() and info.is_main:  # a scheduler's "resume if any"
+        print(f"no checkpoint in {out} yet: --resume starts a new run there", file=sys.stderr)
     if resume and ckpt_path.exists():
-        start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt)
+        start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt, data_name(data), info)
     elif cfg.init:
         normalizer = init_weights(net, cfg, specs)
     net.to(info.device)
@@ -288,7 +356,6 @@ def train(
     if split is None:
         split = open_split(data, cfg, specs, progress and info.is_main)
     split = split.to(info.device)
-    data_name = data if isinstance(data, str) else type(data).__name__
     maker = BatchMaker(
         split,
         specs,
@@ -316,7 +383,16 @@ def train(
     def checkpoint(step: int, path: Path = ckpt_path) -> None:
         if info.is_main:
             save_checkpoint(
-                path, net, opt, cfg, normalizer, specs, step, data_name, ema=ema_state(ema)
+                path,
+                net,
+                opt,
+                cfg,
+                normalizer,
+                specs,
+                step,
+                data_name(data),
+                extra={"world_size": info.world_size},
+                ema=ema_state(ema),
             )
 
     def split_source(split: str) -> GraspSource | None:

@@ -451,6 +451,13 @@ def train_verifier(
     given = {"contact_steps": contact_steps, "hand_points": hand_points}
     vcfg = VerifierConfig(grippers=grippers, **{k: v for k, v in given.items() if v is not None})
     labels = read_labels(folders, vcfg)
+    lifted = int(labels.success.sum())
+    check(
+        0 < lifted < len(labels),
+        f"{len(labels)} labelled samples, {lifted} of them lifted: a verifier learns from "
+        "lifts and failures both; label more (--max-scenes, --trials-per-scene), with a "
+        "generator whose samples sometimes lift",
+    )
     nets, logs = [], []
     for m in range(cfg.members):
         member = replace(cfg, seed=cfg.seed + m)
