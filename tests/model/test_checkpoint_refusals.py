@@ -88,7 +88,7 @@ EDITS = {
     "config lacks model": (lambda c: c["config"].pop("model"), "config this release cannot read"),
     "config out of range": (
         lambda c: c["config"].update(batch_size=0),
-        "config that does not check .*batch_size must be >= 1",
+        "config that does not check .*--batch-size must be >= 1",
     ),
     "config not a mapping": (lambda c: c.update(config=[1]), "has no config mapping"),
     "normalizer lacks bounds": (lambda c: c["normalizer"].pop("lower"), "broken normalizer"),

@@ -318,7 +318,7 @@ def test_half_turn_targets_are_nearer_the_start_for_that_gripper_only(setup):
 def test_half_turn_grippers_must_be_the_models():
     from seededgrasp.errors import SeededGraspError
 
-    with pytest.raises(SeededGraspError, match="half_turn_grippers: hand9 not among"):
+    with pytest.raises(SeededGraspError, match="--half-turn-grippers: hand9 not among"):
         tiny_config(half_turn_grippers=("hand9",))
 
 

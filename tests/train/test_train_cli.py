@@ -39,7 +39,7 @@ def test_cli_trains_resumes_and_validates(tmp_path, capsys):
 def test_cli_rejects_unknown_data(tmp_path):
     with pytest.raises(SeededGraspError, match="neither 'synthetic'"):
         main(TrainArgs(data=str(tmp_path / "nope"), out=tmp_path / "run", steps=1, progress=False))
-    with pytest.raises(SeededGraspError, match="ema_decay must be in"):
+    with pytest.raises(SeededGraspError, match="--ema-decay must be in"):
         main(
             TrainArgs(
                 data="synthetic", out=tmp_path / "run", steps=1, ema_decay=1.0, progress=False
@@ -90,7 +90,7 @@ def test_cli_target_options_reach_the_saved_config(tmp_path):
     cfg = load_checkpoint(run)["config"]
     assert list(cfg["half_turn_grippers"]) == ["franka_panda"]
     assert cfg["target_open"] == 0.2 and cfg["target_backoff"] == 0.005
-    with pytest.raises(SeededGraspError, match="target_open must be in"):
+    with pytest.raises(SeededGraspError, match="--target-open must be in"):
         main(tyro.cli(TrainArgs, args=args[:3] + [str(tmp_path / "r2"), "--target-open", "2"]))
 
 

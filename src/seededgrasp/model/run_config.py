@@ -9,6 +9,7 @@ in :mod:`seededgrasp.train.config`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from seededgrasp.errors import check
@@ -101,14 +102,17 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         for name in ("batch_size", "steps", "checkpoint_every", "log_every", "val_groups", "val_k"):
-            check(getattr(self, name) >= 1, f"train.{name} must be >= 1, got {getattr(self, name)}")
-        check(self.lr > 0, "train.lr must be > 0")
+            check(
+                getattr(self, name) >= 1,
+                f"--{name.replace('_', '-')} must be >= 1, got {getattr(self, name)}",
+            )
+        check(math.isfinite(self.lr) and self.lr > 0, f"--lr must be a number > 0, got {self.lr}")
         check(
             min(self.weight_decay, self.warmup_steps, self.val_every, self.snapshot_every) >= 0,
-            "train.weight_decay, warmup_steps, val_every and snapshot_every must be >= 0",
+            "--weight-decay, --warmup-steps, --val-every and --snapshot-every must be >= 0",
         )
-        check(self.grad_clip > 0, "train.grad_clip must be > 0")
-        check(self.lifted_top >= 0, f"train.lifted_top must be >= 0, got {self.lifted_top}")
+        check(self.grad_clip > 0, "--grad-clip must be > 0")
+        check(self.lifted_top >= 0, f"--lifted-top must be >= 0, got {self.lifted_top}")
         check(
             not self.lifted_top or (self.lifted and self.lifted_verifier),
             "--lifted-top ranks the --lifted samples: give --lifted FOLDER and "
@@ -116,27 +120,27 @@ class TrainConfig:
         )
         check(
             self.grasps_per_scene >= 1,
-            f"train.grasps_per_scene must be >= 1, got {self.grasps_per_scene}",
+            f"--grasps-per-scene must be >= 1, got {self.grasps_per_scene}",
         )
-        check(self.seed_radius >= 0, f"train.seed_radius must be >= 0 m, got {self.seed_radius}")
+        check(self.seed_radius >= 0, f"--seed-radius must be >= 0 m, got {self.seed_radius}")
         check(
             0.0 <= self.target_open <= 1.0,
-            f"train.target_open must be in [0, 1], got {self.target_open}",
+            f"--target-open must be in [0, 1], got {self.target_open}",
         )
-        check(0.0 <= self.target_backoff <= 0.05, "train.target_backoff must be in [0, 0.05] m")
+        check(0.0 <= self.target_backoff <= 0.05, "--target-backoff must be in [0, 0.05] m")
         unknown = [g for g in self.half_turn_grippers if g not in self.model.grippers]
         check(
             not unknown,
-            f"train.half_turn_grippers: {', '.join(unknown)} not among the model's grippers "
+            f"--half-turn-grippers: {', '.join(unknown)} not among the model's grippers "
             f"({', '.join(self.model.grippers)})",
         )
         check(
             self.lr_schedule in LR_SCHEDULES,
-            f"train.lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}",
+            f"--lr-schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}",
         )
-        check(0 <= self.min_lr_ratio <= 1, "train.min_lr_ratio must be in [0, 1]")
-        check(self.time_limit_s >= 0, "train.time_limit_s must be >= 0 (0: no limit)")
-        check(0 <= self.ema_decay < 1, f"train.ema_decay must be in [0, 1), got {self.ema_decay}")
+        check(0 <= self.min_lr_ratio <= 1, "--min-lr-ratio must be in [0, 1]")
+        check(self.time_limit_s >= 0, "--time-limit-s must be >= 0 (0: no limit)")
+        check(0 <= self.ema_decay < 1, f"--ema-decay must be in [0, 1), got {self.ema_decay}")
         check(self.seed >= 0, f"--seed must be >= 0, got {self.seed}")
 
 
