@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import jsonable
+from seededgrasp.io import jsonable, save_config
 
 
 def check_same_physics(recorded: str | None, what: str, fix: str) -> None:
@@ -68,6 +68,38 @@ def check_resume(
             f"{out_dir} holds {what} with other settings ({', '.join(changed)} differ; see its "
             "config.json); use a new --out folder or the same settings to resume"
         )
+
+
+def publish_config(
+    cfg: Any,
+    out_dir: str | os.PathLike[str],
+    what: str,
+    ignore: tuple[str, ...] = (),
+    only: tuple[str, ...] | None = None,
+    upgrade: Callable[[dict[str, Any]], None] | None = None,
+) -> None:
+    """Write ``cfg`` as ``out_dir/config.json`` if :func:`check_resume` (same arguments)
+    passes. It is published with a hard link, which fails if a config is there: one saved
+    before or by a run that started together with this one on a new folder; that config is
+    then checked (the second of two such runs with other settings is refused, rather than
+    both passing their checks on an empty folder) and rewritten with the same settings."""
+    import tempfile
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    check_resume(cfg, out, what, ignore, only, upgrade)
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=".config-", suffix=".json")
+    os.close(fd)
+    try:
+        save_config(cfg, out, Path(tmp).name)
+        os.link(tmp, out / "config.json")
+    except FileExistsError:  # a config is there: its settings must be these
+        check_resume(cfg, out, what, ignore, only, upgrade)
+        save_config(cfg, out)
+    except OSError:  # a file system without hard links: the plain write
+        save_config(cfg, out)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
 
 
 @dataclass

@@ -26,9 +26,9 @@ from seededgrasp.evaluation.config import LanguageConfig
 from seededgrasp.evaluation.protocols import LiftProtocol
 from seededgrasp.evaluation.seeding import SeedChoice, choose_seed, external_seeder, from_index
 from seededgrasp.evaluation.stats import rate_entry
-from seededgrasp.io import save_config, write_json, write_text
+from seededgrasp.io import write_json, write_text
 from seededgrasp.rng import rng_for, stable_hash
-from seededgrasp.sim import check_resume
+from seededgrasp.sim import check_resume, publish_config
 
 KINDS = ("easy", "difficult")
 LANGUAGE_JSON = "language.json"
@@ -305,8 +305,9 @@ def evaluate_language(
     todo = [t for t in pairs if not done(t[0], t[2])]
     if todo:  # before anything is written (a model's checkpoint is loaded here, once)
         check_settings(cfg, seeder, policy)
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    save_config(cfg, cfg.out)
+    publish_config(
+        cfg, cfg.out, "a language test", ignore=("out", "workers", "json"), upgrade=_upgrade(cfg)
+    )
     bar = tqdm(total=len(todo), desc="prompts", unit="scene", disable=not progress)
     if cfg.workers == 1 or seeder is not None or policy is not None:
         for i, p, j in todo:

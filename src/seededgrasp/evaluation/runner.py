@@ -23,8 +23,8 @@ from seededgrasp.evaluation.protocols import make_protocol
 from seededgrasp.evaluation.report import summarize, write_report
 from seededgrasp.evaluation.seeding import external_seeder
 from seededgrasp.evaluation.trials import TrialPlan, run_trials
-from seededgrasp.io import jsonable, save_config, write_json
-from seededgrasp.sim import check_resume
+from seededgrasp.io import jsonable, write_json
+from seededgrasp.sim import check_resume, publish_config
 
 RECORDS_DIR = "records"
 # fields that never change a result (a scene window's records are the whole run's)
@@ -299,8 +299,7 @@ def evaluate(
         p = policy or policy_for(cfg)
         if p.uses_seed and cfg.seeder != "oracle":
             external_seeder(cfg.seeder)
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    save_config(cfg, cfg.out)
+    publish_config(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=upgrade_saved(cfg))
     bar = tqdm(total=len(todo), desc="eval", unit="job", disable=not progress)
     t0 = time.perf_counter()
     if cfg.workers == 1 or policy is not None or len(todo) <= 1:

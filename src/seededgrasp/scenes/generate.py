@@ -21,7 +21,7 @@ import numpy as np
 
 import seededgrasp
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import save_config, sha256_file, write_json
+from seededgrasp.io import sha256_file, write_json
 from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.objects import ObjectSet, load_set
 from seededgrasp.perception.cameras import (
@@ -36,7 +36,7 @@ from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.scenes.drop import Drop, DropConfig, body_name, build_world, run_drop, sample_drop
 from seededgrasp.scenes.format import read_scene, scene_name, scene_ok, write_scene
-from seededgrasp.sim import SimSettings, check_resume
+from seededgrasp.sim import SimSettings, publish_config
 
 
 @dataclass
@@ -301,11 +301,9 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     objects = load_set(key)
     check(len(objects) > 0, f"object set {key!r} is empty")
     cfg.objects_sha256 = catalog_sha256(cfg.objects_dir) if cfg.objects_dir else None
-    check_resume(
+    publish_config(
         cfg, cfg.out, "scenes made", ignore=("count", "workers", "out"), upgrade=_upgrade(cfg)
     )
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    save_config(cfg, cfg.out)
     # a file counts as made only when it reads back (an empty or truncated one is redone)
     todo = [i for i in range(cfg.count) if not scene_ok(cfg.out / scene_name(i))]
     summary = {
