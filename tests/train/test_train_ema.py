@@ -63,5 +63,5 @@ def test_checkpoints_sample_with_the_ema_and_export_keeps_only_it(tmp_path, tiny
 
 @pytest.mark.parametrize("decay", [1.0, -0.1])
 def test_ema_decay_outside_0_1_is_refused(decay):
-    with pytest.raises(SeededGraspError, match="ema_decay"):
+    with pytest.raises(SeededGraspError, match="--ema-decay"):
         tiny_config(ema_decay=decay)
