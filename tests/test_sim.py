@@ -58,30 +58,28 @@ def test_check_resume_upgrades_old_folders_and_refuses_bad_ones(tmp_path):
         check_resume(SmallConfig(), tmp_path, "runs")
 
 
-def test_publish_config_checks_against_a_run_that_published_first(tmp_path, monkeypatch):
+def test_publish_config_checks_against_a_run_that_published_first(tmp_path):
     """Two runs started together on a new folder both pass check_resume (no config yet);
     the one that publishes second is checked against the first's settings, not written."""
-    from seededgrasp import sim
+    from functools import partial
+
     from seededgrasp.sim import publish_config
 
     out = tmp_path / "o"
-    real = sim.check_resume
     calls = []
 
-    def racing(cfg, out_dir, *args):  # the other run publishes between check and link
+    def racing():  # the other run publishes between this run's check and its link
+        check_resume(SmallConfig(name="mine"), out, "runs")
         calls.append(1)
         if len(calls) == 1:
-            real(cfg, out_dir, *args)
-            io.save_config(SmallConfig(name="other"), out_dir)
-        else:
-            real(cfg, out_dir, *args)
+            io.save_config(SmallConfig(name="other"), out)
 
-    monkeypatch.setattr(sim, "check_resume", racing)
     with pytest.raises(SeededGraspError, match="name differ"):
-        publish_config(SmallConfig(name="mine"), out, "runs")
+        publish_config(SmallConfig(name="mine"), out, racing)
     saved = json.loads((out / "config.json").read_text())["config"]
     assert saved["name"] == "other" and [p.name for p in out.iterdir()] == ["config.json"]
-    monkeypatch.setattr(sim, "check_resume", real)
-    publish_config(SmallConfig(name="other"), out, "runs")  # the same settings join it
-    publish_config(SmallConfig(name="new"), tmp_path / "n", "runs")  # a new folder: published
-    assert json.loads((tmp_path / "n" / "config.json").read_text())["config"]["name"] == "new"
+    same = SmallConfig(name="other")
+    publish_config(same, out, partial(check_resume, same, out, "runs"))  # the same joins it
+    new = tmp_path / "n"
+    publish_config(SmallConfig(name="new"), new, partial(check_resume, SmallConfig(), new, "r"))
+    assert json.loads((new / "config.json").read_text())["config"]["name"] == "new"

@@ -70,31 +70,24 @@ def check_resume(
         )
 
 
-def publish_config(
-    cfg: Any,
-    out_dir: str | os.PathLike[str],
-    what: str,
-    ignore: tuple[str, ...] = (),
-    only: tuple[str, ...] | None = None,
-    upgrade: Callable[[dict[str, Any]], None] | None = None,
-) -> None:
-    """Write ``cfg`` as ``out_dir/config.json`` if :func:`check_resume` (same arguments)
-    passes. It is published with a hard link, which fails if a config is there: one saved
-    before or by a run that started together with this one on a new folder; that config is
-    then checked (the second of two such runs with other settings is refused, rather than
-    both passing their checks on an empty folder) and rewritten with the same settings."""
+def publish_config(cfg: Any, out_dir: str | os.PathLike[str], check: Callable[[], None]) -> None:
+    """Write ``cfg`` as ``out_dir/config.json`` after ``check()`` (the caller's
+    :func:`check_resume`) passes. It is published with a hard link, which fails if a config
+    is there: one saved before, or by a run that started together with this one on a new
+    folder; ``check()`` then runs against it (the second of two such runs with other
+    settings is refused, rather than both passing on an empty folder) before the rewrite."""
     import tempfile
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    check_resume(cfg, out, what, ignore, only, upgrade)
+    check()
     fd, tmp = tempfile.mkstemp(dir=out, prefix=".config-", suffix=".json")
     os.close(fd)
     try:
         save_config(cfg, out, Path(tmp).name)
         os.link(tmp, out / "config.json")
     except FileExistsError:  # a config is there: its settings must be these
-        check_resume(cfg, out, what, ignore, only, upgrade)
+        check()
         save_config(cfg, out)
     except OSError:  # a file system without hard links: the plain write
         save_config(cfg, out)

@@ -86,24 +86,29 @@ def test_bad_checkpoints_are_reported(tmp_path):
         load_checkpoint(tmp_path)
 
 
-def test_resume_continues_the_same_curve(tmp_path, tiny_source, monkeypatch):
-    """Interrupted (here: Ctrl-C while step 3's batch is drawn) and resumed with the same
-    settings, a run is bit-identical to one that never stopped, well past the warm-up."""
-    cfg = dict(steps=8, checkpoint_every=3, warmup_steps=2)
-    full = train(tiny_config(**cfg), tiny_source, tmp_path / "a", progress=False)
+def interrupt_at_draw(monkeypatch, n: int) -> None:
+    """Ctrl-C while the ``n``-th batch is drawn (``monkeypatch.undo()`` ends it)."""
     draws = []
     real_draw = BatchMaker.draw
 
     def draw(self, *args, **kwargs):
         draws.append(1)
-        if len(draws) == 4:
+        if len(draws) == n:
             raise KeyboardInterrupt
         return real_draw(self, *args, **kwargs)
 
     monkeypatch.setattr(BatchMaker, "draw", draw)
+
+
+def test_resume_continues_the_same_curve(tmp_path, tiny_source, monkeypatch):
+    """Interrupted (here: Ctrl-C while step 3's batch is drawn) and resumed with the same
+    settings, a run is bit-identical to one that never stopped, well past the warm-up."""
+    cfg = dict(steps=8, checkpoint_every=3, warmup_steps=2)
+    full = train(tiny_config(**cfg), tiny_source, tmp_path / "a", progress=False)
+    interrupt_at_draw(monkeypatch, 4)
     with pytest.raises(KeyboardInterrupt):
         train(tiny_config(**cfg), tiny_source, tmp_path / "b", progress=False)
-    monkeypatch.setattr(BatchMaker, "draw", real_draw)
+    monkeypatch.undo()
     with pytest.raises(SeededGraspError, match="--resume"):
         train(tiny_config(**cfg), tiny_source, tmp_path / "b", progress=False)
     rest = train(tiny_config(**cfg), tiny_source, tmp_path / "b", resume=True, progress=False)
@@ -149,16 +154,7 @@ def test_resume_refuses_other_settings_and_data_but_may_extend(tmp_path, tiny_so
 
 def test_ctrl_c_writes_a_checkpoint(tmp_path, tiny_source, monkeypatch):
     cfg = tiny_config(steps=100, checkpoint_every=50, batch_size=2)
-    draws = []
-    real_draw = BatchMaker.draw
-
-    def draw(self, *args, **kwargs):  # Ctrl-C while the 4th batch is drawn
-        draws.append(1)
-        if len(draws) == 4:
-            raise KeyboardInterrupt
-        return real_draw(self, *args, **kwargs)
-
-    monkeypatch.setattr(BatchMaker, "draw", draw)
+    interrupt_at_draw(monkeypatch, 4)
     with pytest.raises(KeyboardInterrupt):
         train(cfg, tiny_source, tmp_path, progress=False)
     assert load_checkpoint(tmp_path)["step"] == 3

@@ -16,6 +16,7 @@ import dataclasses
 import json
 import os
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -161,7 +162,7 @@ def run_prompt(
     from seededgrasp.grasps.world import HandWorld
 
     # outside the record's try: a setting that fails stops the run, it is no record's error
-    policy = check_settings(cfg, seeder, policy)
+    policy = policy or check_settings(cfg, seeder)
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
         "prompt": i,
@@ -207,8 +208,16 @@ def run_prompt(
     return rec
 
 
+_checked: dict[str, Any] = {}
+"""A worker's policy per language test, its settings checked once (not per record)."""
+
+
 def _job(args) -> dict[str, Any]:
-    return run_prompt(*args)
+    cfg = args[0]
+    key = json.dumps(dataclasses.asdict(cfg), default=str)
+    if key not in _checked:
+        _checked[key] = check_settings(cfg)
+    return run_prompt(*args, None, _checked[key])
 
 
 def summarize_language(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -258,12 +267,12 @@ def _upgrade(cfg: LanguageConfig):
     """Saved configs from before paths were recorded absolute and inputs by SHA-256, read as
     they ran (a relative path from the working directory; the SHA-256s now given)."""
 
+    from seededgrasp.evaluation.runner import upgrade_checkpoint
+
     def upgrade(old: dict[str, Any]) -> None:
-        if old.get("checkpoint"):
-            old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
+        upgrade_checkpoint(old, cfg)
         if old.get("objects_dir"):
             old["objects_dir"] = str(Path(old["objects_dir"]).expanduser().resolve())
-        old.setdefault("checkpoint_sha256", cfg.checkpoint_sha256)
         old.setdefault("objects_sha256", cfg.objects_sha256)
 
     return upgrade
@@ -290,9 +299,11 @@ def evaluate_language(
     if policy is None:  # a given policy is its own model
         pin_checkpoint(cfg)
     cfg.objects_sha256 = catalog_sha256(cfg.objects_dir) if cfg.objects_dir else None
-    check_resume(
-        cfg, cfg.out, "a language test", ignore=("out", "workers", "json"), upgrade=_upgrade(cfg)
-    )
+    resume = partial(
+        check_resume, cfg, cfg.out, "a language test", ignore=("out", "workers", "json"),
+        upgrade=_upgrade(cfg),
+    )  # fmt: skip
+    resume()
     pairs = [(i, p, j) for i, p in enumerate(prompts) for j in range(cfg.scenes_per_prompt)]
 
     def done(i: int, j: int) -> bool:
@@ -303,15 +314,13 @@ def evaluate_language(
             return False
 
     todo = [t for t in pairs if not done(t[0], t[2])]
-    if todo:  # before anything is written (a model's checkpoint is loaded here, once)
-        check_settings(cfg, seeder, policy)
-    publish_config(
-        cfg, cfg.out, "a language test", ignore=("out", "workers", "json"), upgrade=_upgrade(cfg)
-    )
+    # before anything is written (a model's checkpoint is loaded here, once)
+    checked = check_settings(cfg, seeder, policy) if todo else None
+    publish_config(cfg, cfg.out, resume)
     bar = tqdm(total=len(todo), desc="prompts", unit="scene", disable=not progress)
     if cfg.workers == 1 or seeder is not None or policy is not None:
         for i, p, j in todo:
-            run_prompt(cfg, i, p, j, seeder, policy)
+            run_prompt(cfg, i, p, j, seeder, checked)
             bar.update(1)
     else:
         from seededgrasp.parallel import process_pool

@@ -13,6 +13,7 @@ import dataclasses
 import json
 import time
 import traceback
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -53,15 +54,6 @@ def foreign(rec: dict[str, Any], key: str) -> bool:
     return rec.get("settings", key) != key
 
 
-def read_record(path: Path) -> dict[str, Any] | None:
-    """A finished job's record, or None (missing, unreadable or an error record)."""
-    try:
-        rec = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return rec if rec.get("status") == "done" else None
-
-
 def pin_checkpoint(cfg: Any) -> None:
     """Record the SHA-256 of a model policy's checkpoint on ``cfg`` (an eval or language
     config), before its resume is checked: the same path may hold a model retrained since.
@@ -78,11 +70,17 @@ def upgrade_saved(cfg: Any):
 
     def upgrade(old: dict[str, Any]) -> None:
         old.setdefault("objects", [])  # folders written before --objects: every target
-        if old.get("checkpoint"):  # folders written before checkpoints were recorded absolute
-            old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
-        old.setdefault("checkpoint_sha256", cfg.checkpoint_sha256)
+        upgrade_checkpoint(old, cfg)
 
     return upgrade
+
+
+def upgrade_checkpoint(old: dict[str, Any], cfg: Any) -> None:
+    """A saved eval or language config from before its checkpoint was recorded absolute and
+    by SHA-256, read as it ran (the path from the working directory; the SHA-256 now given)."""
+    if old.get("checkpoint"):
+        old["checkpoint"] = str(Path(old["checkpoint"]).expanduser().absolute())
+    old.setdefault("checkpoint_sha256", cfg.checkpoint_sha256)
 
 
 # per-process caches (a worker handles many jobs) -------------------------------------------
@@ -255,24 +253,30 @@ def resolve_grippers(cfg: EvalConfig) -> list[str]:
     return [cfg.gripper]
 
 
-def _refuse_foreign(cfg: EvalConfig, jobs: list[tuple[str, str, str]]) -> None:
-    """Refuse to add to (or report) a folder holding records made with other settings."""
+def _finished(cfg: EvalConfig, jobs: list[tuple[str, str, str]]) -> set[tuple[str, str, str]]:
+    """The jobs with a finished record, after refusing a folder that holds records made with
+    other settings (read once: what is finished and whose it is)."""
     key = settings_key(cfg)
-    bad = []
+    bad, done = [], set()
     for j in jobs:
         path = record_path(cfg.out, *j)
         try:
             rec = json.loads(path.read_text())
         except (OSError, ValueError):
             continue
-        if isinstance(rec, dict) and foreign(rec, key):
+        if not isinstance(rec, dict):
+            continue
+        if foreign(rec, key):
             bad.append(path)
+        elif rec.get("status") == "done":
+            done.add(j)
     check(
         not bad,
         f"{len(bad)} record(s) in {cfg.out / RECORDS_DIR} were made with other settings than "
         f"these (e.g. {bad[0] if bad else ''}): a shard run with other flags, or records "
         "copied from another eval; remove them, or evaluate into a new --out",
     )
+    return done
 
 
 def evaluate(
@@ -292,14 +296,17 @@ def evaluate(
     _check_objects(cfg)
     if policy is None:  # a given policy is its own model: cfg.checkpoint is only its label
         pin_checkpoint(cfg)
-    check_resume(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=upgrade_saved(cfg))
-    _refuse_foreign(cfg, jobs)
-    todo = [j for j in jobs if read_record(record_path(cfg.out, *j)) is None]
+    resume = partial(
+        check_resume, cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=upgrade_saved(cfg)
+    )
+    resume()
+    done = _finished(cfg, jobs)
+    todo = [j for j in jobs if j not in done]
     if todo:  # fail early (a bad checkpoint, an unknown seeder) before anything is written
         p = policy or policy_for(cfg)
         if p.uses_seed and cfg.seeder != "oracle":
             external_seeder(cfg.seeder)
-    publish_config(cfg, cfg.out, "an evaluation", ignore=_NOT_RESULTS, upgrade=upgrade_saved(cfg))
+    publish_config(cfg, cfg.out, resume)
     bar = tqdm(total=len(todo), desc="eval", unit="job", disable=not progress)
     t0 = time.perf_counter()
     if cfg.workers == 1 or policy is not None or len(todo) <= 1:
@@ -332,7 +339,7 @@ def verifier_used(cfg: EvalConfig) -> str | None:
     from seededgrasp.pretrained import default_verifier
 
     try:
-        found = default_verifier(checkpoint_sha256(cfg.checkpoint))
+        found = default_verifier(cfg.checkpoint_sha256 or checkpoint_sha256(cfg.checkpoint))
     except (OSError, SeededGraspError):
         return None
     return None if found is None else str(found)
@@ -357,9 +364,10 @@ def collect(
         except (OSError, ValueError) as exc:
             errors.append({"gripper": g, "scene": f"{split}/{name}", "error": f"no record ({exc})"})
             continue
-        if rec.get("status") != "done" or foreign(rec, key):
-            error = "made with other settings" if foreign(rec, key) else rec.get("error")
-            errors.append({"gripper": g, "scene": f"{split}/{name}", "error": error or "unknown"})
+        other = foreign(rec, key)
+        if other or rec.get("status") != "done":
+            error = "made with other settings" if other else rec.get("error", "unknown")
+            errors.append({"gripper": g, "scene": f"{split}/{name}", "error": error})
             continue
         done += 1
         records.extend(rec["trials"])

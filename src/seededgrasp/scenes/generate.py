@@ -14,6 +14,7 @@ import dataclasses
 import re
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import mujoco
@@ -36,7 +37,7 @@ from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.scenes.drop import Drop, DropConfig, body_name, build_world, run_drop, sample_drop
 from seededgrasp.scenes.format import read_scene, scene_name, scene_ok, write_scene
-from seededgrasp.sim import SimSettings, publish_config
+from seededgrasp.sim import SimSettings, check_resume, publish_config
 
 
 @dataclass
@@ -302,7 +303,16 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     check(len(objects) > 0, f"object set {key!r} is empty")
     cfg.objects_sha256 = catalog_sha256(cfg.objects_dir) if cfg.objects_dir else None
     publish_config(
-        cfg, cfg.out, "scenes made", ignore=("count", "workers", "out"), upgrade=_upgrade(cfg)
+        cfg,
+        cfg.out,
+        partial(
+            check_resume,
+            cfg,
+            cfg.out,
+            "scenes made",
+            ignore=("count", "workers", "out"),
+            upgrade=_upgrade(cfg),
+        ),
     )
     # a file counts as made only when it reads back (an empty or truncated one is redone)
     todo = [i for i in range(cfg.count) if not scene_ok(cfg.out / scene_name(i))]

@@ -237,11 +237,9 @@ def _check_same_run(
         raise SeededGraspError(
             f"{ckpt_path} was trained with another model config; use a new --out"
         )
+    fields = sorted((set(old) | set(new)) - {"model", *RESUME_MAY_CHANGE})
     changed = [
-        k for k in sorted(set(old) | set(new)) if k not in RESUME_MAY_CHANGE and k != "model"
-    ]
-    changed = [
-        f"{k}={old.get(k)!r} (given {new.get(k)!r})" for k in changed if old.get(k) != new.get(k)
+        f"{k}={old.get(k)!r} (given {new.get(k)!r})" for k in fields if old.get(k) != new.get(k)
     ]
     saved_data = ckpt.get("data") or ""
     if saved_data and data_name(saved_data) != data:
@@ -263,12 +261,11 @@ def _restore(
     net: SeededGraspNet,
     opt: torch.optim.Optimizer,
     data: str,
-    info: distributed.DistInfo | None = None,
+    info: distributed.DistInfo,
 ) -> tuple[int, GraspNormalizer, dict | None]:
     """Load a run's checkpoint into ``net`` and ``opt`` (and the torch RNG) to resume it,
     after refusing other settings or data; return its step, normaliser and EMA state."""
     ckpt = load_checkpoint(ckpt_path)
-    info = info or distributed.DistInfo()
     _check_same_run(ckpt, ckpt_path, cfg, data, info.world_size)
     step, planned = int(ckpt["step"]), int(ckpt["config"]["steps"])
     if planned != cfg.steps and cfg.lr_schedule == "cosine" and info.is_main:
@@ -338,10 +335,11 @@ def train(
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     start = 0
     saved_ema = None
+    data_id = data_name(data)
     if resume and not ckpt_path.exists() and info.is_main:  # a scheduler's "resume if any"
         print(f"no checkpoint in {out} yet: --resume starts a new run there", file=sys.stderr)
     if resume and ckpt_path.exists():
-        start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt, data_name(data), info)
+        start, normalizer, saved_ema = _restore(ckpt_path, cfg, net, opt, data_id, info)
     elif cfg.init:
         normalizer = init_weights(net, cfg, specs)
     net.to(info.device)
@@ -390,7 +388,7 @@ def train(
                 normalizer,
                 specs,
                 step,
-                data_name(data),
+                data_id,
                 extra={"world_size": info.world_size},
                 ema=ema_state(ema),
             )
