@@ -13,6 +13,7 @@ from seededgrasp.dataset import open_dataset, schema
 from seededgrasp.dataset.source import GraspSource
 from seededgrasp.dataset.stats import dataset_stats
 from seededgrasp.dataset.store import ShardError, read_shard
+from seededgrasp.errors import SeededGraspError
 from seededgrasp.geometry import quat_to_matrix
 from seededgrasp.train.data import draw_sample
 
@@ -43,6 +44,25 @@ def test_index_matches_stats_and_samples_match_shards(built):
     assert seen == Counter(reader.counts())
     with pytest.raises(IndexError):
         reader.sample(len(reader))
+
+
+def test_one_grippers_reader_is_its_slice_of_the_split(built):
+    """split(name, gripper) holds that gripper's grasps alone, in the whole split's order."""
+    ds = open_dataset(built, scene_loader=scene_loader)
+    full = ds.split("train")
+    start = 0
+    for g, n in full.counts().items():
+        mine = ds.split("train", g)
+        assert mine.grippers() == [g] and len(mine) == n
+        for k in (0, n - 1):
+            a, b = mine.sample(k), full.sample(start + k)
+            assert a["gripper"] == g and a["scene"] == b["scene"]
+            np.testing.assert_array_equal(a["palm_pos"], b["palm_pos"])
+        with pytest.raises(IndexError, match=rf"has {n} {g} grasps; give an index in 0\.\.{n - 1}"):
+            mine.sample(n)
+        start += n
+    with pytest.raises(SeededGraspError, match="unknown gripper 'nope'.*has grasps of"):
+        ds.split("train", "nope")
 
 
 def test_is_a_grasp_source_for_the_trainer(built):
@@ -120,7 +140,5 @@ def test_pickles_without_its_caches(built):
 
 
 def test_not_a_dataset_is_refused(tmp_path):
-    from seededgrasp.errors import SeededGraspError
-
     with pytest.raises(SeededGraspError, match="not a dataset folder"):
         open_dataset(tmp_path)

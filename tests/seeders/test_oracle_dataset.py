@@ -76,7 +76,7 @@ def test_oracle_sample_out_of_range_names_the_range(dataset):
     n = len(open_dataset(dataset).split("eval"))
     for i in (n, 99999999):
         with pytest.raises(
-            SeededGraspError, match=rf"has {n} grasps; give a sample in 0\.\.{n - 1}"
+            SeededGraspError, match=rf"oracle sample.*has {n} grasps; give an index in 0\.\.{n - 1}"
         ):
             seeders.get("oracle", dataset=dataset, sample=i)
     with pytest.raises(SeededGraspError, match="has no grasps"):
@@ -103,7 +103,7 @@ def test_oracle_gripper_indexes_that_grippers_grasps(dataset):
             assert oracle.name == f"oracle:eval/{g}#{k}" and oracle.source["gripper"] == g
         n = len(rows)
         with pytest.raises(
-            SeededGraspError, match=rf"has {n} {g} grasps; give a sample in 0\.\.{n - 1}"
+            SeededGraspError, match=rf"has {n} {g} grasps; give an index in 0\.\.{n - 1}"
         ):
             seeders.get(f"oracle:{n}", dataset=dataset, gripper=g)
     with pytest.raises(SeededGraspError, match="unknown gripper 'nope'.*franka_panda, allegro"):
@@ -144,7 +144,7 @@ def test_seed_run_oracle_flags(dataset):
     assert got["seeder"] == f"oracle:eval#{i}" and got["index"] in s["seeds"].tolist()
     for flags, message in (
         (["--seeder", f"oracle:{i}", "--sample", "0"], "name different grasps"),
-        (["--seeder", "oracle", "--sample", "99999999"], f"give a sample in 0..{len(split) - 1}"),
+        (["--seeder", "oracle", "--sample", "99999999"], f"give an index in 0..{len(split) - 1}"),
         (["--seeder", "oracle:0", "--gripper", "nope"], "has grasps of franka_panda, allegro"),
     ):
         code, out, err = _seed_run(dataset, s["scene"], *flags)

@@ -88,6 +88,7 @@ class SplitReader:
         if split not in schema.SPLITS:
             raise SeededGraspError(f"unknown split {split!r}; valid: {', '.join(schema.SPLITS)}")
         self.root, self.split = root, split
+        self._what = f"{grippers[0]} grasps" if len(grippers) == 1 else "grasps"
         self.scene_loader = scene_loader or _default_scene_loader
         self.cache_size = cache_size
         self.corrupt: list[ShardError] = []
@@ -180,7 +181,11 @@ class SplitReader:
         if not 0 <= i < self._total:
             raise GraspIndexError(
                 f"grasp index {i} is out of range: the {self.split} split of {self.root} has "
-                + (f"{self._total} grasps (0..{self._total - 1})" if self._total else "no grasps")
+                + (
+                    f"{self._total} {self._what}; give an index in 0..{self._total - 1}"
+                    if self._total
+                    else f"no {self._what}; pick another split"
+                )
             )
         k = int(np.searchsorted(self._starts, i, side="right") - 1)
         shard = self._shards[k]
@@ -286,14 +291,23 @@ class Dataset:
         self.grippers: list[str] = list(self.description.get("grippers", []))
         self._scene_loader = scene_loader
         self._on_corrupt = on_corrupt
-        self._splits: dict[str, SplitReader] = {}
+        self._splits: dict[tuple[str, str | None], SplitReader] = {}
 
-    def split(self, name: str) -> SplitReader:
-        if name not in self._splits:
-            self._splits[name] = SplitReader(
-                self.root, name, self.grippers, self._scene_loader, self._on_corrupt
+    def split(self, name: str, gripper: str | None = None) -> SplitReader:
+        """The reader of split ``name``: every gripper's grasps, or only ``gripper``'s (whose
+        shards alone are opened; its flat indices start at 0)."""
+        if gripper is not None and gripper not in self.grippers:
+            raise SeededGraspError(
+                f"unknown gripper {gripper!r}: {self.root} has grasps of "
+                f"{', '.join(self.grippers) or 'no gripper'}"
             )
-        return self._splits[name]
+        key = (name, gripper)
+        if key not in self._splits:
+            grippers = self.grippers if gripper is None else [gripper]
+            self._splits[key] = SplitReader(
+                self.root, name, grippers, self._scene_loader, self._on_corrupt
+            )
+        return self._splits[key]
 
     def midair(self, gripper: str, object_id: str) -> dict[str, np.ndarray]:
         """The mid-air arrays of one (gripper, object)."""

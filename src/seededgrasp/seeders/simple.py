@@ -213,29 +213,12 @@ def _sample_index(value, what: str = "the oracle sample (--sample)") -> int:
 
 
 def _dataset_sample(dataset, split: str, i: int, gripper: str | None) -> dict:
-    """Grasp ``i`` of ``split`` (of ``gripper``'s grasps when given), range-checked."""
+    """Grasp ``i`` of ``split`` (of ``gripper``'s grasps when given); the reader checks the range."""
     from seededgrasp.dataset import open_dataset
+    from seededgrasp.dataset.reader import GraspIndexError
 
-    reader = open_dataset(dataset).split(split)
-    start, total, what = 0, len(reader), "grasps"
-    if gripper is not None:
-        counts = reader.counts()  # in flat order: a gripper's grasps are contiguous
-        if gripper not in counts:
-            raise SeededGraspError(
-                f"unknown gripper {gripper!r} for the oracle: the {split} split of {dataset} "
-                f"has grasps of {', '.join(counts) or 'no gripper'}"
-            )
-        for g, n in counts.items():
-            if g == gripper:
-                total = n
-                break
-            start += n
-        what = f"{gripper} grasps"
-    if not total:
-        raise SeededGraspError(f"the {split} split of {dataset} has no grasps; pick another split")
-    if i >= total:
-        raise SeededGraspError(
-            f"oracle sample {i} is out of range: the {split} split of {dataset} has {total} "
-            f"{what}; give a sample in 0..{total - 1}"
-        )
-    return reader.sample(start + i)
+    reader = open_dataset(dataset).split(split, gripper)
+    try:
+        return reader.sample(i)
+    except GraspIndexError as exc:
+        raise SeededGraspError(f"oracle sample (oracle:N, --sample): {exc}") from None
