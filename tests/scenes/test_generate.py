@@ -15,9 +15,9 @@ from seededgrasp.labels import TABLE
 from seededgrasp.objects import load_set
 from seededgrasp.scenes import list_dir, load
 from seededgrasp.scenes.cli import COMMANDS
-from seededgrasp.scenes.drop import DropConfig
+from seededgrasp.scenes.drop import Drop, DropConfig
 from seededgrasp.scenes.format import ARRAYS
-from seededgrasp.scenes.generate import GenerateConfig, failure_kind, generate, summary_line
+from seededgrasp.scenes.generate import GenerateConfig, generate, summary_line
 
 
 def test_every_stored_array_has_its_shape_and_dtype(proc_dir, ycb_dir):
@@ -118,11 +118,14 @@ def test_scene_that_never_settles_is_dropped_and_counted(tmp_path, scene_cfg):
 
 
 def test_summary_line_tells_resampled_from_dropped():
-    fails = [f"attempt {a}: object 025_mug ended off the table" for a in range(8)]
-    assert failure_kind(fails[0]) == "an object ended off the table"
-    assert failure_kind("attempt 1: object a b left the simulation") == (
-        "an object left the simulation"
+    drop = Drop(["a b"], np.zeros((1, 3)), np.zeros((1, 4))).fail(
+        "an object left the simulation", "a b"
     )
+    assert (drop.kind, drop.reason) == (
+        "an object left the simulation",
+        "object a b left the simulation",
+    )
+    fails = [f"attempt {a}: object 025_mug ended off the table" for a in range(8)]
     summary = {
         "written": 4,
         "existing": 2,

@@ -196,7 +196,7 @@ def test_scene_resume_redoes_an_empty_or_truncated_file(tmp_path, monkeypatch):
 
     def fake_make(objects, set_name, seed, index, cfg):
         made.append(index)
-        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], {})
+        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], [], {})
 
     monkeypatch.setattr(gen, "make_scene", fake_make)
     cfg = gen.GenerateConfig(out=tmp_path, count=3, objects="procedural")

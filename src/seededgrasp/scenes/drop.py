@@ -78,8 +78,15 @@ class Drop:
     pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # final body positions
     quat: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # final, wxyz
     ok: bool = False
-    reason: str = ""
+    reason: str = ""  # what went wrong, naming the object (kept in the scene's record)
+    kind: str = ""  # the same without the object, e.g. "an object ended off the table" (counted)
     sim_time: float = 0.0
+
+    def fail(self, kind: str, obj: str | None = None) -> Drop:
+        """Mark the drop failed with ``kind``; ``obj`` (an id) names the object in the reason."""
+        self.kind = kind
+        self.reason = kind if obj is None else kind.replace("an object", f"object {obj}", 1)
+        return self
 
 
 def body_name(i: int) -> str:
@@ -192,13 +199,10 @@ def run_drop(
     for i, b in enumerate(bids):
         com = data.xipos[b]
         if not np.isfinite(com).all():
-            drop.reason = f"object {drop.ids[i]} left the simulation"
-            return drop
+            return drop.fail("an object left the simulation", drop.ids[i])
         if abs(com[0]) > hx - cfg.table_margin or abs(com[1]) > hy - cfg.table_margin or com[2] < 0:
-            drop.reason = f"object {drop.ids[i]} ended off the table"
-            return drop
+            return drop.fail("an object ended off the table", drop.ids[i])
     if not rested:
-        drop.reason = f"did not come to rest within {cfg.settle_time} s"
-        return drop
+        return drop.fail(f"did not come to rest within {cfg.settle_time} s")
     drop.ok = True
     return drop

@@ -11,7 +11,6 @@ resolves to, with its catalog's SHA-256.
 from __future__ import annotations
 
 import dataclasses
-import re
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -58,7 +57,8 @@ class Made:
     index: int
     arrays: dict[str, np.ndarray] | None
     meta: dict
-    failures: list[str]
+    failures: list[str]  # "attempt N: <reason>", one per failed drop
+    failure_kinds: list[str]  # the same drops' reasons without the object, for counting
     timings: dict[str, float]
 
 
@@ -100,6 +100,7 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: Sc
     """Drop (with resampling), render, fuse and sample scene ``index`` of run ``seed``."""
     timings = {"drop": 0.0, "render": 0.0, "cloud": 0.0}
     failures: list[str] = []
+    kinds: list[str] = []
     for attempt in range(cfg.drop.max_attempts):
         t0 = time.perf_counter()
         rng = rng_for("scene", seed, index, attempt)
@@ -111,8 +112,9 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: Sc
         if drop.ok:
             break
         failures.append(f"attempt {attempt}: {drop.reason}")
+        kinds.append(drop.kind)
     else:
-        return Made(index, None, {"index": index, "seed": seed}, failures, timings)
+        return Made(index, None, {"index": index, "seed": seed}, failures, kinds, timings)
 
     t0 = time.perf_counter()
     mujoco.mj_forward(model, data)
@@ -186,7 +188,7 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: Sc
         "versions": {"seededgrasp": seededgrasp.__version__, "mujoco": mujoco.__version__},
     }
     assert BEV_NAME == cams[4].name and tuple(c.name for c in cams[:4]) == VIEW_NAMES
-    return Made(index, arrays, meta, failures, timings)
+    return Made(index, arrays, meta, failures, kinds, timings)
 
 
 @dataclass
@@ -259,13 +261,6 @@ def _upgrade(cfg: GenerateConfig):
     return upgrade
 
 
-def failure_kind(failure: str) -> str:
-    """``"attempt 3: object p01_red_box ended off the table"`` -> ``"an object ended off the
-    table"``: what went wrong, without the attempt and the object."""
-    reason = failure.split(": ", 1)[-1]
-    return re.sub(r"^object .+ (ended off the table|left the simulation)$", r"an object \1", reason)
-
-
 def summary_line(summary: dict, out: Path) -> str:
     """The run in one line: scenes written and kept, failed drops by reason, and how many of
     them were resampled into written scenes or ended in a dropped one."""
@@ -286,12 +281,15 @@ def summary_line(summary: dict, out: Path) -> str:
     return f"{line} -> {out}"
 
 
-def _work(args: tuple[str, int, int, SceneConfig, Path]) -> tuple[int, list[str], dict, bool]:
+def _work(args: tuple[str, int, int, SceneConfig, Path]) -> tuple[int, Made, bool]:
+    """Make and write one scene: its index, its result without the arrays, and whether it
+    was written."""
     key, seed, index, cfg, out = args
     made = make_scene(load_set(key), key, seed, index, cfg)
-    if made.arrays is not None:
+    written = made.arrays is not None
+    if written:
         write_scene(out / scene_name(index), made.arrays, made.meta)
-    return index, made.failures, made.timings, made.arrays is not None
+    return index, dataclasses.replace(made, arrays=None, meta={}), written
 
 
 def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
@@ -337,16 +335,16 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
         results = pool.map(_work, jobs)
     ok_exit = False
     try:
-        for index, failures, timings, ok in results:
-            summary["resampled_attempts"] += len(failures)
-            for kind in map(failure_kind, failures):
+        for index, made, written in results:
+            summary["resampled_attempts"] += len(made.failures)
+            for kind in made.failure_kinds:
                 reasons = summary["failed_drop_reasons"]
                 reasons[kind] = reasons.get(kind, 0) + 1
-            if ok:
+            if written:
                 summary["written"] += 1
             else:
-                summary["dropped"][str(index)] = failures
-            for k, v in timings.items():
+                summary["dropped"][str(index)] = made.failures
+            for k, v in made.timings.items():
                 summary["seconds"][k] = summary["seconds"].get(k, 0.0) + v
             bar.update(1)
             bar.set_postfix(dropped=len(summary["dropped"]))
