@@ -77,14 +77,23 @@ def test_contact_th_above_the_contact_links_is_refused(panda_copy):
 
 
 def test_non_finite_numbers_are_refused_anywhere(panda_copy):
-    for fields, where in (
-        ({"opened_dofs": [float("nan"), 0.04]}, r"opened_dofs\[0\]"),
-        ({"palm_pose": [0, 0, float("inf"), 1, 0, 0, 0]}, r"palm_pose\[2\]"),
-        ({"density": float("-inf")}, "density"),
-        ({"actuator": {"slide": {"kp": float("nan")}}}, r"actuator\.slide\.kp"),
+    for fields, match in (
+        (
+            {"opened_dofs": [float("nan"), 0.04]},
+            r"opened_dofs must be a list of finite numbers, got \[nan, 0\.04\]",
+        ),
+        (
+            {"palm_pose": [0, 0, float("inf"), 1, 0, 0, 0]},
+            r"palm_pose must be a list of finite numbers, got \[0, 0, inf",
+        ),
+        ({"density": float("-inf")}, r"density must be a finite number > 0 \(kg/m\^3\), got -inf"),
+        (
+            {"actuator": {"slide": {"kp": float("nan")}}},
+            r"actuator\.slide: actuator setting kp=nan must be a finite number",
+        ),
+        ({"contact_th": float("nan")}, "contact_th must be a whole number, got nan"),
     ):
-        msg = _refused(panda_copy, f"{where} is not a finite number", **fields)
-        assert "no NaN or Infinity" in msg
+        _refused(panda_copy, match, **fields)
     text = json.dumps({**PANDA_JSON, "opened_dofs": [float("nan"), 0.04]})
     assert "NaN" in text  # what Python's json writes and reads back
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 from functools import cache
 from importlib import resources
@@ -103,9 +102,10 @@ class GripperInfo:
         for field in ("opened_dofs", "palm_pose", "close_dir", "transfer_close_dir"):
             values = getattr(self, field)
             check(
-                all(math.isfinite(v) for v in values),
-                f"{where}: {field} must hold finite numbers, got {list(values)}",
+                all(is_number(v) for v in values),
+                f"{where}: {field} must be a list of finite numbers, got {list(values)!r}",
             )
+            object.__setattr__(self, field, tuple(float(v) for v in values))
         check(
             self.joint_order in JOINT_ORDERS,
             f"{where}: joint_order must be one of {', '.join(JOINT_ORDERS)}, "
@@ -116,17 +116,15 @@ class GripperInfo:
             f"{where}: colliders must be one of {', '.join(COLLIDERS)}, got {self.colliders!r}",
         )
         check(
-            self.mesh_scale is None
-            or is_number(self.mesh_scale)
-            and math.isfinite(self.mesh_scale)
-            and self.mesh_scale > 0,
+            self.mesh_scale is None or is_number(self.mesh_scale) and self.mesh_scale > 0,
             f"{where}: mesh_scale must be null or a finite number > 0 (e.g. 0.001 for meshes "
             f"in mm), got {self.mesh_scale!r}",
         )
         check(
-            math.isfinite(self.density) and self.density > 0,
+            is_number(self.density) and self.density > 0,
             f"{where}: density must be a finite number > 0 (kg/m^3), got {self.density!r}",
         )
+        object.__setattr__(self, "density", float(self.density))
         check(
             (self.folder / self.urdf).is_file(),
             f"{where}: URDF {self.folder / self.urdf} not found",
@@ -180,13 +178,14 @@ def _actuators(overrides: Any, where: str) -> dict[str, ActuatorSettings]:
     return out
 
 
-def _numbers(where: str, field: str, value: Any) -> tuple[float, ...]:
-    """A JSON list of finite numbers, or a one-line error naming ``field``."""
+def _numbers(where: str, field: str, value: Any) -> tuple:
+    """A JSON list as a tuple (:class:`GripperInfo` checks its numbers), or a one-line error
+    naming ``field``."""
     check(
-        isinstance(value, list | tuple) and all(is_number(v) for v in value),
+        isinstance(value, list | tuple),
         f"{where}: {field} must be a list of finite numbers, got {value!r}",
     )
-    return tuple(float(v) for v in value)
+    return tuple(value)
 
 
 def _integer(where: str, field: str, value: Any) -> int:
@@ -213,24 +212,6 @@ def _known(where: str, what: str, given: dict[str, Any], valid: tuple[str, ...])
     )
 
 
-def _non_finite(value: Any, path: str = "") -> str | None:
-    """The path (``actuator.slide.kp``, ``opened_dofs[0]``) of the first NaN or infinity in
-    a JSON value, else None."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return path
-    if isinstance(value, dict):
-        items = [(f"{path}.{k}" if path else str(k), v) for k, v in value.items()]
-    elif isinstance(value, list):
-        items = [(f"{path}[{i}]", v) for i, v in enumerate(value)]
-    else:
-        items = []
-    for where, v in items:
-        found = _non_finite(v, where)
-        if found is not None:
-            return found
-    return None
-
-
 def _from_fields(
     name: str, folder: Path, fields: dict[str, Any], build: dict[str, Any], source: str
 ) -> GripperInfo:
@@ -246,8 +227,6 @@ def _from_fields(
         isinstance(names, list | tuple) and all(isinstance(c, str) for c in names),
         f"{where}: contact_names must be a list of link names, got {names!r}",
     )
-    density = build.get("density", defaults["density"])
-    check(is_number(density), f"{where}: density must be a number (kg/m^3), got {density!r}")
     try:
         return GripperInfo(
             name=name,
@@ -263,7 +242,7 @@ def _from_fields(
             joint_order=str(build.get("joint_order", defaults["joint_order"])),
             colliders=str(build.get("colliders", defaults["colliders"])),
             mesh_scale=build.get("mesh_scale", defaults["mesh_scale"]),
-            density=float(density),
+            density=build.get("density", defaults["density"]),
             actuator=_actuators(build.get("actuator"), where),
             source=source,
         )
@@ -299,8 +278,6 @@ def folder_info(folder: str | os.PathLike[str]) -> GripperInfo:
     fields = _read_json(cfg)
     check(isinstance(fields, dict), f"{cfg} must hold a JSON object")
     _known(str(cfg), "field", fields, FOLDER_FIELDS)
-    bad = _non_finite(fields)
-    check(bad is None, f"{cfg}: {bad} is not a finite number; give a number (no NaN or Infinity)")
     name = fields.get("name", path.name)
     check(
         "name" not in fields or is_plain_name(name),
