@@ -57,7 +57,8 @@ def test_round_trip_write_read_is_exact(tmp_path):
         rng.normal(size=(5, 16)),
         np.array([1, 0, 1, 1, 0], bool),
         rng.random((5, 6)) < 0.5,
-        {"test_type": "axes_forces", "physics_dt": 0.002, "final_dofs": [[0.5] * 16] * 5},
+        {"test_type": "axes_forces", "physics_dt": 0.002},
+        np.full((5, 16), 0.5),
     )
     path = write_mgg(tmp_path / "g.json", g)
     doc = json.loads(path.read_text())
@@ -70,6 +71,7 @@ def test_round_trip_write_read_is_exact(tmp_path):
     np.testing.assert_array_equal(back.passed, g.passed)
     np.testing.assert_array_equal(back.axis_pass, g.axis_pass)
     assert back.extra == g.extra
+    np.testing.assert_array_equal(back.final_dofs, g.final_dofs)
     write_mgg(tmp_path / "again.json", back)
     assert (tmp_path / "again.json").read_text() == path.read_text()
 
@@ -82,8 +84,9 @@ def test_reads_mgg_layout_and_keeps_its_fields(tmp_path):
     assert g.object_id == "025_mug" and g.gripper == "allegro" and len(g) == 6
     np.testing.assert_array_equal(g.passed, [True, False] * 3)
     assert g.axis_pass is None
-    for k in ("final_dofs", "test_type", "controller", "runtime", "physics_dt", "timestamp"):
+    for k in ("test_type", "controller", "runtime", "physics_dt", "timestamp"):
         assert g.extra[k] == doc[k]
+    np.testing.assert_array_equal(g.final_dofs, doc["final_dofs"])  # parsed once, on read
     # per-test results (one value per axis test) give the six flags and "passed" = all
     doc["result"] = [[1, 1, 1, 1, 1, 1], [1, 0, 1, 1, 1, 1]] * 3
     (tmp_path / "p.json").write_text(json.dumps(doc))
@@ -105,6 +108,10 @@ def test_joints_convert_from_isaac_order():
     assert arrays["axis_pass"].all() and arrays["axis_pass"].shape == (6, 6)
     back = from_midair(arrays, "allegro", "m", allegro)
     np.testing.assert_array_equal(back.dofs, g.dofs)
+    np.testing.assert_array_equal(back.final_dofs, g.dofs)  # the closed hand, written back
+    g.final_dofs = np.ones((6, 15))
+    with pytest.raises(SeededGraspError, match=r"'final_dofs' must be finite with the shape"):
+        to_midair(g, allegro)
 
 
 def test_import_into_store_and_export_again(tmp_path):
@@ -296,7 +303,7 @@ def test_zero_of_n_passed_stays_zero_and_flags_are_read_as_given(tmp_path):
     np.testing.assert_array_equal(g.axis_pass, [[True, False] * 3] * N)
     doc["final_dofs"] = []  # not simulated yet: the dofs are the joints
     (tmp_path / "e.json").write_text(json.dumps(doc))
-    assert read_mgg(tmp_path / "e.json").extra["final_dofs"] == []
+    assert read_mgg(tmp_path / "e.json").final_dofs is None
 
 
 @pytest.mark.parametrize("name", ["result_int", "result_str", "axis_short_rows", "quat_zero"])

@@ -41,7 +41,17 @@ MGG_NAMES = {
 }
 """MGG's gripper names -> ours (others are used as they are)."""
 OURS_TO_MGG = {v: k for k, v in MGG_NAMES.items()}
-_OWN_KEYS = ("gripper", "object_id", "object_ID", "pose", "dofs", "result", "axis_results", "axes")
+_OWN_KEYS = (
+    "gripper",
+    "object_id",
+    "object_ID",
+    "pose",
+    "dofs",
+    "final_dofs",
+    "result",
+    "axis_results",
+    "axes",
+)
 
 
 @dataclass
@@ -55,6 +65,7 @@ class MggGrasps:
     passed: np.ndarray  # (N,) bool
     axis_pass: np.ndarray | None = None  # (N, 6) bool, AXES order, when known
     extra: dict[str, Any] = field(default_factory=dict)  # every other field, as read
+    final_dofs: np.ndarray | None = None  # (N, J) Isaac order: the closed hand, when recorded
 
     def __len__(self) -> int:
         return len(self.pose)
@@ -228,6 +239,7 @@ def read_mgg(path: str | os.PathLike[str]) -> MggGrasps:
     dofs = _array(doc, "dofs", p)
     if len(dofs) != n:
         raise SeededGraspError(f"MGG file {p}: {n} poses but {len(dofs)} dofs rows")
+    final = None
     if doc.get("final_dofs") not in (None, []):
         final = _array(doc, "final_dofs", p)
         if final.shape != dofs.shape:
@@ -246,7 +258,7 @@ def read_mgg(path: str | os.PathLike[str]) -> MggGrasps:
     else:
         passed = np.ones(n, dtype=bool)  # no test results: taken as given (documented)
     extra = {k: v for k, v in doc.items() if k not in _OWN_KEYS}
-    return MggGrasps(gripper, object_id, pose, dofs, passed, axis, extra)
+    return MggGrasps(gripper, object_id, pose, dofs, passed, axis, extra, final)
 
 
 def write_mgg(path: str | os.PathLike[str], grasps: MggGrasps) -> Path:
@@ -262,6 +274,8 @@ def write_mgg(path: str | os.PathLike[str], grasps: MggGrasps) -> Path:
             "result": [int(b) for b in np.asarray(grasps.passed, bool).reshape(n)],
         }
     )
+    if grasps.final_dofs is not None:
+        doc["final_dofs"] = np.asarray(grasps.final_dofs, np.float64).reshape(n, -1).tolist()
     if grasps.axis_pass is not None:
         doc["axes"] = list(AXES)
         doc["axis_results"] = np.asarray(grasps.axis_pass, bool).reshape(n, len(AXES)).tolist()
@@ -286,11 +300,14 @@ def to_midair(grasps: MggGrasps, gripper=None) -> dict[str, np.ndarray]:
         f"'dofs' has shape {dofs.shape}, but gripper {grasps.gripper} has {g.num_joints} "
         "joints; give one value per joint for each grasp, in Isaac Sim's order",
     )
-    final = grasps.extra.get("final_dofs")
-    if final is not None:
-        f = np.asarray(final, dtype=np.float64)
-        if f.shape == dofs.shape and np.isfinite(f).all() and np.abs(f).sum() > 0:
-            dofs = f
+    final = grasps.final_dofs
+    if final is not None and np.abs(final).sum() > 0:  # all zeros: not recorded
+        check(
+            np.shape(final) == dofs.shape and np.isfinite(final).all(),
+            f"'final_dofs' must be finite with the shape of 'dofs' {dofs.shape}, got "
+            f"{np.shape(final)}",
+        )
+        dofs = np.asarray(final, np.float64)
     axis = grasps.axis_pass
     if axis is None:
         axis = np.repeat(grasps.passed[:, None], len(AXES), axis=1)
@@ -315,5 +332,6 @@ def from_midair(
         dofs,
         np.asarray(arrays["passed"], bool),
         np.asarray(arrays["axis_pass"], bool),
-        {"test_type": "axes_forces", "final_dofs": dofs.tolist()},
+        {"test_type": "axes_forces"},
+        dofs,
     )
