@@ -182,11 +182,12 @@ def seeder_in_base(seeder, T_world_cam, frame: str):
         return seeder
     import numpy as np
 
+    from seededgrasp.geometry import transform_points
     from seededgrasp.seeders.simple import parse_numbers
 
     p = np.asarray(parse_numbers(seeder[len("point:") :], 3, "point:X,Y,Z"), np.float64)
-    T = np.asarray(T_world_cam, np.float64)
-    return "point:" + ",".join(f"{v:.6f}" for v in T[:3, :3] @ p + T[:3, 3])
+    base = transform_points(np.asarray(T_world_cam, np.float64), p[None])[0]
+    return "point:" + ",".join(f"{v:.6f}" for v in base)
 
 
 def depth_output(out: dict, cloud_frame: str, T_world_cam, frame: str) -> dict:
@@ -195,13 +196,14 @@ def depth_output(out: dict, cloud_frame: str, T_world_cam, frame: str) -> dict:
     every pose, point and vector re-expressed in it."""
     import numpy as np
 
+    from seededgrasp.geometry import transform_points
     from seededgrasp.predict.output import transform_grasps
 
     out = {**out, "frame": cloud_frame, "T_world_cam": np.asarray(T_world_cam).tolist()}
     if frame == "camera":
         T = np.linalg.inv(np.asarray(T_world_cam, np.float64))
         p = np.asarray(out["seed"]["point"], np.float64)
-        out["seed"] = {**out["seed"], "point": (T[:3, :3] @ p + T[:3, 3]).tolist()}
+        out["seed"] = {**out["seed"], "point": transform_points(T, p[None])[0].tolist()}
         out["grasps"] = transform_grasps(out["grasps"], T)
         out["frame"] = "camera"
     return out
