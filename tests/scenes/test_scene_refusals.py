@@ -211,6 +211,25 @@ def test_scene_resume_redoes_an_empty_or_truncated_file(tmp_path, monkeypatch):
     assert all(scene_ok(tmp_path / scene_name(i)) for i in range(3))
 
 
+def test_cli_no_progress_leaves_stderr_empty(tmp_path, monkeypatch, capsys):
+    """`scenes generate --no-progress` (logs, batch jobs): no bar on stderr; the summary
+    line still on stdout. Without it the bar is there."""
+    import seededgrasp.scenes.generate as gen
+
+    def fake_make(objects, set_name, seed, index, cfg):
+        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], [], {})
+
+    monkeypatch.setattr(gen, "make_scene", fake_make)
+    for flags, bar in ((["--no-progress"], False), ([], True)):
+        out = tmp_path / str(bar)
+        with pytest.raises(SystemExit) as code:
+            main(["scenes", "generate", "--out", str(out), "--count", "2", *flags])
+        got = capsys.readouterr()
+        assert code.value.code == 0, got.err
+        assert got.out.startswith("2 scene(s) written, 0 already there")
+        assert ("scenes: 100%" in got.err) is bar, got.err
+
+
 def test_cli_names_the_file_and_exits_2(tmp_path, capsys):
     path = _raw_npz(tmp_path / "list.npz", [1, 2])
     with pytest.raises(SystemExit) as code:
