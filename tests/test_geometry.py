@@ -124,8 +124,9 @@ def test_knn_graph_is_the_brute_force_neighbour_set_for_one_cloud_or_a_stack():
 
 def test_outward_normals_of_a_box_and_a_can_seen_from_nowhere():
     """Without a viewpoint, PCA normals signed toward a point above leave vertical faces a
-    coin flip; orient_normals_outward turns every face of a box (five faces, no bottom) and
-    the wall of a can outward, and keeps the tops up (a known truth: the faces' normals)."""
+    coin flip; outward_normals_curvature turns every face of a box (five faces, no bottom)
+    and the wall of a can outward, and keeps the tops up (a known truth: the faces' normals),
+    with the same axes and curvature as the plain PCA."""
     rng = np.random.default_rng(0)
     half = np.array([0.03, 0.02, 0.05])
     faces, truth = [], []
@@ -144,12 +145,13 @@ def test_outward_normals_of_a_box_and_a_can_seen_from_nowhere():
         np.tile([0.0, 0.0, 1.0], (400, 1)),
     ]
     pts, truth = np.concatenate(faces), np.concatenate(truth)
-    upward, _ = geometry.pca_normals_curvature(pts, k=16, viewpoints=pts + [0.0, 0.0, 1.0])
+    upward, curv = geometry.pca_normals_curvature(pts, k=16, viewpoints=pts + [0.0, 0.0, 1.0])
     agree = np.einsum("ni,ni->n", upward, truth) > 0
     assert agree.mean() < 0.9  # the coin flips on the vertical faces
-    out = geometry.orient_normals_outward(pts, upward, k=16, max_edge=0.015)
+    out, out_curv = geometry.outward_normals_curvature(pts, k=16, max_edge=0.015)
     agree = np.einsum("ni,ni->n", out, truth) > 0
     assert agree.mean() > 0.97
     np.testing.assert_allclose(np.abs(out), np.abs(upward))  # signs only
-    with pytest.raises(SeededGraspError, match="normals must have shape"):
-        geometry.orient_normals_outward(pts, upward[:10])
+    np.testing.assert_array_equal(out_curv, curv)
+    with pytest.raises(SeededGraspError, match="at least 3 needed"):
+        geometry.outward_normals_curvature(pts[:2])

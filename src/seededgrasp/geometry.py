@@ -36,6 +36,19 @@ def knn_graph(points: np.ndarray, k: int) -> np.ndarray:
     return np.stack([knn_graph(p, k) for p in pts])
 
 
+def _pca(pts: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unsigned unit normals (N, 3) and curvature (N,) of ``pts`` from neighbour rows ``idx``
+    (N, k): the smallest-eigenvalue axis and its share ``l0 / (l0 + l1 + l2)``."""
+    nbrs = pts[idx]  # (N, k, 3)
+    centred = nbrs - nbrs.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", centred, centred) / idx.shape[1]  # (N, 3, 3)
+    evals, evecs = np.linalg.eigh(cov)  # ascending eigenvalues
+    normals = evecs[:, :, 0] / np.linalg.norm(evecs[:, :, 0], axis=1, keepdims=True)
+    total = evals.sum(axis=1)
+    curvature = np.where(total > 1e-18, evals[:, 0] / np.maximum(total, 1e-18), 0.0)
+    return normals, np.clip(curvature, 0.0, 1.0 / 3.0)
+
+
 def pca_normals_curvature(
     points: np.ndarray,
     k: int = 16,
@@ -52,51 +65,41 @@ def pca_normals_curvature(
     pts = check_points(points, min_points=3)
     k = min(k, len(pts))
     _, idx = cKDTree(pts).query(pts, k=k)
-    nbrs = pts[idx]  # (N, k, 3)
-    centred = nbrs - nbrs.mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", centred, centred) / k  # (N, 3, 3)
-    evals, evecs = np.linalg.eigh(cov)  # ascending eigenvalues
-    normals = evecs[:, :, 0]
-    total = evals.sum(axis=1)
-    curvature = np.where(total > 1e-18, evals[:, 0] / np.maximum(total, 1e-18), 0.0)
+    normals, curvature = _pca(pts, idx.reshape(len(pts), k))
     if viewpoints is not None:
         toward = np.asarray(viewpoints, dtype=np.float64) - pts
     else:
         centre = pts.mean(axis=0) if outward_from is None else np.asarray(outward_from, float)
         toward = pts - centre
-    flip = np.einsum("ni,ni->n", normals, toward) < 0
-    normals[flip] *= -1.0
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return normals, np.clip(curvature, 0.0, 1.0 / 3.0)
+    normals[np.einsum("ni,ni->n", normals, toward) < 0] *= -1.0
+    return normals, curvature
 
 
-def orient_normals_outward(
+def outward_normals_curvature(
     points: np.ndarray,
-    normals: np.ndarray,
     k: int = 16,
     max_edge: float = 0.015,
     vertical: float = 0.5,
     rounds: int = 2,
-) -> np.ndarray:
-    """``normals`` (N, 3) of objects on a z-up table, seen from no known viewpoint, signed
-    outward: a near-vertical one (``|n_z| >= vertical``) up, any other away from the
-    vertical axis of its part (the xy centroid of the points joined by k-NN edges up to
-    ``max_edge`` m); then, ``rounds`` times, each flipped where most of its k neighbours on
-    the same surface (``|n_i . n_j| > 0.7``) disagree.
+) -> tuple[np.ndarray, np.ndarray]:
+    """PCA normals (N, 3) and curvature (N,) of objects on a z-up table seen from no known
+    viewpoint, signed outward: a near-vertical normal (``|n_z| >= vertical``) up, any other
+    away from the vertical axis of its part (the xy centroid of the points joined by k-NN
+    edges up to ``max_edge`` m); then, ``rounds`` times, each flipped where most of its k
+    neighbours on the same surface (``|n_i . n_j| > 0.7``) disagree. One k-NN query serves
+    the PCA, the parts and the vote.
 
     "Toward a point above" leaves every vertical face a coin flip; on generated scenes this
     agrees with the cameras' own orientation for about 94 % of object points, against 75 %.
     """
-    pts = check_points(points, min_points=1)
-    n = np.array(normals, dtype=np.float64)
-    if n.shape != pts.shape:
-        raise SeededGraspError(f"normals must have shape {pts.shape}, got {n.shape}")
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
+    pts = check_points(points, min_points=3)
     size = len(pts)
     dist, idx = cKDTree(pts).query(pts, k=min(k, size))
     dist, idx = dist.reshape(size, -1), idx.reshape(size, -1)
+    n, curvature = _pca(pts, idx)
     near = dist.ravel() <= max_edge
     rows = np.repeat(np.arange(size), idx.shape[1])[near]
     graph = coo_matrix((np.ones(len(rows)), (rows, idx.ravel()[near])), shape=(size, size))
@@ -109,7 +112,7 @@ def orient_normals_outward(
     for _ in range(rounds):
         dots = np.einsum("ni,nki->nk", n, n[idx[:, 1:]])
         n[(np.sign(dots) * (np.abs(dots) > 0.7)).sum(axis=1) < 0] *= -1.0
-    return n
+    return n, curvature
 
 
 def farthest_point_sample(

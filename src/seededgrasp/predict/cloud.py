@@ -25,7 +25,7 @@ from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.geometry import (
     check_points,
     farthest_point_sample,
-    orient_normals_outward,
+    outward_normals_curvature,
     pca_normals_curvature,
 )
 from seededgrasp.labels import IGNORE, TABLE
@@ -477,7 +477,7 @@ def prepare_cloud(
     """Check the cloud; find the table (refused when no table can hold the objects: see
     :func:`check_table`) and drop what lies below it; PCA normals/curvature per side (table,
     objects) on the dense cloud, oriented toward the camera (else the table up and the
-    objects outward: :func:`~seededgrasp.geometry.orient_normals_outward`); FPS to
+    objects outward: :func:`~seededgrasp.geometry.outward_normals_curvature`); FPS to
     ``num_points`` with the table share of generated scenes; object labels (see the module
     docstring). ``table_source``: where ``cfg.table_z`` came from, for the messages; ``viewpoint``
     (3,): where the cloud was seen from (a depth camera), when no ``camera`` is given."""
@@ -510,19 +510,22 @@ def prepare_cloud(
     check_table(raw, pts, table_z, cfg, name, table_source)
     pts = pts[pts[:, 2] >= table_z - BELOW_TABLE]  # a floor seen past the table's edge
     on_table = pts[:, 2] <= table_z + cfg.table_band
-    if camera is not None or viewpoint is not None:
+    seen = camera is not None or viewpoint is not None
+    if seen:
         eye = camera.position if camera is not None else np.asarray(viewpoint, np.float64)
         view = np.broadcast_to(eye, pts.shape)
-    else:  # the table up; the objects outward (orient_normals_outward) once PCA has signed them up
+    else:  # the table up; the objects outward (outward_normals_curvature)
         view = pts + np.array([0.0, 0.0, 1.0])
     normals, curvature = np.zeros_like(pts), np.zeros(len(pts))
     for side in (on_table, ~on_table):
-        if side.any():
+        if not side.any():
+            continue
+        if side is on_table or seen or side.sum() < 3:
             normals[side], curvature[side] = _normals(pts[side], view[side], cfg.normal_k)
-    if camera is None and viewpoint is None and (~on_table).sum() >= 3:
-        normals[~on_table] = orient_normals_outward(
-            pts[~on_table], normals[~on_table], cfg.normal_k, cfg.object_radius
-        )
+        else:
+            normals[side], curvature[side] = outward_normals_curvature(
+                pts[side], cfg.normal_k, cfg.object_radius
+            )
     keep = _split_sample(on_table, pts, cfg.num_points, cfg.table_fraction, cfg.seed)
     pts, normals, curvature, on_table = pts[keep], normals[keep], curvature[keep], on_table[keep]
     above = int((~on_table).sum())
