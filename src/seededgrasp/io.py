@@ -75,6 +75,18 @@ def jsonable(obj: Any) -> Any:
     return obj
 
 
+def settings_digest(cfg: Any, ignore: tuple[str, ...] = ()) -> str:
+    """A 16-hex digest of ``cfg``'s fields but ``ignore``, as :func:`write_json` writes
+    them: stored in each output (an eval record, a scene file), so one copied in from
+    another run, or written by a run racing this one with other settings, is told apart."""
+    import hashlib
+
+    d = json.loads(json.dumps(jsonable(cfg), default=str))
+    for k in ignore:
+        d.pop(k, None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     return write_text(path, json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n")
 

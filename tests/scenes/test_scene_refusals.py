@@ -211,6 +211,37 @@ def test_scene_resume_redoes_an_empty_or_truncated_file(tmp_path, monkeypatch):
     assert all(scene_ok(tmp_path / scene_name(i)) for i in range(3))
 
 
+def test_a_scene_made_with_other_settings_is_refused_on_resume(tmp_path, monkeypatch):
+    """Each scene file carries the digest of the settings that made it: one copied in from a
+    run with another seed is refused by name (neither kept nor overwritten); a file from
+    before the digest is kept, as its folder's config.json vouched for it."""
+    import shutil
+
+    import seededgrasp.scenes.generate as gen
+    from seededgrasp.io import settings_digest
+    from seededgrasp.scenes.format import read_scene
+
+    def fake_make(objects, set_name, seed, index, cfg):
+        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], [], {})
+
+    monkeypatch.setattr(gen, "make_scene", fake_make)
+    mine, other = (gen.GenerateConfig(tmp_path / n, 2, seed=s) for n, s in (("a", 0), ("b", 1)))
+    for cfg in (mine, other):
+        gen.generate(cfg, progress=False)
+    digest = read_scene(mine.out / scene_name(0))[1]["settings"]
+    assert digest == settings_digest(mine, gen.RESUME_MAY_CHANGE)
+    assert digest != read_scene(other.out / scene_name(0))[1]["settings"]
+    copied = mine.out / scene_name(1)
+    shutil.copy(other.out / scene_name(1), copied)
+    before = copied.read_bytes()
+    with pytest.raises(SeededGraspError, match=f"{copied} was made with other settings"):
+        gen.generate(mine, progress=False)
+    assert copied.read_bytes() == before
+    arrays, meta = read_scene(copied)
+    write_tiny(copied, arrays, {k: v for k, v in meta.items() if k != "settings"})
+    assert gen.generate(mine, progress=False)["existing"] == 2
+
+
 def test_cli_no_progress_leaves_stderr_empty(tmp_path, monkeypatch, capsys):
     """`scenes generate --no-progress` (logs, batch jobs): no bar on stderr; the summary
     line still on stdout. Without it the bar is there."""

@@ -24,7 +24,7 @@ from seededgrasp.evaluation.protocols import make_protocol
 from seededgrasp.evaluation.report import summarize, write_report
 from seededgrasp.evaluation.seeding import external_seeder
 from seededgrasp.evaluation.trials import TrialPlan, run_trials
-from seededgrasp.io import jsonable, write_json
+from seededgrasp.io import settings_digest, write_json
 from seededgrasp.sim import check_resume, publish_config
 
 RECORDS_DIR = "records"
@@ -40,12 +40,7 @@ def settings_key(cfg: EvalConfig) -> str:
     """A digest of the settings that change a result (every field but ``_NOT_RESULTS``, the
     model's SHA-256 included), stored in each record: a record copied in from another eval,
     or written by a shard racing this one with other flags, is told apart from this run's."""
-    import hashlib
-
-    d = json.loads(json.dumps(jsonable(cfg), default=str))
-    for k in _NOT_RESULTS:
-        d.pop(k, None)
-    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+    return settings_digest(cfg, _NOT_RESULTS)
 
 
 def foreign(rec: dict[str, Any], key: str) -> bool:

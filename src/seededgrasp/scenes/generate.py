@@ -21,7 +21,7 @@ import numpy as np
 
 import seededgrasp
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import sha256_file, write_json
+from seededgrasp.io import settings_digest, sha256_file, write_json
 from seededgrasp.labels import IGNORE, TABLE
 from seededgrasp.objects import ObjectSet, load_set
 from seededgrasp.perception.cameras import (
@@ -35,7 +35,7 @@ from seededgrasp.perception.fusion import SceneCloudConfig, label_image, scene_c
 from seededgrasp.perception.render import SceneRenderer
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.scenes.drop import Drop, DropConfig, body_name, build_world, run_drop, sample_drop
-from seededgrasp.scenes.format import read_scene, scene_name, scene_ok, write_scene
+from seededgrasp.scenes.format import read_scene, scene_name, write_scene
 from seededgrasp.sim import SimSettings, check_resume, publish_config
 
 
@@ -261,6 +261,24 @@ def _upgrade(cfg: GenerateConfig):
     return upgrade
 
 
+def _made(path: Path, settings: str) -> bool:
+    """Whether scene file ``path`` is made: it reads back (an empty or truncated one is
+    redone) and was made with these settings. One made with others (copied in from another
+    folder: its ``settings`` digest differs) is refused, not kept or overwritten; files from
+    before the digest carry none and count as made, as their folder's config.json did."""
+    try:
+        made_with = read_scene(path)[1].get("settings", settings)
+    except SeededGraspError:
+        return False
+    check(
+        made_with == settings,
+        f"{path} was made with other settings than {path.parent}'s config.json (another "
+        "seed, object set or scene config: copied in from another folder?); move it out, or "
+        "generate into a new --out",
+    )
+    return True
+
+
 def summary_line(summary: dict, out: Path) -> str:
     """The run in one line: scenes written and kept, failed drops by reason, and how many of
     them were resampled into written scenes or ended in a dropped one."""
@@ -281,14 +299,19 @@ def summary_line(summary: dict, out: Path) -> str:
     return f"{line} -> {out}"
 
 
-def _work(args: tuple[str, int, int, SceneConfig, Path]) -> tuple[int, Made, bool]:
+RESUME_MAY_CHANGE = ("count", "workers", "out")
+"""GenerateConfig fields a resume may change: they say how many scenes and where, not what
+a scene is. The rest is the digest each scene file carries (``settings``)."""
+
+
+def _work(args: tuple[str, int, int, SceneConfig, Path, str]) -> tuple[int, Made, bool]:
     """Make and write one scene: its index, its result without the arrays, and whether it
     was written."""
-    key, seed, index, cfg, out = args
+    key, seed, index, cfg, out, settings = args
     made = make_scene(load_set(key), key, seed, index, cfg)
     written = made.arrays is not None
     if written:
-        write_scene(out / scene_name(index), made.arrays, made.meta)
+        write_scene(out / scene_name(index), made.arrays, {**made.meta, "settings": settings})
     return index, dataclasses.replace(made, arrays=None, meta={}), written
 
 
@@ -308,12 +331,12 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
             cfg,
             cfg.out,
             "scenes made",
-            ignore=("count", "workers", "out"),
+            ignore=RESUME_MAY_CHANGE,
             upgrade=_upgrade(cfg),
         ),
     )
-    # a file counts as made only when it reads back (an empty or truncated one is redone)
-    todo = [i for i in range(cfg.count) if not scene_ok(cfg.out / scene_name(i))]
+    settings = settings_digest(cfg, RESUME_MAY_CHANGE)
+    todo = [i for i in range(cfg.count) if not _made(cfg.out / scene_name(i), settings)]
     summary = {
         "requested": cfg.count,
         "existing": cfg.count - len(todo),
@@ -323,7 +346,7 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
         "dropped": {},
         "seconds": {},
     }
-    jobs = [(key, cfg.seed, i, cfg.scene, cfg.out) for i in todo]
+    jobs = [(key, cfg.seed, i, cfg.scene, cfg.out, settings) for i in todo]
     t0 = time.perf_counter()
     bar = tqdm(total=len(jobs), desc="scenes", unit="scene", disable=not progress)
     if cfg.workers == 1:
