@@ -29,6 +29,20 @@ def test_unknown_command_is_one_line_exit_2():
     assert "Traceback" not in res.stderr
 
 
+def test_version_names_the_release_and_the_packages_that_change_results():
+    import importlib.metadata as md
+
+    import seededgrasp
+
+    res = _run("--version")
+    assert res.returncode == 0 and res.stderr == ""
+    line = res.stdout.strip()
+    assert line.startswith(f"seededgrasp {seededgrasp.__version__} (")
+    for name in ("mujoco", "torch", "numpy"):
+        assert f"{name} {md.version(name)}" in line
+    assert "python 3." in line and _run("-V").stdout == res.stdout
+
+
 def test_help_lists_commands():
     res = _run("--help")
     assert res.returncode == 0

@@ -97,10 +97,30 @@ def _unprefixed(fn: Callable[..., Any]) -> Callable[..., Any]:
 
 def _usage() -> str:
     width = max(len(k) for k in COMMANDS)
-    lines = ["usage: seededgrasp COMMAND [ARGS...]", "", "commands:"]
+    lines = ["usage: seededgrasp COMMAND [ARGS...]  |  seededgrasp --version", "", "commands:"]
     lines += [f"  {name:<{width}}  {help_}" for name, (_, help_) in COMMANDS.items()]
     lines += ["", "Run `seededgrasp COMMAND --help` for the flags of a command."]
     return "\n".join(lines)
+
+
+def version_line() -> str:
+    """This release and those of the packages whose release changes a result
+    (:data:`seededgrasp.io.VERSIONED`), from the installed metadata (nothing imported),
+    with Python's: the line a bug report starts with."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    from seededgrasp import __version__
+    from seededgrasp.io import VERSIONED
+
+    def installed(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "not installed"
+
+    deps = ", ".join(f"{n} {installed(n)}" for n in VERSIONED if n != "seededgrasp")
+    return f"seededgrasp {__version__} ({deps}, python {platform.python_version()})"
 
 
 def run(argv: Sequence[str]) -> int:
@@ -109,6 +129,9 @@ def run(argv: Sequence[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage())
         return 0 if argv else 2
+    if argv[0] in ("-V", "--version"):
+        print(version_line())
+        return 0
     name, rest = argv[0], list(argv[1:])
     if name not in COMMANDS:
         raise SeededGraspError(f"unknown command {name!r}; valid commands: {', '.join(COMMANDS)}")
