@@ -155,3 +155,30 @@ def test_outward_normals_of_a_box_and_a_can_seen_from_nowhere():
     np.testing.assert_array_equal(out_curv, curv)
     with pytest.raises(SeededGraspError, match="at least 3 needed"):
         geometry.outward_normals_curvature(pts[:2])
+
+
+def test_outward_normals_do_not_depend_on_the_sign_pca_gives(monkeypatch):
+    """An eigenvector's sign is LAPACK's choice: flipping any of them before the orientation
+    changes no output bit, also for specks alone in their part (no neighbour within
+    max_edge), whose outward direction is undefined."""
+    rng = np.random.default_rng(2)
+    half = np.array([0.03, 0.02, 0.05])
+    faces = []
+    for axis, sign in ((2, 1), (0, 1), (0, -1), (1, 1), (1, -1)):
+        p = rng.uniform(-1, 1, (200, 3)) * half
+        p[:, axis] = sign * half[axis]
+        faces.append(p + [0.0, 0.0, half[2]])
+    specks = np.c_[rng.uniform(0.2, 0.3, (6, 2)) * [1, -1], rng.uniform(0.0, 0.1, 6)]
+    pts = np.concatenate([*faces, specks])
+    ref, ref_curv = geometry.outward_normals_curvature(pts)
+    real = geometry._pca
+
+    def flipped(p, idx):
+        n, c = real(p, idx)
+        return n * rng.choice([-1.0, 1.0], size=(len(n), 1)), c
+
+    monkeypatch.setattr(geometry, "_pca", flipped)
+    for _ in range(3):
+        out, curv = geometry.outward_normals_curvature(pts)
+        np.testing.assert_array_equal(out, ref)
+        np.testing.assert_array_equal(curv, ref_curv)

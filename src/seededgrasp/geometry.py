@@ -100,6 +100,7 @@ def outward_normals_curvature(
     dist, idx = cKDTree(pts).query(pts, k=min(k, size))
     dist, idx = dist.reshape(size, -1), idx.reshape(size, -1)
     n, curvature = _pca(pts, idx)
+    n[n[:, 2] < 0] *= -1.0  # up first: a point alone in its part keeps this sign
     near = dist.ravel() <= max_edge
     rows = np.repeat(np.arange(size), idx.shape[1])[near]
     graph = coo_matrix((np.ones(len(rows)), (rows, idx.ravel()[near])), shape=(size, size))

@@ -517,15 +517,17 @@ def prepare_cloud(
     else:  # the table up; the objects outward (outward_normals_curvature)
         view = pts + np.array([0.0, 0.0, 1.0])
     normals, curvature = np.zeros_like(pts), np.zeros(len(pts))
-    for side in (on_table, ~on_table):
-        if not side.any():
-            continue
-        if side is on_table or seen or side.sum() < 3:
-            normals[side], curvature[side] = _normals(pts[side], view[side], cfg.normal_k)
-        else:
-            normals[side], curvature[side] = outward_normals_curvature(
-                pts[side], cfg.normal_k, cfg.object_radius
-            )
+    if on_table.any():
+        normals[on_table], curvature[on_table] = _normals(
+            pts[on_table], view[on_table], cfg.normal_k
+        )
+    objs = ~on_table
+    if not seen and objs.sum() >= 3:
+        normals[objs], curvature[objs] = outward_normals_curvature(
+            pts[objs], cfg.normal_k, cfg.object_radius
+        )
+    elif objs.any():
+        normals[objs], curvature[objs] = _normals(pts[objs], view[objs], cfg.normal_k)
     keep = _split_sample(on_table, pts, cfg.num_points, cfg.table_fraction, cfg.seed)
     pts, normals, curvature, on_table = pts[keep], normals[keep], curvature[keep], on_table[keep]
     above = int((~on_table).sum())
