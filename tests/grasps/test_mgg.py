@@ -109,9 +109,22 @@ def test_joints_convert_from_isaac_order():
     back = from_midair(arrays, "allegro", "m", allegro)
     np.testing.assert_array_equal(back.dofs, g.dofs)
     np.testing.assert_array_equal(back.final_dofs, g.dofs)  # the closed hand, written back
-    g.final_dofs = np.ones((6, 15))
-    with pytest.raises(SeededGraspError, match=r"'final_dofs' must be finite with the shape"):
-        to_midair(g, allegro)
+    for bad, match in (
+        (np.ones((6, 15)), r"'final_dofs' has shape \(6, 15\); give one row per grasp"),
+        (np.zeros((6, 15)), r"'final_dofs' has shape \(6, 15\)"),
+        (np.full((6, 16), np.nan), "'final_dofs' holds NaN or infinite values"),
+    ):
+        g.final_dofs = bad
+        with pytest.raises(SeededGraspError, match=match):
+            to_midair(g, allegro)
+    g.final_dofs = np.zeros((6, 16))  # all zeros: not recorded, the dofs are the joints
+    np.testing.assert_array_equal(to_midair(g, allegro)["joints"][:, isaac], g.dofs)
+    closed = np.asarray(doc["final_dofs"])
+    old_style = MggGrasps(
+        "allegro", "m", g.pose, g.dofs, g.passed, None, {"final_dofs": closed.tolist(), "x": 1}
+    )
+    assert old_style.extra == {"x": 1}
+    np.testing.assert_array_equal(to_midair(old_style, allegro)["joints"][:, isaac], closed)
 
 
 def test_import_into_store_and_export_again(tmp_path):

@@ -67,6 +67,14 @@ class MggGrasps:
     extra: dict[str, Any] = field(default_factory=dict)  # every other field, as read
     final_dofs: np.ndarray | None = None  # (N, J) Isaac order: the closed hand, when recorded
 
+    def __post_init__(self) -> None:
+        if "final_dofs" in self.extra:  # built the old way, with final_dofs among the extras
+            extra = dict(self.extra)
+            final = extra.pop("final_dofs")
+            self.extra = extra
+            if self.final_dofs is None and final not in (None, []):
+                self.final_dofs = np.asarray(final, np.float64)
+
     def __len__(self) -> int:
         return len(self.pose)
 
@@ -300,14 +308,16 @@ def to_midair(grasps: MggGrasps, gripper=None) -> dict[str, np.ndarray]:
         f"'dofs' has shape {dofs.shape}, but gripper {grasps.gripper} has {g.num_joints} "
         "joints; give one value per joint for each grasp, in Isaac Sim's order",
     )
-    final = grasps.final_dofs
-    if final is not None and np.abs(final).sum() > 0:  # all zeros: not recorded
+    if grasps.final_dofs is not None:
+        final = np.asarray(grasps.final_dofs, np.float64)
         check(
-            np.shape(final) == dofs.shape and np.isfinite(final).all(),
-            f"'final_dofs' must be finite with the shape of 'dofs' {dofs.shape}, got "
-            f"{np.shape(final)}",
+            final.shape == dofs.shape,
+            f"'final_dofs' has shape {final.shape}; give one row per grasp like 'dofs' "
+            f"{dofs.shape}, or none",
         )
-        dofs = np.asarray(final, np.float64)
+        check(np.isfinite(final).all(), "'final_dofs' holds NaN or infinite values")
+        if np.abs(final).sum() > 0:  # all zeros: the closed hand was not recorded
+            dofs = final
     axis = grasps.axis_pass
     if axis is None:
         axis = np.repeat(grasps.passed[:, None], len(AXES), axis=1)
