@@ -76,7 +76,7 @@ def test_contact_th_above_the_contact_links_is_refused(panda_copy):
     assert g.contact_threshold == 3 and len(g.contact_links) == 3
 
 
-def test_non_finite_numbers_are_refused_anywhere(panda_copy):
+def test_non_finite_numbers_are_refused_in_every_field_used(panda_copy):
     for fields, match in (
         (
             {"opened_dofs": [float("nan"), 0.04]},
