@@ -117,14 +117,25 @@ def test_scene_that_never_settles_is_dropped_and_counted(tmp_path, scene_cfg):
     assert "resampled" not in line
 
 
+def test_objects_off_the_table_are_counted_by_kind_and_recorded_by_name(tmp_path, scene_cfg):
+    """A drop whose objects end outside the table's margin: the summary counts the kind
+    (no object named), the dropped scene's record names the object of each attempt."""
+    cfg = GenerateConfig(
+        out=tmp_path,
+        count=1,
+        scene=scene_cfg(settle_time=0.02, max_attempts=2, table_margin=0.395),
+    )
+    summary = generate(cfg, progress=False)
+    assert summary["failed_drop_reasons"] == {"an object ended off the table": 2}
+    reasons = summary["dropped"]["0"]
+    assert [r.split(": ")[0] for r in reasons] == ["attempt 0", "attempt 1"]
+    assert all(r.split(": ", 1)[1].startswith("object ") for r in reasons)
+    assert all(r.endswith(" ended off the table") and "an object" not in r for r in reasons)
+
+
 def test_summary_line_tells_resampled_from_dropped():
-    drop = Drop(["a b"], np.zeros((1, 3)), np.zeros((1, 4))).fail(
-        "an object left the simulation", "a b"
-    )
-    assert (drop.kind, drop.reason) == (
-        "an object left the simulation",
-        "object a b left the simulation",
-    )
+    drop = Drop(["a"], np.zeros((1, 3)), np.zeros((1, 4))).fail("did not come to rest")
+    assert drop.kind == drop.reason == "did not come to rest" and not drop.ok
     fails = [f"attempt {a}: object 025_mug ended off the table" for a in range(8)]
     summary = {
         "written": 4,

@@ -196,7 +196,7 @@ def test_scene_resume_redoes_an_empty_or_truncated_file(tmp_path, monkeypatch):
 
     def fake_make(objects, set_name, seed, index, cfg):
         made.append(index)
-        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], [], {})
+        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], {})
 
     monkeypatch.setattr(gen, "make_scene", fake_make)
     cfg = gen.GenerateConfig(out=tmp_path, count=3, objects="procedural")
@@ -222,7 +222,7 @@ def test_a_scene_made_with_other_settings_is_refused_on_resume(tmp_path, monkeyp
     from seededgrasp.scenes.format import read_scene
 
     def fake_make(objects, set_name, seed, index, cfg):
-        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], [], {})
+        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], {})
 
     monkeypatch.setattr(gen, "make_scene", fake_make)
     mine, other = (gen.GenerateConfig(tmp_path / n, 2, seed=s) for n, s in (("a", 0), ("b", 1)))
@@ -248,7 +248,7 @@ def test_cli_no_progress_leaves_stderr_empty(tmp_path, monkeypatch, capsys):
     import seededgrasp.scenes.generate as gen
 
     def fake_make(objects, set_name, seed, index, cfg):
-        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], [], {})
+        return gen.Made(index, tiny_arrays(), {**tiny_meta(), "index": index}, [], {})
 
     monkeypatch.setattr(gen, "make_scene", fake_make)
     for flags, bar in ((["--no-progress"], False), ([], True)):

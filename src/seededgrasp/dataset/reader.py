@@ -179,13 +179,11 @@ class SplitReader:
     def sample(self, i: int) -> dict[str, Any]:
         """Grasp ``i`` of the split with its scene cloud, as numpy arrays."""
         if not 0 <= i < self._total:
+            n, what = self._total, self._what
+            pick = "another split" if what == "grasps" else "another split or gripper"
+            has = f"{n} {what}; give an index in 0..{n - 1}" if n else f"no {what}; pick {pick}"
             raise GraspIndexError(
-                f"grasp index {i} is out of range: the {self.split} split of {self.root} has "
-                + (
-                    f"{self._total} {self._what}; give an index in 0..{self._total - 1}"
-                    if self._total
-                    else f"no {self._what}; pick another split"
-                )
+                f"grasp index {i} is out of range: the {self.split} split of {self.root} has {has}"
             )
         k = int(np.searchsorted(self._starts, i, side="right") - 1)
         shard = self._shards[k]

@@ -252,7 +252,7 @@ def scene_task(task: Task, ctx: TaskContext) -> None:
     if made.arrays is None:
         raise SeededGraspError(
             f"scene {task.key} was dropped after {len(made.failures)} "
-            f"attempts: {'; '.join(made.failures[-2:])}"
+            f"attempts: {'; '.join(made.reasons[-2:])}"
         )
     write_scene(ctx.output_path, made.arrays, made.meta)
 

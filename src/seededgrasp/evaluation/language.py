@@ -117,7 +117,7 @@ def make_prompt_scene(
         made = make_scene(sub, set_key, stable_hash(cfg.seed, "language", prompt) % 2**31, j, scfg)
         if made.arrays is None:
             raise SeededGraspError(
-                f"scene {j} of prompt {prompt} could not be dropped: {'; '.join(made.failures)}"
+                f"scene {j} of prompt {prompt} could not be dropped: {'; '.join(made.reasons)}"
             )
         write_scene(path, made.arrays, made.meta)
     return load(path)

@@ -82,10 +82,10 @@ class Drop:
     kind: str = ""  # the same without the object, e.g. "an object ended off the table" (counted)
     sim_time: float = 0.0
 
-    def fail(self, kind: str, obj: str | None = None) -> Drop:
-        """Mark the drop failed with ``kind``; ``obj`` (an id) names the object in the reason."""
-        self.kind = kind
-        self.reason = kind if obj is None else kind.replace("an object", f"object {obj}", 1)
+    def fail(self, kind: str, reason: str | None = None) -> Drop:
+        """Mark the drop failed: ``kind`` (counted) and ``reason`` (recorded; the kind when
+        no object is to be named)."""
+        self.kind, self.reason = kind, reason or kind
         return self
 
 
@@ -198,10 +198,11 @@ def run_drop(
     hx, hy = table_half_size
     for i, b in enumerate(bids):
         com = data.xipos[b]
+        oid = drop.ids[i]
         if not np.isfinite(com).all():
-            return drop.fail("an object left the simulation", drop.ids[i])
+            return drop.fail("an object left the simulation", f"object {oid} left the simulation")
         if abs(com[0]) > hx - cfg.table_margin or abs(com[1]) > hy - cfg.table_margin or com[2] < 0:
-            return drop.fail("an object ended off the table", drop.ids[i])
+            return drop.fail("an object ended off the table", f"object {oid} ended off the table")
     if not rested:
         return drop.fail(f"did not come to rest within {cfg.settle_time} s")
     drop.ok = True

@@ -57,9 +57,13 @@ class Made:
     index: int
     arrays: dict[str, np.ndarray] | None
     meta: dict
-    failures: list[str]  # "attempt N: <reason>", one per failed drop
-    failure_kinds: list[str]  # the same drops' reasons without the object, for counting
+    failures: list[tuple[str, str]]  # per failed drop: ("attempt N: <reason>", its kind)
     timings: dict[str, float]
+
+    @property
+    def reasons(self) -> list[str]:
+        """``"attempt N: <reason>"`` of each failed drop, as the scene's metadata keeps them."""
+        return [reason for reason, _ in self.failures]
 
 
 def set_key(objects: str, objects_dir: Path | None) -> str:
@@ -99,8 +103,7 @@ def _compile(objects: ObjectSet, drop: Drop, cfg: SceneConfig) -> mujoco.MjModel
 def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: SceneConfig) -> Made:
     """Drop (with resampling), render, fuse and sample scene ``index`` of run ``seed``."""
     timings = {"drop": 0.0, "render": 0.0, "cloud": 0.0}
-    failures: list[str] = []
-    kinds: list[str] = []
+    failures: list[tuple[str, str]] = []
     for attempt in range(cfg.drop.max_attempts):
         t0 = time.perf_counter()
         rng = rng_for("scene", seed, index, attempt)
@@ -111,10 +114,9 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: Sc
         timings["drop"] += time.perf_counter() - t0
         if drop.ok:
             break
-        failures.append(f"attempt {attempt}: {drop.reason}")
-        kinds.append(drop.kind)
+        failures.append((f"attempt {attempt}: {drop.reason}", drop.kind))
     else:
-        return Made(index, None, {"index": index, "seed": seed}, failures, kinds, timings)
+        return Made(index, None, {"index": index, "seed": seed}, failures, timings)
 
     t0 = time.perf_counter()
     mujoco.mj_forward(model, data)
@@ -159,7 +161,7 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: Sc
         "seed": seed,
         "index": index,
         "attempt": attempt,
-        "failed_attempts": failures,
+        "failed_attempts": [reason for reason, _ in failures],
         "object_set": set_name,
         "objects": [
             {
@@ -188,7 +190,7 @@ def make_scene(objects: ObjectSet, set_name: str, seed: int, index: int, cfg: Sc
         "versions": {"seededgrasp": seededgrasp.__version__, "mujoco": mujoco.__version__},
     }
     assert BEV_NAME == cams[4].name and tuple(c.name for c in cams[:4]) == VIEW_NAMES
-    return Made(index, arrays, meta, failures, kinds, timings)
+    return Made(index, arrays, meta, failures, timings)
 
 
 @dataclass
@@ -265,7 +267,9 @@ def _made(path: Path, settings: str) -> bool:
     """Whether scene file ``path`` is made: it reads back (an empty or truncated one is
     redone) and was made with these settings. One made with others (copied in from another
     folder: its ``settings`` digest differs) is refused, not kept or overwritten; files from
-    before the digest carry none and count as made, as their folder's config.json did."""
+    before the digest carry none and count as made, as their folder's config.json did. (A
+    future config field that ``_upgrade`` fills in for old folders changes the digest too:
+    leave it out of the digest, as :data:`RESUME_MAY_CHANGE` is.)"""
     try:
         made_with = read_scene(path)[1].get("settings", settings)
     except SeededGraspError:
@@ -360,13 +364,13 @@ def generate(cfg: GenerateConfig, progress: bool = True) -> dict:
     try:
         for index, made, written in results:
             summary["resampled_attempts"] += len(made.failures)
-            for kind in made.failure_kinds:
+            for _, kind in made.failures:
                 reasons = summary["failed_drop_reasons"]
                 reasons[kind] = reasons.get(kind, 0) + 1
             if written:
                 summary["written"] += 1
             else:
-                summary["dropped"][str(index)] = made.failures
+                summary["dropped"][str(index)] = made.reasons
             for k, v in made.timings.items():
                 summary["seconds"][k] = summary["seconds"].get(k, 0.0) + v
             bar.update(1)
