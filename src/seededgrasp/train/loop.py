@@ -13,6 +13,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -348,6 +349,10 @@ def train(
     sampling_net = ema.module if ema is not None else net
     model = net
     if info.enabled:
+        # A one-gripper model's query (1, D) gets its gradient as a row of the stacked robot
+        # tokens (row stride 3 D), which DDP copies into its bucket (D numbers) and warns of
+        # on every rank: harmless, and nothing a user can act on.
+        warnings.filterwarnings("ignore", message="Grad strides do not match bucket view")
         model = torch.nn.parallel.DistributedDataParallel(
             net, device_ids=[info.local_rank] if info.device.type == "cuda" else None
         )
