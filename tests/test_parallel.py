@@ -129,3 +129,41 @@ def test_workers_die_with_their_parent_even_on_sigkill(tmp_path):
         assert _gone(pids, within=10)
     finally:
         p.kill()
+
+
+def _lock_then_sleep(seconds: float) -> int:
+    """A task whose library made a semaphore (as zarr's codec does), then is stopped."""
+    import multiprocessing
+    import time
+
+    lock = multiprocessing.Lock()
+    time.sleep(seconds)
+    return int(lock.acquire())
+
+
+def test_a_stopped_worker_leaves_no_leaked_semaphore(tmp_path):
+    """A worker stopped mid-task unlinks its semaphores before it exits: the parent's exit
+    prints no "resource_tracker: ... leaked semaphore objects" warning after Ctrl-C."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import sys\n"
+        f"sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
+        "from seededgrasp.parallel import process_pool\n"
+        "from test_parallel import _lock_then_sleep, _worker_pids\n"
+        "import time\n"
+        "if __name__ == '__main__':\n"
+        "    try:\n"
+        "        with process_pool(2) as pool:\n"
+        "            futs = [pool.submit(_lock_then_sleep, 60) for _ in range(2)]\n"
+        "            _worker_pids(pool, 2)\n"
+        "            time.sleep(3)\n"
+        "            raise KeyboardInterrupt\n"
+        "    except KeyboardInterrupt:\n"
+        "        print('interrupted', file=sys.stderr)\n"
+    )
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stderr.startswith("interrupted"), r.stderr
+    assert "leaked" not in r.stderr, r.stderr

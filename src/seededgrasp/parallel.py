@@ -65,6 +65,11 @@ def _call(fn, /, *args, **kwargs):
     try:
         return fn(*args, **kwargs)
     except _Terminated as stop:
+        # os._exit skips the finalizers that unlink this process's semaphores (a zarr
+        # codec's lock): run them first, or the parent's exit reports them "leaked"
+        from multiprocessing import util
+
+        util._run_finalizers(0)
         os._exit(int(stop.code))
 
 
