@@ -3,7 +3,6 @@ generated scene with its depth image rendered as a camera would give it."""
 
 from __future__ import annotations
 
-import socket
 import sys
 import threading
 import time
@@ -39,11 +38,10 @@ def server(checkpoint):
     """``seededgrasp serve``'s app under uvicorn in a thread; yields its URL."""
     import uvicorn
 
-    from seededgrasp.serve.cli import ServeConfig, build
+    from seededgrasp.serve.cli import ServeConfig, build, listen
 
     app = build(ServeConfig(checkpoint=checkpoint, max_body_mb=8))
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
+    sock = listen("127.0.0.1", 0)
     port = sock.getsockname()[1]
     srv = uvicorn.Server(uvicorn.Config(app, log_level="error", access_log=False))
     thread = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)

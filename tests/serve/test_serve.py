@@ -297,3 +297,49 @@ def test_an_unknown_gripper_is_named_before_a_bad_cloud(checkpoint):
     req = {"gripper": "hand9", "cloud": [[math.nan, 0.0, 0.0]] * 200, "seeder": "point:0,0,0"}
     with pytest.raises(SeededGraspError, match="hand9"):
         answer(SeededGrasp.load(checkpoint), req)
+
+
+def test_serve_on_port_0_prints_the_port_it_listens_on_and_a_busy_port_is_one_line(
+    checkpoint, tmp_path
+):
+    """`seededgrasp serve --port 0` picks a free port and prints that one (not 0), and
+    answers there; a port already taken is refused in one line, before the model loads."""
+    import os
+    import re
+    import subprocess
+    import sys
+    import time
+
+    from seededgrasp.serve.cli import listen
+
+    cmd = [sys.executable, "-m", "seededgrasp.cli", "serve", "--checkpoint", str(checkpoint)]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    p = subprocess.Popen([*cmd, "--port", "0"], env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        line = p.stdout.readline()
+        found = re.match(r"seededgrasp serve: http://127\.0\.0\.1:(\d+) ", line)
+        assert found and int(found[1]) > 0, line
+        client = GraspClient(f"http://127.0.0.1:{found[1]}", timeout_s=30)
+        for _ in range(100):  # the line comes just before uvicorn starts serving
+            try:
+                assert client.health()["status"] == "ok"
+                break
+            except SeededGraspError:
+                time.sleep(0.1)
+        else:
+            raise AssertionError("no answer on the printed port")
+    finally:
+        p.terminate()
+        p.wait(timeout=30)
+    busy = listen("127.0.0.1", 0)
+    port = busy.getsockname()[1]
+    busy.listen()
+    try:
+        r = subprocess.run(
+            [*cmd, "--port", str(port)], env=env, capture_output=True, text=True, timeout=60
+        )
+    finally:
+        busy.close()
+    assert r.returncode == 2 and r.stdout == "", r.stderr
+    assert r.stderr.startswith(f"error: cannot listen on 127.0.0.1:{port} (")
+    assert "give another --port" in r.stderr and r.stderr.count("\n") == 1

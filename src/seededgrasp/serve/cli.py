@@ -86,6 +86,25 @@ def build(cfg: ServeConfig):
     return BodyLimit(app, int(cfg.max_body_mb * 2**20))
 
 
+def listen(host: str, port: int):
+    """A TCP socket bound to ``host:port`` (0: a free port, read back with getsockname);
+    a port in use or a host this machine does not have is a one-line error."""
+    import socket
+
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise SeededGraspError(
+            f"cannot listen on {host}:{port} ({exc.strerror or exc}); give another --port "
+            "(0 picks a free one) or --host"
+        ) from None
+    return sock
+
+
 def main(cfg: ServeConfig) -> None:
     """Serve grasps over HTTP: /health, /metadata, /predict (docs/serve.md)."""
     try:
@@ -94,6 +113,9 @@ def main(cfg: ServeConfig) -> None:
         raise SeededGraspError(
             "the grasp service needs FastAPI and uvicorn: pip install 'seededgrasp[serve]'"
         ) from None
+    sock = listen(cfg.host, cfg.port)  # before the model loads: a busy port fails at once
     app = build(cfg)
-    print(f"seededgrasp serve: http://{cfg.host}:{cfg.port} (Ctrl-C stops)", flush=True)
-    uvicorn.run(app, host=cfg.host, port=cfg.port, log_level="warning", access_log=False)
+    port = sock.getsockname()[1]
+    print(f"seededgrasp serve: http://{cfg.host}:{port} (Ctrl-C stops)", flush=True)
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False))
+    server.run(sockets=[sock])
