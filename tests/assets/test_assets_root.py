@@ -72,6 +72,22 @@ def test_where_marks_the_chosen_rule(places, capsys):
     assert len(chosen) == 1 and "user cache" in chosen[0]
 
 
+def test_where_lists_the_places_then_refuses_a_root_that_is_not_a_folder(
+    places, capsys, monkeypatch
+):
+    """A $SEEDEDGRASP_ASSETS that is not a folder: `assets where` still lists what it looked
+    at, then fails as the commands that need the root do (exit 2, one line)."""
+    monkeypatch.setenv(rt.ENV_VAR, str(places["env"] / "missing"))
+    with pytest.raises(SeededGraspError, match="is not a folder; point it at the asset root"):
+        acli.where()
+    out = capsys.readouterr().out
+    assert out.startswith("asset root: none usable\n")
+    assert f"$SEEDEDGRASP_ASSETS: {places['env'] / 'missing'} (missing)" in out
+    monkeypatch.delenv(rt.ENV_VAR)
+    with pytest.raises(SeededGraspError, match="no asset root found"):
+        acli.where()
+
+
 def test_ensure_uses_a_found_root_without_downloading(places, capsys, monkeypatch):
     _assets(places["beside"])
     monkeypatch.setenv("SEEDEDGRASP_ASSETS_URL", "http://127.0.0.1:9/")  # would fail if used

@@ -86,9 +86,11 @@ def resolve() -> tuple[Path | None, str]:
 
 
 def where() -> None:
-    """Print the resolved asset root and every place looked at, in order."""
+    """Print the resolved asset root and every place looked at, in order; exits 2 (after
+    the list) when there is no usable root, as every command that needs one would."""
     found = find_root()
-    print(f"asset root: {found if found is not None else 'none found'}")
+    usable = found is not None and found.is_dir()
+    print(f"asset root: {found if usable else 'none usable'}")
     print("looked at, in order:")
     marked = False
     for rule, path in candidates():
@@ -104,6 +106,8 @@ def where() -> None:
     mirror = dl.mirror_url()
     print(f"download mirror (${dl.URL_ENV}): {mirror or 'not set; GitHub + YCB site'}")
     print(f"user cache: {cache_dir()}")
+    if not usable:
+        resolve_root()  # the one-line error those commands give
 
 
 COMMANDS = {"download": download, "verify": verify, "ensure": ensure, "where": where}
