@@ -133,6 +133,10 @@ def test_the_closing_path_moves_each_joint_at_its_own_rate_to_its_limit(gripper)
     for row, f in zip(path[1:], (0.25, 0.5, 1.0), strict=True):
         free = np.clip(q0[0] + np.sign(d) * rate * f * t_end, lo, hi)
         np.testing.assert_allclose(row, free, atol=1e-12)
+    # one joint vector, as fk takes it: (S, J)
+    np.testing.assert_array_equal(gripper.closing_path(q0[0], [0.0, 0.25, 0.5, 1.0]), path)
+    with pytest.raises(SeededGraspError, match=r"joints must have shape"):
+        gripper.closing_path(q0[:, :-1], [0.5])
     assert np.all(np.abs(path[1] - q0[0]) <= np.abs(path[2] - q0[0]) + 1e-12)  # monotone
 
 

@@ -117,15 +117,19 @@ class Gripper:
         """A fresh editable copy of the hand (colliders, inertias, actuators, sim options)."""
         return self._spec.copy()
 
-    def fk(self, joints: np.ndarray) -> dict[str, np.ndarray]:
-        """4x4 pose of every body in the hand frame; (B, J) joints give (B, 4, 4) per body."""
+    def _joints(self, joints: np.ndarray) -> np.ndarray:
+        """``joints`` as float64 (J,) or (B, J); a one-line error for another shape."""
         j = np.asarray(joints, dtype=np.float64)
         check(
             j.ndim in (1, 2) and j.shape[-1] == self.num_joints,
             f"{self.name}: joints must have shape ({self.num_joints},) or (B, "
             f"{self.num_joints}), got {j.shape}",
         )
-        return self._fk(j)
+        return j
+
+    def fk(self, joints: np.ndarray) -> dict[str, np.ndarray]:
+        """4x4 pose of every body in the hand frame; (B, J) joints give (B, 4, 4) per body."""
+        return self._fk(self._joints(joints))
 
     # surface ----------------------------------------------------------------------------
     @cached_property
@@ -170,13 +174,16 @@ class Gripper:
 
     def closing_path(self, joints: np.ndarray, fractions) -> np.ndarray:
         """The joints (K, S, J) the lift test's closing passes through from ``joints``
-        (K, J), at ``fractions`` (S,) of the time its slowest joint takes to reach its limit.
+        (K, J), at ``fractions`` (S,) of the time its slowest joint takes to reach its limit;
+        one joint vector (J,) gives (S, J).
 
         As :func:`~seededgrasp.grippers.sim.close_fingers` commands them, unobstructed: each
         joint's target moves toward its limit at ``|transfer_close_dir|`` times its range
         per unit time, and stops there; joints with direction 0 stay.
         """
-        q0 = np.asarray(joints, np.float64)  # (K, J)
+        q0 = self._joints(joints)
+        if q0.ndim == 1:
+            return self.closing_path(q0[None], fractions)[0]
         d = self.transfer_close_dir
         lo, hi = self.joint_limits.T
         goal = np.where(d > 0, hi, np.where(d < 0, lo, q0))  # (K, J)
