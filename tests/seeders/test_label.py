@@ -65,3 +65,20 @@ def test_label_point_is_on_top_of_the_object(label, scene):
 def test_label_needs_an_instruction(label, scene):
     with pytest.raises(Exception, match="needs an instruction"):
         label.seed(scene, "  ")
+
+
+def test_loading_the_model_shows_no_bar_and_keeps_the_callers_setting():
+    """The packaged MiniLM loads without transformers' "Loading weights" bar on stderr, and
+    a caller's own progress-bar setting is as it was afterwards."""
+    import subprocess
+    import sys
+
+    code = (
+        "import transformers\n"
+        "from seededgrasp.seeders.label import embed\n"
+        "assert embed(['a mug']).shape == (1, 384)\n"
+        "print(transformers.utils.logging.is_progress_bar_enabled())\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "True" and "Loading weights" not in r.stderr, r.stderr
