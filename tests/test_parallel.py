@@ -131,12 +131,14 @@ def test_workers_die_with_their_parent_even_on_sigkill(tmp_path):
         p.kill()
 
 
-def _lock_then_sleep(seconds: float) -> int:
-    """A task whose library made a semaphore (as zarr's codec does), then is stopped."""
+def _lock_then_sleep(folder: str, seconds: float) -> int:
+    """A task whose library made a semaphore (as zarr's codec does), says so, then sleeps
+    until it is stopped."""
     import multiprocessing
     import time
 
     lock = multiprocessing.Lock()
+    open(os.path.join(folder, f"started-{os.getpid()}"), "w").close()
     time.sleep(seconds)
     return int(lock.acquire())
 
@@ -149,21 +151,24 @@ def test_a_stopped_worker_leaves_no_leaked_semaphore(tmp_path):
 
     script = tmp_path / "parent.py"
     script.write_text(
-        "import sys\n"
+        "import os, sys, time\n"
         f"sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
         "from seededgrasp.parallel import process_pool\n"
-        "from test_parallel import _lock_then_sleep, _worker_pids\n"
-        "import time\n"
+        "from test_parallel import _lock_then_sleep\n"
         "if __name__ == '__main__':\n"
+        f"    folder = {str(tmp_path)!r}\n"
         "    try:\n"
         "        with process_pool(2) as pool:\n"
-        "            futs = [pool.submit(_lock_then_sleep, 60) for _ in range(2)]\n"
-        "            _worker_pids(pool, 2)\n"
-        "            time.sleep(3)\n"
+        "            futs = [pool.submit(_lock_then_sleep, folder, 120) for _ in range(2)]\n"
+        "            deadline = time.time() + 90  # both tasks hold their lock\n"
+        "            while time.time() < deadline and sum(\n"
+        "                n.startswith('started-') for n in os.listdir(folder)) < 2:\n"
+        "                time.sleep(0.05)\n"
         "            raise KeyboardInterrupt\n"
         "    except KeyboardInterrupt:\n"
         "        print('interrupted', file=sys.stderr)\n"
     )
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=150)
     assert r.returncode == 0 and r.stderr.startswith("interrupted"), r.stderr
+    assert sum(p.name.startswith("started-") for p in tmp_path.iterdir()) == 2
     assert "leaked" not in r.stderr, r.stderr
