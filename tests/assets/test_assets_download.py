@@ -17,6 +17,7 @@ from assets_helpers import SHARED, files_under, redirect
 from seededgrasp.assets import download as dl
 from seededgrasp.assets import manifest as mf
 from seededgrasp.errors import SeededGraspError
+from seededgrasp.io import sha256_file
 
 PANDA = "grippers/franka_panda"
 
@@ -27,7 +28,7 @@ def _assert_only_good_files(dest: Path, man: mf.Manifest) -> None:
     for rel in files_under(dest):
         assert rel in index, f"stray file {rel}"
         if index[rel].kind != "derived":
-            assert mf.sha256_file(dest / rel) == index[rel].sha256, rel
+            assert sha256_file(dest / rel) == index[rel].sha256, rel
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +84,7 @@ def test_checksum_mismatch_is_clear_and_keeps_nothing_wrong(serve, tmp_path):
     msg = str(err.value)
     rel = f"{PANDA}/meshes/visual/hand.obj"
     assert "checksum mismatch" in msg and rel in msg and "\n" not in msg
-    assert man.by_path()[rel].sha256 in msg and mf.sha256_file(bad) in msg
+    assert man.by_path()[rel].sha256 in msg and sha256_file(bad) in msg
     assert not (dest / rel).exists()
     _assert_only_good_files(dest, man)
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from seededgrasp.assets.manifest import sha256_file
+from seededgrasp.io import sha256_file
 from seededgrasp.model.checkpoint import load_checkpoint, write_torch
 from seededgrasp.pretrained.export import export_checkpoint
 

@@ -23,7 +23,7 @@ from tqdm.auto import tqdm
 from seededgrasp.assets import manifest as mf
 from seededgrasp.assets.location import cache_dir
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.io import write_bytes, write_text
+from seededgrasp.io import sha256_file, write_bytes, write_text
 
 URL_ENV = "SEEDEDGRASP_ASSETS_URL"
 TIMEOUT_S = 60.0
@@ -115,7 +115,7 @@ def _present(path: Path, e: mf.Entry) -> bool:
         return False
     if e.kind == "derived":  # computed locally: any non-empty result counts
         return path.stat().st_size > 0
-    return path.stat().st_size == e.size and mf.sha256_file(path) == e.sha256
+    return path.stat().st_size == e.size and sha256_file(path) == e.sha256
 
 
 def _with_derivation_sources(entries: list[mf.Entry], man: mf.Manifest) -> list[mf.Entry]:

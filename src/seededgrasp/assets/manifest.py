@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError
-from seededgrasp.io import sha256_file  # noqa: F401 - the manifest's checksums (download uses mf.)
+from seededgrasp.io import sha256_file
 
 MANIFEST_VERSION = 1
 SOURCE_KINDS = ("url", "tgz", "packaged", "derived")
