@@ -75,15 +75,31 @@ def jsonable(obj: Any) -> Any:
     return obj
 
 
+def as_saved(cfg: Any) -> dict[str, Any]:
+    """``cfg``'s fields as :func:`save_config` writes them (plain JSON values): what a
+    saved config is compared with."""
+    return json.loads(json.dumps(jsonable(cfg), default=str))
+
+
+def changed_fields(
+    old: dict[str, Any],
+    new: dict[str, Any],
+    ignore: tuple[str, ...] = (),
+    only: tuple[str, ...] | None = None,
+) -> list[str]:
+    """The fields (sorted) whose values differ between two saved configs, but ``ignore``
+    (with ``only``: among those fields alone); a field one of them lacks counts as None."""
+    keys = set(old) | set(new) if only is None else set(only)
+    return sorted(k for k in keys - set(ignore) if old.get(k) != new.get(k))
+
+
 def settings_digest(cfg: Any, ignore: tuple[str, ...] = ()) -> str:
     """A 16-hex digest of ``cfg``'s fields but ``ignore``, as :func:`write_json` writes
     them: stored in each output (an eval record, a scene file), so one copied in from
     another run, or written by a run racing this one with other settings, is told apart."""
     import hashlib
 
-    d = json.loads(json.dumps(jsonable(cfg), default=str))
-    for k in ignore:
-        d.pop(k, None)
+    d = {k: v for k, v in as_saved(cfg).items() if k not in ignore}
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import jsonable, save_config
+from seededgrasp.io import as_saved, changed_fields, save_config
 
 
 def check_same_physics(recorded: str | None, what: str, fix: str) -> None:
@@ -58,11 +58,9 @@ def check_resume(
             "folder, or delete the folder to start over"
         ) from None
     check_same_physics(saved.get("versions", {}).get("mujoco"), str(out_dir), "use a new --out")
-    new = json.loads(json.dumps(jsonable(cfg), default=str))  # as save_config wrote it
     if upgrade is not None:
         upgrade(old)
-    keys = set(old) | set(new) if only is None else set(only)
-    changed = sorted(k for k in keys - set(ignore) if old.get(k) != new.get(k))
+    changed = changed_fields(old, as_saved(cfg), ignore, only)
     if changed:
         raise SeededGraspError(
             f"{out_dir} holds {what} with other settings ({', '.join(changed)} differ; see its "

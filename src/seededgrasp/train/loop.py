@@ -23,7 +23,7 @@ import torch
 
 from seededgrasp.dataset.source import GraspSource
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.io import save_config, write_text
+from seededgrasp.io import changed_fields, save_config, write_text
 from seededgrasp.model.checkpoint import (
     CHECKPOINT_NAME,
     load_checkpoint,
@@ -238,9 +238,9 @@ def _check_same_run(
         raise SeededGraspError(
             f"{ckpt_path} was trained with another model config; use a new --out"
         )
-    fields = sorted((set(old) | set(new)) - {"model", *RESUME_MAY_CHANGE})
     changed = [
-        f"{k}={old.get(k)!r} (given {new.get(k)!r})" for k in fields if old.get(k) != new.get(k)
+        f"{k}={old.get(k)!r} (given {new.get(k)!r})"
+        for k in changed_fields(old, new, ignore=("model", *RESUME_MAY_CHANGE))
     ]
     saved_data = ckpt.get("data") or ""
     if saved_data and data_name(saved_data) != data:
