@@ -27,7 +27,7 @@ from seededgrasp.evaluation.config import LanguageConfig
 from seededgrasp.evaluation.protocols import LiftProtocol
 from seededgrasp.evaluation.seeding import SeedChoice, choose_seed, external_seeder, from_index
 from seededgrasp.evaluation.stats import rate_entry
-from seededgrasp.io import write_json, write_text
+from seededgrasp.io import settings_digest, write_json, write_text
 from seededgrasp.rng import rng_for, stable_hash
 from seededgrasp.sim import check_resume, publish_config
 
@@ -214,7 +214,7 @@ _checked: dict[str, Any] = {}
 
 def _job(args) -> dict[str, Any]:
     cfg = args[0]
-    key = json.dumps(dataclasses.asdict(cfg), default=str)
+    key = settings_digest(cfg)
     if key not in _checked:
         _checked[key] = check_settings(cfg)
     return run_prompt(*args, None, _checked[key])
