@@ -136,6 +136,22 @@ def test_oracle_seeds_always_land_on_the_target(tmp_path):
     assert summary["overall"]["recognised"] == 2
 
 
+def test_two_workers_record_what_one_does(tmp_path):
+    """The pool path (each worker checks the settings once, then runs its pairs) writes the
+    records the inline path writes."""
+    keys = ("prompt", "scene", "recognised", "seed_object", "success", "failure")
+    recs = {}
+    for workers in (1, 2):
+        (tmp_path / str(workers)).mkdir()
+        cfg = _cfg(tmp_path / str(workers), seeder="oracle", workers=workers)
+        evaluate_language(cfg, progress=False)
+        recs[workers] = [
+            {k: json.loads(p.read_text()).get(k) for k in keys}
+            for p in sorted((cfg.out / "records").glob("*.json"))
+        ]
+    assert len(recs[1]) == 2 and recs[1] == recs[2]
+
+
 def test_a_verifier_file_is_for_the_model_policy(tmp_path):
     with pytest.raises(SeededGraspError, match="use it with --policy model"):
         _cfg(tmp_path, verifier="v.pt")
