@@ -203,25 +203,15 @@ def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict
     """The sampler's start grasp at the seed, with predict's ranking checks."""
     from seededgrasp.geometry import matrix_to_quat
     from seededgrasp.model.config import FlowConfig
-    from seededgrasp.predict.pipeline import scene_table_plane
     from seededgrasp.predict.rank import RankConfig, rank_grasps
+    from seededgrasp.predict.view import Poses, SceneView
     from seededgrasp.representation import canonical_grasp, gripper_spec
 
     standoff = FlowConfig().standoff if standoff is None else standoff
     palm, rot, joints = canonical_grasp(
         s.point, scene.normals[s.index], gripper_spec(hand.name), standoff
     )
-    r = rank_grasps(
-        hand,
-        palm[None],
-        rot[None],
-        joints[None],
-        scene.points,
-        scene.normals,
-        scene_table_plane(scene),
-        s.point,
-        RankConfig(),
-    )
+    r = rank_grasps(hand, Poses(palm, rot, joints), SceneView.of(scene), s.point, RankConfig())
     return [
         {
             "rank": 0,

@@ -11,6 +11,7 @@ import trimesh
 from seededgrasp.grippers import load
 from seededgrasp.model.verifier import CONTACT_FEATURES, CONTACT_SUMMARY
 from seededgrasp.predict.contacts import closing_contacts, finger_of_body
+from seededgrasp.predict.view import Poses, SceneView
 
 FAR_TABLE = np.array([0.0, 0.0, 1.0, 1.0])  # z = -1: never touched
 
@@ -44,7 +45,7 @@ def test_the_fingers_stop_at_the_faces_of_a_box_between_them(half_width, stop):
     hand, palm, rot, joints = _panda_at_origin()
     cloud, normals = _box_cloud(half_width)
     points, summary = closing_contacts(
-        hand, palm, rot, joints, cloud, normals, FAR_TABLE, 256, seed=0, steps=8
+        hand, Poses(palm, rot, joints), SceneView(cloud, normals, FAR_TABLE), 256, seed=0, steps=8
     )
     assert points.shape == (1, 256, CONTACT_FEATURES) and summary.shape == (1, CONTACT_SUMMARY)
     finger = finger_of_body(hand)[hand.surface_bodies(256, 0)]
@@ -64,7 +65,7 @@ def test_nothing_between_the_fingers_closes_them_all_the_way_and_touches_nothing
     hand, palm, rot, joints = _panda_at_origin()
     cloud, normals = _box_cloud(0.02, centre=(0.0, 0.3, 0.02))  # 30 cm to the side
     points, summary = closing_contacts(
-        hand, palm, rot, joints, cloud, normals, FAR_TABLE, 128, seed=0
+        hand, Poses(palm, rot, joints), SceneView(cloud, normals, FAR_TABLE), 128, seed=0
     )
     finger = finger_of_body(hand)[hand.surface_bodies(128, 0)]
     np.testing.assert_allclose(points[0, finger >= 0, 7], 1.0)
@@ -78,7 +79,9 @@ def test_a_table_just_under_the_fingers_stops_them_and_counts_as_table_contact()
     hand, palm, rot, joints = _panda_at_origin()
     cloud, normals = _box_cloud(0.02, centre=(0.0, 0.3, 0.02))
     table = np.array([0.0, 0.0, 1.0, 0.009])  # z = -9 mm
-    points, summary = closing_contacts(hand, palm, rot, joints, cloud, normals, table, 256, 0)
+    points, summary = closing_contacts(
+        hand, Poses(palm, rot, joints), SceneView(cloud, normals, table), 256, 0
+    )
     finger = finger_of_body(hand)[hand.surface_bodies(256, 0)]
     np.testing.assert_allclose(points[0, finger >= 0, 7], 1 / 8)
     assert summary[0, 0] == 1.0 and summary[0, 4] == 1.0  # every contact is on the table

@@ -15,6 +15,7 @@ from seededgrasp.model.verifier import CONTACT_FEATURES, VerifierConfig, Verifie
 from seededgrasp.predict import SeededGrasp
 from seededgrasp.predict.contacts import closing_contacts
 from seededgrasp.predict.verify import POINT_SEED, Features, Verifier, grasp_features
+from seededgrasp.predict.view import Poses, SceneView
 from seededgrasp.train.verifier import (
     Labels,
     VerifierTrainConfig,
@@ -42,9 +43,9 @@ def test_features_do_not_change_when_the_whole_scene_moves(scene):
     normals, table, seed and grasp together leaves every feature as it was."""
     hand = load("robotiq_3finger")
     i, palm, rot, joints = _grasps(scene, hand, 5)
-    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
+    args = (SceneView(scene.points, scene.normals, scene.table_plane), scene.points[i])
     f0 = grasp_features(
-        hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0), contact_steps=4
+        hand, GRIPPERS, Poses(palm, rot, joints), *args, closing=(0.5, 1.0), contact_steps=4
     )
     R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
     t = np.array([0.4, -1.0, 0.25])
@@ -53,12 +54,8 @@ def test_features_do_not_change_when_the_whole_scene_moves(scene):
     f1 = grasp_features(
         hand,
         GRIPPERS,
-        palm @ R.T + t,
-        R @ rot,
-        joints,
-        scene.points @ R.T + t,
-        scene.normals @ R.T,
-        moved_plane,
+        Poses(palm @ R.T + t, R @ rot, joints),
+        SceneView(scene.points @ R.T + t, scene.normals @ R.T, moved_plane),
         scene.points[i] @ R.T + t,
         closing=(0.5, 1.0),
         contact_steps=4,
@@ -78,11 +75,11 @@ def test_the_closing_sweep_is_the_hand_moved_toward_its_closed_joints(scene):
     hand = load("franka_panda")
     i, palm, rot, _ = _grasps(scene, hand, 4)
     joints = np.broadcast_to(hand.open_joints, (4, hand.num_joints)).copy()
-    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
-    f = grasp_features(hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0))
+    args = (SceneView(scene.points, scene.normals, scene.table_plane), scene.points[i])
+    f = grasp_features(hand, GRIPPERS, Poses(palm, rot, joints), *args, closing=(0.5, 1.0))
     for s, frac in enumerate((0.5, 1.0)):
         moved = joints + frac * (hand.closed_joints - joints)
-        at = grasp_features(hand, GRIPPERS, palm, rot, moved, *args)
+        at = grasp_features(hand, GRIPPERS, Poses(palm, rot, moved), *args)
         np.testing.assert_allclose(f.closing[:, s], at.hand, atol=1e-6)
     assert f.closing.shape == (4, 2, 64, 6)
     # the fingers slide along hand-frame y: closing moves their points in toward y = 0
@@ -112,23 +109,20 @@ def test_one_shared_posing_gives_exactly_what_each_view_gives_alone(scene):
     when computed on its own, so sharing the work changes no trained verifier's input."""
     hand = load("allegro")
     i, palm, rot, joints = _grasps(scene, hand, 4)
-    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
+    args = (SceneView(scene.points, scene.normals, scene.table_plane), scene.points[i])
     f = grasp_features(
-        hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5, 1.0), contact_steps=8
+        hand, GRIPPERS, Poses(palm, rot, joints), *args, closing=(0.5, 1.0), contact_steps=8
     )
-    alone = grasp_features(hand, GRIPPERS, palm, rot, joints, *args)
+    alone = grasp_features(hand, GRIPPERS, Poses(palm, rot, joints), *args)
     np.testing.assert_array_equal(f.hand, alone.hand)
     np.testing.assert_array_equal(f.patch, alone.patch)
     np.testing.assert_array_equal(f.extra[:, : alone.extra.shape[1]], alone.extra)
     for s, frac in enumerate((0.5, 1.0)):
         q = hand.closing_path(joints, [frac])[:, 0]
         np.testing.assert_array_equal(
-            f.closing[:, s], grasp_features(hand, GRIPPERS, palm, rot, q, *args).hand
+            f.closing[:, s], grasp_features(hand, GRIPPERS, Poses(palm, rot, q), *args).hand
         )
-    cloud, normals = (np.asarray(a, np.float64) for a in args[:2])  # as grasp_features has them
-    points, summary = closing_contacts(
-        hand, palm, rot, joints, cloud, normals, args[2], 64, POINT_SEED, 8
-    )
+    points, summary = closing_contacts(hand, Poses(palm, rot, joints), args[0], 64, POINT_SEED, 8)
     np.testing.assert_array_equal(f.contact, points.astype(np.float32))
     np.testing.assert_array_equal(f.extra[:, -5:], summary.astype(np.float32))
     assert f.contact[..., 6].any()  # some points touch: the contacts are not all empty
@@ -141,15 +135,15 @@ def test_the_allegros_closing_sweep_follows_the_lift_test_and_old_files_keep_the
     hand = load("allegro")
     i, palm, rot, _ = _grasps(scene, hand, 3)
     joints = np.broadcast_to(hand.open_joints, (3, hand.num_joints)).copy()
-    args = (scene.points, scene.normals, scene.table_plane, scene.points[i])
-    lift = grasp_features(hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5,))
+    args = (SceneView(scene.points, scene.normals, scene.table_plane), scene.points[i])
+    lift = grasp_features(hand, GRIPPERS, Poses(palm, rot, joints), *args, closing=(0.5,))
     old = grasp_features(
-        hand, GRIPPERS, palm, rot, joints, *args, closing=(0.5,), closing_path="linear"
+        hand, GRIPPERS, Poses(palm, rot, joints), *args, closing=(0.5,), closing_path="linear"
     )
     on_path = hand.closing_path(joints, [0.5])[:, 0]
     linear = joints + 0.5 * (hand.closed_joints - joints)
     for f, q in ((lift, on_path), (old, linear)):
-        at = grasp_features(hand, GRIPPERS, palm, rot, q, *args)
+        at = grasp_features(hand, GRIPPERS, Poses(palm, rot, q), *args)
         np.testing.assert_allclose(f.closing[:, 0], at.hand, atol=1e-6)
     assert not np.allclose(lift.closing, old.closing)
 
@@ -274,14 +268,7 @@ def test_the_seam_ranks_by_p_lift_for_the_grippers_it_knows(checkpoint, scene, t
     b = model.grasps_at(scene, i, "allegro", k=8, seed=1)
     assert b.ranked_by == "verifier" and np.all(np.diff(b.p_lift) <= 0)
     again = v.score(
-        load("allegro"),
-        b.palm,
-        b.rot,
-        b.joints,
-        scene.points,
-        scene.normals,
-        scene.table_plane,
-        scene.points[i],
+        load("allegro"), Poses(b.palm, b.rot, b.joints), SceneView.of(scene), scene.points[i]
     )
     np.testing.assert_allclose(again, b.p_lift, rtol=1e-5)
     plain = SeededGrasp.load(checkpoint, verifier=None).grasps_at(scene, i, "allegro", k=8, seed=1)

@@ -17,6 +17,7 @@ from seededgrasp.predict.rank import (
     rank_grasps,
     world_surface,
 )
+from seededgrasp.predict.view import Poses, SceneView
 
 TABLE_PLANE = np.array([0.0, 0.0, 1.0, 0.0])
 
@@ -66,7 +67,7 @@ def test_buried_grasp_ranks_below_a_clear_one(box_cloud, name):
     buried = top_down(g, [0.0, 0.0, BOX_HALF[2]])  # palm in the middle of the box
     clear = top_down(g, top + [0.0, 0.0, 0.15])  # 15 cm above the top, nothing near
     palm, R, q = (np.concatenate([a, b]) for a, b in zip(buried, clear, strict=True))
-    r = rank_grasps(g, palm, R, q, pts, normals, TABLE_PLANE, top)
+    r = rank_grasps(g, Poses(palm, R, q), SceneView(pts, normals, TABLE_PLANE), top)
     assert r.penetration[0] > 0.02  # deep inside the box
     assert r.penetration[1] == 0.0
     assert r.table_height[1] > 0.1
@@ -85,7 +86,7 @@ def test_table_violation_and_seed_agreement_lower_the_score(box_cloud):
     under = top_down(g, [0.1, 0.1, -0.03])  # fingers through the table top
     away = top_down(g, [0.15, 0.15, 0.12])  # clear but 7 cm off the seed sideways
     palm, R, q = (np.concatenate(x) for x in zip(ok, under, away, strict=True))
-    r = rank_grasps(g, palm, R, q, pts, normals, TABLE_PLANE, seed)
+    r = rank_grasps(g, Poses(palm, R, q), SceneView(pts, normals, TABLE_PLANE), seed)
     assert r.table_height[1] < 0 < RankConfig().table_clearance < r.table_height[0]
     assert not r.collision_free[1]
     assert r.seed_distance[2] > r.seed_distance[0]

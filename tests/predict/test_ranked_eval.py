@@ -10,6 +10,7 @@ from seededgrasp.evaluation.policies import checkpoint_predictor
 from seededgrasp.grippers import load
 from seededgrasp.model.checkpoint import load_sampler
 from seededgrasp.predict.rank import rank_grasps
+from seededgrasp.predict.view import Poses, SceneView
 
 
 def test_k_samples_come_back_best_first(checkpoint, scene):
@@ -21,12 +22,8 @@ def test_k_samples_come_back_best_first(checkpoint, scene):
     )
     ranking = rank_grasps(
         load("allegro"),
-        out.palm_position,
-        out.hand_rotation,
-        out.joints,
-        scene.points,
-        scene.normals,
-        scene.table_plane,
+        Poses(out.palm_position, out.hand_rotation, out.joints),
+        SceneView.of(scene),
         scene.points[seed_index],
     )
     assert len(got) == 8

@@ -6,6 +6,7 @@ import pytest
 import seededgrasp.grippers as grippers
 from seededgrasp.predict.rank import cloud_penetration, world_surface
 from seededgrasp.predict.refine import RefineConfig, refine_grasps
+from seededgrasp.predict.view import Poses, SceneView
 from seededgrasp.representation.vector import align_rotation
 
 
@@ -37,12 +38,12 @@ def test_a_hand_inside_the_cloud_is_backed_off_to_just_free(panda):
     sink = 0.012
     palm = np.array([[0.0, 0.0, 0.10 - low - sink]])
     cfg = RefineConfig(open_fraction=0.0, step=0.001, max_backoff=0.04)
-    r = refine_grasps(panda, palm, rot, q, cloud, normals, [0, 0, 1, 0], cfg)
+    r = refine_grasps(panda, Poses(palm, rot, q), SceneView(cloud, normals), cfg)
     assert r.refined[0]
     # free needs the lowest point within max_penetration (4 mm) of the top: >= 8 mm back
     assert 0.008 - 1e-9 <= r.backoff[0] <= 0.008 + cfg.step + 1e-9
-    np.testing.assert_allclose(r.palm[0, :2], 0.0, atol=1e-9)  # straight up the approach
-    pts = world_surface(panda, r.palm, r.rot, r.joints, 128, 0)
+    np.testing.assert_allclose(r.poses.palm[0, :2], 0.0, atol=1e-9)  # straight up the approach
+    pts = world_surface(panda, r.poses.palm, r.poses.rot, r.poses.joints, 128, 0)
     assert cloud_penetration(pts, cloud, normals, 0.01)[0] <= cfg.max_penetration + 1e-9
 
 
@@ -53,11 +54,11 @@ def test_a_free_grasp_is_kept_and_a_hopeless_one_is_flagged(panda):
     low = world_surface(panda, np.zeros((1, 3)), rot[:1], q[:1], 128, 0)[0, :, 2].min()
     palm = np.array([[0.0, 0.0, 0.11 - low], [0.0, 0.0, 0.10 - low - 0.2]])  # free; 20 cm deep
     r = refine_grasps(
-        panda, palm, rot, q, cloud, normals, [0, 0, 1, 0], RefineConfig(open_fraction=0.0)
+        panda, Poses(palm, rot, q), SceneView(cloud, normals), RefineConfig(open_fraction=0.0)
     )
     assert r.refined.tolist() == [True, False]
     assert r.backoff[0] == 0.0
-    np.testing.assert_allclose(r.palm, palm)  # both unchanged
+    np.testing.assert_allclose(r.poses.palm, palm)  # both unchanged
 
 
 def test_the_pre_shape_opens_toward_the_open_joints(panda):
@@ -66,9 +67,9 @@ def test_the_pre_shape_opens_toward_the_open_joints(panda):
     rot = _top_down(panda)[None]
     palm = np.array([[0.0, 0.0, 0.5]])
     r = refine_grasps(
-        panda, palm, rot, q, cloud, normals, [0, 0, 1, 0], RefineConfig(open_fraction=0.5)
+        panda, Poses(palm, rot, q), SceneView(cloud, normals), RefineConfig(open_fraction=0.5)
     )
-    np.testing.assert_allclose(r.joints[0], q[0] + 0.5 * (panda.open_joints - q[0]))
+    np.testing.assert_allclose(r.poses.joints[0], q[0] + 0.5 * (panda.open_joints - q[0]))
 
 
 def test_sliding_the_posed_surface_equals_posing_it_at_every_offset():
@@ -89,7 +90,7 @@ def test_sliding_the_posed_surface_equals_posing_it_at_every_offset():
     sink[:3] = 0.2  # hopeless: 20 cm deep
     palm = np.c_[rng.normal(0, 0.02, (K, 2)), 0.10 - low - sink]
     plane = np.array([0.0, 0.0, 1.0, 0.0])
-    got = refine_grasps(hand, palm, rot, q, cloud, normals, plane, cfg)
+    got = refine_grasps(hand, Poses(palm, rot, q), SceneView(cloud, normals, plane), cfg)
     qq = np.clip(q + cfg.open_fraction * (hand.open_joints - q), lo, hi)
     offsets = np.arange(0.0, cfg.max_backoff + 1e-9, cfg.step)
     approach = rot @ hand.approach_axis
@@ -105,7 +106,7 @@ def test_sliding_the_posed_surface_equals_posing_it_at_every_offset():
             d = offsets[int(np.argmax(free))]
             outcomes.add("at 0" if d == 0 else "backed off")
             assert got.refined[k] and got.backoff[k] == pytest.approx(d)
-            np.testing.assert_allclose(got.palm[k], palm[k] - d * approach[k], atol=1e-12)
+            np.testing.assert_allclose(got.poses.palm[k], palm[k] - d * approach[k], atol=1e-12)
         else:
             outcomes.add("nowhere free")
             assert not got.refined[k]

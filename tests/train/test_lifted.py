@@ -192,8 +192,8 @@ def test_a_fine_tune_may_serve_other_grippers_rows_carried_by_name(tmp_path):
 def test_lifted_top_keeps_the_lifts_the_verifier_scores_highest(labelled, tmp_path):
     from seededgrasp.model.run_config import TrainConfig
     from seededgrasp.model.verifier import VerifierConfig, VerifierNet
-    from seededgrasp.predict.pipeline import scene_table_plane
     from seededgrasp.predict.verify import Verifier
+    from seededgrasp.predict.view import SceneView
     from seededgrasp.scenes import load
     from seededgrasp.train.verifier import record_grasps
 
@@ -207,10 +207,8 @@ def test_lifted_top_keeps_the_lifts_the_verifier_scores_highest(labelled, tmp_pa
     scene = load(data / "scenes" / "train" / "scene_00000.npz")
     p = Verifier.load(path).score(
         load_gripper(GRIPPER),
-        *record_grasps(ok),
-        scene.points,
-        scene.normals,
-        scene_table_plane(scene),
+        record_grasps(ok),
+        SceneView.of(scene),
         scene.points[trials[0]["seed"]["index"]],
     )
     assert p[0] != p[1]

@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from seededgrasp.predict.rank import (
     RankConfig,
@@ -23,6 +22,7 @@ from seededgrasp.predict.rank import (
     signed_depth,
     world_surface,
 )
+from seededgrasp.predict.view import Poses, SceneView
 
 CM = 0.01
 
@@ -67,12 +67,9 @@ def pose_hand(
     palm: np.ndarray,
     rot: np.ndarray,
     joints: np.ndarray,
-    cloud: np.ndarray,
-    normals: np.ndarray,
-    table_plane: np.ndarray,
+    view: SceneView,
     n: int,
     seed: int,
-    tree: cKDTree | None = None,
 ) -> PosedHand:
     """Pose ``n`` surface points (fixed ``seed``) at joint sets (K, S, J) of K grasps (palm
     (K, 3), world-from-hand rotations (K, 3, 3)) and find their nearest cloud points."""
@@ -80,7 +77,8 @@ def pose_hand(
     rep = lambda a: np.repeat(a, S, axis=0)  # noqa: E731
     pts = world_surface(gripper, rep(palm), rep(rot), joints.reshape(K * S, -1), n, seed)
     pts = pts.reshape(K, S, n, 3)  # (K, S, n, 3)
-    near, off, depth, lateral = nearest_surface(pts.reshape(-1, 3), cloud, normals, tree)
+    flat = pts.reshape(-1, 3)
+    near, off, depth, lateral = nearest_surface(flat, view.cloud, view.normals, view.tree)
     shape = (K, S, n)
     return PosedHand(
         pts,
@@ -88,7 +86,7 @@ def pose_hand(
         off.reshape(*shape, 3),
         depth.reshape(shape),
         lateral.reshape(shape),
-        plane_height(pts, table_plane),
+        plane_height(pts, view.plane),
     )
 
 
@@ -99,25 +97,19 @@ def closing_fractions(steps: int) -> np.ndarray:
 
 def closing_contacts(
     gripper,
-    palm: np.ndarray,
-    rot: np.ndarray,
-    joints: np.ndarray,
-    cloud: np.ndarray,
-    normals: np.ndarray,
-    table_plane: np.ndarray,
+    poses: Poses,
+    view: SceneView,
     n: int,
     seed: int,
     steps: int = 8,
     margin: float = 0.003,
     band: float | None = None,
-    tree: cKDTree | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Close K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3), joints (K, J)) in
-    ``steps`` increments along the lift test's path and find where each finger stops
-    (:func:`contacts_of`, which has the outputs)."""
-    q = gripper.closing_path(joints, closing_fractions(steps))  # (K, S, J)
-    posed = pose_hand(gripper, palm, rot, q, cloud, normals, table_plane, n, seed, tree)
-    return contacts_of(gripper, palm, rot, normals, posed, seed, margin, band)
+    """Close K grasps in ``steps`` increments along the lift test's path and find where
+    each finger stops (:func:`contacts_of`, which has the outputs)."""
+    q = gripper.closing_path(poses.joints, closing_fractions(steps))  # (K, S, J)
+    posed = pose_hand(gripper, poses.palm, poses.rot, q, view, n, seed)
+    return contacts_of(gripper, poses.palm, poses.rot, view.normals, posed, seed, margin, band)
 
 
 def contacts_of(

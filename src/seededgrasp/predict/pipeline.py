@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.geometry import matrix_to_quat
@@ -32,6 +31,7 @@ from seededgrasp.predict.output import PREGRASP_M, grasp_json
 from seededgrasp.predict.rank import RankConfig, Ranking, rank_grasps
 from seededgrasp.predict.refine import RefineConfig, refine_grasps
 from seededgrasp.predict.verify import Verifier
+from seededgrasp.predict.view import Poses, SceneView
 from seededgrasp.seeders.base import OFF_OBJECT
 
 DEFAULT_REFINE = RefineConfig()
@@ -201,41 +201,31 @@ class SeededGrasp:
             seed=seed,
             guidance=guidance,
         )
-        palm, rot, joints = g.palm_position, g.hand_rotation, g.joints
+        poses = Poses(g.palm_position, g.hand_rotation, g.joints)
         t1 = time.perf_counter()
-        plane = scene_table_plane(scene)
-        tree = cKDTree(scene.points)  # one tree for refinement, ranking and the verifier
+        view = SceneView.of(scene)  # one k-d tree for refinement, ranking and the verifier
         seed_point = scene.points[int(seed_index)]
-        refined, backoff, stage = np.zeros(len(palm), bool), np.zeros(len(palm)), "sampled"
+        refined, backoff, stage = np.zeros(len(poses), bool), np.zeros(len(poses)), "sampled"
         if self.refine_cfg is not None:
-            r = refine_grasps(
-                hand, palm, rot, joints, scene.points, scene.normals, plane, self.refine_cfg, tree
-            )
-            palm, rot, joints, refined, backoff, stage = (
-                r.palm,
-                r.rot,
-                r.joints,
-                r.refined,
-                r.backoff,
-                "refined",
-            )
+            r = refine_grasps(hand, poses, view, self.refine_cfg)
+            poses, refined, backoff, stage = r.poses, r.refined, r.backoff, "refined"
         t2 = time.perf_counter()
-        grasps = (hand, palm, rot, joints, scene.points, scene.normals, plane, seed_point)
-        ranking = rank_grasps(*grasps, self.rank_cfg, tree)
+        ranking = rank_grasps(hand, poses, view, seed_point, self.rank_cfg)
         p_lift, o = None, ranking.order
         if self.verifier is not None and self.verifier.knows(hand.name):
-            p_lift = self.verifier.score(*grasps, tree)
+            p_lift = self.verifier.score(hand, poses, view, seed_point)
             o = np.argsort(-p_lift, kind="stable")
         ranked = ranking.take(o)
         t3 = time.perf_counter()
         timings = {"encode_sample": 1e3 * (t1 - t0), "rank": 1e3 * (t3 - t2)}
         if self.refine_cfg is not None:
             timings["refine"] = 1e3 * (t2 - t1)
+        best = poses.take(o)
         return GraspBatch(
             hand.name,
-            palm[o],
-            rot[o],
-            joints[o],
+            best.palm,
+            best.rot,
+            best.joints,
             o,
             stage,
             refined[o],
@@ -375,9 +365,3 @@ def load_verifier(verifier, checkpoint) -> Verifier | None:
 
     path = default_verifier(sha)
     return None if path is None else Verifier.load(path, sha)
-
-
-def scene_table_plane(scene) -> np.ndarray:
-    """The table plane [a, b, c, d] (a x + b y + c z + d = 0) of a scene; z = 0 by default."""
-    plane = getattr(scene, "table_plane", None)
-    return np.array([0.0, 0.0, 1.0, 0.0]) if plane is None else np.asarray(plane, np.float64)

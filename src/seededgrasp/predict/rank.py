@@ -34,6 +34,7 @@ from scipy.spatial import cKDTree
 from seededgrasp.errors import check
 from seededgrasp.geometry import rotate
 from seededgrasp.parallel import math_threads
+from seededgrasp.predict.view import Poses, SceneView
 
 THREADED_QUERY = 16384
 """Points from which a nearest-point query is split over the process's math threads (the
@@ -173,27 +174,18 @@ def plane_height(pts: np.ndarray, plane: np.ndarray) -> np.ndarray:
 
 def rank_grasps(
     gripper,
-    palm: np.ndarray,
-    rot: np.ndarray,
-    joints: np.ndarray,
-    cloud: np.ndarray,
-    normals: np.ndarray,
-    table_plane: np.ndarray,
+    poses: Poses,
+    view: SceneView,
     seed_point: np.ndarray,
     cfg: RankConfig | None = None,
-    tree: cKDTree | None = None,
 ) -> Ranking:
-    """Score K grasps (palm (K, 3), rotations (K, 3, 3), joints (K, J)) on a cloud with
-    normals and a table plane [a, b, c, d]; see the module docstring for the score."""
+    """Score K grasps on a scene view (cloud, normals, table plane); see the module
+    docstring for the score."""
     cfg = cfg or RankConfig()
-    palm = np.asarray(palm, np.float64).reshape(-1, 3)
-    rot = np.asarray(rot, np.float64).reshape(-1, 3, 3)
-    joints = np.asarray(joints, np.float64).reshape(len(palm), -1)
-    pts = world_surface(gripper, palm, rot, joints, cfg.points, cfg.point_seed)
-    pen = cloud_penetration(
-        pts, np.asarray(cloud, np.float64), np.asarray(normals, np.float64), cfg.lateral_band, tree
-    )
-    height = plane_height(pts, table_plane).min(axis=1)
+    palm, rot = poses.palm, poses.rot
+    pts = world_surface(gripper, palm, rot, poses.joints, cfg.points, cfg.point_seed)
+    pen = cloud_penetration(pts, view.cloud, view.normals, cfg.lateral_band, view.tree)
+    height = plane_height(pts, view.plane).min(axis=1)
     to_seed = np.asarray(seed_point, np.float64) - palm
     dist = np.linalg.norm(to_seed, axis=1)
     approach = rot @ np.asarray(gripper.approach_axis, np.float64)  # (K, 3)

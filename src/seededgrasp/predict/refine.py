@@ -17,10 +17,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from seededgrasp.errors import check
 from seededgrasp.predict.rank import RankConfig, cloud_penetration, plane_height, world_surface
+from seededgrasp.predict.view import Poses, SceneView
 
 
 @dataclass(frozen=True)
@@ -61,33 +61,23 @@ class RefineConfig:
 
 @dataclass
 class Refined:
-    """Refined poses (K, ...) and, per grasp, the back-off used (m) and whether one was free."""
+    """Refined poses (K) and, per grasp, the back-off used (m) and whether one was free."""
 
-    palm: np.ndarray
-    rot: np.ndarray
-    joints: np.ndarray
+    poses: Poses
     backoff: np.ndarray
     refined: np.ndarray
 
 
 def refine_grasps(
-    gripper,
-    palm: np.ndarray,
-    rot: np.ndarray,
-    joints: np.ndarray,
-    cloud: np.ndarray,
-    normals: np.ndarray,
-    table_plane: np.ndarray,
-    cfg: RefineConfig | None = None,
-    tree: cKDTree | None = None,
+    gripper, poses: Poses, view: SceneView, cfg: RefineConfig | None = None
 ) -> Refined:
-    """Refine K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3), joints (K, J))."""
+    """Refine K grasps against a scene view (cloud, normals, table plane)."""
     cfg = cfg or RefineConfig()
-    palm = np.asarray(palm, np.float64).reshape(-1, 3)
-    rot = np.asarray(rot, np.float64).reshape(-1, 3, 3)
+    palm, rot = poses.palm, poses.rot
     K = len(palm)
-    q = np.asarray(joints, np.float64).reshape(K, -1)
-    q = q + cfg.open_fraction * (np.asarray(gripper.open_joints, np.float64) - q)
+    q = poses.joints + cfg.open_fraction * (
+        np.asarray(gripper.open_joints, np.float64) - poses.joints
+    )
     lo, hi = np.asarray(gripper.joint_limits, np.float64).T
     q = np.clip(q, lo, hi)
     offsets = np.arange(0.0, cfg.max_backoff + 1e-9, cfg.step)  # (D,)
@@ -95,13 +85,10 @@ def refine_grasps(
     # the hand only slides along its approach: pose its surface once per grasp (K, n, 3)
     # and translate it; its lowest point then rises by offset * (approach . -up)
     base = world_surface(gripper, palm, rot, q, cfg.points, RankConfig().point_seed)
-    plane = np.asarray(table_plane, np.float64)
-    up = plane[:3] / np.linalg.norm(plane[:3])
-    low = plane_height(base, plane).min(axis=1)  # (K,) at offset 0
+    up = view.plane[:3] / np.linalg.norm(view.plane[:3])
+    low = plane_height(base, view.plane).min(axis=1)  # (K,) at offset 0
     height = low[:, None] - offsets[None] * (approach @ up)[:, None]  # (K, D)
     table_ok = height >= cfg.table_clearance  # (K, D)
-    cloud = np.asarray(cloud, np.float64)
-    normals = np.asarray(normals, np.float64)
     band = RankConfig().lateral_band
     # offsets in increasing order; a grasp leaves the search at its first free offset, so
     # the cloud is queried only where an answer is still open (same result as the full grid)
@@ -111,7 +98,7 @@ def refine_grasps(
         test = pending[table_ok[pending, j]]
         if len(test):
             pts = base[test] - d * approach[test, None]  # (k, n, 3)
-            pen = cloud_penetration(pts, cloud, normals, band, tree)
+            pen = cloud_penetration(pts, view.cloud, view.normals, band, view.tree)
             first[test[pen <= cfg.max_penetration]] = j
             pending = pending[first[pending] < 0]
         if not len(pending):
@@ -119,5 +106,5 @@ def refine_grasps(
     ok = first >= 0
     first = np.where(ok, first, 0)  # (K,) smallest free offset
     out_palm = np.where(ok[:, None], palm - offsets[first][:, None] * approach, palm)
-    out_q = np.where(ok[:, None], q, np.asarray(joints, np.float64).reshape(K, -1))
-    return Refined(out_palm, rot.copy(), out_q, np.where(ok, offsets[first], 0.0), ok)
+    out_q = np.where(ok[:, None], q, poses.joints)
+    return Refined(Poses(out_palm, rot.copy(), out_q), np.where(ok, offsets[first], 0.0), ok)

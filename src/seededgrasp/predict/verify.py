@@ -17,11 +17,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from seededgrasp.errors import SeededGraspError, check, missing_path
 from seededgrasp.predict.contacts import PosedHand, closing_fractions, contacts_of, pose_hand
 from seededgrasp.predict.rank import RankConfig, signed_depth
+from seededgrasp.predict.view import Poses, SceneView
 
 FORMAT = "seededgrasp-verifier/1"
 VERIFIER_FILE = "verifier.pt"
@@ -106,35 +106,25 @@ def closing_joints(gripper, joints: np.ndarray, fractions, path: str = "lift") -
 def grasp_features(
     gripper,
     gripper_names: tuple[str, ...],
-    palm: np.ndarray,
-    rot: np.ndarray,
-    joints: np.ndarray,
-    cloud: np.ndarray,
-    normals: np.ndarray,
-    table_plane: np.ndarray,
+    poses: Poses,
+    view: SceneView,
     seed_point: np.ndarray,
     hand_points: int = 64,
     patch_points: int = 128,
-    tree: cKDTree | None = None,
     closing: tuple[float, ...] = (),
     contact_steps: int = 0,
     closing_path: str = "lift",
 ) -> Features:
-    """The verifier's view of K grasps (palm (K, 3), world-from-hand rotations (K, 3, 3),
-    joints (K, J)) on a cloud (N, 3) with normals, a table plane [a, b, c, d] and the seed;
-    ``closing``: fractions of the way closed at which the hand is also shown, along
-    ``closing_path`` (:func:`closing_joints`); ``contact_steps``: increments in which the
-    hand is closed to find where its fingers stop
+    """The verifier's view of K grasps on a scene view (cloud, normals, table plane) and
+    the seed; ``closing``: fractions of the way closed at which the hand is also shown,
+    along ``closing_path`` (:func:`closing_joints`); ``contact_steps``: increments in which
+    the hand is closed to find where its fingers stop
     (:func:`~seededgrasp.predict.contacts.closing_contacts`; 0: not shown)."""
     from seededgrasp.model.verifier import CONTACT_FEATURES, MAX_JOINTS
 
-    palm = np.asarray(palm, np.float64).reshape(-1, 3)
+    palm, rot, joints = poses.palm, poses.rot, poses.joints
     K = len(palm)
-    rot = np.asarray(rot, np.float64).reshape(K, 3, 3)
-    joints = np.asarray(joints, np.float64).reshape(K, -1)
-    cloud = np.asarray(cloud, np.float64)
-    normals = np.asarray(normals, np.float64)
-    tree = tree or cKDTree(cloud)
+    cloud, normals, tree = view.cloud, view.normals, view.tree
     # every joint set the features look at, posed once: the grasp, its closing sweep and
     # the contacts' closing steps (the sweep's 0.5 and 1.0 are steps 4 and 8 of 8)
     sets = {("grasp", 0.0): joints}
@@ -145,8 +135,8 @@ def grasp_features(
     for s, f in enumerate(steps):
         sets.setdefault(("lift", f), on_path[:, s])
     keys = list(sets)
-    view = (cloud, normals, table_plane, hand_points, POINT_SEED, tree)
-    posed = pose_hand(gripper, palm, rot, np.stack(list(sets.values()), 1), *view)  # (K, U, P, ...)
+    every = np.stack(list(sets.values()), 1)  # (K, U, J)
+    posed = pose_hand(gripper, palm, rot, every, view, hand_points, POINT_SEED)  # (K, U, P, ...)
     hand, signed, height = _hand_features(posed.take([0]), palm, rot)  # (K, P, 6)
     sweep = [
         _hand_features(posed.take([keys.index((closing_path, f))]), palm, rot)[0] for f in closing
@@ -249,23 +239,20 @@ class Verifier:
         trained = gripper in self.info.get("trained_grippers", self.cfg.grippers)
         return trained and bool(self.members(gripper))
 
-    def features(self, gripper, palm, rot, joints, cloud, normals, plane, seed_point, tree=None):
+    def features(self, gripper, poses: Poses, view: SceneView, seed_point) -> Features:
+        """The inputs of this verifier's nets for K grasps (:func:`grasp_features`)."""
+        c = self.cfg
         return grasp_features(
             gripper,
-            self.cfg.grippers,
-            palm,
-            rot,
-            joints,
-            cloud,
-            normals,
-            plane,
+            c.grippers,
+            poses,
+            view,
             seed_point,
-            self.cfg.hand_points,
-            self.cfg.patch_points,
-            tree,
-            self.cfg.closing,
-            self.cfg.contact_steps,
-            self.cfg.closing_path,
+            c.hand_points,
+            c.patch_points,
+            c.closing,
+            c.contact_steps,
+            c.closing_path,
         )
 
     def score_features(self, f: Features, batch: int = 1024) -> np.ndarray:
@@ -297,11 +284,9 @@ class Verifier:
                 out.append(torch.sigmoid(logits).numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
-    def score(self, gripper, palm, rot, joints, cloud, normals, plane, seed_point, tree=None):
-        """P(lift) (K,) for K grasps (see :func:`grasp_features` for the arguments)."""
-        return self.score_features(
-            self.features(gripper, palm, rot, joints, cloud, normals, plane, seed_point, tree)
-        )
+    def score(self, gripper, poses: Poses, view: SceneView, seed_point) -> np.ndarray:
+        """P(lift) (K,) for K grasps on a scene view, at a seed point (3,)."""
+        return self.score_features(self.features(gripper, poses, view, seed_point))
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the verifier atomically (weights, config, generator pin, training info)."""

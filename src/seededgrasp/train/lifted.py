@@ -76,9 +76,11 @@ def lifted_split(
                         rank.add_scene(name, scene)
                 if rank is not None and len(ok) > top:
                     ok = rank.best(ok, top, rec["gripper"], name, int(t["seed"]["index"]))
-                palm, rot, joints = record_grasps(ok)
+                p = record_grasps(ok)
                 spec = specs[rec["gripper"]]
-                vec = pose_to_vector(palm, rot, joints, np.zeros(3), spec)  # (M, 22) world palm
+                vec = pose_to_vector(
+                    p.palm, p.rot, p.joints, np.zeros(3), spec
+                )  # (M, 22) world palm
                 seeds = np.full((len(ok), NUM_SEEDS), int(t["seed"]["index"]), np.int64)
                 gid, sid = grippers.index(rec["gripper"]), scene_index[name]
                 groups.append((gid, sid, len(groups), vec[:, :3], vec[:, 3:6], vec[:, 6:], seeds))
@@ -98,19 +100,12 @@ class _Ranker:
 
         self.verifier = Verifier.load(path)
         self.hands: dict = {}
-        self.views: dict[str, tuple] = {}
+        self.views: dict = {}
 
     def add_scene(self, name: str, scene) -> None:
-        from scipy.spatial import cKDTree
+        from seededgrasp.predict.view import SceneView
 
-        from seededgrasp.predict.pipeline import scene_table_plane
-
-        self.views[name] = (
-            scene.points,
-            scene.normals,
-            scene_table_plane(scene),
-            cKDTree(scene.points),
-        )
+        self.views[name] = SceneView.of(scene)
 
     def best(
         self, samples: list[dict], top: int, gripper: str, scene: str, seed_index: int
@@ -123,8 +118,8 @@ class _Ranker:
         )
         if gripper not in self.hands:
             self.hands[gripper] = gr.load(gripper)
-        points, normals, plane, tree = self.views[scene]
-        view = (points, normals, plane, points[seed_index], tree)
-        p = self.verifier.score(self.hands[gripper], *record_grasps(samples), *view)  # (M,)
+        view = self.views[scene]
+        seed = view.cloud[seed_index]
+        p = self.verifier.score(self.hands[gripper], record_grasps(samples), view, seed)  # (M,)
         keep = np.sort(np.argsort(-p, kind="stable")[:top])
         return [samples[i] for i in keep]

@@ -21,6 +21,7 @@ import numpy as np
 
 from seededgrasp.errors import SeededGraspError, check
 from seededgrasp.predict.verify import Features, Verifier, grasp_features
+from seededgrasp.predict.view import Poses, SceneView
 
 if TYPE_CHECKING:  # the net's module imports torch: only where a verifier is fitted
     from seededgrasp.model.verifier import VerifierConfig
@@ -146,23 +147,20 @@ def record_checkpoint(folder: Path) -> Path:
     return path
 
 
-def record_grasps(samples: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Palms (K, 3), world-from-hand rotations (K, 3, 3) and joints (K, J) of tested samples."""
+def record_grasps(samples: list[dict]) -> Poses:
+    """The poses (palm, world-from-hand rotation, joints) of tested samples."""
     from seededgrasp.geometry import quat_to_matrix
 
     palm = np.array([s["grasp"]["palm_pos"] for s in samples], np.float64)
     rot = np.stack([quat_to_matrix(np.asarray(s["grasp"]["quat"], np.float64)) for s in samples])
     joints = np.array([s["grasp"]["joints"] for s in samples], np.float64)
-    return palm, rot, joints
+    return Poses(palm, rot, joints)
 
 
 def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
     """Every tested sample of the every-sample record folders, as the features of a
     verifier of config ``cfg`` (its grippers' records only)."""
-    from scipy.spatial import cKDTree
-
     import seededgrasp.grippers as gr
-    from seededgrasp.predict.pipeline import scene_table_plane
     from seededgrasp.scenes import load
 
     feats, ok, trial_id, scene_key, rank, names, origin = [], [], [], [], [], [], []
@@ -174,25 +172,19 @@ def read_labels(folders: list[Path], cfg: VerifierConfig) -> Labels:
         data = Path(every_sample_config(folder)["data"])
         for rec, trials in labelled_trials(folder, cfg.grippers):
             scene = load(data / "scenes" / rec["split"] / f"{rec['scene']}.npz")
-            tree, plane = cKDTree(scene.points), scene_table_plane(scene)
+            view = SceneView.of(scene)
             hand = hands.setdefault(rec["gripper"], gr.load(rec["gripper"]))
             for t in trials:
-                palm, rot, joints = record_grasps(t["samples"])
                 seed = scene.points[int(t["seed"]["index"])]
                 feats.append(
                     grasp_features(
                         hand,
                         cfg.grippers,
-                        palm,
-                        rot,
-                        joints,
-                        scene.points,
-                        scene.normals,
-                        plane,
+                        record_grasps(t["samples"]),
+                        view,
                         seed,
                         cfg.hand_points,
                         cfg.patch_points,
-                        tree,
                         cfg.closing,
                         cfg.contact_steps,
                         cfg.closing_path,
