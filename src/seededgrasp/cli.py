@@ -68,6 +68,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "seededgrasp.evaluation.cli:main_retest",
         "how repeatable the lift test is: an every-sample eval's samples tested again, as is and moved",
     ),
+    "eval-offsets": (
+        "seededgrasp.evaluation.cli:main_offsets",
+        "is the generator's pose biased? an eval's grasps tested again, moved along and turned about their approach",
+    ),
     "verifier": (
         "seededgrasp.verifier_cli",
         "the learned grasp verifier: train it on the generator's own lift-tested samples, evaluate, pin, combine",

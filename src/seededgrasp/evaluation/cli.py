@@ -1,4 +1,4 @@
-"""``seededgrasp eval``, ``eval-language`` and ``eval-retest``: thin wrappers that print reports."""
+"""``seededgrasp eval``, ``eval-language``, ``eval-retest`` and ``eval-offsets``: thin wrappers that print reports."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import sys
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.evaluation.config import EvalConfig, LanguageConfig
+from seededgrasp.evaluation.offsets import OffsetsConfig
 from seededgrasp.evaluation.retest import RetestConfig
 
 
@@ -61,6 +62,19 @@ def main_retest(cfg: RetestConfig) -> None:
     from seededgrasp.evaluation.retest import SUMMARY, markdown, retest
 
     summary = retest(cfg, progress=not cfg.json)
+    if cfg.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(markdown(summary))
+        print(f"\nsummary: {cfg.out / SUMMARY}")
+
+
+def main_offsets(cfg: OffsetsConfig) -> None:
+    """Is the generator's pose biased? Every trial's grasp of an eval folder tested again,
+    moved along and turned about its approach axis (resumable)."""
+    from seededgrasp.evaluation.offsets import SUMMARY, markdown, offsets
+
+    summary = offsets(cfg, progress=not cfg.json)
     if cfg.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -73,7 +73,7 @@ class RetestConfig:
         )
 
 
-def _config(folder: Path, what: str, make: str) -> dict[str, Any]:
+def saved_config(folder: Path, what: str, make: str) -> dict[str, Any]:
     """The config saved in ``folder`` (one-line error naming the command that makes one)."""
     try:
         return json.loads((Path(folder) / "config.json").read_text())["config"]
@@ -85,7 +85,7 @@ def _config(folder: Path, what: str, make: str) -> dict[str, Any]:
 
 def source_config(folder: Path) -> dict[str, Any]:
     """The eval config of an every-sample folder (one-line error for any other folder)."""
-    cfg = _config(folder, "an eval folder", "seededgrasp eval --every-sample --out DIR")
+    cfg = saved_config(folder, "an eval folder", "seededgrasp eval --every-sample --out DIR")
     check(
         bool(cfg.get("every_sample")),
         f"{folder} was not evaluated with --every-sample: its records hold one grasp per "
@@ -94,7 +94,8 @@ def source_config(folder: Path) -> dict[str, Any]:
     return cfg
 
 
-def _protocol(src: dict[str, Any]):
+def saved_protocol(src: dict[str, Any]):
+    """The protocol an eval folder's config.json (``src``) tested with, lift settings too."""
     from seededgrasp.evaluation.config import DisturbanceConfig, LiftConfig
     from seededgrasp.evaluation.protocols import make_protocol
 
@@ -107,21 +108,25 @@ def _protocol(src: dict[str, Any]):
     )
 
 
+def record_files(records: Path, gripper: str, max_scenes: int | None) -> list[Path]:
+    """An eval folder's record files, in name order: every gripper's or ``gripper``'s, the
+    first ``max_scenes`` scenes of each (all when None)."""
+    root = records / RECORDS_DIR
+    grippers = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+    if gripper != "all":
+        check(
+            gripper in grippers,
+            f"{records} has no records of {gripper}; it has {', '.join(grippers) or 'none'}",
+        )
+        grippers = [gripper]
+    files = [f for g in grippers for f in sorted(root.glob(f"{g}/*/*.json"))[:max_scenes]]
+    check(bool(files), f"{records} has no records to test")
+    return files
+
+
 def plan(cfg: RetestConfig) -> list[Path]:
     """The source record files to retest, in name order (per gripper: ``max_scenes``)."""
-    root = cfg.records / RECORDS_DIR
-    grippers = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
-    if cfg.gripper != "all":
-        check(
-            cfg.gripper in grippers,
-            f"{cfg.records} has no records of {cfg.gripper}; it has {', '.join(grippers) or 'none'}",
-        )
-        grippers = [cfg.gripper]
-    files = []
-    for g in grippers:
-        files += sorted(root.glob(f"{g}/*/*.json"))[: cfg.max_scenes]
-    check(bool(files), f"{cfg.records} has no records to retest")
-    return files
+    return record_files(cfg.records, cfg.gripper, cfg.max_scenes)
 
 
 def retest_record(cfg: RetestConfig, src: Path) -> Path:
@@ -139,7 +144,7 @@ def retest_record(cfg: RetestConfig, src: Path) -> Path:
     out: list[dict[str, Any]] = []
     if trials:
         scene = load(Path(source["data"]) / "scenes" / split / f"{scene_name}.npz")
-        world, protocol = HandWorld(scene, gripper, scene.object_set()), _protocol(source)
+        world, protocol = HandWorld(scene, gripper, scene.object_set()), saved_protocol(source)
         for t in trials:
             samples = []
             for i, s in enumerate(t["samples"]):
@@ -222,7 +227,7 @@ def read_trials(results: list[Path], shifts: tuple[float, ...]) -> dict[str, Ret
 
 def read_folder(out: Path) -> tuple[Path, dict[str, RetestTrials]]:
     """A retest folder -> the every-sample folder it retested and its trials per gripper."""
-    cfg = _config(out, "a retest folder", "seededgrasp eval-retest --records DIR --out OUT")
+    cfg = saved_config(out, "a retest folder", "seededgrasp eval-retest --records DIR --out OUT")
     files = sorted((Path(out) / RECORDS_DIR).glob("*/*/*.json"))
     return Path(cfg["records"]), read_trials(files, tuple(cfg["shifts"]))
 

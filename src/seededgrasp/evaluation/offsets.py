@@ -1,0 +1,205 @@
+"""``seededgrasp eval-offsets``: is a generator's pose biased, or only imprecise?
+
+The grasp of every trial of an eval folder (what it scored: one raw sample, or what
+predict returned) is lift-tested again, once per move, in the scene's world as eval builds
+it: with the palm moved ``back`` metres along the hand's approach axis (positive: away
+from the object; negative: in), and turned ``yaw`` degrees about that axis through the
+palm point. If some move lifts more often than the grasps as they are, the poses have a
+bias that a shift of the training targets would remove; if every move lifts less, what
+fails is per-sample imprecision. One record per (gripper, scene) under ``out/records/``,
+written atomically, so a rerun resumes; ``out/offsets.json`` has, per gripper and move,
+the trials, successes, rate with its 95 % interval and the failures.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seededgrasp.errors import check
+from seededgrasp.evaluation.retest import (
+    RECORDS_DIR,
+    record_files,
+    saved_config,
+    saved_protocol,
+)
+from seededgrasp.evaluation.stats import wilson_interval
+from seededgrasp.io import save_config, write_json
+from seededgrasp.sim import check_resume
+
+SUMMARY = "offsets.json"
+AS_IS = "as is"
+
+
+@dataclass
+class OffsetsConfig:
+    """Lift-test the grasps of an eval folder again, moved along and turned about their
+    approach axis."""
+
+    records: Path
+    """A `seededgrasp eval` folder (its config.json says how it was tested)."""
+    out: Path
+    """Folder for the records and offsets.json (rerun the same command to resume)."""
+    back: tuple[float, ...] = (-0.005, 0.005, 0.01, 0.02)
+    """Palm moves along the approach axis (m; > 0 backs the hand off, < 0 pushes it in)."""
+    yaw: tuple[float, ...] = (-20.0, -10.0, 10.0, 20.0)
+    """Turns about the approach axis through the palm point (degrees)."""
+    gripper: str = "all"
+    """A gripper name or all of the folder's."""
+    max_scenes: int | None = None
+    """Scenes per gripper (the first in name order; default: all)."""
+    workers: int = 1
+    json: bool = False
+
+    def __post_init__(self) -> None:
+        self.records, self.out = Path(self.records), Path(self.out)
+        self.back = tuple(float(v) for v in self.back)
+        self.yaw = tuple(float(v) for v in self.yaw)
+        check(bool(self.back or self.yaw), "give at least one --back (m) or --yaw (degrees)")
+        check(
+            all(np.isfinite(v) for v in self.back + self.yaw),
+            f"--back and --yaw must be finite numbers, got {list(self.back)} and {list(self.yaw)}",
+        )
+        check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
+        check(
+            self.max_scenes is None or self.max_scenes >= 1,
+            f"--max-scenes must be >= 1, got {self.max_scenes}",
+        )
+
+    @property
+    def moves(self) -> list[str]:
+        """The moves' names, in test order: ``back 5 mm``, ``yaw -10 deg``."""
+        return [f"back {1e3 * d:g} mm" for d in self.back] + [f"yaw {a:g} deg" for a in self.yaw]
+
+
+def moved_poses(
+    palm: np.ndarray, rot: np.ndarray, approach_axis: np.ndarray, cfg: OffsetsConfig
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The palm (3,) and world-from-hand rotation (3, 3) after each move of ``cfg``."""
+    from scipy.spatial.transform import Rotation
+
+    a = rot @ np.asarray(approach_axis, np.float64)  # unit, toward the object
+    out = [(palm - d * a, rot) for d in cfg.back]
+    for deg in cfg.yaw:
+        turn = Rotation.from_rotvec(np.deg2rad(deg) * a).as_matrix()
+        out.append((palm, turn @ rot))
+    return out
+
+
+def offsets_record(cfg: OffsetsConfig, src: Path) -> Path:
+    """Test one (gripper, scene) record's grasps at every move; writes and returns its record."""
+    from seededgrasp.geometry import quat_to_matrix
+    from seededgrasp.grasps.world import Grasp, HandWorld
+    from seededgrasp.grippers import load as load_gripper
+    from seededgrasp.scenes import load
+
+    gripper, split, scene_name = src.parent.parent.name, src.parent.name, src.stem
+    dst = cfg.out / RECORDS_DIR / gripper / split / src.name
+    if dst.is_file():
+        return dst
+    source = _source(cfg.records)
+    trials = [t for t in json.loads(src.read_text()).get("trials", []) if t.get("grasp")]
+    out: list[dict[str, Any]] = []
+    if trials:
+        scene = load(Path(source["data"]) / "scenes" / split / f"{scene_name}.npz")
+        hand = load_gripper(gripper)
+        world, protocol = HandWorld(scene, hand, scene.object_set()), saved_protocol(source)
+        for t in trials:
+            g = t["grasp"]
+            palm, quat = np.asarray(g["palm_pos"], np.float64), np.asarray(g["quat"], np.float64)
+            joints = np.asarray(g["joints"], np.float64)
+            moved = []
+            for p, R in moved_poses(palm, quat_to_matrix(quat), hand.approach_axis, cfg):
+                res = protocol.run(world, Grasp.from_rotation(p, R, joints), int(t["target"]))
+                moved.append(None if res.success else res.failure)
+            as_is = None if t.get("success") else t.get("failure")
+            out.append({"trial": t["trial"], "as_is": as_is, "moved": moved})
+    write_json(dst, {"gripper": gripper, "split": split, "scene": scene_name, "trials": out})
+    return dst
+
+
+def _source(folder: Path) -> dict[str, Any]:
+    return saved_config(folder, "an eval folder", "seededgrasp eval --out DIR")
+
+
+def _job(args: tuple[OffsetsConfig, Path]) -> Path:
+    return offsets_record(*args)
+
+
+def offsets(cfg: OffsetsConfig, progress: bool = True) -> dict[str, Any]:
+    """Test every planned record at every move (resumable), then ``out/offsets.json``."""
+    from tqdm import tqdm
+
+    from seededgrasp.parallel import process_pool
+
+    _source(cfg.records)
+    files = record_files(cfg.records, cfg.gripper, cfg.max_scenes)
+    check_resume(cfg, cfg.out, "offset tests", only=("records", "back", "yaw"))
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, cfg.out)
+    bar = tqdm(total=len(files), desc="offsets", unit="scene", disable=not progress)
+    if cfg.workers == 1:
+        for f in files:
+            offsets_record(cfg, f)
+            bar.update()
+    else:
+        with process_pool(min(cfg.workers, len(files))) as pool:
+            for _ in pool.map(_job, [(cfg, f) for f in files]):
+                bar.update()
+    bar.close()
+    results = [cfg.out / RECORDS_DIR / f.relative_to(cfg.records / RECORDS_DIR) for f in files]
+    summary = summarize(cfg, results)
+    write_json(cfg.out / SUMMARY, summary)
+    return summary
+
+
+def _row(outcomes: list[str | None]) -> dict[str, Any]:
+    n, ok = len(outcomes), sum(o is None for o in outcomes)
+    return {
+        "trials": n,
+        "successes": ok,
+        "rate": ok / n,
+        "ci95": list(wilson_interval(ok, n)),
+        "failures": dict(sorted(Counter(o for o in outcomes if o is not None).items())),
+    }
+
+
+def summarize(cfg: OffsetsConfig, results: list[Path]) -> dict[str, Any]:
+    """Per gripper and move (``as is`` first): trials, successes, rate, interval, failures."""
+    by: dict[str, list[dict[str, Any]]] = {}
+    for path in results:
+        rec = json.loads(path.read_text())
+        by.setdefault(rec["gripper"], []).extend(rec["trials"])
+    per = {}
+    for g, trials in sorted(by.items()):
+        if trials:
+            rows = {AS_IS: _row([t["as_is"] for t in trials])}
+            for i, name in enumerate(cfg.moves):
+                rows[name] = _row([t["moved"][i] for t in trials])
+            per[g] = rows
+    return {"records": str(cfg.records), "moves": [AS_IS, *cfg.moves], "per_gripper": per}
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """Lift % per gripper (rows) and move (columns), the best move in bold."""
+    moves = summary["moves"]
+    lines = [
+        f"Grasps of `{summary['records']}` lift-tested again, moved (lift %; back: along the "
+        "approach axis, away from the object; yaw: about it).",
+        "",
+        "| gripper | trials | " + " | ".join(moves) + " |",
+        "|---|---:|" + "---:|" * len(moves),
+    ]
+    for g, rows in summary["per_gripper"].items():
+        best = max(r["rate"] for r in rows.values())
+        cells = [
+            f"**{100 * r['rate']:.1f}**" if r["rate"] == best else f"{100 * r['rate']:.1f}"
+            for r in (rows[m] for m in moves)
+        ]
+        lines.append(f"| {g} | {rows[AS_IS]['trials']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
