@@ -338,6 +338,38 @@ def test_pre_grasp_targets_open_the_fingers_and_back_off_along_the_approach(setu
             np.testing.assert_allclose(jb, ja + 0.25 * (spec.open_joints - ja), atol=1e-5)
 
 
+def test_target_grippers_move_only_their_targets(setup):
+    cfg, _, specs, norm, _, data = setup
+    g = data.grippers[-1]
+    exact = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005)
+    only = BatchMaker(data, specs, norm, cfg.flow, cfg.augment, 0.005, (), 0.25, 0.01, (g,))
+    a = exact.draw(16, 2, np.random.default_rng(3), cond_drop=False)
+    b = only.draw(16, 2, np.random.default_rng(3), cond_drop=False)
+    seen = set()
+    for i in range(16):
+        gi = data.grippers[int(a["gripper_id"][i])]
+        spec = specs[gi]
+        seen.add(gi)
+        for m in range(2):
+            pa, ra, ja = _decode(a, norm, data, specs, i, m, 2)
+            pb, rb, jb = _decode(b, norm, data, specs, i, m, 2)
+            np.testing.assert_allclose(rb, ra, atol=1e-5)
+            if gi == g:  # 1 cm back along the approach, a quarter of the way open
+                np.testing.assert_allclose(pb, pa - 0.01 * (ra @ spec.approach_axis), atol=1e-5)
+                np.testing.assert_allclose(jb, ja + 0.25 * (spec.open_joints - ja), atol=1e-5)
+            else:  # every other gripper's targets as they are
+                np.testing.assert_allclose(pb, pa, atol=1e-6)
+                np.testing.assert_allclose(jb, ja, atol=1e-6)
+    assert g in seen and len(seen) > 1
+
+
+def test_target_grippers_must_be_the_models():
+    from seededgrasp.errors import SeededGraspError
+
+    with pytest.raises(SeededGraspError, match="--target-grippers: hand9 not among"):
+        tiny_config(target_grippers=("hand9",))
+
+
 def test_a_damaged_pack_is_one_line_naming_the_file(tmp_path, setup):
     """Truncated, missing a gripper's spec, NaN clouds: each a SeededGraspError, no traceback."""
     from seededgrasp.errors import SeededGraspError

@@ -86,10 +86,12 @@ def test_cli_target_options_reach_the_saved_config(tmp_path):
     run = tmp_path / "run"
     args = ["--data", "synthetic", "--out", str(run), "--batch-size", "2", "--steps", "1"]
     args += ["--val-every", "0", "--no-progress", "--half-turn-grippers", "franka_panda"]
-    main(tyro.cli(TrainArgs, args=args + ["--target-open", "0.2", "--target-backoff", "0.005"]))
+    target = ["--target-open", "0.2", "--target-backoff", "0.005", "--target-grippers", "allegro"]
+    main(tyro.cli(TrainArgs, args=args + target))
     cfg = load_checkpoint(run)["config"]
     assert list(cfg["half_turn_grippers"]) == ["franka_panda"]
     assert cfg["target_open"] == 0.2 and cfg["target_backoff"] == 0.005
+    assert list(cfg["target_grippers"]) == ["allegro"]
     with pytest.raises(SeededGraspError, match="--target-open must be in"):
         main(tyro.cli(TrainArgs, args=args[:3] + [str(tmp_path / "r2"), "--target-open", "2"]))
 

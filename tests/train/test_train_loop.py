@@ -152,6 +152,22 @@ def test_resume_refuses_other_settings_and_data_but_may_extend(tmp_path, tiny_so
     assert lr_at(longer, 4) > 2 * lr_at(tiny_config(steps=4), 4)
 
 
+def test_a_run_saved_before_a_config_field_existed_resumes(tmp_path, tiny_source):
+    """A field added since (here target_grippers) had its default in the older run: the
+    run resumes; a value other than the default is still another run."""
+    out = tmp_path / "r"
+    train(tiny_config(steps=2), tiny_source, out, progress=False)
+    path = out / "checkpoint.pt"
+    ckpt = torch.load(path, weights_only=False)
+    del ckpt["config"]["target_grippers"]  # as written before the field existed
+    torch.save(ckpt, path)
+    with pytest.raises(SeededGraspError, match=r"target_grippers=\(\) \(given \('allegro',\)\)"):
+        cfg = tiny_config(steps=3, target_backoff=0.01, target_grippers=("allegro",))
+        train(cfg, tiny_source, out, resume=True, progress=False)
+    rest = train(tiny_config(steps=3), tiny_source, out, resume=True, progress=False)
+    assert rest.start_step == 2 and rest.end_step == 3
+
+
 def test_ctrl_c_writes_a_checkpoint(tmp_path, tiny_source, monkeypatch):
     cfg = tiny_config(steps=100, checkpoint_every=50, batch_size=2)
     interrupt_at_draw(monkeypatch, 4)

@@ -61,6 +61,10 @@ class TrainConfig:
     test closes from wherever the hand is placed."""
     target_backoff: float = 0.0
     """... and the palm backed off this far (m) along the approach axis (0: the method's)."""
+    target_grippers: tuple[str, ...] = ()
+    """Grippers whose targets ``target_open`` and ``target_backoff`` move (empty: every
+    gripper). The Allegro's raw sample lifts more often 1 cm farther back, the Panda's
+    less (docs/model.md, "A depth bias of the Allegro's raw sample")."""
     init: str = ""
     """Checkpoint whose sampling weights (and normaliser) start the run: a fine-tune with a
     fresh optimiser and schedule ("": random initial weights)."""
@@ -128,6 +132,12 @@ class TrainConfig:
             f"--target-open must be in [0, 1], got {self.target_open}",
         )
         check(0.0 <= self.target_backoff <= 0.05, "--target-backoff must be in [0, 0.05] m")
+        unknown = [g for g in self.target_grippers if g not in self.model.grippers]
+        check(
+            not unknown,
+            f"--target-grippers: {', '.join(unknown)} not among the model's grippers "
+            f"({', '.join(self.model.grippers)})",
+        )
         unknown = [g for g in self.half_turn_grippers if g not in self.model.grippers]
         check(
             not unknown,

@@ -60,6 +60,8 @@ class TrainArgs:
     """Train on pre-grasps: joints this fraction of the way to open (0: exact)."""
     target_backoff: float | None = None
     """... and the palm this far (m) back along the approach (0: exact)."""
+    target_grippers: tuple[str, ...] | None = None
+    """Only these grippers' targets are moved by --target-open/--target-backoff (default: all)."""
     init: str | None = None
     """Start from this checkpoint's sampling weights with a fresh optimiser and schedule (a
     fine-tune; same --config and model switches; --grippers may differ: a gripper new to

@@ -15,7 +15,7 @@ import threading
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -233,7 +233,10 @@ def _check_same_run(
 ) -> None:
     """Refuse to resume ``ckpt`` with other settings, data or process count (each rank
     draws its own batches: another count is another run); one line naming them."""
-    old, new = ckpt["config"], config_to_dict(cfg)
+    old, new = dict(ckpt["config"]), config_to_dict(cfg)
+    for f in fields(TrainConfig):  # a field added since the run began: it had the default
+        if f.name not in old and f.default is not MISSING:
+            old[f.name] = f.default
     if old["model"] != new["model"]:
         raise SeededGraspError(
             f"{ckpt_path} was trained with another model config; use a new --out"
@@ -369,6 +372,7 @@ def train(
         cfg.half_turn_grippers,
         cfg.target_open,
         cfg.target_backoff,
+        cfg.target_grippers,
     )
 
     def draw(step: int) -> dict[str, torch.Tensor]:

@@ -100,10 +100,14 @@ class BatchMaker:
         half_turn_grippers: tuple[str, ...] = (),
         target_open: float = 0.0,
         target_backoff: float = 0.0,
+        target_grippers: tuple[str, ...] = (),
     ) -> None:
-        self.target_open, self.target_backoff = float(target_open), float(target_backoff)
         self.data, self.flow, self.aug, self.seed_radius = data, flow, aug, seed_radius
         dev = data.xyz.device
+        moved = [not target_grippers or g in target_grippers for g in data.grippers]
+        # per gripper (G,): how far its targets are opened and backed off (0: exact)
+        self.target_open = torch.tensor([target_open * m for m in moved], device=dev)
+        self.target_backoff = torch.tensor([target_backoff * m for m in moved], device=dev)
         self.half_turn = torch.tensor([g in half_turn_grippers for g in data.grippers], device=dev)
         lo = np.stack([normalizer.lower[g] for g in data.grippers])  # (G, 22)
         hi = np.stack([normalizer.upper[g] for g in data.grippers])
@@ -193,10 +197,12 @@ class BatchMaker:
             turned = nearer_half_turn(euler, start[:, None])  # (B, M, 3)
             euler = torch.where(self.half_turn[gid][:, None, None], turned, euler)
         joints = d.joints[rows]  # (B, M, 16)
-        if self.target_backoff > 0:  # a pre-grasp target: back off along the approach
-            palm = palm - self.target_backoff * euler_matrix(euler)[..., :, 2]
-        if self.target_open > 0:  # ... with the fingers part way open
-            joints = joints + self.target_open * (self.open_joints[gid][:, None] - joints)
+        if bool(self.target_backoff.any()):  # a pre-grasp target: back off along the approach
+            back = self.target_backoff[gid][:, None, None]  # (B, 1, 1)
+            palm = palm - back * euler_matrix(euler)[..., :, 2]
+        if bool(self.target_open.any()):  # ... with the fingers part way open
+            frac = self.target_open[gid][:, None, None]  # (B, 1, 1)
+            joints = joints + frac * (self.open_joints[gid][:, None] - joints)
         x1_raw = torch.cat([palm - seed_pt[:, None], euler, joints], dim=-1)  # (B, M, 22)
         # start (B, 22): canonical grasp at the seed, then M noisy copies
         x0_raw = torch.cat(
