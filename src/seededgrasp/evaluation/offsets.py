@@ -24,6 +24,7 @@ import numpy as np
 from seededgrasp.errors import check
 from seededgrasp.evaluation.retest import (
     RECORDS_DIR,
+    each_record,
     record_files,
     saved_config,
     saved_protocol,
@@ -127,32 +128,14 @@ def _source(folder: Path) -> dict[str, Any]:
     return saved_config(folder, "an eval folder", "seededgrasp eval --out DIR")
 
 
-def _job(args: tuple[OffsetsConfig, Path]) -> Path:
-    return offsets_record(*args)
-
-
 def offsets(cfg: OffsetsConfig, progress: bool = True) -> dict[str, Any]:
     """Test every planned record at every move (resumable), then ``out/offsets.json``."""
-    from tqdm import tqdm
-
-    from seededgrasp.parallel import process_pool
-
     _source(cfg.records)
     files = record_files(cfg.records, cfg.gripper, cfg.max_scenes)
     check_resume(cfg, cfg.out, "offset tests", only=("records", "back", "yaw"))
     cfg.out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, cfg.out)
-    bar = tqdm(total=len(files), desc="offsets", unit="scene", disable=not progress)
-    if cfg.workers == 1:
-        for f in files:
-            offsets_record(cfg, f)
-            bar.update()
-    else:
-        with process_pool(min(cfg.workers, len(files))) as pool:
-            for _ in pool.map(_job, [(cfg, f) for f in files]):
-                bar.update()
-    bar.close()
-    results = [cfg.out / RECORDS_DIR / f.relative_to(cfg.records / RECORDS_DIR) for f in files]
+    results = each_record(cfg, files, offsets_record, "offsets", progress)
     summary = summarize(cfg, results)
     write_json(cfg.out / SUMMARY, summary)
     return summary

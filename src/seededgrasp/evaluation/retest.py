@@ -162,32 +162,36 @@ def retest_record(cfg: RetestConfig, src: Path) -> Path:
     return dst
 
 
-def _job(args: tuple[RetestConfig, Path]) -> Path:
-    return retest_record(*args)
+def each_record(cfg: Any, files: list[Path], record, desc: str, progress: bool) -> list[Path]:
+    """``record(cfg, f)`` for every source record file (in a pool of ``cfg.workers``), with
+    a progress bar; the written records' paths under ``cfg.out``, in ``files``' order."""
+    from functools import partial
 
-
-def retest(cfg: RetestConfig, progress: bool = True) -> dict[str, Any]:
-    """Retest every planned record (resumable), then summarize into ``out/retest.json``."""
     from tqdm import tqdm
 
     from seededgrasp.parallel import process_pool
 
+    bar = tqdm(total=len(files), desc=desc, unit="scene", disable=not progress)
+    if cfg.workers == 1:
+        for f in files:
+            record(cfg, f)
+            bar.update()
+    else:
+        with process_pool(min(cfg.workers, len(files))) as pool:
+            for _ in pool.map(partial(record, cfg), files):
+                bar.update()
+    bar.close()
+    return [cfg.out / RECORDS_DIR / f.relative_to(cfg.records / RECORDS_DIR) for f in files]
+
+
+def retest(cfg: RetestConfig, progress: bool = True) -> dict[str, Any]:
+    """Retest every planned record (resumable), then summarize into ``out/retest.json``."""
     source_config(cfg.records)
     files = plan(cfg)
     check_resume(cfg, cfg.out, "a retest", only=("records", "shifts", "seed"))
     cfg.out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, cfg.out)
-    bar = tqdm(total=len(files), desc="retest", unit="scene", disable=not progress)
-    if cfg.workers == 1:
-        for f in files:
-            retest_record(cfg, f)
-            bar.update()
-    else:
-        with process_pool(min(cfg.workers, len(files))) as pool:
-            for _ in pool.map(_job, [(cfg, f) for f in files]):
-                bar.update()
-    bar.close()
-    results = [cfg.out / RECORDS_DIR / f.relative_to(cfg.records / RECORDS_DIR) for f in files]
+    results = each_record(cfg, files, retest_record, "retest", progress)
     summary = summarize(cfg, results)
     write_json(cfg.out / SUMMARY, summary)
     return summary

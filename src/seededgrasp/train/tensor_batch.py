@@ -108,6 +108,8 @@ class BatchMaker:
         # per gripper (G,): how far its targets are opened and backed off (0: exact)
         self.target_open = torch.tensor([target_open * m for m in moved], device=dev)
         self.target_backoff = torch.tensor([target_backoff * m for m in moved], device=dev)
+        self._backoff = bool(target_backoff) and any(moved)  # decided once, not per draw
+        self._open = bool(target_open) and any(moved)
         self.half_turn = torch.tensor([g in half_turn_grippers for g in data.grippers], device=dev)
         lo = np.stack([normalizer.lower[g] for g in data.grippers])  # (G, 22)
         hi = np.stack([normalizer.upper[g] for g in data.grippers])
@@ -197,10 +199,10 @@ class BatchMaker:
             turned = nearer_half_turn(euler, start[:, None])  # (B, M, 3)
             euler = torch.where(self.half_turn[gid][:, None, None], turned, euler)
         joints = d.joints[rows]  # (B, M, 16)
-        if bool(self.target_backoff.any()):  # a pre-grasp target: back off along the approach
+        if self._backoff:  # a pre-grasp target: back off along the approach
             back = self.target_backoff[gid][:, None, None]  # (B, 1, 1)
             palm = palm - back * euler_matrix(euler)[..., :, 2]
-        if bool(self.target_open.any()):  # ... with the fingers part way open
+        if self._open:  # ... with the fingers part way open
             frac = self.target_open[gid][:, None, None]  # (B, 1, 1)
             joints = joints + frac * (self.open_joints[gid][:, None] - joints)
         x1_raw = torch.cat([palm - seed_pt[:, None], euler, joints], dim=-1)  # (B, M, 22)
