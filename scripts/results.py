@@ -457,6 +457,63 @@ def shipped_section(pin: Path) -> list[str]:
 PASS_COLUMNS = ("1", "8", "32", "128")
 
 
+def offsets_section(path: Path | None) -> list[str]:
+    """Bias or imprecision (``seededgrasp eval-offsets``): each trial's grasp lift-tested
+    again moved along or turned about its approach, lift % per gripper and move."""
+    lines = ["## Bias or imprecision: the grasp moved", ""]
+    if not _measured(path):
+        return _not_yet(
+            lines,
+            "`seededgrasp eval-offsets --records E --out O` on an eval folder (e.g. the raw "
+            "sample's), then `make results` with `--offsets O/offsets.json`.",
+        )
+    d = json.loads(path.read_text())
+    moves, name, src = d["moves"], Path(d.get("records", "")).name, d.get("source") or {}
+    made = ""
+    if src:
+        sha = src.get("checkpoint_sha256")
+        made = (
+            f" Its trials: policy {src.get('policy')}, {src.get('seeder')} seeds, "
+            f"{src.get('samples')} sample(s), refined {'yes' if src.get('refine') else 'no'}"
+            + (f", generator sha256 `{sha[:16]}...`" if sha else "")
+            + "."
+        )
+    lines += [
+        f"From `{_show(path)}` (`seededgrasp eval-offsets --records {name}`): the scored "
+        f"grasp of every trial of `{name}` lift-tested again in its own world, moved. Back D: "
+        "the palm D along the approach axis, away from the object (negative: deeper); yaw A: "
+        "the hand turned A degrees about that axis. Lift %, the best move in bold; against the "
+        "grasp as it is, the trials it gains and loses and the exact McNemar p (paired: the same "
+        "trials). A move that gains significantly is a bias the generator can be trained out of "
+        f"(docs/model.md); none, imprecision.{made}",
+        "",
+        "| gripper | trials | " + " | ".join(moves) + " | best move, against as is |",
+        "|---|---:|" + "---:|" * len(moves) + "---|",
+    ]
+    for g, rows in d.get("per_gripper", {}).items():
+        best = max(moves, key=lambda m: rows[m]["rate"])
+        top = rows[best]["rate"]
+        cells = [
+            f"**{_pct(rows[m]['rate'])}**" if rows[m]["rate"] == top else _pct(rows[m]["rate"])
+            for m in moves
+        ]
+        n, gain = rows[moves[0]]["trials"], _gain(best, rows, moves[0])
+        lines.append(f"| {g} | {n} | " + " | ".join(cells) + f" | {gain} |")
+    return lines + [""]
+
+
+def _gain(best: str, rows: dict, as_is: str) -> str:
+    """The best move against the grasp as it is: points, and with a paired count (files
+    from before it have none) the trials gained and lost and McNemar's p."""
+    if best == as_is:
+        return "as is"
+    r = rows[best]
+    text = f"{best}: {100 * (r['rate'] - rows[as_is]['rate']):+.1f} points"
+    if "gained" in r:
+        text += f" ({r['gained']} gained, {r['lost']} lost, p = {r['p_mcnemar']:.2g})"
+    return text
+
+
 def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
     """Rows: raw sample, geometric top-1, verifier top-1, pass@k, per every-sample folder;
     says so when they measured another generator than the one the pin ships."""
@@ -838,6 +895,7 @@ def build(args: argparse.Namespace) -> str:
     )
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
+    lines += offsets_section(args.offsets)
     lines += selection_section(args.selection, args.pin)
     lines += retest_section(args.retest, args.selection)
     lines += demo_section(args.demo_runs)
@@ -911,6 +969,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         type=Path,
         default=None,
         help="a `seededgrasp eval-retest` retest.json (the lift test's repeatability)",
+    )
+    p.add_argument(
+        "--offsets",
+        type=Path,
+        default=None,
+        help="a `seededgrasp eval-offsets` offsets.json (the grasp moved: bias or imprecision)",
     )
     p.add_argument(
         "--curve-eval",
@@ -1036,6 +1100,9 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
     if args.retest is not None and args.retest.is_file():
         shutil.copy2(args.retest, tmp / "retest.json")
         man["retest"] = "retest.json"
+    if args.offsets is not None and args.offsets.is_file():
+        shutil.copy2(args.offsets, tmp / "offsets.json")
+        man["offsets"] = "offsets.json"
     (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
     if (dest / "README.md").is_file():  # the folder's own description stays
         shutil.copy2(dest / "README.md", tmp / "README.md")
@@ -1065,6 +1132,7 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.retest = src / man["retest"] if man.get("retest") else None
     args.demo_runs = src / man["demo_runs"] if man.get("demo_runs") else None
     args.diagnose = src / man["diagnose"] if man.get("diagnose") else None
+    args.offsets = src / man["offsets"] if man.get("offsets") else None
 
 
 def main(argv: list[str] | None = None) -> Path:

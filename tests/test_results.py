@@ -189,7 +189,29 @@ def inputs(tmp_path):
     diag = {"checkpoint": "m.pt", "split": "eval", "k": 32, "groups": 10000,
             "grippers": {"allegro": {"floor": floor}}}  # fmt: skip
     (tmp_path / "diagnose.json").write_text(json.dumps(diag))
+    (tmp_path / "offsets.json").write_text(json.dumps(_offsets()))
     return tmp_path, run, evals, abl
+
+
+def _offsets(paired: bool = True) -> dict:
+    """An eval-offsets summary: the Allegro lifts more 10 mm back, the Panda best as is."""
+
+    def move(s: int, n: int, gained: int, lost: int, p: float) -> dict:
+        extra = dict(gained=gained, lost=lost, p_mcnemar=p) if paired else {}
+        return {**_entry(s, n), "failures": {"no_contact": n - s}, **extra}
+
+    return {
+        "records": "/x/raw",
+        "source": {"policy": "model", "seeder": "oracle", "samples": 1, "refine": False,
+                   "checkpoint_sha256": "cd" * 32},
+        "moves": ["as is", "back 10 mm", "yaw 10 deg"],
+        "per_gripper": {
+            "allegro": {"as is": _entry(50, 100), "back 10 mm": move(60, 100, 15, 5, 0.0414),
+                        "yaw 10 deg": move(48, 100, 4, 6, 0.754)},
+            "franka_panda": {"as is": _entry(40, 80), "back 10 mm": move(30, 80, 0, 10, 0.002),
+                             "yaw 10 deg": move(39, 80, 2, 3, 1.0)},
+        },
+    }  # fmt: skip
 
 
 def test_every_section_comes_from_the_inputs(inputs):
@@ -214,6 +236,8 @@ def test_every_section_comes_from_the_inputs(inputs):
         str(tmp / "retest.json"),
         "--diagnose",
         str(tmp / "diagnose.json"),
+        "--offsets",
+        str(tmp / "offsets.json"),
         "--out",
         str(out),
     ]
@@ -273,6 +297,12 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert "| allegro | 20 | 3 | 15.0 | 19.7 | 41.0 |" in md and "checkpoint `m.pt`" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
+    assert (
+        "| allegro | 100 | 50.0 | **60.0** | 48.0 | back 10 mm: +10.0 points (15 gained, 5 lost, "
+        "p = 0.041) |" in md
+    )
+    assert "| franka_panda | 80 | **50.0** | 37.5 | 48.8 | as is |" in md
+    assert "generator sha256 `cdcdcdcdcdcdcdcd...`" in md
     assert "not measured yet" not in md.lower()
 
 
@@ -293,8 +323,9 @@ def test_missing_inputs_say_how_to_make_them(tmp_path):
         ]
     )
     md = out.read_text()
-    assert md.count("Not measured yet") == 10
+    assert md.count("Not measured yet") == 11
     for cmd in (
+        "seededgrasp eval-offsets",
         "scripts/diagnose_samples.py",
         "seededgrasp verifier evaluate",
         "seededgrasp eval-retest",
@@ -344,6 +375,8 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
             str(tmp / "retest.json"),
             "--diagnose",
             str(tmp / "diagnose.json"),
+            "--offsets",
+            str(tmp / "offsets.json"),
             "--save-inputs",
             str(saved),
             "--out",
@@ -361,6 +394,7 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
     md = second.read_text()
     assert "| allegro | 192 | 80 | 37 | 12 |" in md and "ablation: no seed token" in md
     assert "| allegro | 20 | 3 | 15.0 | 19.7 | 41.0 |" in md  # from the saved copy
+    assert "| allegro | 100 | 50.0 | **60.0** |" in md  # offsets.json saved and read back
     assert "not measured yet" not in md.lower()
     with pytest.raises(SystemExit, match="--save-inputs"):
         results.main(["--inputs", str(tmp / "nothing"), "--out", str(second)])
@@ -562,3 +596,12 @@ def test_the_selection_section_says_where_the_top1_misses(tmp_path):
     assert "| franka_panda | oracle | ground-truth | " not in text.split("top-1 misses")[-1]
     sel.write_text(json.dumps({"verifier": "v.pt", "info": {}, "rows": [old]}))
     assert "top-1 misses" not in "\n".join(results.selection_section(sel))
+
+
+def test_an_offsets_file_without_paired_counts_gives_the_points_alone(tmp_path):
+    """offsets.json written before the paired counts: the best move's gain in points only."""
+    f = tmp_path / "offsets.json"
+    f.write_text(json.dumps(_offsets(paired=False)))
+    text = "\n".join(results.offsets_section(f))
+    assert "| back 10 mm: +10.0 points |" in text and "gained" not in text
+    assert results.NOT_YET in "\n".join(results.offsets_section(None))

@@ -1,8 +1,9 @@
 """``seededgrasp eval-offsets``: an eval folder's grasps tested again, moved and turned.
 
 Known truths: the moves are exact rigid motions (analytic); a move of nothing gives the
-recorded outcome back (deterministic physics); a palm 30 cm back lifts nothing. Resume,
-refusals and the one-line errors."""
+recorded outcome back (deterministic physics); a palm 30 cm back lifts nothing, and loses
+every lift the grasps as they were made (paired counts). Resume, refusals and the one-line
+errors."""
 
 from __future__ import annotations
 
@@ -54,9 +55,15 @@ def test_no_move_gives_the_recorded_outcomes_and_a_far_one_nothing(gt_folder, tm
     assert rows[AS_IS]["trials"] == report["trials"] >= 3
     assert rows[AS_IS]["successes"] == report["successes"] > 0
     for still in ("back 0 mm", "yaw 0 deg"):  # deterministic physics: the same outcomes
-        assert rows[still] == rows[AS_IS]
+        assert {k: rows[still][k] for k in rows[AS_IS]} == rows[AS_IS]
+        assert (rows[still]["gained"], rows[still]["lost"], rows[still]["p_mcnemar"]) == (0, 0, 1)
     far = rows["back 300 mm"]
     assert far["successes"] == 0 and far["failures"] == {"no_contact": far["trials"]}
+    ok = rows[AS_IS]["successes"]  # paired: every lift is lost, none gained
+    assert (far["gained"], far["lost"]) == (0, ok)
+    assert far["p_mcnemar"] == pytest.approx(min(1.0, 2 * 0.5**ok))
+    assert "gained" not in rows[AS_IS]
+    assert s["source"]["policy"] == "ground-truth" and s["source"]["checkpoint"] is None
     lo, hi = rows[AS_IS]["ci95"]
     assert lo <= rows[AS_IS]["rate"] <= hi
     table = markdown(s)

@@ -8,7 +8,9 @@ palm point. If some move lifts more often than the grasps as they are, the poses
 bias that a shift of the training targets would remove; if every move lifts less, what
 fails is per-sample imprecision. One record per (gripper, scene) under ``out/records/``,
 written atomically, so a rerun resumes; ``out/offsets.json`` has, per gripper and move,
-the trials, successes, rate with its 95 % interval and the failures.
+the trials, successes, rate with its 95 % interval and the failures, and for each move the
+trials it gains and loses against the grasps as they are, with the exact McNemar p (the
+same trials, paired).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from seededgrasp.evaluation.retest import (
     saved_config,
     saved_protocol,
 )
-from seededgrasp.evaluation.stats import wilson_interval
+from seededgrasp.evaluation.stats import mcnemar_exact, wilson_interval
 from seededgrasp.io import save_config, write_json
 from seededgrasp.sim import check_resume
 
@@ -141,15 +143,23 @@ def offsets(cfg: OffsetsConfig, progress: bool = True) -> dict[str, Any]:
     return summary
 
 
-def _row(outcomes: list[str | None]) -> dict[str, Any]:
+def _row(outcomes: list[str | None], as_is: list[str | None] | None = None) -> dict[str, Any]:
+    """Rate, interval and failures of one move; against ``as_is`` (the same trials
+    unmoved), the trials it gains and loses and the exact McNemar p."""
     n, ok = len(outcomes), sum(o is None for o in outcomes)
-    return {
+    row = {
         "trials": n,
         "successes": ok,
         "rate": ok / n,
         "ci95": list(wilson_interval(ok, n)),
         "failures": dict(sorted(Counter(o for o in outcomes if o is not None).items())),
     }
+    if as_is is not None:
+        pairs = list(zip(as_is, outcomes, strict=True))
+        gained = sum(a is not None and m is None for a, m in pairs)
+        lost = sum(a is None and m is not None for a, m in pairs)
+        row.update(gained=gained, lost=lost, p_mcnemar=mcnemar_exact(gained, lost))
+    return row
 
 
 def summarize(cfg: OffsetsConfig, results: list[Path]) -> dict[str, Any]:
@@ -161,11 +171,24 @@ def summarize(cfg: OffsetsConfig, results: list[Path]) -> dict[str, Any]:
     per = {}
     for g, trials in sorted(by.items()):
         if trials:
-            rows = {AS_IS: _row([t["as_is"] for t in trials])}
+            first = [t["as_is"] for t in trials]
+            rows = {AS_IS: _row(first)}
             for i, name in enumerate(cfg.moves):
-                rows[name] = _row([t["moved"][i] for t in trials])
+                rows[name] = _row([t["moved"][i] for t in trials], first)
             per[g] = rows
-    return {"records": str(cfg.records), "moves": [AS_IS, *cfg.moves], "per_gripper": per}
+    return {
+        "records": str(cfg.records),
+        "source": _made_by(_source(cfg.records)),
+        "moves": [AS_IS, *cfg.moves],
+        "per_gripper": per,
+    }
+
+
+def _made_by(src: dict[str, Any]) -> dict[str, Any]:
+    """What made the trials, from the eval's config.json (the generator's SHA-256 too):
+    which model a bias belongs to."""
+    keys = ("policy", "checkpoint", "checkpoint_sha256", "seeder", "targets", "samples")
+    return {k: src.get(k) for k in (*keys, "refine", "seed")}
 
 
 def markdown(summary: dict[str, Any]) -> str:

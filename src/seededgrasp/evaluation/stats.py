@@ -43,3 +43,15 @@ def pass_at_k(n: int, c: int, k: int) -> float:
     if n - c < k:
         return 1.0
     return 1.0 - math.comb(n - c, k) / math.comb(n, k)
+
+
+def mcnemar_exact(gained: int, lost: int) -> float:
+    """Two-sided exact McNemar p of a paired comparison: of the trials whose outcome
+    differs, ``gained`` turned to success and ``lost`` to failure (1.0 when none differ)."""
+    if gained < 0 or lost < 0:
+        raise ValueError(f"need counts >= 0, got {gained} gained and {lost} lost")
+    if gained + lost == 0:
+        return 1.0
+    from scipy.stats import binomtest
+
+    return float(binomtest(gained, gained + lost, 0.5).pvalue)
