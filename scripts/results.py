@@ -468,7 +468,7 @@ def offsets_section(path: Path | None) -> list[str]:
             "sample's), then `make results` with `--offsets O/offsets.json`.",
         )
     d = json.loads(path.read_text())
-    moves, name, src = d["moves"], Path(d.get("records", "")).name, d.get("source") or {}
+    name, src = Path(d.get("records", "")).name, d.get("source") or {}
     made = ""
     if src:
         sha = src.get("checkpoint_sha256")
@@ -487,31 +487,11 @@ def offsets_section(path: Path | None) -> list[str]:
         "trials). A move that gains significantly is a bias the generator can be trained out of "
         f"(docs/model.md); none, imprecision.{made}",
         "",
-        "| gripper | trials | " + " | ".join(moves) + " | best move, against as is |",
-        "|---|---:|" + "---:|" * len(moves) + "---|",
     ]
-    for g, rows in d.get("per_gripper", {}).items():
-        best = max(moves, key=lambda m: rows[m]["rate"])
-        top = rows[best]["rate"]
-        cells = [
-            f"**{_pct(rows[m]['rate'])}**" if rows[m]["rate"] == top else _pct(rows[m]["rate"])
-            for m in moves
-        ]
-        n, gain = rows[moves[0]]["trials"], _gain(best, rows, moves[0])
-        lines.append(f"| {g} | {n} | " + " | ".join(cells) + f" | {gain} |")
+    from seededgrasp.evaluation.offsets import table  # the one form of this table
+
+    lines += table(d)
     return lines + [""]
-
-
-def _gain(best: str, rows: dict, as_is: str) -> str:
-    """The best move against the grasp as it is: points, and with a paired count (files
-    from before it have none) the trials gained and lost and McNemar's p."""
-    if best == as_is:
-        return "as is"
-    r = rows[best]
-    text = f"{best}: {100 * (r['rate'] - rows[as_is]['rate']):+.1f} points"
-    if "gained" in r:
-        text += f" ({r['gained']} gained, {r['lost']} lost, p = {r['p_mcnemar']:.2g})"
-    return text
 
 
 def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:

@@ -191,21 +191,42 @@ def _made_by(src: dict[str, Any]) -> dict[str, Any]:
     return {k: src.get(k) for k in (*keys, "refine", "seed")}
 
 
-def markdown(summary: dict[str, Any]) -> str:
-    """Lift % per gripper (rows) and move (columns), the best move in bold."""
+def table(summary: dict[str, Any]) -> list[str]:
+    """Lift % per gripper (rows) and move (columns), the best move in bold, and the best
+    move against the grasps as they are: points, and the trials it gains and loses with
+    McNemar's p (a summary written before the paired counts gives the points alone)."""
     moves = summary["moves"]
     lines = [
-        f"Grasps of `{summary['records']}` lift-tested again, moved (lift %; back: along the "
-        "approach axis, away from the object; yaw: about it).",
-        "",
-        "| gripper | trials | " + " | ".join(moves) + " |",
-        "|---|---:|" + "---:|" * len(moves),
+        "| gripper | trials | " + " | ".join(moves) + " | best move, against as is |",
+        "|---|---:|" + "---:|" * len(moves) + "---|",
     ]
     for g, rows in summary["per_gripper"].items():
-        best = max(r["rate"] for r in rows.values())
+        best = max(moves, key=lambda m: rows[m]["rate"])
+        top = rows[best]["rate"]
         cells = [
-            f"**{100 * r['rate']:.1f}**" if r["rate"] == best else f"{100 * r['rate']:.1f}"
+            f"**{100 * r['rate']:.1f}**" if r["rate"] == top else f"{100 * r['rate']:.1f}"
             for r in (rows[m] for m in moves)
         ]
-        lines.append(f"| {g} | {rows[AS_IS]['trials']} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        lines.append(
+            f"| {g} | {rows[AS_IS]['trials']} | " + " | ".join(cells) + f" | {_gain(rows, best)} |"
+        )
+    return lines
+
+
+def _gain(rows: dict[str, Any], best: str) -> str:
+    if best == AS_IS:
+        return AS_IS
+    r = rows[best]
+    text = f"{best}: {100 * (r['rate'] - rows[AS_IS]['rate']):+.1f} points"
+    if "gained" in r:
+        text += f" ({r['gained']} gained, {r['lost']} lost, p = {r['p_mcnemar']:.2g})"
+    return text
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """The table under a line naming the records (what the command prints)."""
+    head = (
+        f"Grasps of `{summary['records']}` lift-tested again, moved (lift %; back: along the "
+        "approach axis, away from the object; yaw: about it)."
+    )
+    return "\n".join([head, "", *table(summary)])
