@@ -132,13 +132,13 @@ def _source(folder: Path) -> dict[str, Any]:
 
 def offsets(cfg: OffsetsConfig, progress: bool = True) -> dict[str, Any]:
     """Test every planned record at every move (resumable), then ``out/offsets.json``."""
-    _source(cfg.records)
+    made = _made_by(_source(cfg.records))  # refuses a folder that is not an eval's
     files = record_files(cfg.records, cfg.gripper, cfg.max_scenes)
     check_resume(cfg, cfg.out, "offset tests", only=("records", "back", "yaw"))
     cfg.out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, cfg.out)
     results = each_record(cfg, files, offsets_record, "offsets", progress)
-    summary = summarize(cfg, results)
+    summary = summarize(cfg, results, made)
     write_json(cfg.out / SUMMARY, summary)
     return summary
 
@@ -162,8 +162,9 @@ def _row(outcomes: list[str | None], as_is: list[str | None] | None = None) -> d
     return row
 
 
-def summarize(cfg: OffsetsConfig, results: list[Path]) -> dict[str, Any]:
-    """Per gripper and move (``as is`` first): trials, successes, rate, interval, failures."""
+def summarize(cfg: OffsetsConfig, results: list[Path], made: dict[str, Any]) -> dict[str, Any]:
+    """Per gripper and move (``as is`` first): trials, successes, rate, interval, failures,
+    and the paired counts; ``made``: what made the trials (saved as ``source``)."""
     by: dict[str, list[dict[str, Any]]] = {}
     for path in results:
         rec = json.loads(path.read_text())
@@ -178,7 +179,7 @@ def summarize(cfg: OffsetsConfig, results: list[Path]) -> dict[str, Any]:
             per[g] = rows
     return {
         "records": str(cfg.records),
-        "source": _made_by(_source(cfg.records)),
+        "source": made,
         "moves": [AS_IS, *cfg.moves],
         "per_gripper": per,
     }
@@ -187,8 +188,8 @@ def summarize(cfg: OffsetsConfig, results: list[Path]) -> dict[str, Any]:
 def _made_by(src: dict[str, Any]) -> dict[str, Any]:
     """What made the trials, from the eval's config.json (the generator's SHA-256 too):
     which model a bias belongs to."""
-    keys = ("policy", "checkpoint", "checkpoint_sha256", "seeder", "targets", "samples")
-    return {k: src.get(k) for k in (*keys, "refine", "seed")}
+    keys = "policy checkpoint checkpoint_sha256 seeder targets samples refine seed".split()
+    return {k: src.get(k) for k in keys}
 
 
 def table(summary: dict[str, Any]) -> list[str]:
