@@ -10,7 +10,8 @@ import trimesh
 
 from seededgrasp.grippers import load
 from seededgrasp.model.verifier import CONTACT_FEATURES, CONTACT_SUMMARY
-from seededgrasp.predict.contacts import closing_contacts, finger_of_body
+from seededgrasp.predict.contacts import closing_contacts, finger_of_body, pose_hand
+from seededgrasp.predict.rank import nearest_surface, world_surface
 from seededgrasp.predict.view import Poses, SceneView
 
 FAR_TABLE = np.array([0.0, 0.0, 1.0, 1.0])  # z = -1: never touched
@@ -85,3 +86,29 @@ def test_a_table_just_under_the_fingers_stops_them_and_counts_as_table_contact()
     finger = finger_of_body(hand)[hand.surface_bodies(256, 0)]
     np.testing.assert_allclose(points[0, finger >= 0, 7], 1 / 8)
     assert summary[0, 0] == 1.0 and summary[0, 4] == 1.0  # every contact is on the table
+
+
+@pytest.mark.parametrize("name", ["franka_panda", "robotiq_3finger", "allegro"])
+def test_posing_looks_up_unmoved_points_once_and_gives_what_looking_up_every_point_does(name):
+    """pose_hand against the slow reference: every posed point's nearest cloud point looked
+    up; equal to the bit, over grasps whose closing moves some fingers and not the palm."""
+    hand = load(name)
+    rng = np.random.default_rng(3)
+    cloud, normals = _box_cloud(0.02)
+    view = SceneView(cloud, normals, FAR_TABLE)
+    K = 4
+    palm = rng.normal(0, 0.02, (K, 3)) + [0, 0, 0.03]
+    rot = np.linalg.qr(rng.normal(size=(K, 3, 3)))[0]
+    q = hand.closing_path(np.repeat(hand.open_joints[None], K, 0), [0.0, 0.5, 1.0])  # (K, 3, J)
+    posed = pose_hand(hand, palm, rot, q, view, 64, seed=7)
+    pts = world_surface(
+        hand, np.repeat(palm, 3, 0), np.repeat(rot, 3, 0), q.reshape(3 * K, -1), 64, 7
+    )
+    near, off, depth, lateral = nearest_surface(pts.reshape(-1, 3), cloud, normals, view.tree)
+    np.testing.assert_array_equal(posed.pts.reshape(-1, 3), pts.reshape(-1, 3))
+    np.testing.assert_array_equal(posed.near.ravel(), near)
+    np.testing.assert_array_equal(posed.off.reshape(-1, 3), off)
+    np.testing.assert_array_equal(posed.depth.ravel(), depth)
+    np.testing.assert_array_equal(posed.lateral.ravel(), lateral)
+    moved = ~np.all(posed.pts == posed.pts[:, :1], axis=-1)[:, 1:]
+    assert 0 < moved.mean() < 1  # some points are looked up once, some at every set

@@ -72,22 +72,24 @@ def pose_hand(
     seed: int,
 ) -> PosedHand:
     """Pose ``n`` surface points (fixed ``seed``) at joint sets (K, S, J) of K grasps (palm
-    (K, 3), world-from-hand rotations (K, 3, 3)) and find their nearest cloud points."""
+    (K, 3), world-from-hand rotations (K, 3, 3)) and find their nearest cloud points.
+
+    A point where it was at the first set (on the palm, or a finger that does not move) is
+    looked up once: the same answer, for a third to five sixths fewer lookups."""
     K, S = joints.shape[:2]
     rep = lambda a: np.repeat(a, S, axis=0)  # noqa: E731
     pts = world_surface(gripper, rep(palm), rep(rot), joints.reshape(K * S, -1), n, seed)
     pts = pts.reshape(K, S, n, 3)  # (K, S, n, 3)
-    flat = pts.reshape(-1, 3)
-    near, off, depth, lateral = nearest_surface(flat, view.cloud, view.normals, view.tree)
-    shape = (K, S, n)
-    return PosedHand(
-        pts,
-        near.reshape(shape),
-        off.reshape(*shape, 3),
-        depth.reshape(shape),
-        lateral.reshape(shape),
-        plane_height(pts, view.plane),
-    )
+    same = np.all(pts == pts[:, :1], axis=-1)  # (K, S, n) unmoved since the first set
+    same[:, 0] = False
+    near, off, depth, lateral = nearest_surface(pts[~same], view.cloud, view.normals, view.tree)
+    out = []
+    for part in (near, off, depth, lateral):  # (M, ...) -> (K, S, n, ...), unmoved copied
+        full = np.empty((K, S, n, *part.shape[1:]), part.dtype)
+        full[~same] = part
+        full[same] = np.broadcast_to(full[:, :1], full.shape)[same]
+        out.append(full)
+    return PosedHand(pts, *out, plane_height(pts, view.plane))
 
 
 def closing_fractions(steps: int) -> np.ndarray:

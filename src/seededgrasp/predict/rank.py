@@ -38,8 +38,8 @@ from seededgrasp.predict.view import Poses, SceneView
 
 THREADED_QUERY = 16384
 """Points from which a nearest-point query is split over the process's math threads (the
-verifier's 9 x 32 x 128 posed points): below it, starting threads costs about what they
-save (2 threads on 2048 cloud points: 0.8 ms against 0.3 at 256 points, 8 against 9 ms at
+verifier's posed hand: of 9 x 32 x 128 points, those that move, 9 to 25 thousand): below it,
+starting threads costs about what they save (2 threads on 2048 cloud points: 0.8 ms against 0.3 at 256 points, 8 against 9 ms at
 8192, 20 against 37 ms at 36864)."""
 
 
