@@ -5,7 +5,8 @@ generated scene for K = 1 and K = 32 with the ``pixel:Y,X`` seeder (what a VLM s
 after its answer arrives: project the pixel onto the cloud), and with ``label`` (the
 sentence-embedding match) and on a user's 20k-point ``.npy`` cloud (``point:X,Y,Z``, cloud
 preparation included), and the delivered pipeline: the shipped model and verifier
-(``SeededGrasp.load()``), K = 32 refined and ranked, for each gripper the verifier knows. Torch uses ``--threads`` (2) threads.
+(``SeededGrasp.load()``), K = 32 refined and ranked, for each gripper the verifier knows
+(their calls taken in turn). Torch uses ``--threads`` (2) threads.
 Targets (issues 6, 14): 100 ms for K = 1 and 300 ms for K = 32 with the pixel seeder, also
 with refinement and the verifier.
 
@@ -75,16 +76,29 @@ def user_cloud(path: Path, n: int = 20000) -> Path:
 
 
 def measure(model, scene, seeder: str, gripper: str, k: int, repeats: int) -> dict:
-    model.predict(scene, "the object", gripper, k=k, seeder=seeder, seed=0)  # warm-up
-    runs = [
-        model.predict(scene, "the object", gripper, k=k, seeder=seeder, seed=i).timings_ms
-        for i in range(repeats)
-    ]
-    keys = runs[0].keys()
-    med = {f"{key}_ms": statistics.median(r[key] for r in runs) for key in keys}
-    med["total_ms_min"] = min(r["total"] for r in runs)  # least disturbed by other jobs
-    med["total_ms_max"] = max(r["total"] for r in runs)
-    return med
+    return measure_each(model, scene, seeder, [gripper], k, repeats)[gripper]
+
+
+def measure_each(model, scene, seeder: str, grippers: list[str], k: int, repeats: int) -> dict:
+    """Stage medians per gripper, the grippers' calls taken in turn (round-robin): a slow
+    spell of a shared machine then slows every gripper alike instead of one."""
+    for g in grippers:  # warm-up
+        model.predict(scene, "the object", g, k=k, seeder=seeder, seed=0)
+    runs: dict[str, list] = {g: [] for g in grippers}
+    for i in range(repeats):
+        for g in grippers:
+            runs[g].append(model.predict(scene, "the object", g, k=k, seeder=seeder, seed=i))
+    out = {}
+    for g, preds in runs.items():
+        t = [p.timings_ms for p in preds]
+        med = {f"{key}_ms": statistics.median(r[key] for r in t) for key in t[0]}
+        totals = sorted(r["total"] for r in t)
+        med["total_ms_min"] = totals[0]  # least disturbed by other jobs
+        med["total_ms_max"] = totals[-1]
+        q = statistics.quantiles(totals, n=4) if len(totals) > 1 else [totals[0]] * 3
+        med["total_ms_quartiles"] = [q[0], q[2]]
+        out[g] = med
+    return out
 
 
 def main() -> None:
@@ -133,25 +147,24 @@ def main() -> None:
             else []
         )
         hand = knows[0] if knows else args.gripper
-        m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", hand, 32, args.repeats)
-        m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
-        m["model"] = "shipped default + " + ("shipped verifier" if full.verifier else "no verifier")
-        m["gripper"] = hand
-        figures["pixel_seeder_k32_refine_verifier"] = m
-        print(
-            f"pixel seeder K=32 + refine + verifier ({hand}): total {m['total_ms']:.1f} ms "
-            f"median (refine {m['refine_ms']:.1f}, rank + verifier {m['rank_ms']:.1f})",
-            flush=True,
-        )
-        for other in knows[1:]:  # the hands cost more (more links to move and check)
-            m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", other, 32, args.repeats)
+        seeder = f"pixel:{y:.1f},{x:.1f}"
+        model_name = "shipped default + " + ("shipped verifier" if full.verifier else "no verifier")
+        each = measure_each(full, scene, seeder, knows or [hand], 32, args.repeats)
+        for other, m in each.items():  # the hands cost more (more links to move and check)
             m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
-            m["model"], m["gripper"] = figures["pixel_seeder_k32_refine_verifier"]["model"], other
-            figures[f"pixel_seeder_k32_refine_verifier_{other}"] = m
-            print(f"  ... {other}: total {m['total_ms']:.1f} ms median", flush=True)
+            m["model"], m["gripper"] = model_name, other
+            key = "" if other == hand else f"_{other}"
+            figures[f"pixel_seeder_k32_refine_verifier{key}"] = m
+            print(
+                f"pixel seeder K=32 + refine + verifier ({other}): total {m['total_ms']:.1f} ms "
+                f"median, quartiles {m['total_ms_quartiles'][0]:.1f}-"
+                f"{m['total_ms_quartiles'][1]:.1f} (refine {m['refine_ms']:.1f}, "
+                f"rank + verifier {m['rank_ms']:.1f})",
+                flush=True,
+            )
         # predict --k 128: the same pipeline with four times the samples (docs/RESULTS.md)
-        m = measure(full, scene, f"pixel:{y:.1f},{x:.1f}", hand, 128, max(3, args.repeats // 2))
-        m["model"], m["gripper"] = figures["pixel_seeder_k32_refine_verifier"]["model"], hand
+        m = measure(full, scene, seeder, hand, 128, max(3, args.repeats // 2))
+        m["model"], m["gripper"] = model_name, hand
         figures["pixel_seeder_k128_refine_verifier"] = m
         print(f"pixel seeder K=128 + refine + verifier: total {m['total_ms']:.1f} ms median")
         try:

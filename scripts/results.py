@@ -721,18 +721,20 @@ def latency_section(bench: Path) -> list[str]:
         f"{fig.get('gripper', '?')}; median of {fig.get('repeats', '?')} warm calls).",
         "",
         "| case | model, gripper | seed ms | encode + sample ms | refine ms | rank ms "
-        "| total ms (min) | target ms |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| total ms (min) | quartiles ms | target ms |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for case, e in fig.items():
         if not isinstance(e, dict) or "total_ms" not in e:
             continue
         k = re.match(r"\d*", case.rsplit("_k", 1)[-1]).group() if "meets_target" in e else ""
         who = f"{e.get('model', fig.get('model', '?'))}, {e.get('gripper', fig.get('gripper'))}"
+        q = e.get("total_ms_quartiles")  # files from before 2026-12-25 have none
+        quart = f"{q[0]:.1f}-{q[1]:.1f}" if q else "-"
         lines.append(
             f"| {case} | {who} | {e.get('seed_ms', 0):.1f} | {e.get('encode_sample_ms', 0):.1f}"
             f" | {e.get('refine_ms', 0):.1f} | {e.get('rank_ms', 0):.1f} | {e['total_ms']:.1f} "
-            f"({e.get('total_ms_min', e['total_ms']):.1f}) | "
+            f"({e.get('total_ms_min', e['total_ms']):.1f}) | {quart} | "
             f"{targets.get(k, '-')} |"
         )
     return lines + [""]

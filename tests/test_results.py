@@ -130,6 +130,7 @@ def inputs(tmp_path):
                 "rank_ms": 1.7,
                 "total_ms": 41.1,
                 "total_ms_min": 38.1,
+                "total_ms_quartiles": [39.0, 44.5],
                 "meets_target": True,
             },
             "label_seeder_k32": {
@@ -279,12 +280,12 @@ def test_every_section_comes_from_the_inputs(inputs):
     )
     assert "allegro 35.0 points (met)" in md
     assert (
-        "| pixel_seeder_k1 | cpu-small, allegro | 0.3 | 38.2 | 0.0 | 1.7 | 41.1 (38.1) | 100.0 |"
-        in md
+        "| pixel_seeder_k1 | cpu-small, allegro | 0.3 | 38.2 | 0.0 | 1.7 | 41.1 (38.1) | 39.0-44.5 "
+        "| 100.0 |" in md
     )
     assert (
-        "| label_seeder_k32 | cpu-small, allegro | 18.6 | 78.4 | 0.0 | 15.2 | 113.2 (113.2) | - |"
-        in md
+        "| label_seeder_k32 | cpu-small, allegro | 18.6 | 78.4 | 0.0 | 15.2 | 113.2 (113.2) | - "
+        "| - |" in md
     )
     sel = "| franka_panda | oracle | ground-truth | 32 | yes | 50 | 5.0 | 25.0 | 40.0 | 0.930 |"
     assert sel + " 5.0 | 30.0 | 50.0 | - | 0.80 |" in md and "900 labelled samples (60" in md
