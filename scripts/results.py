@@ -737,7 +737,26 @@ def latency_section(bench: Path) -> list[str]:
             f"({e.get('total_ms_min', e['total_ms']):.1f}) | {quart} | "
             f"{targets.get(k, '-')} |"
         )
-    return lines + [""]
+    return lines + [""] + latency_goal(fig)
+
+
+def latency_goal(fig: dict) -> list[str]:
+    """Issue 14's: predict with K = 32, refinement and the verifier in 300 ms or less
+    (median), per gripper of the bench's delivered rows."""
+    want = fig.get("targets_ms", {}).get("32")
+    rows = [e for c, e in fig.items() if c.startswith("pixel_seeder_k32_refine_verifier")]
+    if want is None or not rows:
+        return []
+    parts = []
+    for e in rows:
+        got = e["total_ms"]
+        verdict = "met" if got <= want else f"missed by {got - want:.1f} ms"
+        parts.append(f"{e.get('gripper', '?')} {got:.1f} ms ({verdict})")
+    return [
+        f"Goal (issue 14), `predict` with K = 32, refinement and the verifier, median <= "
+        f"{want:.0f} ms: " + ", ".join(parts) + ".",
+        "",
+    ]
 
 
 def curve_section(run: Path | None, evals: list[tuple[int, Path]]) -> list[str]:

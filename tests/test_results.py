@@ -133,6 +133,16 @@ def inputs(tmp_path):
                 "total_ms_quartiles": [39.0, 44.5],
                 "meets_target": True,
             },
+            "pixel_seeder_k32_refine_verifier": {
+                "gripper": "franka_panda",
+                "total_ms": 250.0,
+                "meets_target": True,
+            },
+            "pixel_seeder_k32_refine_verifier_allegro": {
+                "gripper": "allegro",
+                "total_ms": 312.5,
+                "meets_target": False,
+            },
             "label_seeder_k32": {
                 "seed_ms": 18.6,
                 "encode_sample_ms": 78.4,
@@ -286,6 +296,10 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert (
         "| label_seeder_k32 | cpu-small, allegro | 18.6 | 78.4 | 0.0 | 15.2 | 113.2 (113.2) | - "
         "| - |" in md
+    )
+    assert (
+        "Goal (issue 14), `predict` with K = 32, refinement and the verifier, median <= 300 ms: "
+        "franka_panda 250.0 ms (met), allegro 312.5 ms (missed by 12.5 ms)." in md
     )
     sel = "| franka_panda | oracle | ground-truth | 32 | yes | 50 | 5.0 | 25.0 | 40.0 | 0.930 |"
     assert sel + " 5.0 | 30.0 | 50.0 | - | 0.80 |" in md and "900 labelled samples (60" in md
