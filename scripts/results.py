@@ -437,6 +437,99 @@ def eval_section(rows: list, missing: list[str]) -> list[str]:
     return lines
 
 
+def _eval_seed(d: Path) -> int:
+    """The eval seed a folder's trials were drawn with (its config.json; 0 when absent)."""
+    f = d / "config.json"
+    cfg = json.loads(f.read_text()).get("config", {}) if f.is_file() else {}
+    return int(cfg.get("seed") or 0)
+
+
+def draws_section(rows: list, draws: list[Path]) -> list[str]:
+    """Rows measured again on other draws of the trials (``seededgrasp eval --seed S``:
+    other targets and seed points on the same eval scenes): each draw, the trials pooled
+    (95 % Wilson interval), and issue 13's margin over the canonical baseline pooled."""
+    from seededgrasp.evaluation.stats import rate_entry
+
+    extra, _ = read_evals(draws, [])
+    if not extra:
+        return []
+    main = {name: (rep, d) for name, rep, d, abl in rows if not abl}
+    groups: dict[str, list] = {}
+    for name, rep, d, _abl in extra:
+        if name in main and not groups.get(name):
+            groups[name] = [(_eval_seed(main[name][1]), main[name][0], main[name][1])]
+        groups.setdefault(name, []).append((_eval_seed(d), rep, d))
+    lines = [
+        "## Across draws of the trials",
+        "",
+        "The same rows on other draws of the trials (`seededgrasp eval ... --seed S`: other "
+        "targets and seed points on the same eval scenes; seed 0 is the row above). "
+        "Success % (trials); pooled: every draw's trials together, with the 95 % Wilson "
+        "interval.",
+        "",
+        "| run | eval seed | " + " | ".join(GRIPPERS) + " | mean | source |",
+        "|---|---:|" + "---|" * len(GRIPPERS) + "---:|---|",
+    ]
+    pooled: dict[str, dict] = {}
+    for name, entries in groups.items():
+        entries.sort(key=lambda e: e[0])
+        for seed, rep, d in entries:
+            cells = []
+            for g in GRIPPERS:
+                e = rep["per_gripper"].get(g)
+                cells.append(f"{_pct(e['rate'])} ({e['trials']})" if e and e["trials"] else "-")
+            lines.append(
+                f"| {name} | {seed} | " + " | ".join(cells) + f" | "
+                f"{_pct(rep.get('mean_rate', 0.0))} | `{_show(d)}` |"
+            )
+        tot = {}
+        for g in GRIPPERS:
+            n = sum(rep["per_gripper"].get(g, {}).get("trials", 0) for _, rep, _ in entries)
+            k = sum(rep["per_gripper"].get(g, {}).get("successes", 0) for _, rep, _ in entries)
+            if n:
+                tot[g] = rate_entry(k, n)
+        pooled[name] = tot
+        mean = sum(e["rate"] for e in tot.values()) / len(tot) if tot else 0.0
+        lines.append(
+            f"| **{name}, pooled** | {len(entries)} draws | "
+            + " | ".join(_cell(tot.get(g)) for g in GRIPPERS)
+            + f" | {_pct(mean)} | |"
+        )
+    lines.append("")
+    floor = pooled.get("canonical baseline")
+    goals = [("model, oracle seeds", GOAL_RAW, "issue 13, one raw sample")]
+    for seeder, goal in GOAL_DELIVERED.items():
+        prefix = f"model, {seeder} seeds, best of"
+        goals += [(n, goal, f"issue 14, `{n}`") for n in pooled if n.startswith(prefix)]
+    for name, goal, label in goals:
+        if name in pooled and floor:
+            lines += [_pooled_goal(pooled[name], floor, goal, label), ""]
+    return lines
+
+
+def _pooled_goal(rated: dict, floor: dict, goal: float, label: str) -> str:
+    """A goal line on pooled rates: the mean, and each gripper's gap to the canonical
+    baseline with the 95 % half-width of the difference of two rates."""
+    from seededgrasp.evaluation.stats import Z95
+
+    mean = sum(e["rate"] for e in rated.values()) / len(rated)
+    verdict = "met" if mean >= goal else f"missed by {_pct(goal - mean)} points"
+    parts = []
+    for g, e in rated.items():
+        if g not in floor:
+            continue
+        b = floor[g]
+        gap = e["rate"] - b["rate"]
+        var = e["rate"] * (1 - e["rate"]) / e["trials"] + b["rate"] * (1 - b["rate"]) / b["trials"]
+        ok = "met" if gap >= GOAL_MARGIN else f"short by {_pct(GOAL_MARGIN - gap)}"
+        parts.append(f"{g} {_pct(gap)} +/- {_pct(Z95 * var**0.5)} points ({ok})")
+    return (
+        f"Goal ({label}), pooled over the draws: mean {_pct(mean)} % >= {_pct(goal)} % - "
+        f"**{verdict}**; every gripper >= {_pct(GOAL_MARGIN)} points above the canonical "
+        "baseline (pooled gap +/- its 95 % half-width): " + ", ".join(parts) + "."
+    )
+
+
 def shipped_section(pin: Path) -> list[str]:
     """Which checkpoint ships as the default model (its pin)."""
     if not pin.is_file():
@@ -896,6 +989,7 @@ def build(args: argparse.Namespace) -> str:
     )
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)
+    lines += draws_section(evals, args.draws)
     lines += offsets_section(args.offsets)
     lines += selection_section(args.selection, args.pin)
     lines += retest_section(args.retest, args.selection)
@@ -978,6 +1072,13 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         help="a `seededgrasp eval-offsets` offsets.json (the grasp moved: bias or imprecision)",
     )
     p.add_argument(
+        "--draws",
+        type=Path,
+        nargs="*",
+        default=[],
+        help="eval folders of rows above at other eval seeds (`seededgrasp eval --seed S`)",
+    )
+    p.add_argument(
         "--curve-eval",
         type=_curve_eval,
         nargs="*",
@@ -1031,7 +1132,8 @@ def _origin(path: Path | None) -> str:
         if (folder / MANIFEST).is_file():
             man = json.loads((folder / MANIFEST).read_text())
             rel = path.relative_to(folder).as_posix()
-            items = [e for k in ("evals", "ablations", "curve_evals") for e in man.get(k, [])]
+            kinds = ("evals", "ablations", "draws", "curve_evals")
+            items = [e for k in kinds for e in man.get(k, [])]
             for e in items:
                 if e["dir"] == rel:
                     return e["source"]
@@ -1047,11 +1149,13 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
     """Copy the inputs of this page into ``dest`` (replacing what was there) + a manifest."""
     stats, _ = dataset_stats(args.dataset, args.dataset_stats)
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".tmp-{dest.name}"))
+    draws = [(None, d) for d in args.draws]
     man: dict = {
         "dataset": None,
         "run": None,
         "evals": [],
         "ablations": [],
+        "draws": [],
         "curve": None,
         "curve_evals": [],
         "sources": {
@@ -1069,7 +1173,8 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
                 if (run / name).is_file():
                     shutil.copy2(run / name, tmp / key / name)
             man[key] = key
-    for key, items in (("evals", [(None, d) for d in args.eval]), ("ablations", args.ablation)):
+    evals = [(None, d) for d in args.eval]
+    for key, items in (("evals", evals), ("ablations", args.ablation), ("draws", draws)):
         for i, (name, d) in enumerate(items):
             if not (d / "report.json").is_file():
                 continue
@@ -1127,6 +1232,7 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.run = src / man["run"] if man.get("run") else None
     args.eval = [src / e["dir"] for e in man.get("evals", [])]
     args.ablation = [(e["name"], src / e["dir"]) for e in man.get("ablations", [])]
+    args.draws = [src / e["dir"] for e in man.get("draws", [])]
     args.curve = src / man["curve"] if man.get("curve") else None
     args.curve_eval = [(int(e["step"]), src / e["dir"]) for e in man.get("curve_evals", [])]
     args.selection = src / man["selection"] if man.get("selection") else None

@@ -620,3 +620,43 @@ def test_an_offsets_file_without_paired_counts_gives_the_points_alone(tmp_path):
     text = "\n".join(results.offsets_section(f))
     assert "| back 10 mm: +10.0 points |" in text and "gained" not in text
     assert results.NOT_YET in "\n".join(results.offsets_section(None))
+
+
+def test_draws_pool_with_their_row_and_survive_save_and_rebuild(tmp_path):
+    """Two more draws of the raw row and the canonical baseline: each draw listed under its
+    eval seed (from config.json), the trials pooled (30 + 40 + 50 of 100 each = 40.0 %), and
+    issue 13's margin taken on the pooled rates; saved inputs keep the draws."""
+    import shutil
+
+    def seeded(d: Path, seed: int) -> Path:
+        (d / "config.json").write_text(json.dumps({"config": {"seed": seed}}))
+        return d
+
+    main = [
+        _report(tmp_path / "raw", "model", "oracle", {"allegro": (30, 100)}),
+        _report(tmp_path / "canon", "canonical", "oracle", {"allegro": (10, 100)}),
+    ]
+    draws = [
+        seeded(_report(tmp_path / f"raw{s}", "model", "oracle", {"allegro": (n, 100)}), s)
+        for s, n in ((1, 40), (2, 50))
+    ] + [seeded(_report(tmp_path / "canon1", "canonical", "oracle", {"allegro": (25, 100)}), 1)]
+    rows, _ = results.read_evals(main, [])
+    text = "\n".join(results.draws_section(rows, draws))
+    assert "| model, oracle seeds | 0 | - | - | 30.0 (100) | 30.0 |" in text
+    assert "| model, oracle seeds | 2 | - | - | 50.0 (100) | 50.0 |" in text
+    assert "| **model, oracle seeds, pooled** | 3 draws | - | - | 40.0 (34.6-45.6, n=300) |" in text
+    assert "| **canonical baseline, pooled** | 2 draws |" in text
+    # 40.0 - 17.5 = 22.5 points: met; half-width 1.96 sqrt(.4 .6 / 300 + .175 .825 / 200) = 7.6
+    assert "mean 40.0 % >= 50.0 % - **missed by 10.0 points**" in text
+    assert "allegro 22.5 +/- 7.6 points (met)" in text
+    assert results.draws_section(rows, []) == []  # no draws, no section
+
+    saved, out1, out2 = tmp_path / "saved", tmp_path / "a.md", tmp_path / "b.md"
+    common = ["--predict-bench", str(tmp_path / "none.json"), "--figures", str(tmp_path / "f")]
+    args = ["--eval", *map(str, main), "--draws", *map(str, draws)]
+    results.main([*args, "--save-inputs", str(saved), "--out", str(out1), *common])
+    for d in [*main, *draws]:
+        shutil.rmtree(d)
+    results.main(["--inputs", str(saved), "--out", str(out2), *common])
+    assert out1.read_text() == out2.read_text()
+    assert "allegro 22.5 +/- 7.6 points (met)" in out2.read_text()
