@@ -627,8 +627,10 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
         "| gripper | seeds | targets | K | refine | trials | raw sample | geometric top-1 | "
         "verifier top-1 | ROC AUC | "
         + " | ".join(f"pass@{k}" for k in PASS_COLUMNS)
-        + " | top-1 / pass@K |",
-        "|---|---|---|---:|---|---:|---:|---:|---:|---:|" + "---:|" * len(PASS_COLUMNS) + "---:|",
+        + " | top-1 / pass@K | folder |",
+        "|---|---|---|---:|---|---:|---:|---:|---:|---:|"
+        + "---:|" * len(PASS_COLUMNS)
+        + "---:|---|",
     ]
     for r in d.get("rows", []):
         pa = r.get("pass_at") or {}
@@ -640,7 +642,7 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
             f"{r.get('samples')} | {'yes' if r.get('refine') else 'no'} | {r['trials']} | "
             f"{_pct(r['raw_success'])} | {_pct(r['rank0_success'])} | {top} | {auc} | "
             + " | ".join(_pct(pa[k]) if k in pa else "-" for k in PASS_COLUMNS)
-            + f" | {ratio:.2f} |"
+            + f" | {ratio:.2f} | `{Path(str(r.get('folder', '-'))).name}` |"
         )
     lines.append("")
     # The goals are set on the default split, whose targets have ground-truth grasps; rows
@@ -663,6 +665,7 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
             continue
         verdict = "met" if got >= want else f"missed by {_pct(want - got)} points"
         lines.append(f"- Goal (issue 14) {what}: {_pct(got)} % vs {_pct(want)} % - **{verdict}**.")
+    lines += _pooled_selection_goals(default)
     for seeder, goal in (("oracle", 0.80), ("label", 0.72)):
         for g in dict.fromkeys(r["gripper"] for r in default):
             ceil = [
@@ -680,6 +683,30 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
                 + (": no choice among those samples can reach it." if best < goal else ".")
             )
     return lines + [""] + misses_table(d.get("rows", []))
+
+
+def _pooled_selection_goals(rows: list[dict]) -> list[str]:
+    """Issue 14's top-1 >= 0.9 x pass@K on the trials of several folders of one condition
+    (draws of the trials at other eval seeds) taken together."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        if r.get("ranked_by") == "verifier" and r.get("pass_at_k") is not None:
+            key = (r["gripper"], r.get("seeder"), r.get("samples"), bool(r.get("refine")))
+            groups.setdefault(key, []).append(r)
+    out = []
+    for (g, seeder, k, refine), rs in groups.items():
+        if len(rs) < 2:
+            continue
+        n = sum(r["trials"] for r in rs)
+        got = sum(r["top1_success"] * r["trials"] for r in rs) / n
+        want = 0.9 * sum(r["pass_at_k"] * r["trials"] for r in rs) / n
+        verdict = "met" if got >= want else f"missed by {_pct(want - got)} points"
+        out.append(
+            f"- Goal (issue 14) top-1 >= 0.9 x pass@{k}, {g}, {seeder} seeds, refine "
+            f"{'yes' if refine else 'no'}, the {len(rs)} folders' {n} trials together: "
+            f"{_pct(got)} % vs {_pct(want)} % - **{verdict}**."
+        )
+    return out
 
 
 def misses_table(rows: list[dict]) -> list[str]:

@@ -660,3 +660,25 @@ def test_draws_pool_with_their_row_and_survive_save_and_rebuild(tmp_path):
     results.main(["--inputs", str(saved), "--out", str(out2), *common])
     assert out1.read_text() == out2.read_text()
     assert "allegro 22.5 +/- 7.6 points (met)" in out2.read_text()
+
+
+def test_two_draws_of_a_selection_row_also_give_one_goal_line_on_their_trials_together(tmp_path):
+    """Folders sel (10 trials, top-1 80 %, pass@32 100 %) and sel-s1 (30 trials, 90 % and
+    90 %): each its own line, and together 87.5 % against 0.9 x 92.5 % = 83.3 %: met; the
+    visible-target row joins no group."""
+    row = dict(gripper="allegro", seeder="oracle", samples=32, refine=True, trials=10,
+               raw_success=0.3, rank0_success=0.2, top1_success=0.8, roc_auc=0.9,
+               pass_at_k=1.0, ranked_by="verifier", folder="/x/sel")  # fmt: skip
+    other = dict(row, trials=30, top1_success=0.9, pass_at_k=0.9, folder="/x/sel-s1")
+    vis = dict(row, targets="visible", folder="/x/sel-visible")
+    sel = tmp_path / "selection.json"
+    sel.write_text(json.dumps({"verifier": "v.pt", "info": {}, "rows": [row, other, vis]}))
+    text = "\n".join(results.selection_section(sel))
+    assert "| 0.80 | `sel` |" in text and "| 1.00 | `sel-s1` |" in text  # the folder column
+    assert "refine yes: 80.0 % vs 90.0 % - **missed by 10.0 points**." in text
+    assert "refine yes: 90.0 % vs 81.0 % - **met**." in text
+    assert (
+        "- Goal (issue 14) top-1 >= 0.9 x pass@32, allegro, oracle seeds, refine yes, the 2 "
+        "folders' 40 trials together: 87.5 % vs 83.3 % - **met**." in text
+    )
+    assert text.count("folders' ") == 1
