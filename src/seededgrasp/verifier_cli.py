@@ -236,9 +236,8 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
     import numpy as np
 
     from seededgrasp.evaluation.retest import read_folder
-    from seededgrasp.model.checkpoint import checkpoint_sha256
     from seededgrasp.predict.verify import Verifier, verifier_file
-    from seededgrasp.train.verifier import read_labels, record_checkpoint, selection_metrics
+    from seededgrasp.train.verifier import read_labels, record_generator_sha256, selection_metrics
 
     args.verifier = verifier_file(args.verifier)
     retests = {}
@@ -248,7 +247,7 @@ def evaluate(args: EvaluateVerifierArgs) -> None:
     rows: list[dict] = []
     compared: dict[str, list[dict]] = {str(c): [] for c in args.compare}
     for folder in args.records:
-        sha = checkpoint_sha256(record_checkpoint(folder))
+        sha = record_generator_sha256(folder)
         v = Verifier.load(args.verifier, sha)
         others = [(str(c), Verifier.load(c, sha)) for c in args.compare]
         cfg = json.loads((Path(folder) / "config.json").read_text())["config"]

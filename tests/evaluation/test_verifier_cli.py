@@ -475,3 +475,39 @@ def test_labels_of_one_outcome_are_refused_and_a_train_folder_is_a_verifier(
         main(["verifier", "train", "--out", str(out), "--labels", str(labels), "--epochs", "2"])
     v = Verifier.load(out, checkpoint_sha256(ckpt))  # the folder: its verifier.pt
     assert v.knows("franka_panda")
+
+
+def test_evaluate_scores_records_whose_generator_file_moved_by_their_recorded_sha(
+    labelled, tmp_path, capsys
+):
+    """The eval's config.json keeps the generator's SHA-256, so its records are scored after
+    the checkpoint file is gone; without that field a missing file is one line, exit 2."""
+    import shutil
+
+    from seededgrasp.model.verifier import VerifierConfig, VerifierNet
+
+    ckpt, labels = labelled
+    v = Verifier(VerifierNet(VerifierConfig()), checkpoint_sha256(ckpt)).save(tmp_path / "v.pt")
+    moved = tmp_path / "moved"
+    shutil.copytree(labels, moved)
+    cfg_file = moved / "config.json"
+    doc = json.loads(cfg_file.read_text())
+    doc["config"]["checkpoint_sha256"] = checkpoint_sha256(ckpt)  # as `seededgrasp eval` writes
+    doc["config"]["checkpoint"] = str(tmp_path / "gone" / "checkpoint.pt")
+    cfg_file.write_text(json.dumps(doc))
+    args = ["verifier", "evaluate", "--verifier", str(v), "--records"]
+    with pytest.raises(SystemExit):
+        main([*args, str(labels), "--out", str(tmp_path / "a.json")])
+    with pytest.raises(SystemExit):
+        main([*args, str(moved), "--out", str(tmp_path / "b.json")])
+    (a,) = json.loads((tmp_path / "a.json").read_text())["rows"]
+    (b,) = json.loads((tmp_path / "b.json").read_text())["rows"]
+    assert b["top1_success"] == a["top1_success"] and b["roc_auc"] == a["roc_auc"]
+    del doc["config"]["checkpoint_sha256"]
+    cfg_file.write_text(json.dumps(doc))
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main([*args, str(moved)])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "which is not there" in err and len(err.splitlines()) == 1

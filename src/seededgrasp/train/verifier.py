@@ -147,6 +147,16 @@ def record_checkpoint(folder: Path) -> Path:
     return path
 
 
+def record_generator_sha256(folder: Path) -> str:
+    """The SHA-256 of the generator an eval record folder was made with: as its config.json
+    recorded it (when the eval recorded it), so the records can be scored after the file
+    moved; else the file's, which must still be where the eval found it."""
+    from seededgrasp.model.checkpoint import checkpoint_sha256
+
+    sha = every_sample_config(folder).get("checkpoint_sha256")
+    return str(sha) if sha else checkpoint_sha256(record_checkpoint(folder))
+
+
 def record_grasps(samples: list[dict]) -> Poses:
     """The poses (palm, world-from-hand rotation, joints) of tested samples."""
     from seededgrasp.geometry import quat_to_matrix
