@@ -360,11 +360,21 @@ def goal_lines(rows: list) -> list[str]:
     verifier: mean >= 80 % with oracle seeds, >= 72 % with label seeds); each also asks every
     gripper to be 20 points above the canonical baseline (an oracle-seed row)."""
     by = {name: rep for name, rep, _, abl in rows if not abl and _targets(rep) == "ground-truth"}
-    out = _goal(by, "model, oracle seeds", GOAL_RAW, "issue 13, one raw sample")
+    out = []
+    for name, goal, label in goal_rows(by):
+        out += ([""] if out else []) + _goal(by, name, goal, label)
+    return out
+
+
+def goal_rows(by: dict) -> list[tuple[str, float, str]]:
+    """(row name, goal, label) of the goals' rows among ``by`` (row name -> report, the
+    default targets only): issue 13's raw sample first (listed even when not measured),
+    then issue 14's verifier-ranked rows per seeder."""
+    out = [("model, oracle seeds", GOAL_RAW, "issue 13, one raw sample")]
     for seeder, goal in GOAL_DELIVERED.items():
         prefix = f"model, {seeder} seeds, best of"
         for name in sorted(n for n in by if n.startswith(prefix) and "verifier" in n):
-            out += [""] + _goal(by, name, goal, f"issue 14, `{name}`")
+            out.append((name, goal, f"issue 14, `{name}`"))
     return out
 
 
@@ -447,12 +457,12 @@ def _eval_seed(d: Path) -> int:
 def draws_section(rows: list, draws: list[Path]) -> list[str]:
     """Rows measured again on other draws of the trials (``seededgrasp eval --seed S``:
     other targets and seed points on the same eval scenes): each draw, the trials pooled
-    (95 % Wilson interval), and issue 13's margin over the canonical baseline pooled."""
+    (95 % Wilson interval), and the goals (:func:`goal_rows`) on the pooled rates."""
     from seededgrasp.evaluation.stats import rate_entry
 
-    extra, _ = read_evals(draws, [])
+    extra, missing = read_evals(draws, [])
     if not extra:
-        return []
+        return [f"Draw folders without report.json: {', '.join(missing)}.", ""] if missing else []
     main = {name: (rep, d) for name, rep, d, abl in rows if not abl}
     groups: dict[str, list] = {}
     for name, rep, d, _abl in extra:
@@ -496,13 +506,12 @@ def draws_section(rows: list, draws: list[Path]) -> list[str]:
             + f" | {_pct(mean)} | |"
         )
     lines.append("")
+    if missing:
+        lines += [f"Draw folders without report.json (not included): {', '.join(missing)}.", ""]
     floor = pooled.get("canonical baseline")
-    goals = [("model, oracle seeds", GOAL_RAW, "issue 13, one raw sample")]
-    for seeder, goal in GOAL_DELIVERED.items():
-        prefix = f"model, {seeder} seeds, best of"
-        goals += [(n, goal, f"issue 14, `{n}`") for n in pooled if n.startswith(prefix)]
-    for name, goal, label in goals:
-        if name in pooled and floor:
+    default = {n: e[0][1] for n, e in groups.items() if _targets(e[0][1]) == "ground-truth"}
+    for name, goal, label in goal_rows(default):
+        if name in default and floor:
             lines += [_pooled_goal(pooled[name], floor, goal, label), ""]
     return lines
 

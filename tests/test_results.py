@@ -650,6 +650,13 @@ def test_draws_pool_with_their_row_and_survive_save_and_rebuild(tmp_path):
     assert "mean 40.0 % >= 50.0 % - **missed by 10.0 points**" in text
     assert "allegro 22.5 +/- 7.6 points (met)" in text
     assert results.draws_section(rows, []) == []  # no draws, no section
+    # a folder without a report is said, not dropped in silence; a draw over every visible
+    # object is listed but is no goal's row
+    vis = _report(tmp_path / "vis", "model", "oracle", {"allegro": (9, 10)}, samples=32,
+                  refine=True, verifier_used=True, targets="visible")  # fmt: skip
+    more = "\n".join(results.draws_section(rows, [*draws, vis, tmp_path / "nope"]))
+    assert f"Draw folders without report.json (not included): {tmp_path / 'nope'}." in more
+    assert "every visible object a target, pooled" in more and more.count("Goal (") == 1
 
     saved, out1, out2 = tmp_path / "saved", tmp_path / "a.md", tmp_path / "b.md"
     common = ["--predict-bench", str(tmp_path / "none.json"), "--figures", str(tmp_path / "f")]
