@@ -8,7 +8,8 @@ preparation included), and the delivered pipeline: the shipped model and verifie
 (``SeededGrasp.load()``), K = 32 refined and ranked, for each gripper the verifier knows
 (their calls taken in turn). Torch uses ``--threads`` (2) threads.
 Targets (issues 6, 14): 100 ms for K = 1 and 300 ms for K = 32 with the pixel seeder, also
-with refinement and the verifier.
+with refinement and the verifier. The delivered rows are measured again with the verifier's
+nets in bfloat16 (``verifier_precision="bfloat16"``), which is not the default.
 
     python benchmarks/bench_predict.py [--out DIR] [--repeats 20] [--threads 2]
 """
@@ -73,6 +74,13 @@ def user_cloud(path: Path, n: int = 20000) -> Path:
     box[:, 2] = 0.05  # the top face
     np.save(path, np.concatenate([table, box + [0, 0, 0.05]]))
     return path
+
+
+def native_bf16() -> bool:
+    """Whether this CPU computes bfloat16 natively (AVX512-BF16 or AMX), as torch sees it."""
+    cpu = torch.cpu
+    checks = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")  # private: may go
+    return any(getattr(cpu, c, lambda: False)() for c in checks)
 
 
 def measure(model, scene, seeder: str, gripper: str, k: int, repeats: int) -> dict:
@@ -160,6 +168,20 @@ def main() -> None:
                 f"median, quartiles {m['total_ms_quartiles'][0]:.1f}-"
                 f"{m['total_ms_quartiles'][1]:.1f} (refine {m['refine_ms']:.1f}, "
                 f"rank + verifier {m['rank_ms']:.1f})",
+                flush=True,
+            )
+        # the same with the verifier's nets in bfloat16 (--verifier-precision bfloat16): about
+        # 3x faster nets where the CPU has native bfloat16 (AVX512-BF16, AMX), slower without
+        figures["cpu_native_bf16"] = native_bf16()
+        fast = SeededGrasp.load(verifier_precision="bfloat16")
+        for other, m in measure_each(
+            fast, scene, seeder, knows or [hand], 32, args.repeats
+        ).items():
+            m["model"], m["gripper"] = model_name + " (bfloat16 nets)", other
+            figures[f"pixel_seeder_k32_refine_bf16_verifier_{other}"] = m
+            print(
+                f"  ... with bfloat16 nets ({other}): total {m['total_ms']:.1f} ms median "
+                f"(rank + verifier {m['rank_ms']:.1f})",
                 flush=True,
             )
         # predict --k 128: the same pipeline with four times the samples (docs/RESULTS.md)

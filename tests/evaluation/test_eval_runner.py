@@ -447,3 +447,18 @@ def test_records_made_with_other_settings_are_refused_not_counted(mini_data, tmp
     # a window's report says it is one (shards overwrite each other's report.json)
     assert again["window"] == {"first_scene": 0, "scenes": 1, "of": 2}
     assert "Scenes 1-1 of the split's 2 only" in (a / "report.md").read_text()
+
+
+def test_the_verifier_precision_keys_the_records_only_when_it_is_not_the_default(
+    mini_data, tmp_path
+):
+    """Records of a bfloat16 verifier's eval are another run's; at the default float32 the
+    field is left out of the digest, so folders written before it existed still resume."""
+    from dataclasses import replace
+
+    from seededgrasp.io import settings_digest
+
+    base = cfg(mini_data, tmp_path / "a", policy="canonical", gripper="franka_panda")
+    before = settings_digest(base, (*runner._NOT_RESULTS, "verifier_precision"))
+    assert runner.settings_key(base) == before
+    assert runner.settings_key(replace(base, verifier_precision="bfloat16")) != before

@@ -403,3 +403,30 @@ def test_a_fine_tune_keeps_the_start_when_no_epoch_beats_it_held_out():
     assert all(e["roc_auc"] < log["epochs"][0]["roc_auc"] for e in log["epochs"][1:])
     for k, v in state.items():
         assert tuned.nets[0].state_dict()[k].equal(v)
+
+
+def test_bfloat16_nets_score_close_to_float32_and_the_setting_round_trips(tmp_path):
+    """precision="bfloat16" runs the nets under autocast: P(lift) moves by bfloat16 rounding
+    only (it does move: the nets did run in bfloat16), the default stays the nets' own
+    float32 logits, and a bad name is one line listing the valid ones."""
+    import torch
+
+    cfg, labels = _synthetic(96, 4)
+    f = labels.features
+    torch.manual_seed(1)
+    nets = [VerifierNet(cfg) for _ in range(2)]
+    x = [torch.from_numpy(getattr(f, k)) for k in Features.KEYS]
+    with torch.inference_mode():
+        want = torch.sigmoid(torch.stack([n(*x) for n in nets]).mean(0)).numpy()
+    v32 = Verifier(nets, "a" * 64)
+    assert v32.precision == "float32"
+    np.testing.assert_array_equal(v32.score_features(f), want.astype(np.float64))
+    path = v32.save(tmp_path / "verifier.pt")
+    v16 = Verifier.load(path, "a" * 64, precision="bfloat16")
+    assert v16.precision == "bfloat16"
+    p16 = v16.score_features(f)
+    gap = np.abs(p16 - want)
+    assert 0 < gap.max() < 0.02, gap.max()
+    assert np.corrcoef(p16, want)[0, 1] > 0.99
+    with pytest.raises(SeededGraspError, match="must be one of float32, bfloat16"):
+        Verifier(nets, "a" * 64, precision="float16")

@@ -60,3 +60,26 @@ def test_the_shipped_verifier_belongs_to_the_shipped_model(monkeypatch, scene):
             p_lift = [g["p_lift"] for g in pred.grasps]
             assert p_lift == sorted(p_lift, reverse=True) and 0 <= p_lift[-1] <= p_lift[0] <= 1
     assert SeededGrasp.load(verifier=None).verifier is None
+
+
+def test_the_shipped_verifier_in_bfloat16_scores_its_grasps_as_in_float32(monkeypatch, scene):
+    """`verifier_precision="bfloat16"` (predict --verifier-precision): the shipped nets give
+    the same grasps' P(lift) to bfloat16 rounding, so its ranking is float32's up to near
+    ties."""
+    from seededgrasp.predict.view import Poses, SceneView
+    from seededgrasp.pretrained.verifier import VERIFIER_ENV
+
+    monkeypatch.delenv(dm.ENV_VAR, raising=False)
+    monkeypatch.delenv(VERIFIER_ENV, raising=False)
+    m32 = SeededGrasp.load()
+    m16 = SeededGrasp.load(verifier_precision="bfloat16")
+    assert (m32.verifier.precision, m16.verifier.precision) == ("float32", "bfloat16")
+    view, seed = SceneView.of(scene), int(np.flatnonzero(scene.labels == 0)[0])
+    for name in m32.verifier.info["trained_grippers"]:
+        hand = m32.gripper(name)
+        b = m32.grasps_at(scene, seed, name, k=16, seed=0)
+        poses = Poses(b.palm, b.rot, b.joints)
+        p32 = m32.verifier.score(hand, poses, view, scene.points[seed])
+        p16 = m16.verifier.score(hand, poses, view, scene.points[seed])
+        np.testing.assert_allclose(p32, b.p_lift, rtol=1e-6)  # the seam's own scores
+        assert 0 < np.abs(p16 - p32).max() < 0.02, (name, np.abs(p16 - p32).max())

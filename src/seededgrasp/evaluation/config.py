@@ -9,6 +9,7 @@ from pathlib import Path
 
 from seededgrasp.errors import check
 from seededgrasp.predict.refine import RefineConfig
+from seededgrasp.predict.verify import Precision
 
 PREGRASP_CHOICES = ("grasp", "open")
 
@@ -179,6 +180,8 @@ class EvalConfig:
     """Model only, K > 1: rank by a learned verifier's P(lift): ``auto`` (the shipped one
     when it was trained for --checkpoint, as predict does), ``none`` (geometric ranking) or
     a verifier.pt (refused unless trained for --checkpoint)."""
+    verifier_precision: Precision = "float32"
+    """Model only: how the verifier's nets compute (as predict --verifier-precision)."""
     every_sample: bool = False
     """Model only: lift-test every one of the K samples, not only the first: the report adds
     pass@k (at least one of k samples lifts) and the rate per rank; the records feed

@@ -183,18 +183,22 @@ def checkpoint_predictor(
     flow_step: float | None = None,
     x0_noise: float | None = None,
     spread_first: bool = False,
+    verifier_precision: str = "float32",
 ) -> Predictor:
     """A :data:`Predictor` from a training checkpoint through the same seam as ``predict``
     (:meth:`seededgrasp.predict.SeededGrasp.grasps_at`): K samples, refined against the
     scene cloud and table with ``refine`` (its settings; None: raw), returned in the predict ranking's order (best
     first, by the verifier when one is loaded; K = 1 is the raw sample). ``guidance`` overrides the checkpoint's weight (1.0 =
     no classifier-free guidance), ``flow_step`` the sampler's Euler step, ``x0_noise`` the
-    spread of its starts around the canonical grasp; ``spread_first`` spreads start 0 too."""
+    spread of its starts around the canonical grasp; ``spread_first`` spreads start 0 too;
+    ``verifier_precision`` how the verifier's nets compute."""
     import dataclasses
 
     from seededgrasp.predict.pipeline import SeededGrasp
 
-    model = SeededGrasp.load(checkpoint, refine=refine, verifier=verifier)
+    model = SeededGrasp.load(
+        checkpoint, refine=refine, verifier=verifier, verifier_precision=verifier_precision
+    )
     overrides = {
         "step": flow_step,
         "x0_noise": x0_noise,
@@ -228,6 +232,7 @@ def _model(
     flow_step=None,
     x0_noise=None,
     spread_first=False,
+    verifier_precision="float32",
     **kw,
 ) -> ModelPolicy:
     if predictor is None:
@@ -237,7 +242,14 @@ def _model(
                 "written by `seededgrasp train`)"
             )
         predictor = checkpoint_predictor(
-            checkpoint, guidance, refine, verifier, flow_step, x0_noise, spread_first
+            checkpoint,
+            guidance,
+            refine,
+            verifier,
+            flow_step,
+            x0_noise,
+            spread_first,
+            verifier_precision,
         )
     return ModelPolicy(predictor, k)
 

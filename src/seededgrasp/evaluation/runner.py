@@ -30,6 +30,9 @@ from seededgrasp.sim import check_resume, publish_config
 RECORDS_DIR = "records"
 # fields that never change a result (a scene window's records are the whole run's)
 _NOT_RESULTS = ("out", "workers", "json", "first_scene", "max_scenes")
+_ADDED = {"verifier_precision": "float32"}
+"""Fields added after records began to store the digest: left out of it at these values, so
+a folder written before them still resumes and reads as this run's."""
 
 
 def record_path(out: Path, gripper: str, split: str, scene: str) -> Path:
@@ -40,7 +43,8 @@ def settings_key(cfg: EvalConfig) -> str:
     """A digest of the settings that change a result (every field but ``_NOT_RESULTS``, the
     model's SHA-256 included), stored in each record: a record copied in from another eval,
     or written by a shard racing this one with other flags, is told apart from this run's."""
-    return settings_digest(cfg, _NOT_RESULTS)
+    added = tuple(k for k, v in _ADDED.items() if getattr(cfg, k) == v)
+    return settings_digest(cfg, _NOT_RESULTS + added)
 
 
 def foreign(rec: dict[str, Any], key: str) -> bool:
@@ -65,6 +69,7 @@ def upgrade_saved(cfg: Any):
 
     def upgrade(old: dict[str, Any]) -> None:
         old.setdefault("objects", [])  # folders written before --objects: every target
+        old.setdefault("verifier_precision", "float32")  # ... and before this field
         upgrade_checkpoint(old, cfg)
 
     return upgrade
@@ -92,6 +97,7 @@ def cached_policy(
     samples: int = 1,
     refinement=None,
     verifier: str = "auto",
+    verifier_precision: str = "float32",
     flow_step: float | None = None,
     x0_noise: float | None = None,
     spread_first: bool = False,
@@ -105,6 +111,7 @@ def cached_policy(
             k=samples,
             refine=refinement,
             verifier=verifier,
+            verifier_precision=verifier_precision,
             flow_step=flow_step,
             x0_noise=x0_noise,
             spread_first=spread_first,
@@ -125,6 +132,7 @@ def policy_for(cfg: EvalConfig) -> Policy:
         samples=cfg.samples,
         refinement=cfg.refinement if cfg.refine else None,
         verifier=cfg.verifier,
+        verifier_precision=cfg.verifier_precision,
         flow_step=cfg.flow_step,
         x0_noise=cfg.x0_noise,
         spread_first=cfg.spread_first,
@@ -385,6 +393,7 @@ def collect(
         "objects": list(cfg.objects),
         "verifier": cfg.verifier if model else None,
         "verifier_used": verifier_used(cfg) if policy_name in (None, "model") else None,
+        "verifier_precision": cfg.verifier_precision if model and cfg.verifier != "none" else None,
         "seed": cfg.seed,
         "protocol": protocol.params(),
         "jobs": {"planned": len(jobs), "done": done, "errors": len(errors)},

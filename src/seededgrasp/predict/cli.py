@@ -16,6 +16,7 @@ from typing import Literal
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.predict.refine import RefineConfig
+from seededgrasp.predict.verify import Precision
 
 
 @dataclass
@@ -91,6 +92,10 @@ class PredictArgs:
     verifier: str = "auto"
     """Rank by a learned verifier's P(lift): auto (the shipped one when it was trained for
     this model), none (the geometric cost) or a verifier.pt (`seededgrasp verifier train`)."""
+    verifier_precision: Precision = "float32"
+    """How the verifier's nets compute: bfloat16 is about 3x faster on a CPU with
+    AVX512-BF16 or AMX (lscpu's flags list avx512_bf16 or amx_bf16) and slower without
+    one; the published results use float32 (docs/verifier.md, "What it costs")."""
 
 
 def run(args: PredictArgs) -> dict:
@@ -114,6 +119,7 @@ def run(args: PredictArgs) -> dict:
         cloud=CloudConfig(table_z=args.table_z, units=args.units),
         refine=args.refinement if args.refine else None,
         verifier=args.verifier,
+        verifier_precision=args.verifier_precision,
     )
     model.gripper(args.gripper)  # an unknown gripper is named before any input is read
     scene, seeder, depth = args.scene, args.seeder, None

@@ -244,13 +244,15 @@ class SeededGrasp:
         cloud: CloudConfig | None = None,
         refine: RefineConfig | None = DEFAULT_REFINE,
         verifier: str | os.PathLike | None = "auto",
+        verifier_precision: str = "float32",
     ) -> SeededGrasp:
         """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model.
         ``refine``: refinement of every sample (:mod:`seededgrasp.predict.refine`; on by
         default, None turns it off: docs/RESULTS.md, "Selection"). ``verifier``: a
         verifier file (refused unless trained for this checkpoint), ``"auto"`` (the shipped
         verifier when it was trained for this checkpoint, else none) or None (geometric
-        ranking)."""
+        ranking); ``verifier_precision``: how its nets compute (float32 or bfloat16,
+        :data:`~seededgrasp.predict.verify.PRECISIONS`)."""
         if checkpoint is None:  # the shipped default (env var > packaged > cache > download)
             from seededgrasp.pretrained import default_checkpoint
 
@@ -259,7 +261,12 @@ class SeededGrasp:
 
         sampler = load_sampler(checkpoint, device)
         return cls(
-            sampler, str(checkpoint), rank, cloud, refine, load_verifier(verifier, checkpoint)
+            sampler,
+            str(checkpoint),
+            rank,
+            cloud,
+            refine,
+            load_verifier(verifier, checkpoint, verifier_precision),
         )
 
     @property
@@ -351,17 +358,18 @@ class SeededGrasp:
         )
 
 
-def load_verifier(verifier, checkpoint) -> Verifier | None:
+def load_verifier(verifier, checkpoint, precision: str = "float32") -> Verifier | None:
     """The verifier for ``checkpoint``: a path (checked against the generator's SHA-256),
-    ``"auto"`` (the shipped one if it belongs to this generator) or None."""
+    ``"auto"`` (the shipped one if it belongs to this generator) or None; its nets compute
+    in ``precision``."""
     if verifier is None or str(verifier) == "none":
         return None
     from seededgrasp.model.checkpoint import checkpoint_sha256
 
     sha = checkpoint_sha256(checkpoint)
     if str(verifier) != "auto":
-        return Verifier.load(verifier, sha)
+        return Verifier.load(verifier, sha, precision)
     from seededgrasp.pretrained import default_verifier
 
     path = default_verifier(sha)
-    return None if path is None else Verifier.load(path, sha)
+    return None if path is None else Verifier.load(path, sha, precision)

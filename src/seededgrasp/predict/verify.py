@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -42,6 +42,11 @@ def verifier_file(path: str | os.PathLike) -> Path:
 
 
 POINT_SEED = 7  # the hand points the verifier sees (fixed: same grasp -> same score)
+Precision = Literal["float32", "bfloat16"]
+"""How the nets compute: float32 (the default, what RESULTS is measured with) or bfloat16
+(autocast: about 3x faster nets on a CPU with AVX512-BF16 or AMX, slower without one;
+docs/verifier.md, "What it costs")."""
+PRECISIONS: tuple[str, ...] = get_args(Precision)
 CM = 0.01
 
 
@@ -201,7 +206,13 @@ class Verifier:
         generator_sha256: str | None,
         info: dict[str, Any] | None = None,
         net_grippers: list[tuple[str, ...] | None] | None = None,
+        precision: Precision = "float32",
     ) -> None:
+        check(
+            precision in PRECISIONS,
+            f"verifier precision must be one of {', '.join(PRECISIONS)}, got {precision!r}",
+        )
+        self.precision = precision
         self.nets = [n.eval() for n in (net if isinstance(net, list | tuple) else [net])]
         self.net = self.nets[0]
         self.cfg = self.net.cfg
@@ -276,11 +287,12 @@ class Verifier:
         import torch
 
         nets = [self.nets[i] for i in members]
+        bf16 = self.precision == "bfloat16"
         out = []
-        with torch.inference_mode():
+        with torch.inference_mode(), torch.autocast("cpu", torch.bfloat16, enabled=bf16):
             for i in range(0, len(f), batch):
                 x = [torch.from_numpy(getattr(f[i : i + batch], k)) for k in Features.KEYS]
-                logits = torch.stack([net(*x) for net in nets]).mean(0)  # (M, B) -> (B,)
+                logits = torch.stack([net(*x).float() for net in nets]).mean(0)  # (M, B) -> (B,)
                 out.append(torch.sigmoid(logits).numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
@@ -306,9 +318,15 @@ class Verifier:
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike, generator_sha256: str | None = None) -> Verifier:
+    def load(
+        cls,
+        path: str | os.PathLike,
+        generator_sha256: str | None = None,
+        precision: Precision = "float32",
+    ) -> Verifier:
         """Load ``path``; with ``generator_sha256``, refuse a verifier trained for another
-        generator (one-line error saying what to do)."""
+        generator (one-line error saying what to do); ``precision``: one of
+        :data:`PRECISIONS`."""
         import torch
 
         from seededgrasp.model.verifier import VerifierConfig, VerifierNet
@@ -337,4 +355,4 @@ class Verifier:
                 f"this checkpoint ({generator_sha256[:12]}...); retrain it for this generator "
                 "(`seededgrasp verifier train --checkpoint ...`) or drop --verifier"
             )
-        return cls(nets, pin, d.get("info") or {}, d.get("net_grippers"))
+        return cls(nets, pin, d.get("info") or {}, d.get("net_grippers"), precision)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from seededgrasp.errors import SeededGraspError
 from seededgrasp.predict.refine import RefineConfig
+from seededgrasp.predict.verify import Precision
 
 
 @dataclass
@@ -35,6 +36,8 @@ class ServeConfig:
     """The refinement's settings (as predict --refinement.*)."""
     verifier: str = "auto"
     """auto | none | a verifier.pt: rank by the learned verifier (as predict --verifier)."""
+    verifier_precision: Precision = "float32"
+    """float32 | bfloat16: how the verifier's nets compute (as predict --verifier-precision)."""
     device: str = "cpu"
     """Torch device of the model."""
     threads: int | None = None
@@ -80,6 +83,7 @@ def build(cfg: ServeConfig):
         cfg.device,
         refine=cfg.refinement if cfg.refine else None,
         verifier=cfg.verifier,
+        verifier_precision=cfg.verifier_precision,
     )
     options = {"base_url": cfg.base_url} if cfg.base_url else None
     app = create_app(model, int(cfg.max_body_mb * 2**20), options)
