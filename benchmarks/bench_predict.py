@@ -8,8 +8,9 @@ preparation included), and the delivered pipeline: the shipped model and verifie
 (``SeededGrasp.load()``), K = 32 refined and ranked, for each gripper the verifier knows
 (their calls taken in turn). Torch uses ``--threads`` (2) threads.
 Targets (issues 6, 14): 100 ms for K = 1 and 300 ms for K = 32 with the pixel seeder, also
-with refinement and the verifier. The delivered rows are measured again with the verifier's
-nets in bfloat16 (``verifier_precision="bfloat16"``), which is not the default.
+with refinement and the verifier. The delivered rows use the verifier's default precision
+(``auto``: bfloat16 nets where the CPU has them natively), again in float32 where that is
+bfloat16, and at K = 64.
 
     python benchmarks/bench_predict.py [--out DIR] [--repeats 20] [--threads 2]
 """
@@ -76,28 +77,22 @@ def user_cloud(path: Path, n: int = 20000) -> Path:
     return path
 
 
-def native_bf16() -> bool:
-    """Whether this CPU computes bfloat16 natively (AVX512-BF16 or AMX), as torch sees it."""
-    cpu = torch.cpu
-    checks = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")  # private: may go
-    return any(getattr(cpu, c, lambda: False)() for c in checks)
-
-
 def measure(model, scene, seeder: str, gripper: str, k: int, repeats: int) -> dict:
-    return measure_each(model, scene, seeder, [gripper], k, repeats)[gripper]
+    return measure_each({gripper: (model, gripper, k)}, scene, seeder, repeats)[gripper]
 
 
-def measure_each(model, scene, seeder: str, grippers: list[str], k: int, repeats: int) -> dict:
-    """Stage medians per gripper, the grippers' calls taken in turn (round-robin): a slow
-    spell of a shared machine then slows every gripper alike instead of one."""
-    for g in grippers:  # warm-up
+def measure_each(cases: dict, scene, seeder: str, repeats: int) -> dict:
+    """Stage medians per case (name -> (model, gripper, K)), the cases' calls taken in turn
+    (round-robin): a slow spell of a shared machine then slows every case alike instead of
+    one, so cases compare (float32 against bfloat16 nets, one gripper against another)."""
+    for model, g, k in cases.values():  # warm-up
         model.predict(scene, "the object", g, k=k, seeder=seeder, seed=0)
-    runs: dict[str, list] = {g: [] for g in grippers}
+    runs: dict[str, list] = {name: [] for name in cases}
     for i in range(repeats):
-        for g in grippers:
-            runs[g].append(model.predict(scene, "the object", g, k=k, seeder=seeder, seed=i))
+        for name, (model, g, k) in cases.items():
+            runs[name].append(model.predict(scene, "the object", g, k=k, seeder=seeder, seed=i))
     out = {}
-    for g, preds in runs.items():
+    for name, preds in runs.items():
         t = [p.timings_ms for p in preds]
         med = {f"{key}_ms": statistics.median(r[key] for r in t) for key in t[0]}
         totals = sorted(r["total"] for r in t)
@@ -105,7 +100,7 @@ def measure_each(model, scene, seeder: str, grippers: list[str], k: int, repeats
         med["total_ms_max"] = totals[-1]
         q = statistics.quantiles(totals, n=4) if len(totals) > 1 else [totals[0]] * 3
         med["total_ms_quartiles"] = [q[0], q[2]]
-        out[g] = med
+        out[name] = med
     return out
 
 
@@ -120,6 +115,7 @@ def main() -> None:
     import os
 
     from seededgrasp.predict import SeededGrasp
+    from seededgrasp.predict.verify import native_bf16
 
     figures: dict = {
         "model": "cpu-small (untrained weights)",
@@ -157,31 +153,31 @@ def main() -> None:
         hand = knows[0] if knows else args.gripper
         seeder = f"pixel:{y:.1f},{x:.1f}"
         model_name = "shipped default + " + ("shipped verifier" if full.verifier else "no verifier")
-        each = measure_each(full, scene, seeder, knows or [hand], 32, args.repeats)
-        for other, m in each.items():  # the hands cost more (more links to move and check)
-            m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
-            m["model"], m["gripper"] = model_name, other
-            key = "" if other == hand else f"_{other}"
-            figures[f"pixel_seeder_k32_refine_verifier{key}"] = m
+        # the delivered rows at the default precision ("auto": bfloat16 nets where the CPU has
+        # them natively, else float32), and where that is bfloat16, again in float32; at K = 32
+        # and 64, every case's calls in one round-robin so that they compare
+        fp32 = SeededGrasp.load(verifier_precision="float32") if full.verifier else full
+        precision = full.verifier.precision if full.verifier else "float32"
+        figures["cpu_native_bf16"], figures["verifier_precision"] = native_bf16(), precision
+        cases = {}
+        for g in knows or [hand]:  # the hands cost more (more links to move and check)
+            cases[f"pixel_seeder_k32_refine_verifier{'' if g == hand else '_' + g}"] = (full, g, 32)
+            if precision != "float32":
+                cases[f"pixel_seeder_k32_refine_f32_verifier_{g}"] = (fp32, g, 32)
+            cases[f"pixel_seeder_k64_refine_verifier_{g}"] = (full, g, 64)
+        for case, m in measure_each(cases, scene, seeder, args.repeats).items():
+            model_of, other, k = cases[case]
+            p = "float32" if model_of is fp32 else precision
+            if model_of is full and k == 32:
+                m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
+            m["model"] = model_name + (f" ({p} nets)" if full.verifier else "")
+            m["gripper"], m["verifier_precision"] = other, p
+            figures[case] = m
             print(
-                f"pixel seeder K=32 + refine + verifier ({other}): total {m['total_ms']:.1f} ms "
-                f"median, quartiles {m['total_ms_quartiles'][0]:.1f}-"
-                f"{m['total_ms_quartiles'][1]:.1f} (refine {m['refine_ms']:.1f}, "
-                f"rank + verifier {m['rank_ms']:.1f})",
-                flush=True,
-            )
-        # the same with the verifier's nets in bfloat16 (--verifier-precision bfloat16): about
-        # 3x faster nets where the CPU has native bfloat16 (AVX512-BF16, AMX), slower without
-        figures["cpu_native_bf16"] = native_bf16()
-        fast = SeededGrasp.load(verifier_precision="bfloat16")
-        for other, m in measure_each(
-            fast, scene, seeder, knows or [hand], 32, args.repeats
-        ).items():
-            m["model"], m["gripper"] = model_name + " (bfloat16 nets)", other
-            figures[f"pixel_seeder_k32_refine_bf16_verifier_{other}"] = m
-            print(
-                f"  ... with bfloat16 nets ({other}): total {m['total_ms']:.1f} ms median "
-                f"(rank + verifier {m['rank_ms']:.1f})",
+                f"pixel seeder K={k} + refine + verifier in {p} ({other}): total "
+                f"{m['total_ms']:.1f} ms median, quartiles {m['total_ms_quartiles'][0]:.1f}-"
+                f"{m['total_ms_quartiles'][1]:.1f} (refine {m['refine_ms']:.1f}, rank + "
+                f"verifier {m['rank_ms']:.1f})",
                 flush=True,
             )
         # predict --k 128: the same pipeline with four times the samples (docs/RESULTS.md)

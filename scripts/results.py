@@ -39,6 +39,8 @@ ROW_ORDER = (
     "model, label seeds, best of 32 ranked",
     "model, oracle seeds, best of 32 by the verifier, refined",
     "model, label seeds, best of 32 by the verifier, refined",
+    "model, oracle seeds, best of 32 by the verifier, refined, bfloat16 nets",
+    "model, label seeds, best of 32 by the verifier, refined, bfloat16 nets",
     "ground truth",
     "canonical baseline",
     "no guidance",
@@ -322,6 +324,8 @@ def _row_name(report: dict) -> str:
             best += ", refined"
         if k > 1 and report.get("verifier_used"):
             best = best.replace(" ranked", " by the verifier")
+            if report.get("verifier_precision") == "bfloat16":  # float32 before the field
+                best += ", bfloat16 nets"
         if report.get("guidance") == 1.0:
             return "no guidance" + best
         if seeder == "oracle":

@@ -143,6 +143,11 @@ def inputs(tmp_path):
                 "total_ms": 312.5,
                 "meets_target": False,
             },
+            "pixel_seeder_k32_refine_bf16_verifier_allegro": {  # opt-in: not a goal row
+                "model": "shipped (bfloat16 nets)",
+                "gripper": "allegro",
+                "total_ms": 201.5,
+            },
             "label_seeder_k32": {
                 "seed_ms": 18.6,
                 "encode_sample_ms": 78.4,
@@ -300,6 +305,9 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert (
         "Goal (issue 14), `predict` with K = 32, refinement and the verifier, median <= 300 ms: "
         "franka_panda 250.0 ms (met), allegro 312.5 ms (missed by 12.5 ms)." in md
+    )
+    assert (
+        "| pixel_seeder_k32_refine_bf16_verifier_allegro | shipped (bfloat16 nets), allegro" in md
     )
     sel = "| franka_panda | oracle | ground-truth | 32 | yes | 50 | 5.0 | 25.0 | 40.0 | 0.930 |"
     assert sel + " 5.0 | 30.0 | 50.0 | - | 0.80 |" in md and "900 labelled samples (60" in md
@@ -571,6 +579,25 @@ def test_visible_or_narrowed_target_rows_are_named_and_not_goal_rows(tmp_path):
     goals = "\n".join(results.goal_lines(rows))
     assert f"`{base}`), mean success over 1 gripper(s) >= 72.0 %: 80.0 %" in goals
     assert "visible" not in goals and "clamp" not in goals
+
+
+def test_a_row_ranked_by_bfloat16_nets_says_so_and_is_still_a_goal_row(tmp_path):
+    """predict's default precision is "auto" (bfloat16 nets where the CPU has them): the row
+    name says which precision ranked, and the delivered goal reads either; reports from
+    before the field read as float32."""
+    common = {"samples": 32, "refine": True, "verifier_used": True}
+    bf = _report(tmp_path / "a", "model", "oracle", {"allegro": (9, 10)},
+                 verifier_precision="bfloat16", **common)  # fmt: skip
+    old = _report(tmp_path / "b", "model", "label", {"allegro": (8, 10)}, **common)
+    rows, _ = results.read_evals([bf, old], [])
+    base = "model, {} seeds, best of 32 by the verifier, refined"
+    assert [r[0] for r in rows] == [base.format("label"), base.format("oracle") + ", bfloat16 nets"]
+    goals = "\n".join(results.goal_lines(rows))
+    assert (
+        f"`{base.format('oracle')}, bfloat16 nets`), mean success over 1 gripper(s) >= 80.0 %: 90.0 %"
+        in goals
+    )
+    assert f"`{base.format('label')}`), mean success" in goals
 
 
 def test_selection_goal_lines_read_only_the_default_targets(tmp_path):

@@ -449,16 +449,27 @@ def test_records_made_with_other_settings_are_refused_not_counted(mini_data, tmp
     assert "Scenes 1-1 of the split's 2 only" in (a / "report.md").read_text()
 
 
-def test_the_verifier_precision_keys_the_records_only_when_it_is_not_the_default(
+def test_the_verifier_precision_is_saved_as_chosen_and_keys_the_records_unless_float32(
     mini_data, tmp_path
 ):
-    """Records of a bfloat16 verifier's eval are another run's; at the default float32 the
-    field is left out of the digest, so folders written before it existed still resume."""
+    """An eval saves the precision its verifier ran in ("auto" made concrete; float32 where
+    no verifier ranks: other policies, one raw sample, --verifier none). Records of a
+    bfloat16 run are another run's; float32 is left out of the digest, so folders written
+    before the field existed still resume."""
     from dataclasses import replace
 
     from seededgrasp.io import settings_digest
+    from seededgrasp.predict.verify import native_bf16
 
-    base = cfg(mini_data, tmp_path / "a", policy="canonical", gripper="franka_panda")
-    before = settings_digest(base, (*runner._NOT_RESULTS, "verifier_precision"))
-    assert runner.settings_key(base) == before
-    assert runner.settings_key(replace(base, verifier_precision="bfloat16")) != before
+    base = cfg(mini_data, tmp_path / "a", policy="canonical", verifier_precision="bfloat16")
+    assert base.verifier_precision == "float32"  # no verifier ranks a canonical grasp
+    ck = tmp_path / "model.pt"
+    ranked = cfg(mini_data, tmp_path / "b", policy="model", checkpoint=ck, samples=8)
+    assert ranked.verifier_precision == ("bfloat16" if native_bf16() else "float32")
+    r32 = replace(ranked, verifier_precision="float32")
+    before = settings_digest(r32, (*runner._NOT_RESULTS, "verifier_precision"))
+    assert runner.settings_key(r32) == before
+    assert runner.settings_key(replace(r32, verifier_precision="bfloat16")) != before
+    for other in (dict(samples=1), dict(samples=8, verifier="none")):
+        one = cfg(mini_data, tmp_path / "c", policy="model", checkpoint=ck, **other)
+        assert one.verifier_precision == "float32"

@@ -14,7 +14,13 @@ from seededgrasp.model.checkpoint import checkpoint_sha256
 from seededgrasp.model.verifier import CONTACT_FEATURES, VerifierConfig, VerifierNet
 from seededgrasp.predict import SeededGrasp
 from seededgrasp.predict.contacts import closing_contacts
-from seededgrasp.predict.verify import POINT_SEED, Features, Verifier, grasp_features
+from seededgrasp.predict.verify import (
+    POINT_SEED,
+    Features,
+    Verifier,
+    grasp_features,
+    native_bf16,
+)
 from seededgrasp.predict.view import Poses, SceneView
 from seededgrasp.train.verifier import (
     Labels,
@@ -407,8 +413,9 @@ def test_a_fine_tune_keeps_the_start_when_no_epoch_beats_it_held_out():
 
 def test_bfloat16_nets_score_close_to_float32_and_the_setting_round_trips(tmp_path):
     """precision="bfloat16" runs the nets under autocast: P(lift) moves by bfloat16 rounding
-    only (it does move: the nets did run in bfloat16), the default stays the nets' own
-    float32 logits, and a bad name is one line listing the valid ones."""
+    only (it does move: the nets did run in bfloat16), float32 (a Verifier's default) is the
+    nets' own logits, "auto" is bfloat16 where the CPU has it natively, and a bad name is
+    one line listing the valid ones."""
     import torch
 
     cfg, labels = _synthetic(96, 4)
@@ -428,5 +435,10 @@ def test_bfloat16_nets_score_close_to_float32_and_the_setting_round_trips(tmp_pa
     gap = np.abs(p16 - want)
     assert 0 < gap.max() < 0.02, gap.max()
     assert np.corrcoef(p16, want)[0, 1] > 0.99
-    with pytest.raises(SeededGraspError, match="must be one of float32, bfloat16"):
+    with pytest.raises(SeededGraspError, match="must be one of auto, float32, bfloat16"):
         Verifier(nets, "a" * 64, precision="float16")
+    auto = Verifier(nets, "a" * 64, precision="auto")  # made concrete for this CPU
+    assert auto.precision == ("bfloat16" if native_bf16() else "float32")
+    np.testing.assert_array_equal(
+        auto.score_features(f), (v16 if native_bf16() else v32).score_features(f)
+    )

@@ -63,15 +63,15 @@ def test_the_shipped_verifier_belongs_to_the_shipped_model(monkeypatch, scene):
 
 
 def test_the_shipped_verifier_in_bfloat16_scores_its_grasps_as_in_float32(monkeypatch, scene):
-    """`verifier_precision="bfloat16"` (predict --verifier-precision): the shipped nets give
-    the same grasps' P(lift) to bfloat16 rounding, so its ranking is float32's up to near
-    ties."""
+    """`verifier_precision="bfloat16"` (predict --verifier-precision; what "auto", the
+    default, takes on a CPU with native bfloat16): the shipped nets give the same grasps'
+    P(lift) to bfloat16 rounding, so its ranking is float32's up to near ties."""
     from seededgrasp.predict.view import Poses, SceneView
     from seededgrasp.pretrained.verifier import VERIFIER_ENV
 
     monkeypatch.delenv(dm.ENV_VAR, raising=False)
     monkeypatch.delenv(VERIFIER_ENV, raising=False)
-    m32 = SeededGrasp.load()
+    m32 = SeededGrasp.load(verifier_precision="float32")
     m16 = SeededGrasp.load(verifier_precision="bfloat16")
     assert (m32.verifier.precision, m16.verifier.precision) == ("float32", "bfloat16")
     view, seed = SceneView.of(scene), int(np.flatnonzero(scene.labels == 0)[0])

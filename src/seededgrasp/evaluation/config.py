@@ -9,7 +9,7 @@ from pathlib import Path
 
 from seededgrasp.errors import check
 from seededgrasp.predict.refine import RefineConfig
-from seededgrasp.predict.verify import Precision
+from seededgrasp.predict.verify import Precision, resolve_precision
 
 PREGRASP_CHOICES = ("grasp", "open")
 
@@ -180,8 +180,10 @@ class EvalConfig:
     """Model only, K > 1: rank by a learned verifier's P(lift): ``auto`` (the shipped one
     when it was trained for --checkpoint, as predict does), ``none`` (geometric ranking) or
     a verifier.pt (refused unless trained for --checkpoint)."""
-    verifier_precision: Precision = "float32"
-    """Model only: how the verifier's nets compute (as predict --verifier-precision)."""
+    verifier_precision: Precision = "auto"
+    """Model only, K > 1, with a verifier: how its nets compute (as predict
+    --verifier-precision); ``auto`` is saved as what it chose on this machine, and it is
+    float32 where no verifier ranks."""
     every_sample: bool = False
     """Model only: lift-test every one of the K samples, not only the first: the report adds
     pass@k (at least one of k samples lifts) and the rate per rank; the records feed
@@ -213,6 +215,8 @@ class EvalConfig:
             f"--trials-per-scene must be >= 1, got {self.trials_per_scene}",
         )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
+        ranks = self.policy == "model" and self.samples > 1 and self.verifier != "none"
+        self.verifier_precision = resolve_precision(self.verifier_precision if ranks else "float32")
         check(self.split in ("train", "eval"), f"--split must be train or eval, got {self.split!r}")
         check(
             self.max_scenes is None or self.max_scenes >= 1,
@@ -309,6 +313,9 @@ class LanguageConfig:
     """The refinement's settings with --refine (as `seededgrasp eval --refinement.*`)."""
     verifier: str = "auto"
     """Model only: auto | none | a verifier.pt (as `seededgrasp eval --verifier`)."""
+    verifier_precision: Precision = "auto"
+    """Model only: how the verifier's nets compute (as `seededgrasp eval
+    --verifier-precision`)."""
     seed: int = 0
     workers: int = 1
     json: bool = False
@@ -320,6 +327,8 @@ class LanguageConfig:
 
     def __post_init__(self) -> None:
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
+        ranks = self.policy == "model" and self.samples > 1 and self.verifier != "none"
+        self.verifier_precision = resolve_precision(self.verifier_precision if ranks else "float32")
         if self.checkpoint is not None:  # recorded absolute, as eval's
             self.checkpoint = Path(self.checkpoint).expanduser().absolute()
         self.prompts, self.out = Path(self.prompts), Path(self.out)

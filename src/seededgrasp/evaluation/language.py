@@ -260,6 +260,7 @@ def check_settings(cfg: LanguageConfig, seeder=None, policy=None):
         samples=cfg.samples,
         refinement=cfg.refinement if cfg.refine else None,
         verifier=cfg.verifier,
+        verifier_precision=cfg.verifier_precision,
     )
 
 
@@ -274,6 +275,7 @@ def _upgrade(cfg: LanguageConfig):
         if old.get("objects_dir"):
             old["objects_dir"] = str(Path(old["objects_dir"]).expanduser().resolve())
         old.setdefault("objects_sha256", cfg.objects_sha256)
+        old.setdefault("verifier_precision", "float32")  # folders from before the field
 
     return upgrade
 
@@ -353,6 +355,7 @@ def evaluate_language(
             dataclasses.asdict(cfg.refinement) if cfg.policy == "model" and cfg.refine else None
         ),
         verifier=cfg.verifier if cfg.policy == "model" else None,
+        verifier_precision=cfg.verifier_precision if cfg.policy == "model" else None,
         seed=cfg.seed,
         protocol={"name": "lift", **dataclasses.asdict(cfg.lift)},
     )

@@ -92,10 +92,10 @@ class PredictArgs:
     verifier: str = "auto"
     """Rank by a learned verifier's P(lift): auto (the shipped one when it was trained for
     this model), none (the geometric cost) or a verifier.pt (`seededgrasp verifier train`)."""
-    verifier_precision: Precision = "float32"
-    """How the verifier's nets compute: bfloat16 is about 3x faster on a CPU with
-    AVX512-BF16 or AMX (lscpu's flags list avx512_bf16 or amx_bf16) and slower without
-    one; the published results use float32 (docs/verifier.md, "What it costs")."""
+    verifier_precision: Precision = "auto"
+    """How the verifier's nets compute: auto takes bfloat16 where the CPU has it natively
+    (lscpu's flags list avx512_bf16 or amx_bf16: about twice as fast, the same grasp in 99 %
+    of trials) and float32 elsewhere (docs/verifier.md, "What it costs")."""
 
 
 def run(args: PredictArgs) -> dict:

@@ -244,15 +244,15 @@ class SeededGrasp:
         cloud: CloudConfig | None = None,
         refine: RefineConfig | None = DEFAULT_REFINE,
         verifier: str | os.PathLike | None = "auto",
-        verifier_precision: str = "float32",
+        verifier_precision: str = "auto",
     ) -> SeededGrasp:
         """Load a checkpoint (run folder or checkpoint.pt); None = the shipped default model.
         ``refine``: refinement of every sample (:mod:`seededgrasp.predict.refine`; on by
         default, None turns it off: docs/RESULTS.md, "Selection"). ``verifier``: a
         verifier file (refused unless trained for this checkpoint), ``"auto"`` (the shipped
         verifier when it was trained for this checkpoint, else none) or None (geometric
-        ranking); ``verifier_precision``: how its nets compute (float32 or bfloat16,
-        :data:`~seededgrasp.predict.verify.PRECISIONS`)."""
+        ranking); ``verifier_precision``: how its nets compute (auto: bfloat16 where
+        the CPU has it natively, else float32; :data:`~seededgrasp.predict.verify.Precision`)."""
         if checkpoint is None:  # the shipped default (env var > packaged > cache > download)
             from seededgrasp.pretrained import default_checkpoint
 
@@ -358,7 +358,7 @@ class SeededGrasp:
         )
 
 
-def load_verifier(verifier, checkpoint, precision: str = "float32") -> Verifier | None:
+def load_verifier(verifier, checkpoint, precision: str = "auto") -> Verifier | None:
     """The verifier for ``checkpoint``: a path (checked against the generator's SHA-256),
     ``"auto"`` (the shipped one if it belongs to this generator) or None; its nets compute
     in ``precision``."""

@@ -42,11 +42,32 @@ def verifier_file(path: str | os.PathLike) -> Path:
 
 
 POINT_SEED = 7  # the hand points the verifier sees (fixed: same grasp -> same score)
-Precision = Literal["float32", "bfloat16"]
-"""How the nets compute: float32 (the default, what RESULTS is measured with) or bfloat16
-(autocast: about 3x faster nets on a CPU with AVX512-BF16 or AMX, slower without one;
-docs/verifier.md, "What it costs")."""
+Precision = Literal["auto", "float32", "bfloat16"]
+"""How the nets compute: bfloat16 (autocast) is about twice as fast on a CPU that has it
+natively (AVX512-BF16 or AMX) and several times slower on one without; ``auto`` takes it
+where it is native, else float32 (docs/verifier.md, "What it costs")."""
 PRECISIONS: tuple[str, ...] = get_args(Precision)
+
+
+def native_bf16() -> bool:
+    """Whether this CPU computes bfloat16 natively (AVX512-BF16 or AMX), as torch sees it."""
+    import torch
+
+    checks = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")  # private: may go
+    return any(bool(getattr(torch.cpu, c, lambda: False)()) for c in checks)
+
+
+def resolve_precision(precision: str) -> str:
+    """``precision`` with ``auto`` made concrete for this CPU (bfloat16 where native)."""
+    check(
+        precision in PRECISIONS,
+        f"verifier precision must be one of {', '.join(PRECISIONS)}, got {precision!r}",
+    )
+    if precision == "auto":
+        return "bfloat16" if native_bf16() else "float32"
+    return precision
+
+
 CM = 0.01
 
 
@@ -208,11 +229,7 @@ class Verifier:
         net_grippers: list[tuple[str, ...] | None] | None = None,
         precision: Precision = "float32",
     ) -> None:
-        check(
-            precision in PRECISIONS,
-            f"verifier precision must be one of {', '.join(PRECISIONS)}, got {precision!r}",
-        )
-        self.precision = precision
+        self.precision = resolve_precision(precision)  # float32 or bfloat16
         self.nets = [n.eval() for n in (net if isinstance(net, list | tuple) else [net])]
         self.net = self.nets[0]
         self.cfg = self.net.cfg

@@ -36,8 +36,9 @@ class ServeConfig:
     """The refinement's settings (as predict --refinement.*)."""
     verifier: str = "auto"
     """auto | none | a verifier.pt: rank by the learned verifier (as predict --verifier)."""
-    verifier_precision: Precision = "float32"
-    """float32 | bfloat16: how the verifier's nets compute (as predict --verifier-precision)."""
+    verifier_precision: Precision = "auto"
+    """auto | float32 | bfloat16: how the verifier's nets compute (as predict
+    --verifier-precision)."""
     device: str = "cpu"
     """Torch device of the model."""
     threads: int | None = None
