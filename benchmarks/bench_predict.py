@@ -182,7 +182,8 @@ def main() -> None:
             )
         # predict --k 128: the same pipeline with four times the samples (docs/RESULTS.md)
         m = measure(full, scene, seeder, hand, 128, max(3, args.repeats // 2))
-        m["model"], m["gripper"] = model_name, hand
+        m["model"] = model_name + (f" ({precision} nets)" if full.verifier else "")
+        m["gripper"], m["verifier_precision"] = hand, precision
         figures["pixel_seeder_k128_refine_verifier"] = m
         print(f"pixel seeder K=128 + refine + verifier: total {m['total_ms']:.1f} ms median")
         try:

@@ -623,8 +623,10 @@ def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
         f"({info.get('positives', '?')} lifted), {len(info.get('labels') or [])} label folders "
         f"of train scenes in all, grippers {', '.join(info.get('trained_grippers') or [])}; "
         f"generator sha256 `{sha}...`. Raw sample = the mean over the K (pass@1); geometric "
-        "= the first of the predict ranking's cost; verifier = the highest P(lift) (for a "
-        "gripper the verifier was not trained on: the geometric order); pass@k = at least "
+        "= the first of the predict ranking's cost; verifier = the highest P(lift), its nets "
+        "in float32 (for a gripper the verifier was not trained on: the geometric order; "
+        "predict's bfloat16 nets pick the same grasp in 99 % of trials, docs/verifier.md); "
+        "pass@k = at least "
         "one of k samples lifts (the ceiling of any choice among them).",
         "",
     ]

@@ -196,7 +196,9 @@ def load_model(cfg: DemoConfig):
         except NoDefaultModel as exc:
             return None, {"available": False, "checkpoint": None, "message": str(exc)}
     model = SeededGrasp.load(path, cfg.device)
-    return model, {"available": True, "checkpoint": str(path), "message": ""}
+    precision = model.verifier.precision if model.verifier else None  # "auto" as chosen here
+    info = {"available": True, "checkpoint": str(path), "message": ""}
+    return model, {**info, "verifier_precision": precision}
 
 
 def canonical_grasps(scene, s, hand, standoff: float | None = None) -> list[dict[str, Any]]:
