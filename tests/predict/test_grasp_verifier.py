@@ -269,7 +269,7 @@ def test_the_seam_ranks_by_p_lift_for_the_grippers_it_knows(checkpoint, scene, t
         {"trained_grippers": ["allegro"]},
     )
     path = v.save(tmp_path / "v.pt")
-    model = SeededGrasp.load(checkpoint, verifier=path)
+    model = SeededGrasp.load(checkpoint, verifier=path, verifier_precision="float32")  # as v
     i = int(np.flatnonzero(scene.labels == 0)[0])
     b = model.grasps_at(scene, i, "allegro", k=8, seed=1)
     assert b.ranked_by == "verifier" and np.all(np.diff(b.p_lift) <= 0)
