@@ -14,6 +14,13 @@ from seededgrasp.predict.verify import Precision, resolve_precision
 PREGRASP_CHOICES = ("grasp", "open")
 
 
+def ranking_precision(cfg) -> str:
+    """The precision an eval's (or language test's) verifier ranks in, ``auto`` made concrete
+    for this CPU; float32 where no verifier ranks (another policy, one sample, none)."""
+    ranks = cfg.policy == "model" and cfg.samples > 1 and cfg.verifier != "none"
+    return resolve_precision(cfg.verifier_precision if ranks else "float32")
+
+
 def _filter():
     from seededgrasp.grasps.filter import FilterConfig
 
@@ -215,8 +222,7 @@ class EvalConfig:
             f"--trials-per-scene must be >= 1, got {self.trials_per_scene}",
         )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
-        ranks = self.policy == "model" and self.samples > 1 and self.verifier != "none"
-        self.verifier_precision = resolve_precision(self.verifier_precision if ranks else "float32")
+        self.verifier_precision = ranking_precision(self)
         check(self.split in ("train", "eval"), f"--split must be train or eval, got {self.split!r}")
         check(
             self.max_scenes is None or self.max_scenes >= 1,
@@ -327,8 +333,7 @@ class LanguageConfig:
 
     def __post_init__(self) -> None:
         check(self.samples >= 1, f"--samples must be >= 1, got {self.samples}")
-        ranks = self.policy == "model" and self.samples > 1 and self.verifier != "none"
-        self.verifier_precision = resolve_precision(self.verifier_precision if ranks else "float32")
+        self.verifier_precision = ranking_precision(self)
         if self.checkpoint is not None:  # recorded absolute, as eval's
             self.checkpoint = Path(self.checkpoint).expanduser().absolute()
         self.prompts, self.out = Path(self.prompts), Path(self.out)
