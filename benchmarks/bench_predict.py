@@ -156,8 +156,8 @@ def main() -> None:
         # the delivered rows at the default precision ("auto": bfloat16 nets where the CPU has
         # them natively, else float32), and where that is bfloat16, again in float32; at K = 32
         # and 64, every case's calls in one round-robin so that they compare
-        fp32 = SeededGrasp.load(verifier_precision="float32") if full.verifier else full
         precision = full.verifier.precision if full.verifier else "float32"
+        fp32 = SeededGrasp.load(verifier_precision="float32") if precision != "float32" else full
         figures["cpu_native_bf16"], figures["verifier_precision"] = native_bf16(), precision
         cases = {}
         for g in knows or [hand]:  # the hands cost more (more links to move and check)
@@ -167,7 +167,7 @@ def main() -> None:
             cases[f"pixel_seeder_k64_refine_verifier_{g}"] = (full, g, 64)
         for case, m in measure_each(cases, scene, seeder, args.repeats).items():
             model_of, other, k = cases[case]
-            p = "float32" if model_of is fp32 else precision
+            p = precision if model_of is full else "float32"
             if model_of is full and k == 32:
                 m["meets_target"] = m["total_ms"] <= TARGETS_MS[32]
             m["model"] = model_name + (f" ({p} nets)" if full.verifier else "")

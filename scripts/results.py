@@ -389,9 +389,8 @@ def _goal(by: dict, row: str, goal: float, label: str) -> list[str]:
             f"Goal ({label}): not measured yet (needs a `seededgrasp eval --policy model "
             "--seeder oracle` run)."
         ]
-    rated = {g: e["rate"] for g, e in model["per_gripper"].items() if e.get("trials")}
-    mean = sum(rated.values()) / len(rated) if rated else 0.0
-    verdict = "met" if mean >= goal else f"missed by {_pct(goal - mean)} points"
+    rated = {g: e for g, e in model["per_gripper"].items() if e.get("trials")}
+    mean, verdict = _mean_verdict(rated, goal)
     out = [
         f"Goal ({label}), mean success over {len(rated)} gripper(s) >= "
         f"{_pct(goal)} %: {_pct(mean)} % - **{verdict}**."
@@ -402,18 +401,35 @@ def _goal(by: dict, row: str, goal: float, label: str) -> list[str]:
             "(needs a `--policy canonical` run)."
         ]
     parts = []
-    for g, r in rated.items():
+    for g, e in rated.items():
         base = floor["per_gripper"].get(g, {})
         if not base.get("trials"):
             parts.append(f"{g}: no canonical trials")
             continue
-        gap = r - base["rate"]
-        ok = "met" if gap >= GOAL_MARGIN else f"short by {_pct(GOAL_MARGIN - gap)}"
-        parts.append(f"{g} {_pct(gap):s} points ({ok})")
+        parts.append(_gap_part(g, e, base))
     return out + [
         f"Every gripper >= {_pct(GOAL_MARGIN)} points above the canonical baseline "
         "(its oracle-seed row): " + "; ".join(parts) + "."
     ]
+
+
+def _mean_verdict(rated: dict, goal: float) -> tuple[float, str]:
+    """The mean of per-gripper rate entries and whether it meets ``goal``."""
+    mean = sum(e["rate"] for e in rated.values()) / len(rated) if rated else 0.0
+    return mean, "met" if mean >= goal else f"missed by {_pct(goal - mean)} points"
+
+
+def _gap_part(g: str, e: dict, base: dict, spread: bool = False) -> str:
+    """Gripper ``g``'s gap to the canonical baseline (rate entries ``e`` and ``base``)
+    against the 20-point margin; ``spread``: with the 95 % half-width of the difference."""
+    from seededgrasp.evaluation.stats import Z95
+
+    gap = e["rate"] - base["rate"]
+    ok = "met" if gap >= GOAL_MARGIN else f"short by {_pct(GOAL_MARGIN - gap)}"
+    if not spread:
+        return f"{g} {_pct(gap):s} points ({ok})"
+    var = sum(r["rate"] * (1 - r["rate"]) / r["trials"] for r in (e, base))
+    return f"{g} {_pct(gap)} +/- {_pct(Z95 * var**0.5)} points ({ok})"
 
 
 def eval_section(rows: list, missing: list[str]) -> list[str]:
@@ -523,19 +539,8 @@ def draws_section(rows: list, draws: list[Path]) -> list[str]:
 def _pooled_goal(rated: dict, floor: dict, goal: float, label: str) -> str:
     """A goal line on pooled rates: the mean, and each gripper's gap to the canonical
     baseline with the 95 % half-width of the difference of two rates."""
-    from seededgrasp.evaluation.stats import Z95
-
-    mean = sum(e["rate"] for e in rated.values()) / len(rated)
-    verdict = "met" if mean >= goal else f"missed by {_pct(goal - mean)} points"
-    parts = []
-    for g, e in rated.items():
-        if g not in floor:
-            continue
-        b = floor[g]
-        gap = e["rate"] - b["rate"]
-        var = e["rate"] * (1 - e["rate"]) / e["trials"] + b["rate"] * (1 - b["rate"]) / b["trials"]
-        ok = "met" if gap >= GOAL_MARGIN else f"short by {_pct(GOAL_MARGIN - gap)}"
-        parts.append(f"{g} {_pct(gap)} +/- {_pct(Z95 * var**0.5)} points ({ok})")
+    mean, verdict = _mean_verdict(rated, goal)
+    parts = [_gap_part(g, e, floor[g], spread=True) for g, e in rated.items() if g in floor]
     return (
         f"Goal ({label}), pooled over the draws: mean {_pct(mean)} % >= {_pct(goal)} % - "
         f"**{verdict}**; every gripper >= {_pct(GOAL_MARGIN)} points above the canonical "

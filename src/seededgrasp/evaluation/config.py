@@ -14,11 +14,16 @@ from seededgrasp.predict.verify import Precision, resolve_precision
 PREGRASP_CHOICES = ("grasp", "open")
 
 
+def verifier_ranks(cfg) -> bool:
+    """Whether a verifier may rank an eval's (or language test's) samples: a model's K > 1,
+    without --verifier none."""
+    return cfg.policy == "model" and cfg.samples > 1 and cfg.verifier != "none"
+
+
 def ranking_precision(cfg) -> str:
     """The precision an eval's (or language test's) verifier ranks in, ``auto`` made concrete
     for this CPU; float32 where no verifier ranks (another policy, one sample, none)."""
-    ranks = cfg.policy == "model" and cfg.samples > 1 and cfg.verifier != "none"
-    return resolve_precision(cfg.verifier_precision if ranks else "float32")
+    return resolve_precision(cfg.verifier_precision if verifier_ranks(cfg) else "float32")
 
 
 def _filter():

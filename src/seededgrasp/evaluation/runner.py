@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from seededgrasp.errors import SeededGraspError, check
-from seededgrasp.evaluation.config import EvalConfig
+from seededgrasp.evaluation.config import EvalConfig, verifier_ranks
 from seededgrasp.evaluation.policies import Job, Policy, make_policy
 from seededgrasp.evaluation.protocols import make_protocol
 from seededgrasp.evaluation.report import summarize, write_report
@@ -30,9 +30,10 @@ from seededgrasp.sim import check_resume, publish_config
 RECORDS_DIR = "records"
 # fields that never change a result (a scene window's records are the whole run's)
 _NOT_RESULTS = ("out", "workers", "json", "first_scene", "max_scenes")
-_ADDED = {"verifier_precision": "float32"}
-"""Fields added after records began to store the digest: left out of it at these values, so
-a folder written before them still resumes and reads as this run's."""
+ADDED_FIELDS = {"verifier_precision": "float32"}
+"""Fields added to the eval (and language) configs after records began to store the digest,
+with the value of a folder written before them: left out of the digest at that value and
+filled into such a folder's saved config, so it still resumes and reads as this run's."""
 
 
 def record_path(out: Path, gripper: str, split: str, scene: str) -> Path:
@@ -43,7 +44,7 @@ def settings_key(cfg: EvalConfig) -> str:
     """A digest of the settings that change a result (every field but ``_NOT_RESULTS``, the
     model's SHA-256 included), stored in each record: a record copied in from another eval,
     or written by a shard racing this one with other flags, is told apart from this run's."""
-    added = tuple(k for k, v in _ADDED.items() if getattr(cfg, k) == v)
+    added = tuple(k for k, v in ADDED_FIELDS.items() if getattr(cfg, k) == v)
     return settings_digest(cfg, _NOT_RESULTS + added)
 
 
@@ -69,7 +70,8 @@ def upgrade_saved(cfg: Any):
 
     def upgrade(old: dict[str, Any]) -> None:
         old.setdefault("objects", [])  # folders written before --objects: every target
-        old.setdefault("verifier_precision", "float32")  # ... and before this field
+        for k, v in ADDED_FIELDS.items():  # ... and before the fields added since the digest
+            old.setdefault(k, v)
         upgrade_checkpoint(old, cfg)
 
     return upgrade
@@ -334,7 +336,7 @@ def evaluate(
 
 def verifier_used(cfg: EvalConfig) -> str | None:
     """The verifier file the model policy ranked with (``auto`` resolved), None if none."""
-    if cfg.policy != "model" or cfg.samples < 2 or cfg.verifier == "none":
+    if not verifier_ranks(cfg):
         return None
     if cfg.verifier != "auto":
         return str(cfg.verifier)
