@@ -568,41 +568,49 @@ def shipped_section(pin: Path) -> list[str]:
 PASS_COLUMNS = ("1", "8", "32", "128")
 
 
-def offsets_section(path: Path | None) -> list[str]:
+def offsets_section(paths: list[Path]) -> list[str]:
     """Bias or imprecision (``seededgrasp eval-offsets``): each trial's grasp lift-tested
-    again moved along or turned about its approach, lift % per gripper and move."""
+    again moved along, turned about or across its approach, or with its fingers moved; lift
+    % per gripper and move, one table per offsets.json."""
     lines = ["## Bias or imprecision: the grasp moved", ""]
-    if not _measured(path):
+    paths = [p for p in paths if _measured(p)]
+    if not paths:
         return _not_yet(
             lines,
             "`seededgrasp eval-offsets --records E --out O` on an eval folder (e.g. the raw "
             "sample's), then `make results` with `--offsets O/offsets.json`.",
         )
-    d = json.loads(path.read_text())
-    name, src = Path(d.get("records", "")).name, d.get("source") or {}
-    made = ""
-    if src:
-        sha = src.get("checkpoint_sha256")
-        made = (
-            f" Its trials: policy {src.get('policy')}, {src.get('seeder')} seeds, "
-            f"{src.get('samples')} sample(s), refined {'yes' if src.get('refine') else 'no'}"
-            + (f", generator sha256 `{sha[:16]}...`" if sha else "")
-            + "."
-        )
     lines += [
-        f"From `{_show(path)}` (`seededgrasp eval-offsets --records {name}`): the scored "
-        f"grasp of every trial of `{name}` lift-tested again in its own world, moved. Back D: "
-        "the palm D along the approach axis, away from the object (negative: deeper); yaw A: "
-        "the hand turned A degrees about that axis. Lift %, the best move in bold; against the "
-        "grasp as it is, the trials it gains and loses and the exact McNemar p (paired: the same "
-        "trials). A move that gains significantly is a bias the generator can be trained out of "
-        f"(docs/model.md); none, imprecision.{made}",
+        "Each table: the scored grasp of every trial of an eval folder lift-tested again in "
+        "its own world, moved. Back D: the palm D along the approach axis, away from the "
+        "object (negative: deeper); yaw A: the hand turned A degrees about that axis; side u "
+        "/ v D: the palm D across the approach, along the hand's first / second other axis "
+        "(named under the table); open F: the fingers F of the way to the gripper's open "
+        "joints (negative: to its closed ones), the palm kept. Lift %, the best move in bold; "
+        "against the grasp as it is, the trials it gains and loses and the exact McNemar p "
+        "(paired: the same trials). A move that gains significantly is a bias the generator "
+        "can be trained out of (docs/model.md); none, imprecision.",
         "",
     ]
-    from seededgrasp.evaluation.offsets import table  # the one form of this table
+    from seededgrasp.evaluation.offsets import axes_note, table  # the one form of these
 
-    lines += table(d)
-    return lines + [""]
+    for path in paths:
+        d = json.loads(path.read_text())
+        name, src = Path(d.get("records", "")).name, d.get("source") or {}
+        made = ""
+        if src:
+            sha = src.get("checkpoint_sha256")
+            made = (
+                f" Its trials: policy {src.get('policy')}, {src.get('seeder')} seeds, "
+                f"{src.get('samples')} sample(s), refined {'yes' if src.get('refine') else 'no'}"
+                + (f", eval seed {src['seed']}" if src.get("seed") is not None else "")
+                + (f", generator sha256 `{sha[:16]}...`" if sha else "")
+                + "."
+            )
+        lines += [f"From `{_show(path)}` (`seededgrasp eval-offsets --records {name}`).{made}", ""]
+        note = axes_note(d)
+        lines += [*table(d), *([""] + note if note else []), ""]
+    return lines
 
 
 def selection_section(path: Path | None, pin: Path | None = None) -> list[str]:
@@ -1001,6 +1009,17 @@ def throughput_section(bench: Path, profile_md: Path) -> list[str]:
             f"{r['samples_per_s'] / base:.1f}x |"
         )
     lines.append("")
+    tensor = [r for r in rows[1:] if r["path"].startswith("tensor")]
+    if tensor:
+        best = max(tensor, key=lambda r: r["samples_per_s"])
+        x = best["samples_per_s"] / base
+        lines += [
+            f"Goal (issue 13), training samples/s at least {THROUGHPUT_GOAL:g}x the first row's, "
+            f"the same bench run: {x:.1f}x ({best['batch_size']} x {best['grasps_per_scene']}) "
+            f"- **{'met' if x >= THROUGHPUT_GOAL else 'missed'}**.",
+            "",
+        ]
+    lines += _sampling_lines(d)
     if profile_md.is_file():
         lines += [
             f"Where a step's time goes (`{_show(profile_md)}`, torch.profiler, "
@@ -1010,6 +1029,40 @@ def throughput_section(bench: Path, profile_md: Path) -> list[str]:
             "",
         ]
     return lines
+
+
+THROUGHPUT_GOAL = 5.0  # issue 13: the tensor path's samples/s against the per-sample path
+
+
+def _sampling_lines(d: dict) -> list[str]:
+    """The network's sampling time (scene and gripper encoded, the guided Euler steps; no
+    seeding, refinement or ranking) against issue 13's targets, from the same bench file."""
+    targets = d.get("targets_cpu_small_ms") or {}
+    runs = [r for r in d.get("inference", []) if r.get("preset") == "cpu-small"]
+    if not runs or not targets:
+        return []
+    r = runs[0]
+    parts, verdicts = [], []
+    for key in sorted(targets, key=lambda k: int(k[1:])):
+        ms, goal = r.get(f"{key}_ms_median"), float(targets[key])
+        if ms is None:
+            continue
+        k = key[1:]
+        cold = r.get(f"{key}_ms_cold_median")
+        parts.append(f"K = {k} {ms:.1f} ms" + (f" (cold {cold:.1f})" if cold is not None else ""))
+        verdict = "met" if ms <= goal else f"missed by {ms - goal:.1f} ms"
+        verdicts.append(f"K = {k} {ms:.1f} ms <= {goal:g} ms ({verdict})")
+    if not parts:
+        return []
+    return [
+        f"Sampling with cpu-small ({r.get('euler_steps')} Euler steps at guidance "
+        f"{r.get('guidance')}: the scene and gripper encoded, K samples drawn at one seed; "
+        "median of warm calls, cold: the gripper tokens made again; no seeding, refinement or "
+        'ranking, which `predict` adds: "Predict latency" below): ' + ", ".join(parts) + ".",
+        "",
+        "Goal (issue 13), sampling median: " + "; ".join(verdicts) + ".",
+        "",
+    ]
 
 
 # main -----------------------------------------------------------------------------------
@@ -1115,8 +1168,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--offsets",
         type=Path,
-        default=None,
-        help="a `seededgrasp eval-offsets` offsets.json (the grasp moved: bias or imprecision)",
+        nargs="*",
+        default=[],
+        help="`seededgrasp eval-offsets` offsets.json files (the grasp moved: bias or "
+        "imprecision), one table each",
     )
     p.add_argument(
         "--draws",
@@ -1253,9 +1308,12 @@ def save_inputs(args: argparse.Namespace, dest: Path) -> Path:
     if args.retest is not None and args.retest.is_file():
         shutil.copy2(args.retest, tmp / "retest.json")
         man["retest"] = "retest.json"
-    if args.offsets is not None and args.offsets.is_file():
-        shutil.copy2(args.offsets, tmp / "offsets.json")
-        man["offsets"] = "offsets.json"
+    kept = [f for f in args.offsets if f.is_file()]
+    if kept:
+        names = ["offsets.json"] + [f"offsets-{i}.json" for i in range(1, len(kept))]
+        for f, n in zip(kept, names, strict=True):
+            shutil.copy2(f, tmp / n)
+        man["offsets"] = names
     (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
     if (dest / "README.md").is_file():  # the folder's own description stays
         shutil.copy2(dest / "README.md", tmp / "README.md")
@@ -1286,7 +1344,8 @@ def apply_inputs(args: argparse.Namespace, src: Path) -> None:
     args.retest = src / man["retest"] if man.get("retest") else None
     args.demo_runs = src / man["demo_runs"] if man.get("demo_runs") else None
     args.diagnose = src / man["diagnose"] if man.get("diagnose") else None
-    args.offsets = src / man["offsets"] if man.get("offsets") else None
+    saved = man.get("offsets") or []  # one name in manifests from before several tables
+    args.offsets = [src / n for n in ([saved] if isinstance(saved, str) else saved)]
 
 
 def main(argv: list[str] | None = None) -> Path:

@@ -164,7 +164,10 @@ def inputs(tmp_path):
             dict(train_row, path="per-sample", grasps_per_scene=1, samples_per_s=20.0),
             dict(train_row, path="tensor", grasps_per_scene=32, samples_per_s=250.0),
         ],
-    }
+        "inference": [{"preset": "cpu-small", "guidance": 1.1, "euler_steps": 5,
+                       "k1_ms_median": 44.0, "k1_ms_cold_median": 60.0, "k32_ms_median": 160.5}],
+        "targets_cpu_small_ms": {"k1": 50, "k32": 150},
+    }  # fmt: skip
     (tmp_path / "bench_model.json").write_text(json.dumps(model_bench))
     serve = {
         "machine": {"cpu_count": 2, "torch": "2.13.0"},
@@ -319,6 +322,9 @@ def test_every_section_comes_from_the_inputs(inputs):
     )
     assert "| allegro | 20 | 3 | 15.0 | 19.7 | 41.0 |" in md and "checkpoint `m.pt`" in md
     assert "| cpu-small | tensor | 16 x 32 | 250.0 | 30.0 | 12.5x |" in md
+    assert "the same bench run: 12.5x (16 x 32) - **met**." in md  # issue 13's 5x
+    assert "K = 1 44.0 ms (cold 60.0), K = 32 160.5 ms." in md
+    assert "K = 1 44.0 ms <= 50 ms (met); K = 32 160.5 ms <= 150 ms (missed by 10.5 ms)." in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
     assert (
         "| allegro | 100 | 50.0 | **60.0** | 48.0 | back 10 mm: +10.0 points (15 gained, 5 lost, "
@@ -400,6 +406,7 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
             str(tmp / "diagnose.json"),
             "--offsets",
             str(tmp / "offsets.json"),
+            str(tmp / "offsets.json"),
             "--save-inputs",
             str(saved),
             "--out",
@@ -417,7 +424,8 @@ def test_saved_inputs_rebuild_the_same_page_without_the_originals(inputs):
     md = second.read_text()
     assert "| allegro | 192 | 80 | 37 | 12 |" in md and "ablation: no seed token" in md
     assert "| allegro | 20 | 3 | 15.0 | 19.7 | 41.0 |" in md  # from the saved copy
-    assert "| allegro | 100 | 50.0 | **60.0** |" in md  # offsets.json saved and read back
+    assert md.count("| allegro | 100 | 50.0 | **60.0** |") == 2  # both offsets files saved
+    assert (saved / "offsets-1.json").is_file()
     assert "not measured yet" not in md.lower()
     with pytest.raises(SystemExit, match="--save-inputs"):
         results.main(["--inputs", str(tmp / "nothing"), "--out", str(second)])
@@ -644,9 +652,9 @@ def test_an_offsets_file_without_paired_counts_gives_the_points_alone(tmp_path):
     """offsets.json written before the paired counts: the best move's gain in points only."""
     f = tmp_path / "offsets.json"
     f.write_text(json.dumps(_offsets(paired=False)))
-    text = "\n".join(results.offsets_section(f))
+    text = "\n".join(results.offsets_section([f]))
     assert "| back 10 mm: +10.0 points |" in text and "gained" not in text
-    assert results.NOT_YET in "\n".join(results.offsets_section(None))
+    assert results.NOT_YET in "\n".join(results.offsets_section([]))
 
 
 def test_draws_pool_with_their_row_and_survive_save_and_rebuild(tmp_path):
@@ -716,3 +724,29 @@ def test_two_draws_of_a_selection_row_also_give_one_goal_line_on_their_trials_to
         "folders' 40 trials together: 87.5 % vs 83.3 % - **met**." in text
     )
     assert text.count("folders' ") == 1
+
+
+def test_several_offsets_files_give_a_table_each_and_survive_save_and_rebuild(tmp_path):
+    """A pose table and a finger/side table: both rendered in order, the side axes named
+    under theirs; a saved inputs folder's manifest lists both (an old one names one)."""
+    first = tmp_path / "a.json"
+    first.write_text(json.dumps(_offsets()))
+    side = _offsets()
+    side["moves"] = ["as is", "side u 5 mm", "open 0.5"]
+    side["side_axes"] = {"allegro": "yz", "franka_panda": "xy"}
+    for rows in side["per_gripper"].values():
+        rows["side u 5 mm"], rows["open 0.5"] = rows.pop("back 10 mm"), rows.pop("yaw 10 deg")
+    second = tmp_path / "b.json"
+    second.write_text(json.dumps(side))
+    text = "\n".join(results.offsets_section([first, second]))
+    assert text.count("| gripper | trials |") == 2
+    assert text.index("| back 10 mm |") < text.index("| side u 5 mm | open 0.5 |")
+    assert "Side axes (u, v): allegro y, z, franka_panda x, y." in text
+    assert "| side u 5 mm: +10.0 points (15 gained, 5 lost, p = 0.041) |" in text
+    saved = tmp_path / "saved"  # what --save-inputs wrote: a list, or before, one name
+    saved.mkdir()
+    args = results.parse(["--out", str(tmp_path / "R.md")])
+    for names, read in ((["offsets.json", "offsets-1.json"], 2), ("offsets.json", 1)):
+        (saved / results.MANIFEST).write_text(json.dumps({"offsets": names}))
+        results.apply_inputs(args, saved)
+        assert args.offsets == [saved / "offsets.json", saved / "offsets-1.json"][:read]

@@ -4,8 +4,12 @@ The grasp of every trial of an eval folder (what it scored: one raw sample, or w
 predict returned) is lift-tested again, once per move, in the scene's world as eval builds
 it: with the palm moved ``back`` metres along the hand's approach axis (positive: away
 from the object; negative: in), and turned ``yaw`` degrees about that axis through the
-palm point. If some move lifts more often than the grasps as they are, the poses have a
-bias that a shift of the training targets would remove; if every move lifts less, what
+palm point, moved ``side`` metres across the approach (along each of the hand's other two
+axes, ``u`` and ``v``: the first and second in x, y, z order), and with the fingers moved
+``open`` of the way toward the gripper's open joints (negative: toward its closed joints;
+the palm kept): are the joints, not the pose, off? If some move lifts more often
+than the grasps as they are, the poses have a bias that a shift of the training targets
+(``--target-backoff``, ``--target-open``) would remove; if every move lifts less, what
 fails is per-sample imprecision. One record per (gripper, scene) under ``out/records/``,
 written atomically, so a rerun resumes; ``out/offsets.json`` has, per gripper and move,
 the trials, successes, rate with its 95 % interval and the failures, and for each move the
@@ -52,6 +56,11 @@ class OffsetsConfig:
     """Palm moves along the approach axis (m; > 0 backs the hand off, < 0 pushes it in)."""
     yaw: tuple[float, ...] = (-20.0, -10.0, 10.0, 20.0)
     """Turns about the approach axis through the palm point (degrees)."""
+    side: tuple[float, ...] = ()
+    """Palm moves across the approach (m), along each of the hand's other two axes (u, v)."""
+    open: tuple[float, ...] = ()
+    """Finger moves as a fraction of the way toward the gripper's open joints (0 to 1; -1 to 0:
+    toward its closed joints; the palm stays): the joints' counterpart of --back."""
     gripper: str = "all"
     """A gripper name or all of the folder's."""
     max_scenes: int | None = None
@@ -63,10 +72,21 @@ class OffsetsConfig:
         self.records, self.out = Path(self.records), Path(self.out)
         self.back = tuple(float(v) for v in self.back)
         self.yaw = tuple(float(v) for v in self.yaw)
-        check(bool(self.back or self.yaw), "give at least one --back (m) or --yaw (degrees)")
+        self.side = tuple(float(v) for v in self.side)
+        self.open = tuple(float(v) for v in self.open)
         check(
-            all(np.isfinite(v) for v in self.back + self.yaw),
-            f"--back and --yaw must be finite numbers, got {list(self.back)} and {list(self.yaw)}",
+            bool(self.back or self.yaw or self.side or self.open),
+            "give at least one --back (m), --yaw (degrees), --side (m) or --open (fraction)",
+        )
+        check(
+            all(np.isfinite(v) for v in self.back + self.yaw + self.side),
+            "--back, --yaw and --side must be finite numbers, got "
+            f"{list(self.back)}, {list(self.yaw)} and {list(self.side)}",
+        )
+        check(
+            all(-1.0 <= v <= 1.0 for v in self.open),
+            "--open takes fractions in [-1, 1] (> 0 toward the open joints, < 0 toward the "
+            f"closed ones), got {list(self.open)}",
         )
         check(self.workers >= 1, f"--workers must be >= 1, got {self.workers}")
         check(
@@ -76,21 +96,41 @@ class OffsetsConfig:
 
     @property
     def moves(self) -> list[str]:
-        """The moves' names, in test order: ``back 5 mm``, ``yaw -10 deg``."""
-        return [f"back {1e3 * d:g} mm" for d in self.back] + [f"yaw {a:g} deg" for a in self.yaw]
+        """The moves' names, in test order: ``back 5 mm``, ``yaw -10 deg``, ``side u 5 mm``,
+        ``open 0.25``."""
+        return (
+            [f"back {1e3 * d:g} mm" for d in self.back]
+            + [f"yaw {a:g} deg" for a in self.yaw]
+            + [f"side {ax} {1e3 * d:g} mm" for d in self.side for ax in "uv"]
+            + [f"open {f:g}" for f in self.open]
+        )
 
 
-def moved_poses(
-    palm: np.ndarray, rot: np.ndarray, approach_axis: np.ndarray, cfg: OffsetsConfig
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The palm (3,) and world-from-hand rotation (3, 3) after each move of ``cfg``."""
+def side_axes(approach_axis: np.ndarray) -> str:
+    """The hand's two axes across the approach, u then v (``"xz"`` for an approach along
+    y): every gripper's approach runs along one hand axis."""
+    along = int(np.argmax(np.abs(np.asarray(approach_axis, np.float64))))
+    return "xyz".replace("xyz"[along], "")
+
+
+def moved_grasps(
+    palm: np.ndarray, rot: np.ndarray, joints: np.ndarray, hand: Any, cfg: OffsetsConfig
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The palm (3,), world-from-hand rotation (3, 3) and joints after each move of ``cfg``
+    (``hand``: its ``approach_axis``, ``open_joints`` and ``closed_joints``): the same
+    ``joints`` object for a pose move, the same palm and rotation for a finger one."""
     from scipy.spatial.transform import Rotation
 
-    a = rot @ np.asarray(approach_axis, np.float64)  # unit, toward the object
-    out = [(palm - d * a, rot) for d in cfg.back]
+    a = rot @ np.asarray(hand.approach_axis, np.float64)  # unit, toward the object
+    out = [(palm - d * a, rot, joints) for d in cfg.back]
     for deg in cfg.yaw:
         turn = Rotation.from_rotvec(np.deg2rad(deg) * a).as_matrix()
-        out.append((palm, turn @ rot))
+        out.append((palm, turn @ rot, joints))
+    uv = ["xyz".index(c) for c in side_axes(hand.approach_axis)]
+    out += [(palm + d * rot[:, i], rot, joints) for d in cfg.side for i in uv]
+    for f in cfg.open:  # within the limits: both ends are
+        end = np.asarray(hand.open_joints if f >= 0 else hand.closed_joints, np.float64)
+        out.append((palm, rot, joints + abs(f) * (end - joints)))
     return out
 
 
@@ -117,13 +157,20 @@ def offsets_record(cfg: OffsetsConfig, src: Path) -> Path:
             palm, quat = np.asarray(g["palm_pos"], np.float64), np.asarray(g["quat"], np.float64)
             joints = np.asarray(g["joints"], np.float64)
             moved = []
-            for p, R in moved_poses(palm, quat_to_matrix(quat), hand.approach_axis, cfg):
-                res = protocol.run(world, Grasp.from_rotation(p, R, joints), int(t["target"]))
+            R0 = quat_to_matrix(quat)
+            for p, R, q in moved_grasps(palm, R0, joints, hand, cfg):
+                res = protocol.run(world, Grasp.from_rotation(p, R, q), int(t["target"]))
                 moved.append(None if res.success else res.failure)
             as_is = None if t.get("success") else t.get("failure")
             out.append({"trial": t["trial"], "as_is": as_is, "moved": moved})
     write_json(dst, {"gripper": gripper, "split": split, "scene": scene_name, "trials": out})
     return dst
+
+
+def _no_new_moves(old: dict[str, Any]) -> None:
+    """A folder from before ``--side`` and ``--open`` made neither move."""
+    old.setdefault("side", [])
+    old.setdefault("open", [])
 
 
 def _source(folder: Path) -> dict[str, Any]:
@@ -134,7 +181,8 @@ def offsets(cfg: OffsetsConfig, progress: bool = True) -> dict[str, Any]:
     """Test every planned record at every move (resumable), then ``out/offsets.json``."""
     made = _made_by(_source(cfg.records))  # refuses a folder that is not an eval's
     files = record_files(cfg.records, cfg.gripper, cfg.max_scenes)
-    check_resume(cfg, cfg.out, "offset tests", only=("records", "back", "yaw"))
+    only = ("records", "back", "yaw", "side", "open")
+    check_resume(cfg, cfg.out, "offset tests", only=only, upgrade=_no_new_moves)
     cfg.out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, cfg.out)
     results = each_record(cfg, files, offsets_record, "offsets", progress)
@@ -164,7 +212,10 @@ def _row(outcomes: list[str | None], as_is: list[str | None] | None = None) -> d
 
 def summarize(cfg: OffsetsConfig, results: list[Path], made: dict[str, Any]) -> dict[str, Any]:
     """Per gripper and move (``as is`` first): trials, successes, rate, interval, failures,
-    and the paired counts; ``made``: what made the trials (saved as ``source``)."""
+    and the paired counts; ``made``: what made the trials (saved as ``source``);
+    ``side_axes``: each gripper's hand axes u and v."""
+    from seededgrasp.grippers import load as load_gripper
+
     by: dict[str, list[dict[str, Any]]] = {}
     for path in results:
         rec = json.loads(path.read_text())
@@ -181,6 +232,7 @@ def summarize(cfg: OffsetsConfig, results: list[Path], made: dict[str, Any]) -> 
         "records": str(cfg.records),
         "source": made,
         "moves": [AS_IS, *cfg.moves],
+        "side_axes": {g: side_axes(load_gripper(g).approach_axis) for g in per},
         "per_gripper": per,
     }
 
@@ -224,10 +276,21 @@ def _gain(rows: dict[str, Any], best: str) -> str:
     return text
 
 
+def axes_note(summary: dict[str, Any]) -> list[str]:
+    """The line naming each gripper's side axes u and v, when the summary has side moves."""
+    axes = summary.get("side_axes") or {}
+    if not axes or not any(m.startswith("side ") for m in summary.get("moves", [])):
+        return []
+    return ["Side axes (u, v): " + ", ".join(f"{g} {a[0]}, {a[1]}" for g, a in axes.items()) + "."]
+
+
 def markdown(summary: dict[str, Any]) -> str:
     """The table under a line naming the records (what the command prints)."""
     head = (
         f"Grasps of `{summary['records']}` lift-tested again, moved (lift %; back: along the "
-        "approach axis, away from the object; yaw: about it)."
+        "approach axis, away from the object; yaw: about it; side: across it, along the "
+        "hand's axes u and v; open: the fingers that fraction of the way to the open joints, "
+        "or to the closed ones when negative)."
     )
-    return "\n".join([head, "", *table(summary)])
+    note = axes_note(summary)
+    return "\n".join([head, "", *table(summary), *([""] + note if note else [])])
