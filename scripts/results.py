@@ -981,7 +981,7 @@ def serve_section(bench: Path) -> list[str]:
     return lines
 
 
-def throughput_section(bench: Path, profile_md: Path) -> list[str]:
+def throughput_section(bench: Path, profile_md: Path, predict: Path | None = None) -> list[str]:
     """Training samples/s of the old per-sample path and the tensor path, one bench run."""
     lines = ["## Training throughput", ""]
     if not bench.is_file():
@@ -1019,7 +1019,7 @@ def throughput_section(bench: Path, profile_md: Path) -> list[str]:
             f"- **{'met' if x >= THROUGHPUT_GOAL else 'missed'}**.",
             "",
         ]
-    lines += _sampling_lines(d)
+    lines += _sampling_lines(d, predict)
     if profile_md.is_file():
         lines += [
             f"Where a step's time goes (`{_show(profile_md)}`, torch.profiler, "
@@ -1034,9 +1034,10 @@ def throughput_section(bench: Path, profile_md: Path) -> list[str]:
 THROUGHPUT_GOAL = 5.0  # issue 13: the tensor path's samples/s against the per-sample path
 
 
-def _sampling_lines(d: dict) -> list[str]:
+def _sampling_lines(d: dict, predict: Path | None = None) -> list[str]:
     """The network's sampling time (scene and gripper encoded, the guided Euler steps; no
-    seeding, refinement or ranking) against issue 13's targets, from the same bench file."""
+    seeding, refinement or ranking) against issue 13's targets, from the same bench file;
+    with ``predict`` (the predict bench), the whole K = 1 call beside it."""
     targets = d.get("targets_cpu_small_ms") or {}
     runs = [r for r in d.get("inference", []) if r.get("preset") == "cpu-small"]
     if not runs or not targets:
@@ -1060,9 +1061,26 @@ def _sampling_lines(d: dict) -> list[str]:
         "median of warm calls, cold: the gripper tokens made again; no seeding, refinement or "
         'ranking, which `predict` adds: "Predict latency" below): ' + ", ".join(parts) + ".",
         "",
-        "Goal (issue 13), sampling median: " + "; ".join(verdicts) + ".",
+        "Goal (issue 13), sampling median: " + "; ".join(verdicts) + "." + _predict_k1(predict),
         "",
     ]
+
+
+def _predict_k1(predict: Path | None) -> str:
+    """The whole ``predict`` call at K = 1 (cloud, seed, sampling, ranking) from the predict
+    bench, against issue 13's 50 ms: what a user waits for, beside the network's time."""
+    if predict is None or not predict.is_file():
+        return ""
+    e = json.loads(predict.read_text()).get("figures", {}).get("pixel_seeder_k1")
+    if not e or "total_ms" not in e:
+        return ""
+    ms = e["total_ms"]
+    verdict = "within 50 ms" if ms <= 50 else f"{ms - 50:.1f} ms over 50"
+    return (
+        f" The whole `predict` call at K = 1 (the cloud prepared, the pixel seeded, the sample "
+        f'ranked; `pixel_seeder_k1` in "Predict latency", another bench run): {ms:.1f} ms '
+        f"median, {verdict}."
+    )
 
 
 # main -----------------------------------------------------------------------------------
@@ -1086,6 +1104,7 @@ def build(args: argparse.Namespace) -> str:
     lines += throughput_section(
         args.predict_bench.parent / "bench_model.json",
         args.predict_bench.parent / "profile_train.md",
+        args.predict_bench,
     )
     lines += shipped_section(args.pin)
     lines += eval_section(evals, missing)

@@ -325,6 +325,9 @@ def test_every_section_comes_from_the_inputs(inputs):
     assert "the same bench run: 12.5x (16 x 32) - **met**." in md  # issue 13's 5x
     assert "K = 1 44.0 ms (cold 60.0), K = 32 160.5 ms." in md
     assert "K = 1 44.0 ms <= 50 ms (met); K = 32 160.5 ms <= 150 ms (missed by 10.5 ms)." in md
+    k1 = json.loads((tmp / "predict.json").read_text())["figures"]["pixel_seeder_k1"]["total_ms"]
+    over = f"{k1 - 50:.1f} ms over 50" if k1 > 50 else "within 50 ms"
+    assert f"another bench run): {k1:.1f} ms median, {over}." in md
     assert "| 4 | 30 | 120 | 0 | 4.0 | 950 | 1210 | 800 -> 801 -> 801 |" in md
     assert (
         "| allegro | 100 | 50.0 | **60.0** | 48.0 | back 10 mm: +10.0 points (15 gained, 5 lost, "
