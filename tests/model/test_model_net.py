@@ -177,6 +177,24 @@ def test_gather_max_gradient_matches_amax():
     torch.testing.assert_close(g_fast, x.grad)
 
 
+def test_gather_max_without_autograd_gives_the_same_numbers():
+    """Sampling's path (no autograd: amax of the gathered neighbours) and training's (the
+    argmax's winners gathered) agree bit for bit, ties included, in float32."""
+    from seededgrasp.model.encoder import gather_max
+
+    torch.manual_seed(0)
+    x = torch.randn(2, 200, 24).round(decimals=1)  # rounded: many exact ties
+    idx = knn_indices(torch.randn(2, 200, 3), 16)
+    trained = gather_max(x.clone().requires_grad_(True), idx).detach()
+    with torch.inference_mode():
+        sampled = gather_max(x, idx)
+    with torch.no_grad():
+        assert torch.equal(gather_max(x.clone().requires_grad_(True), idx), trained)
+    assert torch.equal(sampled, trained)
+    naive = torch.stack([x[b][idx[b]] for b in range(2)]).amax(dim=2)  # (B, N, C)
+    assert torch.equal(sampled, naive)
+
+
 def test_presets_and_parameter_counts():
     paper, small = model_preset("paper"), model_preset("cpu-small")
     assert (paper.point_dim, paper.knn, paper.scene_points, paper.gripper_points) == (

@@ -33,13 +33,17 @@ def knn_indices(xyz: torch.Tensor, k: int) -> torch.Tensor:
 def gather_max(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     """max over neighbours: x (B, N, C), idx (B, N, k) -> (B, N, C).
 
-    The argmax is found without autograd, then the winners are gathered, so the backward
-    pass is one scatter instead of amax's tie-splitting over the (B, N, k, C) tensor.
+    With autograd, the argmax is found without it, then the winners are gathered, so the
+    backward pass is one scatter instead of amax's tie-splitting over the (B, N, k, C)
+    tensor. Without (sampling, eval), the values alone: amax, the same numbers (a max is
+    exact) about ten times faster than finding the argmax.
     """
     B, N, C = x.shape
     k = idx.shape[-1]
+    flat = (idx + torch.arange(B, device=x.device)[:, None, None] * N).reshape(-1)  # (B*N*k,)
+    if not (torch.is_grad_enabled() and x.requires_grad):
+        return x.reshape(B * N, C).index_select(0, flat).reshape(B, N, k, C).amax(dim=2)
     with torch.no_grad():
-        flat = (idx + torch.arange(B, device=x.device)[:, None, None] * N).reshape(-1)  # (B*N*k,)
         nbr = x.reshape(B * N, C).index_select(0, flat).reshape(B, N, k, C)  # (B, N, k, C)
         arg = nbr.max(
             dim=2
