@@ -36,7 +36,8 @@ def gather_max(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     With autograd, the argmax is found without it, then the winners are gathered, so the
     backward pass is one scatter instead of amax's tie-splitting over the (B, N, k, C)
     tensor. Without (sampling, eval), the values alone: amax, the same numbers (a max is
-    exact) about ten times faster than finding the argmax.
+    exact), about ten times faster than finding the argmax at cpu-small's widths (twice at
+    256 channels).
     """
     B, N, C = x.shape
     k = idx.shape[-1]
