@@ -898,8 +898,7 @@ def latency_goal(fig: dict) -> list[str]:
     parts = []
     for e in rows:
         got = e["total_ms"]
-        verdict = "met" if got <= want else f"missed by {got - want:.1f} ms"
-        parts.append(f"{e.get('gripper', '?')} {got:.1f} ms ({verdict})")
+        parts.append(f"{e.get('gripper', '?')} {got:.1f} ms ({_ms_verdict(got, want)})")
     return [
         f"Goal (issue 14), `predict` with K = 32, refinement and the verifier, median <= "
         f"{want:.0f} ms: " + ", ".join(parts) + ".",
@@ -1051,8 +1050,7 @@ def _sampling_lines(d: dict, predict: Path | None = None) -> list[str]:
         k = key[1:]
         cold = r.get(f"{key}_ms_cold_median")
         parts.append(f"K = {k} {ms:.1f} ms" + (f" (cold {cold:.1f})" if cold is not None else ""))
-        verdict = "met" if ms <= goal else f"missed by {ms - goal:.1f} ms"
-        verdicts.append(f"K = {k} {ms:.1f} ms <= {goal:g} ms ({verdict})")
+        verdicts.append(f"K = {k} {ms:.1f} ms <= {goal:g} ms ({_ms_verdict(ms, goal)})")
     if not parts:
         return []
     return [
@@ -1061,21 +1059,30 @@ def _sampling_lines(d: dict, predict: Path | None = None) -> list[str]:
         "median of warm calls, cold: the gripper tokens made again; no seeding, refinement or "
         'ranking, which `predict` adds: "Predict latency" below): ' + ", ".join(parts) + ".",
         "",
-        "Goal (issue 13), sampling median: " + "; ".join(verdicts) + "." + _predict_k1(predict),
+        "Goal (issue 13), sampling median: "
+        + "; ".join(verdicts)
+        + "."
+        + _predict_k1(predict, targets.get("k1")),
         "",
     ]
 
 
-def _predict_k1(predict: Path | None) -> str:
+def _ms_verdict(ms: float, goal: float) -> str:
+    """A median against a latency goal: met, or by how much it is missed."""
+    return "met" if ms <= goal else f"missed by {ms - goal:.1f} ms"
+
+
+def _predict_k1(predict: Path | None, goal: float | None) -> str:
     """The whole ``predict`` call at K = 1 (cloud, seed, sampling, ranking) from the predict
-    bench, against issue 13's 50 ms: what a user waits for, beside the network's time."""
-    if predict is None or not predict.is_file():
+    bench, against issue 13's K = 1 target (``goal`` ms, the sampling bench's): what a user
+    waits for, beside the network's time."""
+    if predict is None or not predict.is_file() or goal is None:
         return ""
     e = json.loads(predict.read_text()).get("figures", {}).get("pixel_seeder_k1")
     if not e or "total_ms" not in e:
         return ""
     ms = e["total_ms"]
-    verdict = "within 50 ms" if ms <= 50 else f"{ms - 50:.1f} ms over 50"
+    verdict = f"within {goal:g} ms" if ms <= goal else f"{ms - goal:.1f} ms over {goal:g}"
     return (
         f" The whole `predict` call at K = 1 (the cloud prepared, the pixel seeded, the sample "
         f'ranked; `pixel_seeder_k1` in "Predict latency", another bench run): {ms:.1f} ms '

@@ -268,16 +268,14 @@ def _upgrade(cfg: LanguageConfig):
     """Saved configs from before paths were recorded absolute and inputs by SHA-256, read as
     they ran (a relative path from the working directory; the SHA-256s now given)."""
 
-    from seededgrasp.evaluation.runner import ADDED_FIELDS, upgrade_checkpoint
+    from seededgrasp.evaluation.runner import fill_added_fields, upgrade_checkpoint
 
     def upgrade(old: dict[str, Any]) -> None:
         upgrade_checkpoint(old, cfg)
         if old.get("objects_dir"):
             old["objects_dir"] = str(Path(old["objects_dir"]).expanduser().resolve())
         old.setdefault("objects_sha256", cfg.objects_sha256)
-        for k, v in ADDED_FIELDS.items():  # folders from before a field: as they ran
-            if hasattr(cfg, k):
-                old.setdefault(k, v)
+        fill_added_fields(old, cfg)  # folders from before a field: as they ran
 
     return upgrade
 

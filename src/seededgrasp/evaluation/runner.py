@@ -36,6 +36,14 @@ with the value of a folder written before them: left out of the digest at that v
 filled into such a folder's saved config, so it still resumes and reads as this run's."""
 
 
+def fill_added_fields(old: dict[str, Any], cfg: Any) -> None:
+    """A saved config from before a field of ``ADDED_FIELDS`` that ``cfg`` has: the value
+    that folder ran with."""
+    for k, v in ADDED_FIELDS.items():
+        if hasattr(cfg, k):
+            old.setdefault(k, v)
+
+
 def record_path(out: Path, gripper: str, split: str, scene: str) -> Path:
     return Path(out) / RECORDS_DIR / gripper / split / f"{scene}.json"
 
@@ -70,8 +78,7 @@ def upgrade_saved(cfg: Any):
 
     def upgrade(old: dict[str, Any]) -> None:
         old.setdefault("objects", [])  # folders written before --objects: every target
-        for k, v in ADDED_FIELDS.items():  # ... and before the fields added since the digest
-            old.setdefault(k, v)
+        fill_added_fields(old, cfg)  # ... and before the fields added since the digest
         upgrade_checkpoint(old, cfg)
 
     return upgrade
