@@ -980,6 +980,9 @@ def serve_section(bench: Path) -> list[str]:
     return lines
 
 
+THROUGHPUT_GOAL = 5.0  # issue 13: the tensor path's samples/s against the per-sample path
+
+
 def throughput_section(bench: Path, profile_md: Path, predict: Path | None = None) -> list[str]:
     """Training samples/s of the old per-sample path and the tensor path, one bench run."""
     lines = ["## Training throughput", ""]
@@ -1028,9 +1031,6 @@ def throughput_section(bench: Path, profile_md: Path, predict: Path | None = Non
             "",
         ]
     return lines
-
-
-THROUGHPUT_GOAL = 5.0  # issue 13: the tensor path's samples/s against the per-sample path
 
 
 def _sampling_lines(d: dict, predict: Path | None = None) -> list[str]:
