@@ -210,6 +210,17 @@ def test_presets_and_parameter_counts():
         16,
     )
     assert count_parameters(SeededGraspNet(small)) < count_parameters(SeededGraspNet(paper))
+    wide = model_preset("cpu-wide")  # cpu-small with the DiT twice as wide: only widths differ
+    differ = {
+        f.name for f in dataclasses.fields(small) if getattr(small, f.name) != getattr(wide, f.name)
+    }
+    assert differ == {"point_dim", "hidden", "heads"}
+    assert wide.hidden // wide.heads == small.hidden // small.heads  # same head width
+    n_small, n_wide = (
+        count_parameters(SeededGraspNet(small)),
+        count_parameters(SeededGraspNet(wide)),
+    )
+    assert 3 * n_small < n_wide < count_parameters(SeededGraspNet(paper))
 
 
 def _sampler(net, guidance=1.1, noise=0.1, exact_first=True):

@@ -133,6 +133,10 @@ PRESETS: dict[str, ModelConfig] = {
     "cpu-small": ModelConfig(
         edge_channels=(32, 32, 64), point_dim=128, hidden=128, depth=4, heads=4, time_freq_dim=128
     ),
+    # cpu-small's encoder with a DiT (and tokens) twice as wide: issue 13's width ablation.
+    "cpu-wide": ModelConfig(
+        edge_channels=(32, 32, 64), point_dim=256, hidden=256, depth=4, heads=8, time_freq_dim=128
+    ),
 }
 
 

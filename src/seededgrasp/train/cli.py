@@ -23,8 +23,9 @@ class TrainArgs:
     out: Path | None = None
     """Run folder: checkpoint.pt, config.json, tb/ (TensorBoard), metrics.jsonl (required unless
     --pack)."""
-    config: Literal["cpu-small", "paper"] = "cpu-small"
-    """Preset: `cpu-small` (2 CPU cores) or `paper` (the method's network)."""
+    config: Literal["cpu-small", "cpu-wide", "paper"] = "cpu-small"
+    """Preset: `cpu-small` (2 CPU cores), `cpu-wide` (its DiT twice as wide) or `paper` (the
+    method's network)."""
     steps: int | None = None
     """Total optimiser steps to reach (default: the preset's)."""
     resume: bool = False

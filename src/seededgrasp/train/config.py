@@ -1,4 +1,4 @@
-"""The ``paper`` / ``cpu-small`` training presets (the config type itself,
+"""The ``paper`` / ``cpu-small`` / ``cpu-wide`` training presets (the config type itself,
 :class:`~seededgrasp.model.run_config.TrainConfig`, is recorded in every checkpoint and
 lives in :mod:`seededgrasp.model.run_config`)."""
 
@@ -33,6 +33,8 @@ TRAIN_PRESETS: dict[str, dict] = {
         val_every=1000,
     ),
 }
+# cpu-small's schedule for the wider DiT (issue 13's width ablation, docs/model.md).
+TRAIN_PRESETS["cpu-wide"] = dict(TRAIN_PRESETS["cpu-small"])
 
 
 def train_preset(name: str, **overrides) -> TrainConfig:
