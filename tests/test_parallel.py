@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 from seededgrasp.parallel import math_threads, process_pool, threads_per_worker
 
 
@@ -172,3 +174,40 @@ def test_a_stopped_worker_leaves_no_leaked_semaphore(tmp_path):
     assert r.returncode == 0 and r.stderr.startswith("interrupted"), r.stderr
     assert sum(p.name.startswith("started-") for p in tmp_path.iterdir()) == 2
     assert "leaked" not in r.stderr, r.stderr
+
+
+def _sleep_then_clean_up(folder: str, seconds: float) -> None:
+    """A task whose unwinding takes a while (a slow ``finally``), as a cleanup may."""
+    import time
+
+    open(os.path.join(folder, f"started-{os.getpid()}"), "w").close()
+    try:
+        time.sleep(seconds)
+    finally:
+        time.sleep(0.5)
+        open(os.path.join(folder, f"cleaned-{os.getpid()}"), "w").close()
+
+
+def test_a_repeated_sigterm_lets_the_unwinding_finish(tmp_path):
+    """A second SIGTERM soon after the first (the pool's manager sends one to the remaining
+    workers once one has exited; the kernel another when the parent exits) is an echo: the
+    worker's unwinding still runs to its end instead of being killed half-way."""
+    import signal
+    import time
+
+    from seededgrasp.parallel import process_pool
+
+    with pytest.raises(KeyboardInterrupt), process_pool(1) as pool:
+        pool.submit(_sleep_then_clean_up, str(tmp_path), 60)
+        deadline = time.time() + 60
+        while time.time() < deadline and not any(tmp_path.glob("started-*")):
+            time.sleep(0.05)
+        (pid,) = list(pool._processes)
+        os.kill(pid, signal.SIGTERM)
+        time.sleep(0.1)  # inside the task's slow finally
+        os.kill(pid, signal.SIGTERM)
+        deadline = time.time() + 10
+        while time.time() < deadline and not any(tmp_path.glob("cleaned-*")):
+            time.sleep(0.05)
+        raise KeyboardInterrupt
+    assert [p.name for p in tmp_path.glob("cleaned-*")] == [f"cleaned-{pid}"]

@@ -13,6 +13,7 @@ import multiprocessing as mp
 import os
 import signal
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
 
 THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
@@ -54,9 +55,21 @@ class _Terminated(SystemExit):
     files (a SystemExit, so an idle worker exits without a traceback)."""
 
 
+# Repeats of the first SIGTERM within this many seconds are echoes of it (the pool's
+# manager terminates the other workers again once one has exited, and the kernel sends
+# PDEATHSIG when the parent exits): ignored, so the unwinding and the finalizers finish.
+SIGTERM_ECHO_S = 2.0
+_first_sigterm: float | None = None
+
+
 def _on_sigterm(signum: int, frame: object) -> None:
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM kills at once
-    raise _Terminated(128 + signum)
+    global _first_sigterm
+    now = time.monotonic()
+    if _first_sigterm is None:
+        _first_sigterm = now
+        raise _Terminated(128 + signum)
+    if now - _first_sigterm >= SIGTERM_ECHO_S:
+        os._exit(128 + signum)  # a later SIGTERM kills at once
 
 
 def _call(fn, /, *args, **kwargs):
