@@ -195,8 +195,6 @@ def test_a_repeated_sigterm_lets_the_unwinding_finish(tmp_path):
     import signal
     import time
 
-    from seededgrasp.parallel import process_pool
-
     with pytest.raises(KeyboardInterrupt), process_pool(1) as pool:
         pool.submit(_sleep_then_clean_up, str(tmp_path), 60)
         deadline = time.time() + 60
